@@ -1,0 +1,63 @@
+"""Operator specs (``--operator``) and the scenario's ``[operator]`` table."""
+
+from pathlib import Path
+
+import pytest
+
+from bimanual.errors import InputError
+from bimanual.operator import (
+    BackAndForth,
+    CsvReplay,
+    HumanOperator,
+    from_mapping,
+    parse_operator_spec,
+    record_csv,
+)
+
+
+def test_named_sources_with_parameters() -> None:
+    src = parse_operator_spec("back-and-forth:amplitude=0.04,period=4")
+    assert src == BackAndForth(amplitude=0.04, period=4.0)
+    assert parse_operator_spec("human:seed=3") == HumanOperator(seed=3)
+    assert parse_operator_spec("human") == HumanOperator()
+
+
+def test_csv_path(tmp_path: Path) -> None:
+    path = tmp_path / "op.csv"
+    record_csv(BackAndForth(duration=1.0), path, 100.0)
+    src = parse_operator_spec(str(path))
+    assert isinstance(src, CsvReplay) and src.duration_s == pytest.approx(1.0)
+    assert isinstance(parse_operator_spec(f"csv:path={path}"), CsvReplay)
+
+
+@pytest.mark.parametrize(
+    ("spec", "words"),
+    [
+        ("", "empty spec"),
+        ("wiggle:amplitude=1", "not a CSV file nor a known source"),
+        ("back-and-forth:amp=0.04", "unknown parameter(s) amp"),
+        ("back-and-forth:amplitude=abc", "must be a number"),
+        ("back-and-forth:amplitude=nan", "must be finite"),
+        ("back-and-forth:amplitude", "expected key=value"),
+        ("back-and-forth:period=1,period=2", "given twice"),
+        ("back-and-forth:period=-1", "period must be > 0"),
+        ("human:seed=1.5", "must be an integer"),
+        ("missing.csv", "no such file"),
+    ],
+)
+def test_bad_specs_are_refused_in_one_line(spec: str, words: str) -> None:
+    with pytest.raises(InputError) as info:
+        parse_operator_spec(spec)
+    assert words in str(info.value) and "\n" not in str(info.value)
+
+
+def test_from_mapping() -> None:
+    assert from_mapping({"kind": "human", "seed": 4, "duration": 5.0}) == HumanOperator(
+        seed=4, duration=5.0
+    )
+    with pytest.raises(InputError, match="missing 'kind'"):
+        from_mapping({"seed": 1})
+    with pytest.raises(InputError, match=r"unknown parameter\(s\) speed, wobble"):
+        from_mapping({"kind": "back-and-forth", "wobble": 1, "speed": 2})
+    with pytest.raises(InputError, match="must be a number"):
+        from_mapping({"kind": "back-and-forth", "amplitude": True})
