@@ -1,0 +1,32 @@
+"""iCub arm models: parameters with sources, DH kinematics and rigid-body dynamics.
+
+``icub_arm(side, version)`` returns a validated :class:`Arm` for Python callers; a compiled
+simulation tick calls the numba kernels in :mod:`bimanual.robot.kinematics` and
+:mod:`bimanual.robot.dynamics` directly with ``arm.model``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bimanual.robot.arm import Arm, icub_arm
+from bimanual.robot.model import ArmModel
+from bimanual.robot.params import JOINT_NAMES, NAMED_POSES_DEG, SIDES, VERSIONS, named_pose
+
+#: Named arm poses [rad], from :data:`bimanual.robot.params.NAMED_POSES_DEG`.
+NAMED_POSES: dict[str, NDArray[np.float64]] = {name: named_pose(name) for name in NAMED_POSES_DEG}
+for _pose in NAMED_POSES.values():
+    _pose.setflags(write=False)  # shared module-level values: callers copy, never mutate
+
+__all__ = [
+    "JOINT_NAMES",
+    "NAMED_POSES",
+    "NAMED_POSES_DEG",
+    "SIDES",
+    "VERSIONS",
+    "Arm",
+    "ArmModel",
+    "icub_arm",
+    "named_pose",
+]

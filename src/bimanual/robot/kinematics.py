@@ -1,0 +1,147 @@
+r"""Forward kinematics and the geometric Jacobian of a 7-joint DH arm, as numba kernels.
+
+Every function takes an :class:`~bimanual.robot.model.ArmModel` first and works in the iCub
+root frame: the model's ``base`` already folds H0 and the torso links at q = 0. The
+``*_into`` variants write into a caller's array and allocate nothing, for a compiled tick.
+
+The link transform is standard DH (paper Eq. 3, erratum in SPEC section 2):
+
+.. math:: T_i^{i-1} = R_z(\theta_i) T_z(d_i) T_x(a_i) R_x(\alpha_i), \quad
+          \theta_i = \mathrm{offset}_i + q_i,
+
+and the hand pose is :math:`T_7^{root} = T_{base} T_1^0 \cdots T_7^6` (paper Eq. 4).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True, inline="always")
+def apply_link(T, ct, st, ca, sa, a, d):
+    """Right-multiply the 3x4 (or 4x4) top of ``T`` by one DH link transform, in place.
+
+    Row by row, ``T[r, :3] <- T[r, :3] R`` and ``T[r, 3] <- T[r, 3] + T[r, :3] p`` with
+    ``R = Rz(theta) Rx(alpha)`` and ``p = (a cos(theta), a sin(theta), d)``.
+    """
+    for row in range(3):
+        x0 = T[row, 0]
+        x1 = T[row, 1]
+        x2 = T[row, 2]
+        T[row, 0] = x0 * ct + x1 * st
+        T[row, 1] = -x0 * st * ca + x1 * ct * ca + x2 * sa
+        T[row, 2] = x0 * st * sa - x1 * ct * sa + x2 * ca
+        T[row, 3] += a * (x0 * ct + x1 * st) + d * x2
+
+
+@njit(cache=True)
+def fk_into(model, q, out):
+    """Hand pose :math:`T_7^{root}(q)` (paper Eqs. 4-5) written into ``out`` (4, 4)."""
+    out[:, :] = model.base
+    dh = model.dh
+    for i in range(7):
+        theta = dh[i, 3] + q[i]
+        apply_link(
+            out,
+            np.cos(theta),
+            np.sin(theta),
+            model.cos_alpha[i],
+            model.sin_alpha[i],
+            dh[i, 0],
+            dh[i, 1],
+        )
+    return out
+
+
+@njit(cache=True)
+def fk(model, q):
+    """Hand pose :math:`T_7^{root}(q)`, a new (4, 4) array (paper Eqs. 4-5)."""
+    return fk_into(model, q, np.empty((4, 4)))
+
+
+@njit(cache=True)
+def frames_into(model, q, rot, pos):
+    """Rotations ``rot`` (8, 3, 3) and origins ``pos`` (8, 3) of DH frames 0..7, root frame.
+
+    Frame 0 is the base (H0 and torso at zero); frame i is the frame after link i.
+    """
+    T = np.empty((3, 4))
+    T[:, :] = model.base[:3, :]
+    dh = model.dh
+    for k in range(3):
+        pos[0, k] = T[k, 3]
+        for c in range(3):
+            rot[0, k, c] = T[k, c]
+    for i in range(7):
+        theta = dh[i, 3] + q[i]
+        apply_link(
+            T,
+            np.cos(theta),
+            np.sin(theta),
+            model.cos_alpha[i],
+            model.sin_alpha[i],
+            dh[i, 0],
+            dh[i, 1],
+        )
+        for k in range(3):
+            pos[i + 1, k] = T[k, 3]
+            for c in range(3):
+                rot[i + 1, k, c] = T[k, c]
+
+
+@njit(cache=True)
+def frame_positions(model, q):
+    """Origins (8, 3) of the base frame and of DH frames 1..7 in the root frame [m]."""
+    rot = np.empty((8, 3, 3))
+    pos = np.empty((8, 3))
+    frames_into(model, q, rot, pos)
+    return pos
+
+
+@njit(cache=True)
+def jacobian_into(model, q, out):
+    r"""Geometric Jacobian of the hand origin written into ``out`` (6, 7), root frame.
+
+    Column i (joint i rotates about :math:`z_{i-1}` through :math:`o_{i-1}`):
+
+    .. math:: J_i = \begin{bmatrix} z_{i-1} \times (o_7 - o_{i-1}) \\ z_{i-1}
+              \end{bmatrix},
+
+    linear rows first, so :math:`J_v = I_{3 \times 6} J` (paper Eq. 6).
+    """
+    T = np.empty((3, 4))
+    T[:, :] = model.base[:3, :]
+    dh = model.dh
+    for i in range(7):
+        # Keep z_{i-1} in the angular rows and o_{i-1} in the linear rows for now.
+        for k in range(3):
+            out[3 + k, i] = T[k, 2]
+            out[k, i] = T[k, 3]
+        theta = dh[i, 3] + q[i]
+        apply_link(
+            T,
+            np.cos(theta),
+            np.sin(theta),
+            model.cos_alpha[i],
+            model.sin_alpha[i],
+            dh[i, 0],
+            dh[i, 1],
+        )
+    for i in range(7):
+        rx = T[0, 3] - out[0, i]
+        ry = T[1, 3] - out[1, i]
+        rz = T[2, 3] - out[2, i]
+        zx = out[3, i]
+        zy = out[4, i]
+        zz = out[5, i]
+        out[0, i] = zy * rz - zz * ry
+        out[1, i] = zz * rx - zx * rz
+        out[2, i] = zx * ry - zy * rx
+    return out
+
+
+@njit(cache=True)
+def jacobian(model, q):
+    """Geometric Jacobian (6, 7) of the hand origin, root frame, linear rows first."""
+    return jacobian_into(model, q, np.empty((6, 7)))

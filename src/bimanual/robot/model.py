@@ -1,0 +1,121 @@
+"""The arm model record that the compiled kernels take as one argument.
+
+An :class:`ArmModel` is a tuple of float64 C-contiguous arrays, so numba can pass it into
+``njit`` functions (it becomes a heterogeneous tuple type) and a compiled simulation tick can
+call the kinematics and dynamics kernels without going back into Python.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bimanual.robot import params
+
+Array = NDArray[np.float64]
+
+
+class ArmModel(NamedTuple):
+    """Parameters of one 7-joint iCub arm, every array float64 and C-contiguous.
+
+    Attributes
+    ----------
+    base : (4, 4)
+        Root frame -> DH frame 0 of the arm: H0 and the three torso links at q = 0, folded.
+    dh : (7, 4)
+        Standard DH rows ``a [m], d [m], alpha [rad], offset [rad]``; ``theta = offset + q``.
+    mass : (7,)
+        Link masses [kg].
+    com : (7, 3)
+        Centre of mass of link i in DH frame i [m].
+    inertia : (7, 3, 3)
+        Inertia of link i about its centre of mass, axes of DH frame i [kg m^2].
+    gravity : (3,)
+        Gravity vector in the root frame [m/s^2].
+    q_min, q_max : (7,)
+        Joint limits [rad].
+    tau_max : (7,)
+        Joint torque limits [N m].
+    sin_alpha, cos_alpha : (7,)
+        ``sin(alpha)``, ``cos(alpha)``, precomputed for the kernels.
+    r : (7, 3)
+        Origin of DH frame i seen from origin i-1, in frame i: ``(a, d sin(alpha), d cos(alpha))``.
+    axis : (7, 3)
+        Joint i's axis (z of frame i-1) in frame i: ``(0, sin(alpha), cos(alpha))``.
+    """
+
+    base: Array
+    dh: Array
+    mass: Array
+    com: Array
+    inertia: Array
+    gravity: Array
+    q_min: Array
+    q_max: Array
+    tau_max: Array
+    sin_alpha: Array
+    cos_alpha: Array
+    r: Array
+    axis: Array
+
+
+def dh_transform(a: float, d: float, alpha: float, theta: float) -> Array:
+    """Standard DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` (paper Eq. 3, erratum).
+
+    The paper prints Eq. (3) in modified (Craig) form with typos; the iCub numbers are
+    standard DH (SPEC section 2).
+    """
+    ct, st = np.cos(theta), np.sin(theta)
+    ca, sa = np.cos(alpha), np.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def base_transform(side: str) -> Array:
+    """Root -> arm DH frame 0: ``H0 T_torso1(0) T_torso2(0) T_torso3(0)`` (torso blocked)."""
+    base = np.array(params.H0, dtype=np.float64)
+    for a, d, alpha, offset in params.torso_dh(side):
+        base = base @ dh_transform(a, d, alpha, offset)
+    return base
+
+
+def _inertia_matrix(
+    ixx: float, ixy: float, ixz: float, iyy: float, iyz: float, izz: float
+) -> Array:
+    return np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+
+
+def build_model(side: str, version: str) -> ArmModel:
+    """Assemble the :class:`ArmModel` of the ``side`` arm at hardware ``version``.
+
+    ``side`` and ``version`` must be valid keys (checked by :func:`bimanual.robot.icub_arm`).
+    """
+    dh = params.arm_dh(side, version)
+    inertials = params.INERTIALS[side]
+    alpha = dh[:, 2]
+    sa, ca = np.sin(alpha), np.cos(alpha)
+    q_range = np.deg2rad(np.array(params.JOINT_RANGE_DEG, dtype=np.float64))
+    arrays = ArmModel(
+        base=base_transform(side),
+        dh=dh,
+        mass=np.array([m for m, _, _ in inertials]),
+        com=np.array([c for _, c, _ in inertials]),
+        inertia=np.array([_inertia_matrix(*i) for _, _, i in inertials]),
+        gravity=np.array(params.GRAVITY_ROOT, dtype=np.float64),
+        q_min=q_range[:, 0].copy(),
+        q_max=q_range[:, 1].copy(),
+        tau_max=np.array(params.TORQUE_LIMITS, dtype=np.float64),
+        sin_alpha=sa,
+        cos_alpha=ca,
+        r=np.column_stack((dh[:, 0], dh[:, 1] * sa, dh[:, 1] * ca)),
+        axis=np.column_stack((np.zeros(params.N_JOINTS), sa, ca)),
+    )
+    return ArmModel(*(np.ascontiguousarray(x, dtype=np.float64) for x in arrays))
