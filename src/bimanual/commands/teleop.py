@@ -1,0 +1,104 @@
+"""``bimanual teleop``: drive the leader live from a browser, a gamepad or a network device."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from bimanual.errors import InputError
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``teleop`` subcommand."""
+    p = subparsers.add_parser(
+        "teleop",
+        help="live teleoperation: the simulation paced to real time, a human on the leader",
+        description="Run the scenario paced to real time; the leader follows a live device.",
+    )
+    p.add_argument("--scenario", type=Path, default=Path("configs/paper.toml"))
+    p.add_argument("--device", choices=("browser", "gamepad", "network"), default="browser")
+    p.add_argument("--controller", default=None, help="follower controller (default: scenario's)")
+    p.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback)")
+    p.add_argument("--port", type=int, default=8765, help="TCP page/WebSocket and UDP device port")
+    p.add_argument("--token", default=None, help="control token (generated off loopback)")
+    p.add_argument("--out", type=Path, default=Path("runs/teleop"), help="recordings go here")
+    p.add_argument("--record", action="store_true", help="record from the start, save at exit")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--autostart", action="store_true", help="run without waiting for Start")
+    p.add_argument("--timeout-ms", type=float, default=100.0, help="watchdog timeout [ms]")
+    p.add_argument("--max-speed", type=float, default=0.5, help="command speed limit [m/s]")
+    p.add_argument("--workspace", type=float, default=0.06, help="device box half-width [m]")
+    p.add_argument("--stream-hz", type=float, default=60.0, help="state updates to pages [Hz]")
+    p.add_argument("--spin-us", type=float, default=200.0, help="spin before each tick [us]")
+    p.add_argument("--gamepad-index", type=int, default=0)
+    p.add_argument("--gamepad-mode", choices=("position", "velocity"), default="position")
+    p.add_argument("--dead-zone", type=float, default=0.08, help="gamepad dead zone [0..1)")
+    p.add_argument("--stats-json", type=Path, default=None, help="write timing figures here")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Open the backend, serve the page, pace the loop; Ctrl-C (or --duration) ends it."""
+    from bimanual.teleop.app import AppConfig, TeleopApp
+    from bimanual.teleop.backend import open_backend
+    from bimanual.teleop.safety import SafetyConfig
+
+    if not args.scenario.is_file():
+        raise InputError(f"scenario file not found: {args.scenario}")
+    safety = SafetyConfig(
+        timeout_s=args.timeout_ms / 1e3,
+        max_speed_m_s=args.max_speed,
+        workspace_half_m=args.workspace,
+    )
+    backend = open_backend(args.scenario, args.controller)
+    config = AppConfig(
+        device=args.device,
+        host=args.host,
+        port=args.port,
+        stream_hz=args.stream_hz,
+        spin_s=args.spin_us * 1e-6,
+        token=args.token,
+        out_dir=args.out,
+    )
+    app = TeleopApp(backend, config, safety)
+    if args.device == "gamepad":
+        _attach_gamepad(app, args)
+    app.start(duration_s=args.duration)
+    if args.autostart or args.record:
+        app.session.control("record_start" if args.record else "start").result(timeout=5)
+        if args.record:
+            app.session.control("start").result(timeout=5)
+    print(f"bimanual teleop: open {app.url}  (device: {args.device})", flush=True)
+    if app.token:
+        print(f"bimanual teleop: control token: {app.token}", flush=True)
+    try:
+        app.wait()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.stop()
+    if args.record or app.session.recording:
+        print(f"bimanual teleop: saved {app.session.save()}")
+    stats = app.stats()
+    text = json.dumps(stats, indent=2)
+    if args.stats_json is not None:
+        args.stats_json.write_text(text)
+    print(text, file=sys.stderr)
+    return 0
+
+
+def _attach_gamepad(app: Any, args: argparse.Namespace) -> None:
+    from bimanual.teleop.gamepad import GamepadConfig, GamepadDevice
+
+    config = GamepadConfig(
+        index=args.gamepad_index,
+        mode=args.gamepad_mode,
+        dead_zone=args.dead_zone,
+        half_m=min(args.workspace, 0.05),
+    )
+    device = GamepadDevice(app.session, config)
+    device.open()
+    app.extra_threads.append(device.thread(app.stopping))

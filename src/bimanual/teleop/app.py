@@ -1,0 +1,202 @@
+"""A running teleoperation: the paced loop's thread, the server's asyncio thread, the device.
+
+:class:`TeleopApp` wires a :class:`~bimanual.teleop.session.TeleopSession` to its inputs and
+viewers and runs them; the CLI (``bimanual teleop``) and the end-to-end tests both use it.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import ipaddress
+import secrets
+import sys
+import threading
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from aiohttp import web
+
+from bimanual.errors import InputError
+from bimanual.teleop.backend import LiveBackend
+from bimanual.teleop.network import DeviceDatagramProtocol
+from bimanual.teleop.pacing import PacedLoop
+from bimanual.teleop.safety import SafetyConfig
+from bimanual.teleop.server import ServerConfig, build_app
+from bimanual.teleop.session import TeleopSession
+
+DEVICES = ("browser", "gamepad", "network")
+
+
+def is_loopback(host: str) -> bool:
+    """True for ``localhost`` and addresses in 127.0.0.0/8 or ``::1``."""
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def control_token(host: str, token: str | None) -> str | None:
+    """The token control requires: none on loopback (unless given), else given or random."""
+    if token is not None:
+        return token
+    return None if is_loopback(host) else secrets.token_urlsafe(16)
+
+
+@dataclass
+class AppConfig:
+    """How to run a live session.
+
+    Attributes
+    ----------
+    device : str
+        ``browser``, ``gamepad`` or ``network``.
+    host : str
+        Interface to bind (default loopback).
+    port : int
+        TCP port of the page and WebSocket; the network device listens on the same UDP port.
+        0 picks a free one.
+    stream_hz : float
+        State messages per second to each page [Hz].
+    spin_s : float
+        Spin time [s] before each tick's deadline (see :mod:`bimanual.teleop.pacing`).
+    token : str or None
+        Control token; generated when binding beyond loopback and not given.
+    out_dir : Path or None
+        Where recordings go.
+    switch_interval_s : float
+        CPython's GIL switch interval [s] while the app runs. The default 5 ms would let the
+        server thread delay a 1 ms tick by up to 5 ms; 0.2 ms bounds that wait.
+    """
+
+    device: str = "browser"
+    host: str = "127.0.0.1"
+    port: int = 8765
+    stream_hz: float = 60.0
+    spin_s: float = 2e-4
+    token: str | None = None
+    out_dir: Path | None = None
+    switch_interval_s: float = 2e-4
+
+
+class TeleopApp:
+    """Run a backend live: ``start()``, then ``wait()`` or ``stop()``."""
+
+    def __init__(
+        self, backend: LiveBackend, config: AppConfig, safety: SafetyConfig | None = None
+    ) -> None:
+        if config.device not in DEVICES:
+            raise InputError(f"unknown device {config.device!r}; known: {', '.join(DEVICES)}")
+        if not 1.0 <= config.stream_hz <= 1000.0:
+            raise InputError(f"stream rate must be in 1..1000 Hz, got {config.stream_hz}")
+        self.config = config
+        self.token = control_token(config.host, config.token)
+        # The network device gets a fresh force every period; a page needs one per frame.
+        publish_every = 1 if config.device == "network" else round(1 / (backend.dt * 240))
+        self.session = TeleopSession(
+            backend, safety or SafetyConfig(), publish_every=publish_every, out_dir=config.out_dir
+        )
+        self.loop = PacedLoop(backend.dt, self.session.tick, spin_s=config.spin_s)
+        self.session.timing = self.loop.stats
+        self.port = config.port
+        self.extra_threads: list[threading.Thread] = []
+        self._stop = threading.Event()
+        self._started = threading.Event()
+        self._error: BaseException | None = None
+        self._aio: asyncio.AbstractEventLoop | None = None
+        self._server_thread = threading.Thread(target=self._serve, name="teleop-server")
+        self._loop_thread = threading.Thread(target=self._pace, name="teleop-loop")
+        self._duration: float | None = None
+
+    @property
+    def url(self) -> str:
+        """The page's address (with the token, when one is required)."""
+        host = f"[{self.config.host}]" if ":" in self.config.host else self.config.host
+        query = f"?token={self.token}" if self.token else ""
+        return f"http://{host}:{self.port}/{query}"
+
+    def start(self, duration_s: float | None = None) -> None:
+        """Start the server and the paced loop (which ends after ``duration_s`` if given)."""
+        self._duration = duration_s
+        self._switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(self.config.switch_interval_s)
+        self._server_thread.start()
+        self._started.wait(timeout=10.0)
+        if self._error is not None:
+            raise InputError(f"cannot serve on {self.config.host}:{self.port}: {self._error}")
+        self._loop_thread.start()
+        for thread in self.extra_threads:
+            thread.start()
+
+    def wait(self) -> None:
+        """Block until the loop ends (duration reached or :meth:`stop`)."""
+        while self._loop_thread.is_alive():
+            self._loop_thread.join(timeout=0.2)
+
+    def stop(self) -> None:
+        """Stop the loop, the devices and the server."""
+        self._stop.set()
+        if self._loop_thread.is_alive():
+            self._loop_thread.join()
+        for thread in self.extra_threads:
+            thread.join(timeout=2.0)
+        if self._aio is not None and self._server_thread.is_alive():
+            self._aio.call_soon_threadsafe(self._aio.stop)
+            self._server_thread.join(timeout=5.0)
+        if hasattr(self, "_switch_interval"):
+            sys.setswitchinterval(self._switch_interval)
+
+    @property
+    def stopping(self) -> threading.Event:
+        """Set when the app stops; device threads poll it."""
+        return self._stop
+
+    def stats(self) -> dict[str, Any]:
+        """Pacing, latency and drop figures of the session so far."""
+        return {
+            "pacing": self.loop.stats(),
+            "latency": self.session.latency_stats(),
+            "drops": self.session.drops.as_dict(),
+            "page": self.session.page_stats,
+        }
+
+    def _pace(self) -> None:
+        self.loop.run(self._stop, self._duration)
+
+    def _serve(self) -> None:
+        aio = asyncio.new_event_loop()
+        self._aio = aio
+        try:
+            runner = aio.run_until_complete(self._open(aio))
+        except OSError as exc:
+            self._error = exc
+            self._started.set()
+            aio.close()
+            return
+        self._started.set()
+        try:
+            aio.run_forever()
+        finally:
+            aio.run_until_complete(runner.cleanup())
+            aio.close()
+
+    async def _open(self, aio: asyncio.AbstractEventLoop) -> web.AppRunner:
+        server = ServerConfig(
+            device=self.config.device,
+            token=self.token,
+            stream_hz=self.config.stream_hz,
+            timing=self.loop.stats,
+        )
+        runner = web.AppRunner(build_app(self.session, server), access_log=None)
+        await runner.setup()
+        site = web.TCPSite(runner, self.config.host, self.config.port)
+        await site.start()
+        self.port = int(runner.addresses[0][1])
+        if self.config.device == "network":
+            await aio.create_datagram_endpoint(
+                lambda: DeviceDatagramProtocol(self.session, self.token),
+                local_addr=(self.config.host, self.port),
+            )
+        return runner

@@ -1,0 +1,112 @@
+"""A loop paced to wall-clock time at the control rate, with its lateness measured.
+
+Tick ``k`` is due at ``t_0 + k T``. The loop sleeps until shortly before the deadline and then
+spins the last ``spin_s`` (``time.sleep`` on Linux wakes 50-100 us late; spinning trades CPU for
+punctuality). The lateness of a tick is ``t_start - t_due``. When the loop falls a whole period
+or more behind, it runs the missed periods in one call (``n_ticks > 1``), so simulated time
+stays locked to wall-clock time instead of drifting.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+
+class SampleBuffer:
+    """A growable float64 buffer of samples (e.g. lateness [s]) with robust summaries."""
+
+    def __init__(self, capacity: int = 4096) -> None:
+        self._data = np.empty(capacity)
+        self._n = 0
+        self._lock = threading.Lock()
+
+    def append(self, value: float) -> None:
+        """Add one sample (amortised O(1))."""
+        with self._lock:
+            if self._n == self._data.size:
+                self._data = np.concatenate([self._data, np.empty(self._data.size)])
+            self._data[self._n] = value
+            self._n += 1
+
+    def __len__(self) -> int:
+        return self._n
+
+    def values(self) -> np.ndarray:
+        """A copy of the samples."""
+        with self._lock:
+            return self._data[: self._n].copy()
+
+    def clear(self) -> None:
+        """Forget all samples."""
+        with self._lock:
+            self._n = 0
+
+    def summary(self, scale: float = 1.0) -> dict[str, float | int | None]:
+        """Median, 99th percentile and max of the samples times ``scale``, and their count."""
+        v = self.values() * scale
+        if v.size == 0:
+            return {"count": 0, "median": None, "p99": None, "max": None}
+        return {
+            "count": int(v.size),
+            "median": float(np.median(v)),
+            "p99": float(np.percentile(v, 99)),
+            "max": float(v.max()),
+        }
+
+
+class PacedLoop:
+    """Call ``tick(n_ticks)`` once per period, paced to ``time.perf_counter_ns``.
+
+    Parameters
+    ----------
+    period_s : float
+        Control period [s].
+    tick : callable
+        Called with the number of periods to advance (1 unless the loop fell behind).
+    spin_s : float
+        Time [s] before each deadline spent spinning instead of sleeping.
+    """
+
+    def __init__(self, period_s: float, tick: Callable[[int], None], spin_s: float = 2e-4):
+        self.period_ns = round(period_s * 1e9)
+        self.tick = tick
+        self.spin_ns = round(spin_s * 1e9)
+        self.lateness = SampleBuffer(capacity=65536)
+        self.batched_periods = 0
+        self.iterations = 0
+
+    def run(self, stop: threading.Event, duration_s: float | None = None) -> None:
+        """Run until ``stop`` is set or ``duration_s`` [s] of wall time has passed."""
+        start = time.perf_counter_ns()
+        end = None if duration_s is None else start + round(duration_s * 1e9)
+        due = start + self.period_ns
+        while not stop.is_set() and (end is None or due <= end):
+            self._wait_until(due)
+            now = time.perf_counter_ns()
+            late = now - due
+            n = 1 + late // self.period_ns
+            self.lateness.append(late * 1e-9)
+            self.iterations += 1
+            self.batched_periods += n - 1
+            self.tick(n)
+            due += n * self.period_ns
+
+    def _wait_until(self, due_ns: int) -> None:
+        remaining = due_ns - time.perf_counter_ns() - self.spin_ns
+        if remaining > 0:
+            time.sleep(remaining * 1e-9)
+        while time.perf_counter_ns() < due_ns:
+            pass
+
+    def stats(self) -> dict[str, float | int | None]:
+        """Lateness summary in milliseconds plus iteration and catch-up counts."""
+        out = {
+            f"lateness_{k}_ms" if k != "count" else "ticks": v
+            for k, v in self.lateness.summary(1e3).items()
+        }
+        out["batched_periods"] = self.batched_periods
+        return out

@@ -1,0 +1,265 @@
+"""A live session: the one owner of the backend, stepped by the paced loop's thread.
+
+Devices (browser, gamepad, network) only :meth:`TeleopSession.submit` commands; the page only
+asks for :meth:`TeleopSession.control` actions, which are queued and carried out by the loop
+thread at the start of the next tick. So the backend is touched by one thread only, and the
+compiled tick never has to release the GIL for the server to stay correct.
+
+One tick, with ``n`` the number of periods due (see :mod:`bimanual.teleop.pacing`):
+
+1. carry out the queued control actions;
+2. if the session runs and a command has arrived since the reset, check its age: fresh, the
+   rate-limited position drives the leader (``step``); stale, the leader holds (``hold``) and
+   the first stale tick of an episode flags ``input_lost``;
+3. append the commanded device position to the trace (the replay file);
+4. every ``publish_every`` ticks, publish a snapshot for the viewer and the devices.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bimanual.errors import InputError
+from bimanual.teleop.backend import LiveBackend
+from bimanual.teleop.messages import DeviceCommand
+from bimanual.teleop.pacing import SampleBuffer
+from bimanual.teleop.safety import DropCounter, RateLimiter, SafetyConfig, Vec3, Watchdog
+from bimanual.teleop.trace import DeviceTrace
+
+ACTIONS = ("start", "pause", "reset", "controller", "record_start", "record_stop")
+TERMINAL = ("ball_dropped", "ball_damaged", "diverged")
+"""Outcomes after which the session pauses until a reset (``input_lost`` is recoverable)."""
+
+
+class TeleopSession:
+    """Glue between live commands, the safety filter, the backend and the recorder.
+
+    Parameters
+    ----------
+    backend : LiveBackend
+        The simulation.
+    safety : SafetyConfig
+        Limits on live commands.
+    publish_every : int
+        Publish a snapshot every this many control periods.
+    out_dir : Path or None
+        Where recordings go (one run directory per recording).
+    home : tuple of float
+        Device position [m] the rate limiter starts from after a reset.
+    """
+
+    def __init__(
+        self,
+        backend: LiveBackend,
+        safety: SafetyConfig,
+        *,
+        publish_every: int = 16,
+        out_dir: Path | None = None,
+        home: Vec3 = (0.0, 0.0, 0.0),
+    ) -> None:
+        self.backend = backend
+        self.safety = safety
+        self.publish_every = max(1, publish_every)
+        self.out_dir = out_dir
+        self.home = home
+        self.drops = DropCounter()
+        self.latency_recv = SampleBuffer()
+        self.latency_send = SampleBuffer()
+        self.trace = DeviceTrace(backend.dt)
+        self.watchdog = Watchdog(safety.timeout_s)
+        self.limiter = RateLimiter(safety.max_speed_m_s, backend.dt)
+        self.limiter.reset(home)
+        self.running = False
+        self.recording = False
+        self.saved: list[str] = []
+        self.page_stats: dict[str, Any] = {}
+        self._actions: queue.SimpleQueue[tuple[str, Any, Future[Any]]] = queue.SimpleQueue()
+        self._latest: DeviceCommand | None = None
+        self._slot_lock = threading.Lock()
+        self._applied_seq = -1
+        self._flagged_episodes = 0
+        self._since_publish = 0
+        self.timing: Callable[[], dict[str, Any]] = dict
+        self._snapshot: dict[str, Any] = backend.snapshot()
+
+    # --- any thread -------------------------------------------------------------------------
+
+    def submit(self, command: DeviceCommand) -> bool:
+        """Offer a validated command; an older ``seq`` than the latest is dropped (``late``).
+
+        ``seq`` 0 is always accepted: a device that restarts counts from 0 again.
+        """
+        with self._slot_lock:
+            last = self._latest
+            if last is not None and command.seq != 0 and command.seq <= last.seq:
+                self.drops.add("late")
+                return False
+            self._latest = command
+        return True
+
+    def control(self, action: str, arg: Any = None) -> Future[Any]:
+        """Queue a control action for the loop thread; the future resolves when it is done."""
+        if action not in ACTIONS:
+            raise InputError(f"unknown control action {action!r}; known: {', '.join(ACTIONS)}")
+        done: Future[Any] = Future()
+        self._actions.put((action, arg, done))
+        return done
+
+    def state(self) -> dict[str, Any]:
+        """The latest published snapshot, merged with the session's own status."""
+        return {**self._snapshot, **self.status()}
+
+    @property
+    def applied_seq(self) -> int:
+        """Sequence number of the command the leader last applied (-1 before any)."""
+        return self._applied_seq
+
+    def status(self) -> dict[str, Any]:
+        """Running, recording, input-lost flags and the drop counts."""
+        return {
+            "running": self.running,
+            "recording": self.recording,
+            "input_lost": self.watchdog.lost,
+            "waiting_for_device": self._latest is None,
+            "controllers": list(self.backend.controllers),
+            "drops": self.drops.as_dict(),
+            "rate_limited_ticks": self.limiter.limited_ticks,
+            "input_lost_episodes": self.watchdog.episodes,
+            "saved": list(self.saved),
+            "device_command": list(self.limiter.output or self.home),
+            "workspace_half_m": self.safety.workspace_half_m,
+            "timeout_s": self.safety.timeout_s,
+        }
+
+    def latency_stats(self) -> dict[str, Any]:
+        """Latency [ms] from receipt (and from the sender's stamp) to the leader's command."""
+        return {
+            "receive_to_command_ms": self.latency_recv.summary(1e3),
+            "send_to_command_ms": self.latency_send.summary(1e3),
+        }
+
+    # --- loop thread ------------------------------------------------------------------------
+
+    def tick(self, n_ticks: int) -> None:
+        """Advance the session by ``n_ticks`` control periods (called by the paced loop)."""
+        self._run_actions()
+        if self.running:
+            self._advance(n_ticks)
+        self._since_publish += n_ticks
+        if self._since_publish >= self.publish_every:
+            self.publish()
+
+    def publish(self) -> None:
+        """Take a snapshot for the viewer; pause when the task has ended badly."""
+        self._since_publish = 0
+        snap = self.backend.snapshot()
+        self._snapshot = snap
+        if self.running and snap.get("outcome") in TERMINAL:
+            self.running = False
+
+    def _advance(self, n_ticks: int) -> None:
+        with self._slot_lock:
+            command = self._latest
+        if command is None:
+            return  # no device yet: simulated time waits for the operator
+        now = time.monotonic_ns()
+        fresh = self.watchdog.check((now - command.recv_ns) * 1e-9)
+        if fresh:
+            position = self.limiter.update(command.position, n_ticks)
+            self.backend.step(np.asarray(position), n_ticks)
+            if command.seq != self._applied_seq:
+                self._note_latency(command, time.monotonic_ns())
+        else:
+            if self.watchdog.episodes != self._flagged_episodes:
+                self.backend.flag_input_lost()  # once per lost episode, at its first tick
+                self._flagged_episodes = self.watchdog.episodes
+            self.backend.hold(n_ticks)
+            position = self.limiter.output or self.home
+        self.trace.extend(position, n_ticks)
+
+    def _note_latency(self, command: DeviceCommand, applied_ns: int) -> None:
+        self._applied_seq = command.seq
+        self.latency_recv.append((applied_ns - command.recv_ns) * 1e-9)
+        if command.send_ns is not None:
+            self.latency_send.append((applied_ns - command.send_ns) * 1e-9)
+
+    def _run_actions(self) -> None:
+        while True:
+            try:
+                action, arg, done = self._actions.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                done.set_result(self._handlers()[action](arg))
+            except Exception as exc:  # reported to the caller, never kills the loop
+                done.set_exception(exc)
+
+    def _handlers(self) -> dict[str, Callable[[Any], Any]]:
+        return {
+            "start": lambda _: self._set_running(True),
+            "pause": lambda _: self._set_running(False),
+            "reset": lambda _: self.reset(),
+            "controller": self._set_controller,
+            "record_start": lambda _: self._record_start(),
+            "record_stop": lambda _: self.save(),
+        }
+
+    def _set_running(self, running: bool) -> bool:
+        self.running = running
+        return running
+
+    def _set_controller(self, name: Any) -> str:
+        if name not in self.backend.controllers:
+            raise InputError(f"unknown controller {name!r}")
+        self.backend.set_controller(name)
+        self.publish()
+        return str(name)
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state; the trace and the device slot start over."""
+        self.backend.reset()
+        self.trace.clear()
+        self.limiter.reset(self.home)
+        self.watchdog.reset()
+        with self._slot_lock:
+            self._latest = None
+        self._applied_seq = -1
+        self.publish()
+
+    def _record_start(self) -> bool:
+        # A recording starts from the scenario's initial state, so that replaying it offline
+        # reproduces the session from its first tick.
+        self.reset()
+        self.recording = True
+        return True
+
+    def save(self) -> str:
+        """Write the run directory, the device trace and ``teleop.json``; return the path."""
+        if self.out_dir is None:
+            raise InputError("no output directory: start teleop with --out DIR to record")
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        run_dir = self.backend.save(self.out_dir / f"teleop-{stamp}-{len(self.saved):03d}")
+        self.trace.write_csv(run_dir / "operator.csv")
+        meta = {
+            "safety": asdict(self.safety),
+            "control_period_s": self.backend.dt,
+            "ticks_recorded": len(self.trace),
+            "status": self.status(),
+            "latency": self.latency_stats(),
+            "page": self.page_stats,
+            "pacing": self.timing(),
+        }
+        (run_dir / "teleop.json").write_text(json.dumps(meta, indent=2))
+        self.recording = False
+        self.saved.append(str(run_dir))
+        return str(run_dir)

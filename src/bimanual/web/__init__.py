@@ -1,0 +1,1 @@
+"""The teleoperation page: its static assets live in ``static/``."""

@@ -1,0 +1,110 @@
+"""A test double of the live simulation with trivial kinematics (tests only, never shipped).
+
+The leader's hand is the device position mapped by ``hand = home + scale * device``; the
+follower's hand moves toward ``leader + p`` with a first-order lag of time constant ``tau``;
+the ball is a linear spring between them. It records every call, so tests can check what the
+loop asked of it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+class FakeBackend:
+    """Implements :class:`bimanual.teleop.backend.LiveBackend` with toy physics."""
+
+    controllers = ("pd-ff", "fuzzy-pd-ff")
+
+    def __init__(self, dt: float = 1e-3, scale: float = 2.0, tau: float = 0.02) -> None:
+        self.dt = dt
+        self.scale = scale
+        self.tau = tau
+        self.radius = 0.035  # [m]
+        self.p = 0.06  # initial hand distance [m], < 2r
+        self.stiffness = 500.0  # [N/m]
+        self.home_left = np.array([-0.30, -0.03, 0.12])
+        self.controller = "pd-ff"
+        self.calls: list[tuple[str, int]] = []
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = 0.0
+        self.ticks = 0
+        self.target = self.home_left.copy()
+        self.left = self.home_left.copy()
+        self.right = self.home_left + np.array([0.0, self.p, 0.0])
+        self.events: list[tuple[str, float]] = []
+        self.outcome: str | None = None
+        self.calls.append(("reset", 0))
+
+    def set_controller(self, name: str) -> None:
+        if name not in self.controllers:
+            raise ValueError(name)
+        self.controller = name
+
+    def step(self, device_position: np.ndarray, n_ticks: int = 1) -> None:
+        assert device_position.shape == (3,)
+        self.target = self.home_left + self.scale * device_position
+        self._advance(n_ticks)
+        self.calls.append(("step", n_ticks))
+
+    def hold(self, n_ticks: int = 1) -> None:
+        self._advance(n_ticks)
+        self.calls.append(("hold", n_ticks))
+
+    def _advance(self, n_ticks: int) -> None:
+        for _ in range(n_ticks):
+            self.left = self.target.copy()
+            goal = self.left + np.array([0.0, self.p, 0.0])
+            self.right += (goal - self.right) * (self.dt / self.tau)
+            self.t += self.dt
+            self.ticks += 1
+        if self.outcome is None and self.compression <= 0:
+            self.outcome = "ball_dropped"
+            self.events.append(("ball_dropped", self.t))
+
+    @property
+    def compression(self) -> float:
+        return 2 * self.radius - float(np.linalg.norm(self.right - self.left))
+
+    def flag_input_lost(self) -> None:
+        self.events.append(("input_lost", self.t))
+        self.calls.append(("flag_input_lost", 0))
+
+    def snapshot(self) -> dict[str, Any]:
+        c = self.compression
+        force = self.stiffness * max(c, 0.0)
+
+        def arm(hand: np.ndarray, shoulder_y: float) -> list[list[float]]:
+            shoulder = np.array([0.0, shoulder_y, 0.25])
+            return [list(shoulder + (hand - shoulder) * k / 7) for k in range(8)]
+
+        return {
+            "t": self.t,
+            "controller": self.controller,
+            "outcome": self.outcome,
+            "ball_state": "dropped" if self.outcome == "ball_dropped" else "held",
+            "frames_left": arm(self.left, -0.11),
+            "frames_right": arm(self.right, 0.11),
+            "hand_left": list(self.left),
+            "hand_right": list(self.right),
+            "ball_center": list((self.left + self.right) / 2),
+            "ball_radius_m": self.radius,
+            "compression_m": c,
+            "contact_force_n": force,
+            "distance_error_m": float(self.right[1] - self.left[1] - self.p),
+            "rendered_force_device_n": [0.0, -force, 0.0],
+            "kp": [10.0] * 7,
+            "kd": [1.0] * 7,
+        }
+
+    def save(self, out_dir: Path) -> Path:
+        out_dir.mkdir(parents=True, exist_ok=False)
+        summary = {"outcome": self.outcome or "completed", "events": self.events}
+        (out_dir / "summary.json").write_text(json.dumps(summary))
+        return out_dir
