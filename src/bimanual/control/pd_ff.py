@@ -1,0 +1,39 @@
+"""``pd-ff``: PD + feed-forward with fixed gains, the paper's Eq. (15).
+
+.. math:: \\tau = M(q_d)\\ddot q_d + C(q_d, \\dot q_d)\\dot q_d + G(q_d) + J^T F^f
+          + K_{p0} e + K_{d0} \\dot e
+
+The tick supplies the feed-forward terms; this law only sets the fixed diagonal gains.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bimanual.control.registry import LAW_SIGNATURE, ControllerConfig, ControllerSpec, register
+
+
+@njit(LAW_SIGNATURE, cache=True)
+def fixed_gains(params, memory, e, de, dt, kp_out, kd_out, tau_out):
+    """Law: ``K_p = K_{p0}``, ``K_d = K_{d0}``, no extra torque. ``params = [kp0, kd0]``."""
+    n = kp_out.shape[0]
+    for i in range(n):
+        kp_out[i] = params[i]
+        kd_out[i] = params[n + i]
+        tau_out[i] = 0.0
+
+
+def build_params(config: ControllerConfig) -> np.ndarray:
+    """Pack ``[kp0, kd0]`` into the law's parameter array."""
+    return np.ascontiguousarray(np.concatenate([config.kp0, config.kd0]), dtype=np.float64)
+
+
+SPEC = register(
+    ControllerSpec(
+        name="pd-ff",
+        summary="PD + feed-forward with fixed gains Kp0, Kd0 (paper Eq. 15)",
+        law=fixed_gains,
+        build_params=build_params,
+    )
+)

@@ -1,0 +1,164 @@
+"""The result of a run: every recorded signal, the outcome, metrics, and a run directory.
+
+:class:`Results` holds the recording (one row per instant, the columns of
+:data:`bimanual.sim.tick.SIGNALS`), exports it to a table (``to_table``, Arrow; ``to_pandas``
+when pandas is installed), plots it, and writes a run directory with ``timeseries.parquet``
+and ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from bimanual import __version__
+from bimanual.sim.tick import SIGNALS, signal_slices
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
+
+    from bimanual.sim.scenario import Scenario
+
+#: Every outcome a run can end with.
+OUTCOMES = ("completed", "ball_dropped", "ball_damaged", "diverged", "input_lost")
+
+_AXES = ("x", "y", "z")
+
+
+def column_names() -> list[str]:
+    """Flat column names: ``t``, ``x_cmd_x``, ``q_f_0`` ... ``q_f_6``, ``compression``."""
+    names: list[str] = []
+    for name, width in SIGNALS:
+        if width == 1:
+            names.append(name)
+        elif width == 3:
+            names.extend(f"{name}_{a}" for a in _AXES)
+        else:
+            names.extend(f"{name}_{i}" for i in range(width))
+    return names
+
+
+def _finite(x: float) -> float | None:
+    """JSON has no NaN: a non-finite metric is written as null."""
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass
+class Results:
+    """A finished (or ended early) run.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        What was run.
+    data : ndarray, shape (n_rows, n_columns)
+        The recording; row 0 is the initial state, row k the state at ``t = k dt``.
+    outcome : str
+        One of :data:`OUTCOMES`.
+    events : list of dict
+        Timed events (``{"t": ..., "event": ..., ...}``).
+    wall_time_s : float
+        Wall time of the simulation loop, compilation excluded.
+    """
+
+    scenario: Scenario
+    data: np.ndarray
+    outcome: str
+    events: list[dict[str, Any]] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    @property
+    def controller(self) -> str:
+        """The controller that ran."""
+        return self.scenario.controller.name
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A signal by name: ``results["q_f"]`` is (n_rows, 7), ``results["t"]`` is (n_rows,)."""
+        sl = signal_slices()[name]
+        block = self.data[:, sl]
+        return block[:, 0] if sl.stop - sl.start == 1 else block
+
+    @property
+    def duration_s(self) -> float:
+        """Simulated time actually run [s]."""
+        return float(self.data[-1, 0]) if len(self.data) else 0.0
+
+    def to_table(self) -> pa.Table:
+        """The recording as an Arrow table, one flat float64 column per component."""
+        cols = {n: pa.array(self.data[:, i]) for i, n in enumerate(column_names())}
+        return pa.table(cols)
+
+    def to_pandas(self) -> Any:
+        """The recording as a pandas DataFrame (needs pandas)."""
+        return self.to_table().to_pandas()
+
+    def metrics(self) -> dict[str, Any]:
+        """Distance-error and joint-error statistics (the paper's Fig. 7 and Fig. 8 measures).
+
+        The distance error is :math:`(y^f - y^l) - p` along the line joining the hands;
+        ``var_m2`` is the population variance over the run's instants.
+        """
+        d = self["distance_error"]
+        e = self["e"]
+        return {
+            "distance_error": {
+                "mean_abs_m": _finite(float(np.mean(np.abs(d)))),
+                "mean_m": _finite(float(np.mean(d))),
+                "var_m2": _finite(float(np.var(d))),
+                "max_abs_m": _finite(float(np.max(np.abs(d)))),
+                "rms_m": _finite(float(np.sqrt(np.mean(d**2)))),
+            },
+            "joint_error": {
+                "rms_rad": [_finite(float(x)) for x in np.sqrt(np.mean(e**2, axis=0))],
+                "max_abs_rad": [_finite(float(x)) for x in np.max(np.abs(e), axis=0)],
+            },
+            "compression": {
+                "min_m": _finite(float(np.min(self["compression"]))),
+                "max_m": _finite(float(np.max(self["compression"]))),
+            },
+            "contact_force": {"max_n": _finite(float(np.max(self["contact_force"])))},
+            "torque": {"max_abs_nm": [_finite(float(x)) for x in np.max(np.abs(self["tau"]), 0)]},
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """Everything ``summary.json`` holds."""
+        sim = self.duration_s
+        return {
+            "outcome": self.outcome,
+            "controller": self.controller,
+            "duration_s": sim,
+            "planned_duration_s": self.scenario.duration_s,
+            **self.metrics(),
+            "events": self.events,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": sim / self.wall_time_s if self.wall_time_s > 0 else None,
+            "ticks": len(self.data) - 1,
+            "software": {
+                "bimanual": __version__,
+                "python": platform.python_version(),
+                "numpy": np.__version__,
+            },
+            "scenario": self.scenario.raw,
+        }
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write ``timeseries.parquet`` and ``summary.json`` into ``out_dir``; return it."""
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        pq.write_table(self.to_table(), out / "timeseries.parquet", compression="zstd")
+        (out / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
+        return out
+
+    def plot(self) -> Figure:
+        """Fig. 7-style overview: hands along Y, distance error, compression, joint errors."""
+        from bimanual.sim.plots import plot_overview
+
+        return plot_overview(self)

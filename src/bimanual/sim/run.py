@@ -1,0 +1,145 @@
+"""Run a scenario: build the compiled loop's inputs, run it, collect the results.
+
+:func:`simulate` is the offline entry point (``bimanual simulate``); :func:`prepare` builds
+the parameters and the initial state that the live session (:mod:`bimanual.sim.live`) uses
+too, so both run the same physics.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from bimanual.control import get_controller
+from bimanual.ik.clik import ClikParams
+from bimanual.operator import Source, lowpass_alpha
+from bimanual.sim.results import Results
+from bimanual.sim.scenario import Scenario
+from bimanual.sim.tick import (
+    BALL_DAMAGED,
+    BALL_DROPPED,
+    DIVERGED,
+    IK_CLIK,
+    IK_PAPER,
+    N_COLUMNS,
+    RUNNING,
+    TickParams,
+    TickState,
+    record_initial,
+    runner,
+)
+from bimanual.task import ball_state
+
+_OUTCOME = {
+    RUNNING: "completed",
+    BALL_DROPPED: "ball_dropped",
+    BALL_DAMAGED: "ball_damaged",
+    DIVERGED: "diverged",
+}
+
+
+@dataclass
+class Prepared:
+    """A scenario turned into the compiled loop's arguments."""
+
+    params: TickParams
+    state: TickState
+    law: Any
+
+
+def prepare(scenario: Scenario) -> Prepared:
+    """Parameters, initial state and law of ``scenario``'s run."""
+    spec = get_controller(scenario.controller.name)
+    params = TickParams(
+        leader=scenario.leader.model,
+        follower=scenario.follower.model,
+        ball=scenario.ball,
+        dt=scenario.dt,
+        substeps=scenario.plant_substeps,
+        ik_mode=IK_CLIK if scenario.ik_mode == "clik" else IK_PAPER,
+        clik=ClikParams.from_mapping(scenario.clik),
+        pinv_damping_max=scenario.pinv_damping_max,
+        pinv_sigma_threshold=scenario.pinv_sigma_threshold_m,
+        accel_alpha=lowpass_alpha(scenario.accel_filter_hz, scenario.dt),
+        max_joint_speed=scenario.max_joint_speed,
+        distance0=scenario.distance0,
+        tau_max=np.ascontiguousarray(scenario.torque_limit),
+        law_params=spec.build_params(scenario.controller),
+    )
+    return Prepared(params, initial_state(scenario, spec.memory_size), spec.law)
+
+
+def initial_state(scenario: Scenario, memory_size: int) -> TickState:
+    """Both arms at rest at their initial poses; the reference starts at the follower's pose."""
+    q_l = scenario.q0_leader.copy()
+    q_f = scenario.q0_follower.copy()
+    return TickState(
+        q_l=q_l,
+        q_f=q_f,
+        dq_f=np.zeros(7),
+        q_d=q_f.copy(),
+        dq_d=np.zeros(7),
+        ddq_d=np.zeros(7),
+        hand_l=np.ascontiguousarray(scenario.leader.fk(q_l)[:3, 3]),
+        hand_f=np.ascontiguousarray(scenario.follower.fk(q_f)[:3, 3]),
+        memory=np.zeros(max(memory_size, 1)),
+        status=np.zeros(2, dtype=np.int64),
+    )
+
+
+def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[np.ndarray, int]:
+    """Root-frame leader targets at ``t = k dt``, ``k = 0..n_ticks``, and the clipped count.
+
+    The source is sampled as the device would send it (the scenario's noise and
+    quantisation), then mapped by the device map. With ``translation_m = "leader-start"`` the
+    targets are shifted so that the first one is the leader's starting hand, the paper's
+    :math:`X_d(0) = fkine(q(0))` (Eq. 8), wherever the device starts.
+    """
+    t = np.arange(n_ticks + 1) * scenario.dt
+    rng = np.random.default_rng(scenario.seed)
+    device = scenario.sampler.corrupt(source.positions(t), rng)
+    targets, n_clipped = scenario.device.to_root(device)
+    if scenario.device_anchored:
+        targets += scenario.device.translation - targets[0]
+    return np.ascontiguousarray(targets), n_clipped
+
+
+def simulate(scenario: Scenario, source: Source | None = None) -> Results:
+    """Run ``scenario`` (with ``source`` instead of its operator, if given) to its outcome.
+
+    The run always ends with a recorded outcome: ``completed``, ``ball_dropped``,
+    ``ball_damaged`` or ``diverged``, with the data up to that instant.
+    """
+    source = scenario.operator if source is None else source
+    n = scenario.n_ticks
+    targets, n_clipped = operator_targets(scenario, source, n)
+    prep = prepare(scenario)
+    run = runner(prep.params, prep.state)
+    rec = np.zeros((n + 1, N_COLUMNS))
+    record_initial(prep.params, prep.state, targets[0], rec)
+    start = time.perf_counter()
+    status = int(run(prep.params, prep.law, prep.state, targets, rec, 0, n))
+    wall = time.perf_counter() - start
+    done = int(prep.state.status[1])
+    events = _events(scenario, rec[: done + 1], status)
+    if n_clipped:
+        events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
+    return Results(scenario, rec[: done + 1].copy(), _OUTCOME[status], events, wall)
+
+
+def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
+    """The run's timed events, read back from the recording."""
+    t_end = float(rec[-1, 0])
+    if status == RUNNING:
+        return [{"t": t_end, "event": "completed"}]
+    event: dict[str, Any] = {"t": t_end, "event": _OUTCOME[status]}
+    if status in (BALL_DROPPED, BALL_DAMAGED):
+        from bimanual.sim.tick import signal_slices
+
+        delta = float(rec[-1, signal_slices()["compression"]][0])
+        event["compression_m"] = delta
+        event["ball_state"] = int(ball_state(scenario.ball, delta))
+    return [event]
