@@ -39,6 +39,7 @@ def _backend():  # type: ignore[no-untyped-def]
     # The e2e test drives the real simulation when it is built; the double otherwise.
     try:
         from bimanual.sim.live import LiveSession
+
         from bimanual.sim.scenario import load_scenario
     except ImportError:
         from .fakes import FakeBackend

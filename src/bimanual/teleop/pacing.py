@@ -89,6 +89,8 @@ class PacedLoop:
             now = time.perf_counter_ns()
             late = now - due
             n = 1 + late // self.period_ns
+            if end is not None:  # never run periods due after the end
+                n = min(n, 1 + (end - due) // self.period_ns)
             self.lateness.append(late * 1e-9)
             self.iterations += 1
             self.batched_periods += n - 1

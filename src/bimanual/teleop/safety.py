@@ -95,7 +95,7 @@ class RateLimiter:
         d = (target[0] - self._output[0], target[1] - self._output[1], target[2] - self._output[2])
         dist = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
         max_step = self._max_step * n_ticks
-        if dist <= max_step:
+        if dist <= max_step * (1.0 + 1e-9):  # land exactly on the target, despite rounding
             self._output = target
         else:
             s = max_step / dist

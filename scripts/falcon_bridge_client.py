@@ -1,0 +1,149 @@
+#!/usr/bin/env python3
+"""Reference client for ``bimanual teleop --device network``: stream a recorded file over UDP.
+
+It stands in for a haptic driver (for example a Novint Falcon bridge over libnifalcon): it
+reads a ``t,x,y,z`` file (seconds; device positions in metres), sends one device message per
+row at the file's own timing, and reads the force replies. It can also misbehave on purpose,
+to exercise the server's safety: skip messages, stamp some as late, send malformed ones, or
+fall silent for a while. The message format is in ``docs/teleop.md``. Standard library only,
+so a driver author can copy the protocol without installing this project.
+
+Prints one JSON object: messages sent by kind, replies received, round-trip times [ms], and
+the last reply.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import socket
+import statistics
+import sys
+import time
+from pathlib import Path
+
+
+def read_trace(path: Path) -> list[tuple[float, float, float, float]]:
+    """Rows ``(t, x, y, z)`` of a ``t,x,y,z`` file."""
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        if [h.strip() for h in header] != ["t", "x", "y", "z"]:
+            sys.exit(f"{path}: line 1: header must be t,x,y,z")
+        return [(float(r[0]), float(r[1]), float(r[2]), float(r[3])) for r in reader]
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("file", type=Path, help="t,x,y,z trace to stream")
+    p.add_argument("--host", default="127.0.0.1")
+    p.add_argument("--port", type=int, required=True)
+    p.add_argument("--token", default=None)
+    p.add_argument("--skip-every", type=int, default=0, help="do not send every Nth message")
+    p.add_argument("--late-every", type=int, default=0, help="stamp every Nth as sent 1 s ago")
+    p.add_argument("--out-of-range-every", type=int, default=0, help="send 1 m off every Nth")
+    p.add_argument("--malformed-every", type=int, default=0, help="send garbage every Nth")
+    p.add_argument("--silence-at", type=float, default=None, help="fall silent at this t [s]")
+    p.add_argument("--silence-for", type=float, default=0.0, help="for this long [s]")
+    p.add_argument("--linger", type=float, default=0.2, help="read replies this long after [s]")
+    return p.parse_args(argv)
+
+
+MALFORMED = [
+    b"not json",
+    b'{"type":"device","seq":1}',
+    b'{"type":"device","seq":-1,"pos":[0,0,0]}',
+    b'{"type":"device","seq":5,"pos":[0,"a",0]}',
+    b"[1,2,3]",
+    b'{"type":"device","seq":7,"pos":[NaN,0,0]}',
+]
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    rows = read_trace(args.file)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setblocking(False)
+    target = (args.host, args.port)
+    sent_at: dict[int, int] = {}
+    rtts: list[float] = []
+    counts = {"device": 0, "skipped": 0, "late": 0, "malformed": 0, "out_of_range": 0, "silent": 0}
+    last_reply: dict | None = None
+    replies = 0
+
+    def drain() -> None:
+        nonlocal last_reply, replies
+        while True:
+            try:
+                data = sock.recv(4096)
+            except BlockingIOError:
+                return
+            now = time.monotonic_ns()
+            reply = json.loads(data)
+            replies += 1
+            last_reply = reply
+            if reply.get("seq") in sent_at:
+                rtts.append((now - sent_at.pop(reply["seq"])) / 1e6)
+
+    start = time.monotonic()
+    t0 = rows[0][0]
+    for k, (t, x, y, z) in enumerate(rows, start=1):
+        delay = start + (t - t0) - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+        drain()
+        silent = (
+            args.silence_at is not None
+            and args.silence_at <= t < args.silence_at + args.silence_for
+        )
+        if silent:
+            counts["silent"] += 1
+            continue
+        if args.skip_every and k % args.skip_every == 0:
+            counts["skipped"] += 1
+            continue
+        if args.malformed_every and k % args.malformed_every == 0:
+            sock.sendto(MALFORMED[(k // args.malformed_every) % len(MALFORMED)], target)
+            counts["malformed"] += 1
+            continue
+        if args.out_of_range_every and k % args.out_of_range_every == 0:
+            x = 1.0  # one metre: far outside any haptic device's workspace
+            counts["out_of_range"] += 1
+        now = time.monotonic_ns()
+        late = bool(args.late_every and k % args.late_every == 0)
+        msg = {
+            "type": "device",
+            "seq": k,
+            "pos": [x, y, z],
+            "t_send_ns": now - 1_000_000_000 if late else now,
+        }
+        if args.token is not None:
+            msg["token"] = args.token
+        sock.sendto(json.dumps(msg, separators=(",", ":")).encode(), target)
+        if x != 1.0:
+            counts["late" if late else "device"] += 1
+        if not late:
+            sent_at[k] = now
+    end = time.monotonic() + args.linger
+    while time.monotonic() < end:
+        drain()
+        time.sleep(0.005)
+    rtts.sort()
+    summary = {
+        "sent": counts,
+        "replies": replies,
+        "rtt_ms": {
+            "count": len(rtts),
+            "median": statistics.median(rtts) if rtts else None,
+            "p99": rtts[min(len(rtts) - 1, int(0.99 * len(rtts)))] if rtts else None,
+            "max": rtts[-1] if rtts else None,
+        },
+        "last_reply": last_reply,
+    }
+    print(json.dumps(summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

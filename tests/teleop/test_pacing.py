@@ -1,0 +1,46 @@
+"""The paced loop keeps simulated time locked to wall time, whatever the lateness."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+import pytest
+
+from bimanual.teleop.pacing import PacedLoop, SampleBuffer
+
+
+def test_sample_buffer_summary_matches_numpy() -> None:
+    rng = np.random.default_rng(5)
+    values = rng.exponential(1e-4, 10_000)
+    buf = SampleBuffer(capacity=16)  # grows many times
+    for v in values:
+        buf.append(float(v))
+    s = buf.summary(1e3)
+    assert s["count"] == 10_000
+    assert s["median"] == pytest.approx(np.median(values) * 1e3, rel=1e-12)
+    assert s["p99"] == pytest.approx(np.percentile(values, 99) * 1e3, rel=1e-12)
+    assert s["max"] == pytest.approx(values.max() * 1e3, rel=1e-12)
+    assert SampleBuffer().summary()["median"] is None
+
+
+@pytest.mark.parametrize("stall_s", [0.0, 0.012])
+def test_periods_are_caught_up_after_a_stall(stall_s: float) -> None:
+    ticks: list[int] = []
+
+    def tick(n: int) -> None:
+        ticks.append(n)
+        if len(ticks) == 50 and stall_s:
+            time.sleep(stall_s)  # a slow tick: the next call must cover the missed periods
+
+    loop = PacedLoop(1e-3, tick)
+    t0 = time.perf_counter()
+    loop.run(threading.Event(), duration_s=0.3)
+    wall = time.perf_counter() - t0
+    # Every period due within the 0.3 s is run exactly once, batched or not.
+    assert sum(ticks) == 300
+    assert wall == pytest.approx(0.3, abs=0.05)
+    if stall_s:
+        assert max(ticks) >= 10 and loop.batched_periods >= 10
+    assert loop.stats()["ticks"] == len(ticks)
