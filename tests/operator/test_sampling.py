@@ -14,7 +14,8 @@ from bimanual.operator import (
 
 def test_samples_are_quantised_at_the_rate_and_seeded() -> None:
     src = BackAndForth(amplitude=0.03, period=2.0, duration=1.0)
-    t, p = DeviceSampler(seed=1).sample(src)
+    sampler = DeviceSampler(seed=1)
+    t, p = sampler.sample(src)
     assert t.size == 1001 and t[1] - t[0] == pytest.approx(1e-3)
     counts = p / FALCON_QUANTUM_M
     assert np.allclose(counts, np.round(counts), atol=1e-9)
@@ -22,7 +23,7 @@ def test_samples_are_quantised_at_the_rate_and_seeded() -> None:
     assert not np.array_equal(p, DeviceSampler(seed=2).sample(src)[1])
     # error from the exact motion: quantisation (<= half a count) plus the noise
     err = p - src.positions(t)
-    assert np.max(np.abs(err)) < FALCON_QUANTUM_M / 2 + 5 * 2e-5
+    assert np.max(np.abs(err)) < FALCON_QUANTUM_M / 2 + 5 * sampler.noise_std_m
 
 
 def test_noise_without_quantisation_has_the_stated_spread() -> None:

@@ -36,9 +36,11 @@ class DeviceSampler:
     rate_hz : float
         ``f``, the device rate [Hz]; the Falcon's haptic loop runs at 1 kHz.
     noise_std_m : float
-        ``sigma`` [m], sensing noise before quantisation (encoder jitter, the hand's own
-        micro-motion); chosen as a fraction of one count so that the counts dither, as a
-        held Falcon's do. Not from the paper.
+        ``sigma`` [m], sensing noise before quantisation. Default 5 um, under a tenth of a
+        count: a resting encoder flickers by one count only near a count edge. Not from the
+        paper; white noise of a third of a count or more would make multi-count jumps within
+        one millisecond, i.e. spurious hand speeds of 0.1-0.2 m/s that neither a hand nor an
+        encoder produces.
     quantum_m : float
         ``Delta`` [m], one encoder count in the device frame (0 disables quantisation).
     seed : int
@@ -46,7 +48,7 @@ class DeviceSampler:
     """
 
     rate_hz: float = FALCON_RATE_HZ
-    noise_std_m: float = 2e-5
+    noise_std_m: float = 5e-6
     quantum_m: float = FALCON_QUANTUM_M
     seed: int = 0
 

@@ -1,0 +1,248 @@
+"""Closed-loop inverse kinematics (CLIK) with damping, joint-limit avoidance and speed limits.
+
+.. math:: \\dot q = J_v^{\\#} \\left(\\dot X_d + K (X_d - fk(q)) - J_v \\dot q_0\\right)
+          + \\dot q_0, \\qquad
+          \\dot q_{0,i} = -k_0 \\, \\frac{2 (q_i - \\bar q_i)}{q_{max,i} - q_{min,i}}
+
+The paper's Eq. (6) plus the position feedback of Sciavicco & Siciliano (*Modelling and
+Control of Robot Manipulators*, 2000, Sec. 3.7); :math:`J_v^{\\#}` is the damped
+least-squares inverse of :mod:`bimanual.ik.dls`, and :math:`\\dot q_0` (Liégeois, IEEE Trans.
+SMC 7(12), 1977) pulls each joint towards the middle of its range :math:`\\bar q_i` in the
+4-dimensional null space of the 3x7 task. A joint at a limit whose velocity points out of
+its range is locked (its Jacobian column removed and the rest re-solved, the saturation idea
+of Flacco, De Luca & Khatib, IEEE T-RO 31(3), 2015), and the whole :math:`\\dot q` is
+scaled down uniformly, direction kept, when a joint would exceed its speed limit.
+
+Within a control step the reference moves with the feed-forward velocity and reaches
+``x_d`` at the end: :math:`X_d(t) = x_d - \\dot x_d (t_{k+1} - t)`, so that for an exact
+inverse the error obeys :math:`\\dot e = -K e` whatever the velocity estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bimanual.errors import InputError
+from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
+from bimanual.robot.kinematics import fk_into, jacobian_into
+from bimanual.robot.model import ArmModel
+
+
+class ClikParams(NamedTuple):
+    """Parameters of :func:`clik_step`; build with :meth:`from_mapping` (units, reasons there).
+
+    Attributes
+    ----------
+    gain : float
+        ``K`` [1/s], Cartesian error feedback.
+    damping_max : float
+        ``lambda_max`` [m], damping at a singularity.
+    sigma_threshold : float
+        ``epsilon`` [m], smallest singular value of ``J_v`` below which damping starts.
+    null_gain : float
+        ``k_0`` [rad/s], null-space speed towards mid-range of a joint at its limit.
+    qd_max : ndarray (7,)
+        Joint speed limits [rad/s].
+    substeps : int
+        RK4 substeps per control step.
+    """
+
+    gain: float
+    damping_max: float
+    sigma_threshold: float
+    null_gain: float
+    qd_max: np.ndarray
+    substeps: int
+
+    @classmethod
+    def from_mapping(cls, table: Mapping[str, Any] | None = None) -> ClikParams:
+        """Build from a configuration table; missing keys take :data:`CLIK_DEFAULTS`."""
+        table = dict(table or {})
+        unknown = sorted(set(table) - set(CLIK_DEFAULTS))
+        if unknown:
+            raise InputError(
+                f"clik: unknown key(s) {', '.join(unknown)}; known: {', '.join(CLIK_DEFAULTS)}"
+            )
+        v = {k: table.get(k, default) for k, (default, _unit, _why) in CLIK_DEFAULTS.items()}
+        for key in ("gain_per_s", "damping_max_m", "sigma_threshold_m"):
+            if not (isinstance(v[key], int | float) and math.isfinite(v[key]) and v[key] > 0):
+                raise InputError(f"clik: {key} must be a number > 0, got {v[key]!r}")
+        if not (isinstance(v["null_gain_rad_s"], int | float) and v["null_gain_rad_s"] >= 0):
+            raise InputError(f"clik: null_gain_rad_s must be >= 0, got {v['null_gain_rad_s']!r}")
+        qd = np.asarray(v["qd_max_deg_s"], dtype=np.float64)
+        if qd.shape not in ((), (7,)) or not np.all(np.isfinite(qd) & (qd > 0)):
+            raise InputError(f"clik: qd_max_deg_s must be > 0 (one or 7 values), got {qd}")
+        n = v["substeps"]
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise InputError(f"clik: substeps must be an integer >= 1, got {n!r}")
+        return cls(
+            gain=float(v["gain_per_s"]),
+            damping_max=float(v["damping_max_m"]),
+            sigma_threshold=float(v["sigma_threshold_m"]),
+            null_gain=float(v["null_gain_rad_s"]),
+            qd_max=np.ascontiguousarray(np.deg2rad(np.broadcast_to(qd, (7,)))),
+            substeps=n,
+        )
+
+
+#: Defaults of :class:`ClikParams`: ``key: (value, unit, why)``.
+CLIK_DEFAULTS: dict[str, tuple[Any, str, str]] = {
+    "gain_per_s": (
+        8000.0,
+        "1/s",
+        "error time constant 1/K = 0.125 ms; with 5 RK4 substeps at 1 kHz (K h = 1.6, where "
+        "RK4's decay factor is smallest, 0.27) one tick leaves 1.4e-3 of the previous error",
+    ),
+    "damping_max_m": (
+        0.01,
+        "m",
+        "at a singularity a 0.1 m/s hand command asks at most ~5 rad/s; a tenth of the "
+        "iCub arm's typical sigma_min (~0.1 m) so tracking is barely affected",
+    ),
+    "sigma_threshold_m": (
+        0.02,
+        "m",
+        "damping only where J_v's smallest singular value drops below 2 cm, far from "
+        "the poses of the task (sigma_min ~0.1 m): there the inverse is exact",
+    ),
+    "null_gain_rad_s": (
+        0.5,
+        "rad/s",
+        "null-space pull of a joint at a limit towards mid-range; a tenth of the speed limit",
+    ),
+    "qd_max_deg_s": (
+        100.0,
+        "deg/s",
+        "iCub arm jntVelMax, icub-models conf/gazebo_icub_left_arm_no_hand_for_no_hand_model.ini",
+    ),
+    "substeps": (5, "-", "RK4 substeps per control step, see gain_per_s"),
+}
+
+
+@njit(cache=True)
+def _clik_rate(
+    model: ArmModel,
+    q: np.ndarray,
+    x_ref: np.ndarray,
+    xdot: np.ndarray,
+    prm: ClikParams,
+    T: np.ndarray,
+    J: np.ndarray,
+    Jm: np.ndarray,
+    G: np.ndarray,
+    w: np.ndarray,
+    u: np.ndarray,
+    qd0: np.ndarray,
+    locked: np.ndarray,
+    out: np.ndarray,
+) -> float:
+    """CLIK joint velocity ``out`` at ``q`` for the reference ``x_ref``; returns lambda^2."""
+    fk_into(model, q, T)
+    jacobian_into(model, q, J)
+    for i in range(7):
+        span = model.q_max[i] - model.q_min[i]
+        mid = 0.5 * (model.q_max[i] + model.q_min[i])
+        qd0[i] = -prm.null_gain * 2.0 * (q[i] - mid) / span
+        locked[i] = False
+    lam_sq = 0.0
+    for _ in range(8):  # each pass locks at least one more joint, or ends
+        for r in range(3):
+            s = xdot[r] + prm.gain * (x_ref[r] - T[r, 3])
+            for i in range(7):
+                Jm[r, i] = 0.0 if locked[i] else J[r, i]
+                s -= Jm[r, i] * (0.0 if locked[i] else qd0[i])
+            u[r] = s
+        gram_into(Jm, G)
+        lam_sq = damping_sq(G, prm.damping_max, prm.sigma_threshold)
+        for r in range(3):
+            G[r, r] += lam_sq
+        solve_sym3_into(G, u, w)
+        changed = False
+        for i in range(7):
+            if locked[i]:
+                out[i] = 0.0
+                continue
+            out[i] = Jm[0, i] * w[0] + Jm[1, i] * w[1] + Jm[2, i] * w[2] + qd0[i]
+            if (q[i] >= model.q_max[i] and out[i] > 0.0) or (
+                q[i] <= model.q_min[i] and out[i] < 0.0
+            ):
+                locked[i] = True
+                changed = True
+        if not changed:
+            break
+    scale = 1.0
+    for i in range(7):
+        if abs(out[i]) * scale > prm.qd_max[i]:
+            scale = prm.qd_max[i] / abs(out[i])
+    for i in range(7):
+        out[i] *= scale
+    return lam_sq
+
+
+@njit(cache=True)
+def clik_step(
+    model: ArmModel,
+    q: np.ndarray,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
+    dt: float,
+    prm: ClikParams,
+    out: np.ndarray,
+) -> float:
+    """Advance ``q`` (7,) over one control step ``dt`` [s] by CLIK; result in ``out`` (7,).
+
+    Parameters
+    ----------
+    model : ArmModel
+        The arm (``bimanual.robot``).
+    q : ndarray (7,)
+        Joint angles at the start of the step [rad].
+    x_d : ndarray (3,)
+        Commanded hand position at the end of the step [m], root frame.
+    xdot_d : ndarray (3,)
+        Commanded hand velocity over the step [m/s] (feed-forward).
+    dt : float
+        Control step [s].
+    prm : ClikParams
+        Gains, damping, limits, substeps.
+    out : ndarray (7,)
+        Joint angles at the end of the step [rad], inside the joint limits; may be ``q``.
+
+    Returns
+    -------
+    float
+        The largest :math:`\\lambda^2` used in the step (0 when no damping was needed) [m^2].
+    """
+    T = np.empty((4, 4))
+    J = np.empty((6, 7))
+    Jm = np.empty((3, 7))
+    G = np.empty((3, 3))
+    w, u, x_ref = np.empty(3), np.empty(3), np.empty(3)
+    qd0, qs, qc = np.empty(7), np.empty(7), np.empty(7)
+    k1, k2, k3, k4 = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    locked = np.empty(7, dtype=np.bool_)
+    h = dt / prm.substeps
+    qc[:] = q
+    lam_max = 0.0
+    for j in range(prm.substeps):
+        t0 = j * h - dt  # time relative to the end of the step (<= 0)
+        for stage in range(4):
+            c = (0.0, 0.5, 0.5, 1.0)[stage]
+            k_prev = (k1, k1, k2, k3)[stage]
+            k_out = (k1, k2, k3, k4)[stage]
+            for i in range(7):
+                qs[i] = qc[i] + c * h * k_prev[i] if stage > 0 else qc[i]
+            for r in range(3):
+                x_ref[r] = x_d[r] + xdot_d[r] * (t0 + c * h)
+            lam = _clik_rate(model, qs, x_ref, xdot_d, prm, T, J, Jm, G, w, u, qd0, locked, k_out)
+            lam_max = max(lam_max, lam)
+        for i in range(7):
+            qi = qc[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            qc[i] = min(max(qi, model.q_min[i]), model.q_max[i])
+    out[:] = qc
+    return lam_max
