@@ -1,0 +1,66 @@
+"""``bimanual ik-check``: the paper's IK precision experiment (Fig. 5), paper or CLIK form."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from bimanual.experiments.ik_precision import MODES, IkPrecisionConfig, run, write_results
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``ik-check`` parser."""
+    defaults = IkPrecisionConfig()
+    parser = subparsers.add_parser(
+        "ik-check",
+        help="IK precision on back-and-forth Y commands (paper Fig. 5)",
+        description=(
+            "Drive the left arm's IK with device-sampled back-and-forth Y commands and report "
+            "the Cartesian error between commanded and achieved hand positions."
+        ),
+    )
+    parser.add_argument("--trials", type=int, default=defaults.trials, help="number of trials")
+    parser.add_argument("--mode", choices=MODES, default=defaults.mode, help="IK form")
+    parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of the draws")
+    parser.add_argument("--out", type=Path, default=Path("results/ik-check"), help="output dir")
+    parser.add_argument(
+        "--duration", type=float, default=defaults.duration_s, help="trial length [s]"
+    )
+    parser.add_argument(
+        "--velocity-cutoff-hz",
+        type=float,
+        default=defaults.velocity_cutoff_hz,
+        help="low-pass cut-off of the velocity estimate [Hz]; 0 = raw backward difference",
+    )
+    parser.add_argument(
+        "--noise-std-m", type=float, default=defaults.noise_std_m, help="device noise [m]"
+    )
+    parser.add_argument(
+        "--quantum-m", type=float, default=defaults.quantum_m, help="device count [m]; 0 = off"
+    )
+    parser.set_defaults(func=run_command)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Run the experiment, write ``summary.json`` and the figure, print the headline."""
+    config = IkPrecisionConfig(
+        trials=args.trials,
+        mode=args.mode,
+        seed=args.seed,
+        duration_s=args.duration,
+        velocity_cutoff_hz=args.velocity_cutoff_hz,
+        noise_std_m=args.noise_std_m,
+        quantum_m=args.quantum_m,
+    )
+    summary, trials = run(config)
+    paths = write_results(summary, trials, args.out)
+    print(
+        f"ik-check {config.mode}: {config.trials} trials, "
+        f"max error {summary['max_error_m']:.3e} m, "
+        f"mean error {summary['mean_error_m']:.3e} m, joints within limits: "
+        f"{summary['all_joints_within_limits']}, clipped samples: {summary['n_clipped']}"
+    )
+    for path in paths:
+        print(f"wrote {path}")
+    return 0
