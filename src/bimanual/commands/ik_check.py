@@ -23,7 +23,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--trials", type=int, default=defaults.trials, help="number of trials")
     parser.add_argument("--mode", choices=MODES, default=defaults.mode, help="IK form")
     parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of the draws")
-    parser.add_argument("--out", type=Path, default=Path("results/ik-check"), help="output dir")
+    parser.add_argument("--out", type=Path, default=Path("runs/ik-check"), help="output dir")
     parser.add_argument(
         "--duration", type=float, default=defaults.duration_s, help="trial length [s]"
     )
