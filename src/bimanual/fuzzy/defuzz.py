@@ -1,0 +1,397 @@
+"""Defuzzification of a Mamdani output: continuous centroid, centre of sets, sampled centroid.
+
+With min implication and max aggregation, the aggregated output set is
+
+.. math:: \\mu(y) = \\max_j f_j(y), \\qquad f_j(y) = \\min(h_j, \\mu_j(y)),
+
+where :math:`h_j` is the strongest firing of any rule whose consequent is output set
+:math:`j` (rules that share a consequent merge, since
+:math:`\\max_r \\min(w_r, \\mu_j) = \\min(\\max_r w_r, \\mu_j)`).
+
+The **continuous centroid** :math:`\\int y\\mu / \\int \\mu` over the output range is computed
+exactly. The curve :math:`\\mu` is smooth except where the set on top changes or the top set
+has a kink of its own, and every such point is one of a finite list of candidates: each
+:math:`f_j`'s own kinks (clip points :math:`\\mu_j = h_j`, trapezoid vertices), the points
+where :math:`\\mu_j` meets another set's level :math:`h_k`, and the crossings
+:math:`\\mu_j = \\mu_k` (closed form for two Gaussians, equal log-quadratics; closed form for
+two lines; bracketed bisection for a Gaussian against a line). Candidates off the upper
+envelope are dropped, the rest sorted, and on each interval between them the single top
+piece is integrated in closed form: a constant, a line (Simpson's rule, exact for it), or a
+Gaussian, :math:`\\int g = \\sigma\\sqrt{\\pi/2}\\,[\\operatorname{erf}]`,
+:math:`\\int y g = c\\int g + \\sigma^2 [g(a) - g(b)]`. The result is exact up to rounding
+(the tests check it against adaptive quadrature to 1e-9).
+
+Comparisons run in the log domain, where a Gaussian is a quadratic, so the pure-Gaussian
+case (the paper's) needs no ``exp`` until the integration.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+from bimanual.fuzzy._jit import kernel
+from bimanual.fuzzy.membership import GAUSS, mf_value, trap_value
+
+# Relative (log-domain) slack when deciding whether a candidate lies on the envelope: keeps
+# true kinks despite rounding; a spurious extra breakpoint costs time, never accuracy.
+_ON_ENVELOPE_TOL = 1e-9
+# Bracketing grid and bisection steps for a Gaussian crossing a line (mixed-type outputs only).
+_BRACKET_STEPS = 48
+_BISECT_STEPS = 60
+_SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
+
+
+def work_size(n_sets: int) -> int:
+    """Length of the candidate buffer the centroid needs for an output with ``n_sets`` sets."""
+    pairs = n_sets * (n_sets - 1) // 2
+    return 2 + 6 * n_sets + pairs * (4 + 2 * _BRACKET_STEPS + 4) + 2
+
+
+@njit(cache=True, inline="always")
+def _log_f(
+    kind: int, a: float, b: float, c: float, d: float, h: float, logh: float, y: float
+) -> float:
+    """:math:`\\log f_j(y) = \\log\\min(h_j, \\mu_j(y))`, ``-inf`` where it is zero.
+
+    Scalars only: an array argument would cost a reference count per call in this hot path.
+    For a Gaussian, ``a`` is the centre and ``c`` is :math:`1/(2\\sigma^2)`.
+    """
+    if kind == GAUSS:
+        dx = y - a
+        q = -dx * dx * c
+        return q if q < logh else logh
+    v = trap_value(a, b, c, d, y)
+    if v > h:
+        v = h
+    return math.log(v) if v > 0.0 else -math.inf
+
+
+@njit(cache=True, inline="always")
+def _line(pars: NDArray[np.float64], j: int, rising: bool) -> tuple[float, float, bool]:
+    """Slope and intercept of a trapezoid's rising or falling edge; False if it is vertical."""
+    par = pars[j]
+    if rising:
+        if par[1] <= par[0]:
+            return 0.0, 0.0, False
+        s = 1.0 / (par[1] - par[0])
+        return s, -par[0] * s, True
+    if par[3] <= par[2]:
+        return 0.0, 0.0, False
+    s = -1.0 / (par[3] - par[2])
+    return s, par[3] / (par[3] - par[2]), True
+
+
+@kernel
+def _gauss_line_roots(
+    pars: NDArray[np.float64],
+    g: int,
+    slope: float,
+    icpt: float,
+    x0: float,
+    x1: float,
+    buf: NDArray[np.float64],
+    n: int,
+) -> int:
+    """Append to ``buf`` the roots of ``gauss(y) - (slope y + icpt)`` on ``[x0, x1]``."""
+    if x1 <= x0:
+        return n
+    step = (x1 - x0) / _BRACKET_STEPS
+    a = x0
+    fa = mf_value(GAUSS, pars, g, a) - (slope * a + icpt)
+    for i in range(1, _BRACKET_STEPS + 1):
+        b = x0 + i * step
+        fb = mf_value(GAUSS, pars, g, b) - (slope * b + icpt)
+        if fa == 0.0:
+            buf[n] = a
+            n += 1
+        elif fa * fb < 0.0:
+            lo, hi, flo = a, b, fa
+            for _ in range(_BISECT_STEPS):
+                mid = 0.5 * (lo + hi)
+                fm = mf_value(GAUSS, pars, g, mid) - (slope * mid + icpt)
+                if (fm < 0.0) == (flo < 0.0):
+                    lo, flo = mid, fm
+                else:
+                    hi = mid
+            buf[n] = 0.5 * (lo + hi)
+            n += 1
+        a, fa = b, fb
+    return n
+
+
+@njit(cache=True, inline="always")
+def _level_points(
+    kind: int, p0: float, p1: float, p2: float, p3: float, level: float, loglevel: float
+) -> tuple[float, float]:
+    """The two points where a set (compiled row ``p0..p3``) equals ``level`` (0 < level <= 1)."""
+    if kind == GAUSS:
+        w = math.sqrt(-loglevel) / p3
+        return p0 - w, p0 + w
+    return p0 + (p1 - p0) * level, p3 - (p3 - p2) * level
+
+
+@kernel
+def _mixed_crossings(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    j: int,
+    k: int,
+    lo: float,
+    hi: float,
+    buf: NDArray[np.float64],
+    n: int,
+) -> int:
+    """Append the points where the unclipped sets ``j`` and ``k``, not both Gaussian, meet."""
+    if kinds[j] != GAUSS and kinds[k] != GAUSS:
+        for ej in range(2):
+            sj, bj, okj = _line(pars, j, ej == 0)
+            for ek in range(2):
+                sk, bk, okk = _line(pars, k, ek == 0)
+                if okj and okk and sj != sk:
+                    buf[n] = (bk - bj) / (sj - sk)
+                    n += 1
+        return n
+    g, t = (j, k) if kinds[j] == GAUSS else (k, j)
+    for edge in range(2):
+        s, b, ok = _line(pars, t, edge == 0)
+        if ok:
+            x0 = max(lo, pars[t, 0] if edge == 0 else pars[t, 2])
+            x1 = min(hi, pars[t, 1] if edge == 0 else pars[t, 3])
+            n = _gauss_line_roots(pars, g, s, b, x0, x1, buf, n)
+    return n
+
+
+@kernel
+def _collect(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    logh: NDArray[np.float64],
+    act: NDArray[np.int64],
+    n_act: int,
+    lo: float,
+    hi: float,
+    buf: NDArray[np.float64],
+    own: NDArray[np.int64],
+) -> int:
+    """Fill ``buf`` with every candidate kink of the envelope (module docstring).
+
+    ``own[i]`` is a set that passes through ``buf[i]``: the candidate is a kink only if that
+    set is on the envelope there.
+    """
+    n = 0
+    for t in range(n_act):
+        j = act[t]
+        kj = kinds[j]
+        p0, p1, p2, p3 = pars[j, 0], pars[j, 1], pars[j, 2], pars[j, 3]
+        n0 = n
+        if kj != GAUSS:
+            buf[n], buf[n + 1], buf[n + 2], buf[n + 3] = p0, p1, p2, p3
+            n += 4
+        for u in range(n_act):
+            k = act[u]
+            # mu_j meets level h_k at a kink only where f_j's tail meets f_k's plateau,
+            # which needs h_k < h_j; k == j gives f_j's own clip points.
+            if (k == j or h[k] < h[j]) and (logh[k] < 0.0 or kj != GAUSS):
+                buf[n], buf[n + 1] = _level_points(kj, p0, p1, p2, p3, h[k], logh[k])
+                n += 2
+            if u <= t:
+                continue
+            if kj == GAUSS and kinds[k] == GAUSS:
+                # r_j |y - c_j| = r_k |y - c_k| with r = 1/(sigma sqrt 2): two linear roots.
+                rk, ck = pars[k, 3], pars[k, 0]
+                buf[n] = (p3 * p0 + rk * ck) / (p3 + rk)
+                n += 1
+                if p3 != rk:
+                    buf[n] = (p3 * p0 - rk * ck) / (p3 - rk)
+                    n += 1
+            else:
+                n = _mixed_crossings(kinds, pars, j, k, lo, hi, buf, n)
+        for i in range(n0, n):
+            own[i] = j
+    return n
+
+
+@kernel
+def _filter_sort(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    logh: NDArray[np.float64],
+    act: NDArray[np.int64],
+    n_act: int,
+    lo: float,
+    hi: float,
+    buf: NDArray[np.float64],
+    own: NDArray[np.int64],
+    n: int,
+) -> int:
+    """Keep the candidates inside ``(lo, hi)`` that lie on the envelope; sort them in place."""
+    kept = 0
+    for i in range(n):
+        y = buf[i]
+        if not (lo < y < hi):
+            continue
+        top_v = -math.inf
+        for t in range(n_act):
+            k = act[t]
+            v = _log_f(kinds[k], pars[k, 0], pars[k, 1], pars[k, 2], pars[k, 3], h[k], logh[k], y)
+            if v > top_v:
+                top_v = v
+        # Every kink of the envelope is a kink of, or a crossing with, the set on top; a
+        # candidate whose set lies below the envelope cannot be one.
+        j = own[i]
+        v = _log_f(kinds[j], pars[j, 0], pars[j, 1], pars[j, 2], pars[j, 3], h[j], logh[j], y)
+        if v >= top_v - _ON_ENVELOPE_TOL:
+            # insertion into the sorted prefix buf[:kept]
+            p = kept
+            while p > 0 and buf[p - 1] > y:
+                buf[p] = buf[p - 1]
+                p -= 1
+            buf[p] = y
+            kept += 1
+    return kept
+
+
+@njit(cache=True, inline="always")
+def _piece_moments(
+    kind: int,
+    p0: float,
+    p1: float,
+    p2: float,
+    p3: float,
+    hj: float,
+    logh: float,
+    a: float,
+    b: float,
+) -> tuple[float, float]:
+    """Exact :math:`\\int_a^b f_j` and :math:`\\int_a^b y f_j` where ``f_j`` is one smooth piece.
+
+    ``p0..p3`` is set ``j``'s compiled row; for a Gaussian ``(c, sigma, 1/(2 sigma^2),
+    1/(sigma sqrt 2))``.
+    """
+    m = 0.5 * (a + b)
+    if kind == GAUSS:
+        c, sigma, k2, r = p0, p1, p2, p3
+        if -(m - c) * (m - c) * k2 >= logh:
+            return hj * (b - a), hj * (b - a) * m
+        area = sigma * _SQRT_HALF_PI * (math.erf((b - c) * r) - math.erf((a - c) * r))
+        ga = math.exp(-(a - c) * (a - c) * k2)
+        gb = math.exp(-(b - c) * (b - c) * k2)
+        return area, c * area + sigma * sigma * (ga - gb)
+    fa = min(hj, trap_value(p0, p1, p2, p3, a))
+    fm = min(hj, trap_value(p0, p1, p2, p3, m))
+    fb = min(hj, trap_value(p0, p1, p2, p3, b))
+    w = b - a
+    # Simpson's rule: exact for the line f and the quadratic y f.
+    return w * (fa + 4.0 * fm + fb) / 6.0, w * (a * fa + 4.0 * m * fm + b * fb) / 6.0
+
+
+@njit(cache=True, inline="always")
+def _active(h: NDArray[np.float64], logh: NDArray[np.float64], act: NDArray[np.int64]) -> int:
+    """List the sets with a positive level in ``act``; store their log levels."""
+    n_act = 0
+    for j in range(h.shape[0]):
+        if h[j] > 0.0:
+            logh[j] = math.log(h[j])
+            act[n_act] = j
+            n_act += 1
+    return n_act
+
+
+@kernel
+def centroid(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    lo: float,
+    hi: float,
+    buf: NDArray[np.float64],
+    own: NDArray[np.int64],
+    logh: NDArray[np.float64],
+    act: NDArray[np.int64],
+) -> float:
+    """Exact continuous centroid of :math:`\\max_j \\min(h_j, \\mu_j)` over ``[lo, hi]``.
+
+    ``buf`` and ``own`` (length :func:`work_size`), ``logh`` and ``act`` (one entry per set)
+    are scratch.
+    An empty output set (every level zero) gives the middle of the range, as MATLAB does.
+    """
+    n_act = _active(h, logh, act)
+    if n_act == 0:
+        return 0.5 * (lo + hi)
+    n = _collect(kinds, pars, h, logh, act, n_act, lo, hi, buf, own)
+    n = _filter_sort(kinds, pars, h, logh, act, n_act, lo, hi, buf, own, n)
+    area = 0.0
+    moment = 0.0
+    a = lo
+    for i in range(n + 1):
+        b = buf[i] if i < n else hi
+        if b > a:
+            m = 0.5 * (a + b)
+            j = act[0]
+            top_v = -math.inf
+            for t in range(n_act):
+                k = act[t]
+                v = _log_f(
+                    kinds[k], pars[k, 0], pars[k, 1], pars[k, 2], pars[k, 3], h[k], logh[k], m
+                )
+                if v > top_v:
+                    j, top_v = k, v
+            if top_v > -math.inf:
+                da, dm = _piece_moments(
+                    kinds[j], pars[j, 0], pars[j, 1], pars[j, 2], pars[j, 3], h[j], logh[j], a, b
+                )
+                area += da
+                moment += dm
+        a = b
+    if area <= 0.0:
+        return 0.5 * (lo + hi)
+    return moment / area
+
+
+@njit(cache=True, inline="always")
+def centre_of_sets(
+    h: NDArray[np.float64], centres: NDArray[np.float64], lo: float, hi: float
+) -> float:
+    """Eq. (21): :math:`y = \\sum_j h_j c_j / \\sum_j h_j` over the output sets' centres."""
+    num = 0.0
+    den = 0.0
+    for j in range(h.shape[0]):
+        num += h[j] * centres[j]
+        den += h[j]
+    if den <= 0.0:
+        return 0.5 * (lo + hi)
+    return num / den
+
+
+@njit(cache=True, inline="always")
+def sampled_centroid(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    lo: float,
+    hi: float,
+    n_points: int,
+) -> float:
+    """MATLAB's centroid, :math:`\\sum_i y_i\\mu(y_i) / \\sum_i \\mu(y_i)` on even samples."""
+    num = 0.0
+    den = 0.0
+    step = (hi - lo) / (n_points - 1)
+    for i in range(n_points):
+        y = lo + i * step
+        top = 0.0
+        for j in range(h.shape[0]):
+            if h[j] > top:
+                v = min(h[j], mf_value(kinds[j], pars, j, y))
+                if v > top:
+                    top = v
+        num += y * top
+        den += top
+    if den <= 0.0:
+        return 0.5 * (lo + hi)
+    return num / den
