@@ -28,7 +28,12 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bimanual.robot.dynamics import bias_into, cholesky_solve_into, mass_matrix_into, work_size
+from bimanual.robot.dynamics import (
+    cholesky_solve_into,
+    inverse_dynamics_into,
+    mass_matrix_into,
+    work_size,
+)
 
 #: Return codes of :func:`implicit_pd_step`.
 STEP_OK, STEP_SINGULAR = 0, 1
@@ -43,6 +48,7 @@ class PlantBuffers(NamedTuple):
     b: np.ndarray  # (7,) bias torques C v + G - J^T f
     x: np.ndarray  # (7,) right-hand side, then v+
     implicit: np.ndarray  # (7,) bool: joint's PD taken implicitly (not saturated)
+    zero: np.ndarray  # (7,) zeros: the bias is Newton-Euler at zero acceleration
 
 
 @njit(cache=True)
@@ -55,6 +61,7 @@ def plant_buffers(n: int) -> PlantBuffers:
         np.empty(n),
         np.empty(n),
         np.empty(n, dtype=np.bool_),
+        np.zeros(n),
     )
 
 
@@ -106,7 +113,7 @@ def implicit_pd_step(
     n = q.shape[0]
     M, A, b, x, implicit = buf.M, buf.A, buf.b, buf.x, buf.implicit
     mass_matrix_into(model, q, buf.work, M)
-    bias_into(model, q, v, f_hand, buf.work, b)
+    inverse_dynamics_into(model, q, v, buf.zero, f_hand, buf.work, b)
     implicit[:] = True
     for _ in range(n + 1):
         for i in range(n):

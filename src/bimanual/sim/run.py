@@ -28,8 +28,9 @@ from bimanual.sim.tick import (
     RUNNING,
     TickParams,
     TickState,
+    make_loop,
     record_initial,
-    runner,
+    run_ticks,
 )
 from bimanual.task import ball_state
 
@@ -117,13 +118,14 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
     n = scenario.n_ticks
     targets, n_clipped = operator_targets(scenario, source, n)
     prep = prepare(scenario)
-    run = runner(prep.params, prep.state)
+    loop = make_loop(prep.params, prep.law, prep.state)
     rec = np.zeros((n + 1, N_COLUMNS))
     record_initial(prep.params, prep.state, targets[0], rec)
+    run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
     start = time.perf_counter()
-    status = int(run(prep.params, prep.law, prep.state, targets, rec, 0, n))
+    done = int(run_ticks(loop, targets, rec, n))
     wall = time.perf_counter() - start
-    done = int(prep.state.status[1])
+    status = int(prep.state.status[0])
     events = _events(scenario, rec[: done + 1], status)
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})

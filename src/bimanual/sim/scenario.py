@@ -62,6 +62,7 @@ class Scenario:
     distance0: float
     device: DeviceMap
     device_anchored: bool
+    force_feedback_gain: float
     sampler: DeviceSampler
     operator: Source
     controller: ControllerConfig
@@ -147,6 +148,7 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
 
     device_tab = top.table("device")
     sampler = _sampler(device_tab.table("sampling"), rate, seed)
+    feedback = device_tab.number("force_feedback_gain", ge=0.0)
     device = _device_map(device_tab, leader_arm, q0_l)
     device_tab.finish()
 
@@ -178,6 +180,7 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
         distance0=distance0,
         device=device,
         device_anchored=device_tab.raw("translation_m") == "leader-start",
+        force_feedback_gain=feedback,
         sampler=sampler,
         operator=operator,
         controller=controller,
@@ -252,7 +255,7 @@ def _sampler(table: Table, rate_hz: float, seed: int) -> DeviceSampler:
 
 def _device_map(table: Table, leader: Arm, q0_l: np.ndarray) -> DeviceMap:
     """The device map; ``translation_m = "leader-start"`` puts the device origin on the hand."""
-    entries = {k: v for k, v in table.data.items() if k != "sampling"}
+    entries = {k: v for k, v in table.data.items() if k not in table.used}
     translation = entries.pop("translation_m", None)
     table.used.update(entries.keys() | {"translation_m"})
     if translation == "leader-start":

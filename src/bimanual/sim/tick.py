@@ -29,6 +29,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, typeof, types
+from numba.experimental import structref
 
 from bimanual.control.registry import LAW_TYPE
 from bimanual.ik.clik import ClikParams, clik_step
@@ -285,27 +286,87 @@ def _diverged(p, st):
     return False
 
 
-def _run_ticks(p, law, st, targets, rec, k0, k1):
-    """Run ticks ``k0 .. k1-1``: ``targets[k]`` is the leader target at ``t = k dt``.
+@structref.register
+class LoopType(types.StructRef):
+    """numba type of :class:`Loop`."""
 
-    Row ``k+1`` of ``rec`` receives the state after tick ``k``. Stops early at the first
-    terminal event (status in ``st.status[0]``); ``st.status[1]`` counts the ticks done.
-    Returns the status.
+    def preprocess_fields(self, fields: Any) -> Any:
+        """Store fields by their non-literal types."""
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+class Loop(structref.StructRefProxy):
+    """One run's parameters, state and scratch space, held on the compiled side.
+
+    Passing this handle into compiled code costs a pointer, where unpacking the ~50 arrays
+    of the parameters and state would cost ~100 us a call: that is what lets the live
+    session call the loop once per 1 ms tick.
     """
-    s = _scratch(work_size())
-    buf = plant_buffers(7)
+
+
+_FIELDS = ("params", "law", "state", "scratch", "buffers")
+structref.define_proxy(Loop, LoopType, list(_FIELDS))
+
+
+_new_struct: Any = structref.new  # typed Any: mypy cannot see numba's intrinsic signature
+
+
+def _loop_builder(arg_types: tuple[Any, ...]) -> Any:
+    """A compiled constructor of the :class:`Loop` type with these field types."""
+    loop_type = LoopType(list(zip(_FIELDS, arg_types, strict=True)))
+
+    @njit(loop_type(*arg_types))
+    def build(params, law, state, scratch, buffers):
+        loop = _new_struct(loop_type)
+        loop.params = params
+        loop.law = law
+        loop.state = state
+        loop.scratch = scratch
+        loop.buffers = buffers
+        return loop
+
+    return build
+
+
+_BUILDERS: dict[Any, Any] = {}
+
+
+def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
+    """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
+
+    The law is stored as a typed function pointer (``LAW_TYPE``), so the compiled loop does
+    not depend on which controller it is and keeps one on-disk cache entry for all of them.
+    """
+    scratch, buffers = _scratch(work_size()), plant_buffers(7)
+    arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
+    if arg_types not in _BUILDERS:
+        _BUILDERS[arg_types] = _loop_builder(arg_types)
+    loop: Loop = _BUILDERS[arg_types](params, law, state, scratch, buffers)
+    return loop
+
+
+@njit(cache=True)
+def run_ticks(loop, targets, rec, n):
+    """Run ``n`` ticks: tick ``j`` moves the leader from ``targets[j]`` to ``targets[j+1]``.
+
+    Row ``j+1`` of ``rec`` receives the state after tick ``j``; time is counted from the
+    run's start (``st.status[1]`` ticks done so far), so a live session can call this chunk
+    after chunk. Stops early at the first terminal event (status in ``st.status[0]``).
+    Returns the number of ticks run.
+    """
+    p, law, st, s, buf = loop.params, loop.law, loop.state, loop.scratch, loop.buffers
     h = p.dt / p.substeps
-    x_prev = targets[k0]
     f_mag = _follower_contact(p, st, st.hand_l, s.zero3, s)
-    for k in range(k0, k1):
-        x_next = targets[k + 1]
-        _leader_step(p, st, x_prev, x_next, s)
+    for j in range(n):
+        if st.status[0] != RUNNING:
+            return j
+        _leader_step(p, st, targets[j], targets[j + 1], s)
         _reference_step(p, st, s)
         _feedforward(p, st, s, law)
-        for j in range(p.substeps):
-            c = (j + 1.0) / p.substeps
+        for m in range(p.substeps):
+            c = (m + 1.0) / p.substeps
             for i in range(3):
-                s.hand_sub[i] = s.hand_l0[i] + (j / p.substeps) * (st.hand_l[i] - s.hand_l0[i])
+                s.hand_sub[i] = s.hand_l0[i] + (m / p.substeps) * (st.hand_l[i] - s.hand_l0[i])
             for i in range(7):
                 s.q_tmp[i] = s.q_ref[i] + c * (st.q_d[i] - s.q_ref[i])
             f_mag = _follower_contact(p, st, s.hand_sub, s.v_l, s)
@@ -318,8 +379,7 @@ def _run_ticks(p, law, st, targets, rec, k0, k1):
                 break
         f_mag = _follower_contact(p, st, st.hand_l, s.v_l, s)
         st.status[1] += 1
-        _record(rec, k + 1, (k + 1) * p.dt, x_next, st, s, f_mag, p.distance0, p.ball)
-        x_prev = x_next
+        _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], st, s, f_mag, p.distance0, p.ball)
         if st.status[0] == RUNNING and _diverged(p, st):
             st.status[0] = DIVERGED
         if st.status[0] == RUNNING:
@@ -328,9 +388,7 @@ def _run_ticks(p, law, st, targets, rec, k0, k1):
                 st.status[0] = BALL_DROPPED
             elif state == DAMAGED:
                 st.status[0] = BALL_DAMAGED
-        if st.status[0] != RUNNING:
-            break
-    return st.status[0]
+    return n
 
 
 @njit(cache=True)
@@ -342,23 +400,6 @@ def record_initial(p, st, x0, rec):
     return HELD
 
 
-_COMPILED: dict[Any, Any] = {}
-
-
-def runner(params: TickParams, state: TickState) -> Any:
-    """The compiled :func:`_run_ticks` for these argument types (compiled once, cached on disk).
-
-    The law arrives as a typed function pointer (``LAW_TYPE``), so the signature is given
-    explicitly; that keeps one compiled loop for every registered controller.
-    """
-    key = (typeof(params), typeof(state))
-    if key not in _COMPILED:
-        mat = types.float64[:, ::1]
-        sig = types.int64(key[0], LAW_TYPE, key[1], mat, mat, types.int64, types.int64)
-        _COMPILED[key] = njit(sig, cache=True)(_run_ticks)
-    return _COMPILED[key]
-
-
 __all__ = [
     "BALL_DAMAGED",
     "BALL_DROPPED",
@@ -368,9 +409,11 @@ __all__ = [
     "N_COLUMNS",
     "RUNNING",
     "SIGNALS",
+    "Loop",
     "TickParams",
     "TickState",
+    "make_loop",
     "record_initial",
-    "runner",
+    "run_ticks",
     "signal_slices",
 ]

@@ -1,0 +1,55 @@
+"""``bimanual simulate``: run one scenario and write its run directory."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+DEFAULT_SCENARIO = Path("configs/paper.toml")
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``simulate`` command."""
+    parser = subparsers.add_parser(
+        "simulate",
+        help="run a scenario and write timeseries.parquet and summary.json",
+        description="Run the bimanual closed loop for one scenario and save a run directory.",
+    )
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
+    parser.add_argument("--controller", help="a registered controller (default: the scenario's)")
+    parser.add_argument(
+        "--operator",
+        help="a CSV recording (t,x,y,z) or a named source, e.g. 'human:seed=3' or "
+        "'back-and-forth:amplitude=0.03,period=3'",
+    )
+    parser.add_argument("--out", type=Path, default=Path("runs/simulate"), help="run directory")
+    parser.add_argument("--plot", action="store_true", help="also save overview.png")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the scenario; the run directory is written whatever the outcome."""
+    from bimanual.operator import parse_operator_spec
+    from bimanual.sim.run import simulate
+    from bimanual.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    if args.controller:
+        scenario = scenario.with_controller(args.controller)
+    source = parse_operator_spec(args.operator) if args.operator else None
+    results = simulate(scenario, source)
+    out = results.save(args.out)
+    if args.plot:
+        results.plot().savefig(out / "overview.png", dpi=120)
+    summary = results.summary()
+    err = summary["distance_error"]
+    print(
+        f"{summary['controller']}: {summary['outcome']} after {summary['duration_s']:.3f} s; "
+        f"distance error mean |e| {err['mean_abs_m']:.3e} m, max {err['max_abs_m']:.3e} m; "
+        f"{summary['real_time_factor']:.0f}x real time"
+    )
+    print(f"wrote {out / 'timeseries.parquet'} and {out / 'summary.json'}")
+    if summary["outcome"] != "completed":
+        print(json.dumps(summary["events"]))
+    return 0

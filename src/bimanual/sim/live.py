@@ -1,0 +1,213 @@
+"""A live session: the same compiled loop as :func:`bimanual.sim.run.simulate`, fed tick by tick.
+
+The teleoperation loop (:mod:`bimanual.teleop`) calls :meth:`LiveSession.step` with each
+device position as it arrives; the session maps it through the scenario's device map, runs
+the ticks, records them, and reports a JSON-ready :meth:`LiveSession.snapshot` for the
+viewer. Any session can be saved as a run directory and replayed offline.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bimanual.control import controller_names, get_controller
+from bimanual.errors import InputError
+from bimanual.sim.results import Results
+from bimanual.sim.run import _OUTCOME, initial_state, prepare
+from bimanual.sim.scenario import Scenario
+from bimanual.sim.tick import (
+    N_COLUMNS,
+    RUNNING,
+    make_loop,
+    record_initial,
+    run_ticks,
+    signal_slices,
+)
+from bimanual.task import BALL_STATES, ball_state
+
+#: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the session runs.
+_BLOCK_ROWS = 10_000
+
+
+class LiveSession:
+    """A bimanual simulation driven live by a device.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario; its operator is ignored (the device is the operator).
+    controller : str, optional
+        A registered controller; the scenario's by default.
+    """
+
+    def __init__(self, scenario: Scenario, controller: str | None = None) -> None:
+        self.scenario = scenario if controller is None else scenario.with_controller(controller)
+        self.controllers: tuple[str, ...] = controller_names()
+        self.dt = self.scenario.dt
+        self._cols = signal_slices()
+        self.reset()
+
+    @property
+    def controller(self) -> str:
+        """The controller now running."""
+        return self.scenario.controller.name
+
+    def reset(self) -> None:
+        """Back to the initial state; the recording starts anew."""
+        prep = prepare(self.scenario)
+        self._params, self._state, self._law = prep.params, prep.state, prep.law
+        self._loop = make_loop(self._params, self._law, self._state)
+        self._target = np.ascontiguousarray(self._state.hand_l.copy())
+        self._anchor: np.ndarray | None = None
+        self._chunk = np.zeros((1, 3))
+        self._scratch = np.zeros((2, N_COLUMNS))
+        self._blocks: list[np.ndarray] = [np.zeros((_BLOCK_ROWS, N_COLUMNS))]
+        self._rows = 1
+        record_initial(self._params, self._state, self._target, self._blocks[0])
+        self._events: list[dict[str, Any]] = []
+        self._input_lost = False
+        self._wall = 0.0
+
+    def set_controller(self, name: str) -> None:
+        """Switch the follower's controller; the arms' state carries over."""
+        if name not in self.controllers:
+            raise InputError(f"unknown controller {name!r} (known: {', '.join(self.controllers)})")
+        if name == self.controller:
+            return
+        self.scenario = self.scenario.with_controller(name)
+        spec = get_controller(name)
+        fresh = initial_state(self.scenario, spec.memory_size)
+        self._state = self._state._replace(memory=fresh.memory)
+        self._params = self._params._replace(law_params=spec.build_params(self.scenario.controller))
+        self._law = spec.law
+        self._loop = make_loop(self._params, self._law, self._state)
+        self._events.append({"t": self.t, "event": "controller", "name": name})
+
+    @property
+    def t(self) -> float:
+        """Simulated time [s]."""
+        return float(self._state.status[1]) * self.dt
+
+    @property
+    def running(self) -> bool:
+        """False once the ball has fallen or broken or the state has diverged."""
+        return int(self._state.status[0]) == RUNNING
+
+    def _device_to_target(self, device_position: np.ndarray) -> np.ndarray:
+        p = np.asarray(device_position, dtype=np.float64).reshape(1, 3)
+        if not np.all(np.isfinite(p)):
+            raise InputError(f"device position must be finite, got {p.ravel().tolist()}")
+        target, _ = self.scenario.device.to_root(p)
+        if self.scenario.device_anchored:
+            if self._anchor is None:  # Eq. (8): the first command is where the hand is
+                self._anchor = self.scenario.device.translation - target[0]
+            target = target + self._anchor
+        return np.ascontiguousarray(target[0])
+
+    def step(self, device_position: np.ndarray, n_ticks: int = 1) -> None:
+        """Advance ``n_ticks`` with the device at ``device_position`` (3,) [m, device frame]."""
+        self._advance(self._device_to_target(device_position), n_ticks)
+
+    def hold(self, n_ticks: int = 1) -> None:
+        """Advance with the leader holding its last target (input lost)."""
+        self._advance(self._target, n_ticks)
+
+    def _advance(self, target: np.ndarray, n_ticks: int) -> None:
+        if n_ticks < 1 or not self.running:
+            return
+        if self._chunk.shape[0] != n_ticks + 1:
+            self._chunk = np.empty((n_ticks + 1, 3))
+        self._chunk[0] = self._target
+        self._chunk[1:] = target
+        rec = self._rows_for(n_ticks)
+        start = time.perf_counter()
+        done = int(run_ticks(self._loop, self._chunk, rec, n_ticks))
+        self._wall += time.perf_counter() - start
+        self._commit(rec, done)
+        self._target = target.copy()
+        if not self.running:
+            status = int(self._state.status[0])
+            self._events.append({"t": self.t, "event": _OUTCOME[status]})
+
+    def _rows_for(self, n: int) -> np.ndarray:
+        """A scratch block whose rows 1..n receive the next ticks (row 0 is unused)."""
+        if self._scratch.shape[0] < n + 1:
+            self._scratch = np.zeros((n + 1, N_COLUMNS))
+        return self._scratch[: n + 1]
+
+    def _commit(self, rec: np.ndarray, done: int) -> None:
+        rows = rec[1 : done + 1]
+        while len(rows):
+            block = self._blocks[-1]
+            at = self._rows - (len(self._blocks) - 1) * _BLOCK_ROWS
+            take = min(len(rows), _BLOCK_ROWS - at)
+            block[at : at + take] = rows[:take]
+            self._rows += take
+            rows = rows[take:]
+            if self._rows % _BLOCK_ROWS == 0:
+                self._blocks.append(np.zeros((_BLOCK_ROWS, N_COLUMNS)))
+
+    def _last_row(self) -> np.ndarray:
+        k = self._rows - 1
+        return self._blocks[k // _BLOCK_ROWS][k % _BLOCK_ROWS]
+
+    def flag_input_lost(self) -> None:
+        """Record that the device's input was lost (the caller holds the leader)."""
+        self._input_lost = True
+        self._events.append({"t": self.t, "event": "input_lost"})
+
+    @property
+    def outcome(self) -> str | None:
+        """None while running normally; otherwise the outcome the session would be saved with."""
+        status = int(self._state.status[0])
+        if status != RUNNING:
+            return _OUTCOME[status]
+        return "input_lost" if self._input_lost else None
+
+    def snapshot(self) -> dict[str, Any]:
+        """The state for the viewer, JSON-ready (lists and floats)."""
+        row = self._last_row()
+        c = self._cols
+        st = self._state
+        force = row[c["force"]]
+        # The ball pushes the leader's hand with -f; the device renders it in its own frame.
+        rotation = self.scenario.device.rotation
+        assert rotation is not None
+        rendered = -self.scenario.force_feedback_gain * (rotation.T @ force)
+        delta = float(row[c["compression"]][0])
+        hand_l, hand_f = row[c["hand_l"]], row[c["hand_f"]]
+        return {
+            "t": self.t,
+            "controller": self.controller,
+            "outcome": self.outcome,
+            "ball_state": BALL_STATES[int(ball_state(self.scenario.ball, delta))],
+            "frames_left": self.scenario.leader.frame_positions(st.q_l).tolist(),
+            "frames_right": self.scenario.follower.frame_positions(st.q_f).tolist(),
+            "hand_left": hand_l.tolist(),
+            "hand_right": hand_f.tolist(),
+            "ball_center": (0.5 * (hand_l + hand_f)).tolist(),
+            "ball_radius_m": self.scenario.ball.radius,
+            "compression_m": delta,
+            "contact_force_n": float(row[c["contact_force"]][0]),
+            "distance_error_m": float(row[c["distance_error"]][0]),
+            "rendered_force_device_n": rendered.tolist(),
+            "kp": row[c["kp"]].tolist(),
+            "kd": row[c["kd"]].tolist(),
+        }
+
+    def results(self) -> Results:
+        """Everything recorded so far, as offline results."""
+        data = np.concatenate(self._blocks)[: self._rows].copy()
+        outcome = self.outcome or "completed"
+        events = [*self._events]
+        if outcome == "completed":
+            events.append({"t": self.t, "event": "completed"})
+        return Results(self.scenario, data, outcome, events, self._wall)
+
+    def save(self, out_dir: str | Path) -> Path:
+        """Write the session as a run directory like ``bimanual simulate``'s."""
+        return self.results().save(out_dir)
