@@ -6,6 +6,7 @@ that Playwright downloads. The screenshot is saved to ``tests/teleop/artifacts/t
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 import time
@@ -15,9 +16,13 @@ import numpy as np
 import pytest
 
 from bimanual.teleop.app import AppConfig, TeleopApp
+from bimanual.teleop.backend import LiveBackend, SimulationMissingError, open_backend
 from bimanual.teleop.safety import SafetyConfig
 
+from .fakes import FakeBackend
+
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = Path(__file__).parent / "artifacts"
 ARGS = [
     "--headless",
@@ -30,23 +35,19 @@ ARGS = [
     "--disable-sync",
 ]
 
+# Skipped only on a developer machine without chromium; in CI (.ci/run installs it) it must run.
 pytestmark = pytest.mark.skipif(
-    not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (.ci/run installs it)"
+    not Path(CHROMIUM).exists() and not os.environ.get("CI"),
+    reason="Debian's chromium is not installed (apt-get install chromium; .ci/run does)",
 )
 
 
-def _backend():  # type: ignore[no-untyped-def]
+def _backend() -> LiveBackend:
     # The e2e test drives the real simulation when it is built; the double otherwise.
     try:
-        from bimanual.sim.live import LiveSession
-
-        from bimanual.sim.scenario import load_scenario
-    except ImportError:
-        from .fakes import FakeBackend
-
+        return open_backend(ROOT / "configs" / "paper.toml", None)
+    except SimulationMissingError:
         return FakeBackend()
-    root = Path(__file__).resolve().parents[2]
-    return LiveSession(load_scenario(root / "configs" / "paper.toml"))
 
 
 def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path: Path) -> None:

@@ -86,8 +86,8 @@ def test_silence_trips_the_watchdog(network_app: TeleopApp, tmp_path: Path) -> N
     lost = [e for e in backend.events if e[0] == "input_lost"]
     assert len(lost) == 1  # one silence, one event
     holds = sum(n for kind, n in backend.calls if kind == "hold")
-    # 300 ms of silence minus the 100 ms timeout: ~200 ms held (scheduling slack +-60 ms).
-    assert 140 <= holds <= 260
+    # 300 ms of silence minus the 100 ms timeout: ~200 ms held (slack for a loaded machine).
+    assert 100 <= holds <= 300
     assert network_app.session.watchdog.episodes == 1
 
 

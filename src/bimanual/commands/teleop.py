@@ -32,7 +32,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--max-speed", type=float, default=0.5, help="command speed limit [m/s]")
     p.add_argument("--workspace", type=float, default=0.06, help="device box half-width [m]")
     p.add_argument("--stream-hz", type=float, default=60.0, help="state updates to pages [Hz]")
-    p.add_argument("--spin-us", type=float, default=200.0, help="spin before each tick [us]")
+    p.add_argument("--spin-us", type=float, default=0.0, help="spin before each tick [us]")
     p.add_argument("--gamepad-index", type=int, default=0)
     p.add_argument("--gamepad-mode", choices=("position", "velocity"), default="position")
     p.add_argument("--dead-zone", type=float, default=0.08, help="gamepad dead zone [0..1)")

@@ -75,7 +75,7 @@ class AppConfig:
     host: str = "127.0.0.1"
     port: int = 8765
     stream_hz: float = 60.0
-    spin_s: float = 2e-4
+    spin_s: float = 0.0
     token: str | None = None
     out_dir: Path | None = None
     switch_interval_s: float = 2e-4

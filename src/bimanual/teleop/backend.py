@@ -7,6 +7,7 @@ scenario file.
 
 from __future__ import annotations
 
+import importlib
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -64,12 +65,20 @@ def open_backend(scenario: Path, controller: str | None) -> LiveBackend:
     Raises
     ------
     InputError
-        If the simulation package is not installed in this build, or the scenario is bad.
+        If the scenario is bad; :class:`SimulationMissingError` if this build has no live session.
     """
     try:
-        from bimanual.sim.live import LiveSession
-        from bimanual.sim.scenario import load_scenario
-    except ImportError as exc:
-        raise InputError(f"the live simulation is not available ({exc})") from exc
-    session: LiveBackend = LiveSession(load_scenario(scenario), controller=controller)
+        live = importlib.import_module("bimanual.sim.live")
+        scenario_module = importlib.import_module("bimanual.sim.scenario")
+    except ModuleNotFoundError as exc:
+        if not (exc.name or "").startswith("bimanual.sim"):
+            raise
+        raise SimulationMissingError(f"the live simulation is not available ({exc})") from exc
+    session: LiveBackend = live.LiveSession(
+        scenario_module.load_scenario(scenario), controller=controller
+    )
     return session
+
+
+class SimulationMissingError(InputError):
+    """This build has no ``bimanual.sim.live`` (the compiled simulation's live session)."""

@@ -71,7 +71,7 @@ class PacedLoop:
         Time [s] before each deadline spent spinning instead of sleeping.
     """
 
-    def __init__(self, period_s: float, tick: Callable[[int], None], spin_s: float = 2e-4):
+    def __init__(self, period_s: float, tick: Callable[[int], None], spin_s: float = 0.0):
         self.period_ns = round(period_s * 1e9)
         self.tick = tick
         self.spin_ns = round(spin_s * 1e9)

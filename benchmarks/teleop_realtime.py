@@ -1,0 +1,120 @@
+"""Real-time figures of ``bimanual teleop``: tick lateness, device-to-command latency, page rate.
+
+One session per configuration: the paced 1 kHz loop runs for ``--seconds``, the reference
+network client streams a recorded trace over UDP at 1 kHz, and a headless Chromium page watches.
+Prints a table and writes ``benchmarks/results/teleop_realtime.json``.
+
+Backend: the compiled simulation's live session when it exists, else the test double
+(``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bimanual.teleop.app import AppConfig, TeleopApp  # noqa: E402
+from bimanual.teleop.backend import SimulationMissingError, open_backend  # noqa: E402
+from bimanual.teleop.safety import SafetyConfig  # noqa: E402
+
+
+def backend(fake: bool = False):  # type: ignore[no-untyped-def]
+    try:
+        if fake:
+            raise SimulationMissingError("asked for the test double (--fake)")
+        return open_backend(ROOT / "configs" / "paper.toml", None), "bimanual.sim.live"
+    except SimulationMissingError:
+        from tests.teleop.fakes import FakeBackend
+
+        return FakeBackend(), "test double (tests/teleop/fakes.py)"
+
+
+def session(seconds: float, spin_us: float, tmp: Path, fake: bool) -> dict:
+    be, name = backend(fake)
+    app = TeleopApp(be, AppConfig(device="network", port=0, spin_s=spin_us * 1e-6), SafetyConfig())
+    t = np.arange(round(seconds * 1000)) * 1e-3
+    trace = np.column_stack([t, 0 * t, 0.01 * np.sin(2 * np.pi * t / 1.5), 0 * t])
+    path = tmp / "trace.csv"
+    np.savetxt(path, trace, delimiter=",", header="t,x,y,z", comments="", fmt="%.9g")
+    app.start(duration_s=seconds + 3.0)
+    app.session.control("start").result(timeout=5)
+    page_hz = None
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as pw:
+        ctx = pw.chromium.launch_persistent_context(
+            tempfile.mkdtemp(dir=tmp), executable_path="/usr/bin/chromium", headless=True,
+            args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                  "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync"],
+        )  # fmt: skip
+        page = ctx.new_page()
+        page.goto(app.url)
+        app.loop.lateness.clear()  # measure the streamed session only, not the start-up
+        client = subprocess.run(
+            [sys.executable, str(ROOT / "scripts" / "falcon_bridge_client.py"), str(path),
+             "--port", str(app.port)],
+            capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        page_hz = page.evaluate("stateHz")
+        timing = app.loop.stats()
+        ctx.close()
+    app.stop()
+    rtt = json.loads(client.stdout)["rtt_ms"]
+    lat = app.session.latency_stats()
+    return {
+        "backend": name,
+        "seconds": seconds,
+        "spin_us": spin_us,
+        "pacing": timing,
+        "send_to_command_ms": lat["send_to_command_ms"],
+        "receive_to_command_ms": lat["receive_to_command_ms"],
+        "client_round_trip_ms": rtt,
+        "page_state_hz": page_hz,
+        "page_stats": app.session.page_stats,
+        "drops": app.session.drops.as_dict(),
+    }
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--seconds", type=float, default=60.0)
+    parser.add_argument("--peer-seconds", type=float, default=20.0)
+    parser.add_argument("--fake", action="store_true", help="use the test double as backend")
+    args = parser.parse_args()
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        runs.append(session(args.seconds, 0.0, Path(tmp), args.fake))
+        runs.append(session(args.peer_seconds, 200.0, Path(tmp), args.fake))
+    print(f"backend: {runs[0]['backend']}")
+    print(
+        "| spin [us] | s | ticks | lateness median / p99 / max [ms] | batched | "
+        "send->cmd median / p99 / max [ms] | UDP RTT median / p99 [ms] | page [Hz] |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for r in runs:
+        p, s, c = r["pacing"], r["send_to_command_ms"], r["client_round_trip_ms"]
+        print(
+            f"| {r['spin_us']:.0f} | {r['seconds']:.0f} | {p['ticks']} | "
+            f"{p['lateness_median_ms']:.3f} / {p['lateness_p99_ms']:.3f} / "
+            f"{p['lateness_max_ms']:.2f} | {p['batched_periods']} | "
+            f"{s['median']:.3f} / {s['p99']:.3f} / {s['max']:.2f} | "
+            f"{c['median']:.3f} / {c['p99']:.3f} | {r['page_state_hz']} |"
+        )
+    out = ROOT / "benchmarks" / "results" / "teleop_realtime.json"
+    out.write_text(json.dumps(runs, indent=2))
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
