@@ -25,18 +25,26 @@ import numpy as np
 from numba import njit
 
 from bimanual.robot.coriolis import coriolis_matrix
-from bimanual.robot.kinematics import frames_into
+from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
 
-#: Work floats of the Newton-Euler pass: per link cos, sin, omega, domega, a_c.
-_RNEA_WORK = 7 * 11
-#: Work floats of the composite-rigid-body pass: 8 frame rotations and origins, one inertia.
-_CRBA_WORK = 8 * 9 + 8 * 3 + 9
+# Layout of the ``work`` array of the ``*_into`` kernels (floats): link cos/sin; per link
+# omega, domega, a_c (Newton-Euler); frame rotations and origins, a composite inertia and a
+# scratch 3x3 (composite rigid bodies); zeros for ddq; the mass matrix of forward dynamics.
+_TRIG = 0
+_LINK = _TRIG + 14
+_ROT = _LINK + 7 * 9
+_POS = _ROT + 8 * 9
+_IC = _POS + 8 * 3
+_TMP = _IC + 9
+_ZERO = _TMP + 9
+_MASS = _ZERO + 7
+_WORK_SIZE = _MASS + 49
 
 
 @njit(cache=True)
 def work_size():
     """Floats a caller allocates once for the ``work`` argument of the ``*_into`` kernels."""
-    return _RNEA_WORK + _CRBA_WORK + 7 + 49
+    return _WORK_SIZE
 
 
 @njit(cache=True, inline="always")
@@ -57,16 +65,17 @@ def _rot(ct, st, ca, sa, x, y, z):
 
 
 @njit(cache=True, inline="always")
-def _inertia_times(inertia, x, y, z):
+def _inertia_times(inertia, i, x, y, z):
+    """``inertia[i] @ (x, y, z)`` without making a view of ``inertia[i]``."""
     return (
-        inertia[0, 0] * x + inertia[0, 1] * y + inertia[0, 2] * z,
-        inertia[1, 0] * x + inertia[1, 1] * y + inertia[1, 2] * z,
-        inertia[2, 0] * x + inertia[2, 1] * y + inertia[2, 2] * z,
+        inertia[i, 0, 0] * x + inertia[i, 0, 1] * y + inertia[i, 0, 2] * z,
+        inertia[i, 1, 0] * x + inertia[i, 1, 1] * y + inertia[i, 1, 2] * z,
+        inertia[i, 2, 0] * x + inertia[i, 2, 1] * y + inertia[i, 2, 2] * z,
     )
 
 
-@njit(cache=True)
-def _forward_pass(model, q, dq, ddq, g_scale, f_ext, w):
+@njit(cache=True, inline="always")
+def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
     r"""Newton-Euler outward pass: link velocities and accelerations in link frames.
 
     For link i (frame i, :math:`u_i` = joint axis, :math:`r_i` = origin i from origin i-1,
@@ -80,8 +89,9 @@ def _forward_pass(model, q, dq, ddq, g_scale, f_ext, w):
         a_i = R_i^T a_{i-1} + \dot\omega_i \times r_i + \omega_i \times (\omega_i \times r_i),
         \quad a_{c,i} = a_i + \dot\omega_i \times c_i + \omega_i \times (\omega_i \times c_i),
 
-    with :math:`a_0 = -g` (gravity as a base acceleration). Stores per link
-    ``cos, sin, omega, domega, a_c`` in ``w`` (7, 11) and returns ``f_ext`` in frame 7.
+    with :math:`a_0 = -g` (gravity as a base acceleration). Takes ``cs`` from
+    :func:`~bimanual.robot.kinematics.link_trig_into`, stores per link ``omega, domega,
+    a_c`` in ``w`` (7, 9) and returns ``f_ext`` in frame 7.
     """
     B = model.base
     gx = -g_scale * model.gravity[0]
@@ -97,15 +107,15 @@ def _forward_pass(model, q, dq, ddq, g_scale, f_ext, w):
     wx = wy = wz = 0.0
     dwx = dwy = dwz = 0.0
     for i in range(7):
-        theta = model.dh[i, 3] + q[i]
-        ct = np.cos(theta)
-        st = np.sin(theta)
+        ct = cs[2 * i]
+        st = cs[2 * i + 1]
         ca = model.cos_alpha[i]
         sa = model.sin_alpha[i]
         uy = sa
         uz = ca
-        r = model.r[i]
-        c = model.com[i]
+        # Scalars, not row views: a view costs a reference-count update in numba.
+        rx, ry, rz = model.r[i, 0], model.r[i, 1], model.r[i, 2]
+        cx_, cy_, cz_ = model.com[i, 0], model.com[i, 1], model.com[i, 2]
         pwx, pwy, pwz = _rot_t(ct, st, ca, sa, wx, wy, wz)
         wx, wy, wz = pwx, pwy + uy * dq[i], pwz + uz * dq[i]
         dwx, dwy, dwz = _rot_t(ct, st, ca, sa, dwx, dwy, dwz)
@@ -114,33 +124,30 @@ def _forward_pass(model, q, dq, ddq, g_scale, f_ext, w):
         dwy += uy * ddq[i] + cy
         dwz += uz * ddq[i] + cz
         ax, ay, az = _rot_t(ct, st, ca, sa, ax, ay, az)
-        t1 = _cross(dwx, dwy, dwz, r[0], r[1], r[2])
-        t2 = _cross(wx, wy, wz, r[0], r[1], r[2])
+        t1 = _cross(dwx, dwy, dwz, rx, ry, rz)
+        t2 = _cross(wx, wy, wz, rx, ry, rz)
         t3 = _cross(wx, wy, wz, t2[0], t2[1], t2[2])
         ax += t1[0] + t3[0]
         ay += t1[1] + t3[1]
         az += t1[2] + t3[2]
-        t1 = _cross(dwx, dwy, dwz, c[0], c[1], c[2])
-        t2 = _cross(wx, wy, wz, c[0], c[1], c[2])
+        t1 = _cross(dwx, dwy, dwz, cx_, cy_, cz_)
+        t2 = _cross(wx, wy, wz, cx_, cy_, cz_)
         t3 = _cross(wx, wy, wz, t2[0], t2[1], t2[2])
         fx, fy, fz = _rot_t(ct, st, ca, sa, fx, fy, fz)
-        row = w[i]
-        row[0] = ct
-        row[1] = st
-        row[2] = wx
-        row[3] = wy
-        row[4] = wz
-        row[5] = dwx
-        row[6] = dwy
-        row[7] = dwz
-        row[8] = ax + t1[0] + t3[0]
-        row[9] = ay + t1[1] + t3[1]
-        row[10] = az + t1[2] + t3[2]
+        w[i, 0] = wx
+        w[i, 1] = wy
+        w[i, 2] = wz
+        w[i, 3] = dwx
+        w[i, 4] = dwy
+        w[i, 5] = dwz
+        w[i, 6] = ax + t1[0] + t3[0]
+        w[i, 7] = ay + t1[1] + t3[1]
+        w[i, 8] = az + t1[2] + t3[2]
     return fx, fy, fz
 
 
-@njit(cache=True)
-def _backward_pass(model, w, fx, fy, fz, tau):
+@njit(cache=True, inline="always")
+def _backward_pass(model, cs, w, fx, fy, fz, tau):
     r"""Newton-Euler inward pass: joint torques from link forces and moments.
 
     With :math:`f_i, n_i` the force and moment (about origin i-1) that link i-1 exerts on
@@ -159,24 +166,23 @@ def _backward_pass(model, w, fx, fy, fz, tau):
     for i in range(6, -1, -1):
         if i < 6:
             # Bring link i+1's force and moment into frame i.
-            row = w[i + 1]
+            ct = cs[2 * i + 2]
+            st = cs[2 * i + 3]
             ca = model.cos_alpha[i + 1]
             sa = model.sin_alpha[i + 1]
-            fx, fy, fz = _rot(row[0], row[1], ca, sa, fx, fy, fz)
-            nx, ny, nz = _rot(row[0], row[1], ca, sa, nx, ny, nz)
-        row = w[i]
+            fx, fy, fz = _rot(ct, st, ca, sa, fx, fy, fz)
+            nx, ny, nz = _rot(ct, st, ca, sa, nx, ny, nz)
         m = model.mass[i]
-        r = model.r[i]
-        c = model.com[i]
-        inertia = model.inertia[i]
-        gx = fx + m * row[8]
-        gy = fy + m * row[9]
-        gz = fz + m * row[10]
-        t1 = _cross(r[0] + c[0], r[1] + c[1], r[2] + c[2], gx, gy, gz)
-        t2 = _cross(c[0], c[1], c[2], fx, fy, fz)
-        t3 = _inertia_times(inertia, row[5], row[6], row[7])
-        iw = _inertia_times(inertia, row[2], row[3], row[4])
-        t4 = _cross(row[2], row[3], row[4], iw[0], iw[1], iw[2])
+        cx_, cy_, cz_ = model.com[i, 0], model.com[i, 1], model.com[i, 2]
+        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
+        gx = fx + m * w[i, 6]
+        gy = fy + m * w[i, 7]
+        gz = fz + m * w[i, 8]
+        t1 = _cross(model.r[i, 0] + cx_, model.r[i, 1] + cy_, model.r[i, 2] + cz_, gx, gy, gz)
+        t2 = _cross(cx_, cy_, cz_, fx, fy, fz)
+        t3 = _inertia_times(model.inertia, i, w[i, 3], w[i, 4], w[i, 5])
+        iw = _inertia_times(model.inertia, i, wx, wy, wz)
+        t4 = _cross(wx, wy, wz, iw[0], iw[1], iw[2])
         nx += t1[0] - t2[0] + t3[0] + t4[0]
         ny += t1[1] - t2[1] + t3[1] + t4[1]
         nz += t1[2] - t2[2] + t3[2] + t4[2]
@@ -184,13 +190,20 @@ def _backward_pass(model, w, fx, fy, fz, tau):
         tau[i] = model.sin_alpha[i] * ny + model.cos_alpha[i] * nz
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau):
+    cs = work[_TRIG : _TRIG + 14]
+    w = work[_LINK:_ROT].reshape((7, 9))
+    fx, fy, fz = _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w)
+    _backward_pass(model, cs, w, fx, fy, fz, tau)
+    return tau
+
+
+@njit(cache=True, inline="always")
 def rnea_into(model, q, dq, ddq, g_scale, f_ext, work, tau):
     """Newton-Euler torques with gravity scaled by ``g_scale`` (0 or 1), into ``tau`` (7,)."""
-    w = work[:_RNEA_WORK].reshape((7, 11))
-    fx, fy, fz = _forward_pass(model, q, dq, ddq, g_scale, f_ext, w)
-    _backward_pass(model, w, fx, fy, fz, tau)
-    return tau
+    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
+    return _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau)
 
 
 @njit(cache=True)
@@ -202,55 +215,60 @@ def inverse_dynamics_into(model, q, dq, ddq, f_ext, work, tau):
 @njit(cache=True)
 def inverse_dynamics(model, q, dq, ddq, f_ext):
     """Joint torques (7,) for motion ``(q, dq, ddq)`` under hand force ``f_ext`` (Eq. 1)."""
-    work = np.empty(_RNEA_WORK)
-    return rnea_into(model, q, dq, ddq, 1.0, f_ext, work, np.empty(7))
+    return rnea_into(model, q, dq, ddq, 1.0, f_ext, np.empty(_WORK_SIZE), np.empty(7))
+
+
+@njit(cache=True)
+def gravity_into(model, q, work, out):
+    """Gravity torques :math:`G(q)`: Newton-Euler at rest with no hand force, into ``out``."""
+    zero = work[_ZERO : _ZERO + 7]
+    zero[:] = 0.0
+    return rnea_into(model, q, zero, zero, 1.0, zero[:3], work, out)
 
 
 @njit(cache=True)
 def gravity(model, q):
-    """Gravity torques :math:`G(q)` (7,): Newton-Euler at rest with no hand force."""
-    zero = np.zeros(7)
-    work = np.empty(_RNEA_WORK)
-    return rnea_into(model, q, zero, zero, 1.0, zero[:3], work, np.empty(7))
-
-
-@njit(cache=True)
-def bias_into(model, q, dq, f_ext, work, out):
-    r"""Bias torques :math:`h = C \dot q + G - J_v^T f_{ext}` into ``out`` (7,)."""
-    zero = work[_RNEA_WORK + _CRBA_WORK : _RNEA_WORK + _CRBA_WORK + 7]
-    zero[:] = 0.0
-    return rnea_into(model, q, dq, zero, 1.0, f_ext, work, out)
+    """Gravity torques :math:`G(q)` (7,)."""
+    return gravity_into(model, q, np.empty(_WORK_SIZE), np.empty(7))
 
 
 @njit(cache=True, inline="always")
 def _add_shift(out, m, dx, dy, dz):
-    """Add the parallel-axis term :math:`m (|d|^2 E - d d^T)` to ``out`` (3, 3) in place."""
+    """Add the parallel-axis term :math:`m (|d|^2 E - d d^T)` to ``out[0]`` in place."""
     d2 = dx * dx + dy * dy + dz * dz
-    out[0, 0] += m * (d2 - dx * dx)
-    out[1, 1] += m * (d2 - dy * dy)
-    out[2, 2] += m * (d2 - dz * dz)
-    out[0, 1] -= m * dx * dy
-    out[1, 0] -= m * dx * dy
-    out[0, 2] -= m * dx * dz
-    out[2, 0] -= m * dx * dz
-    out[1, 2] -= m * dy * dz
-    out[2, 1] -= m * dy * dz
+    out[0, 0, 0] += m * (d2 - dx * dx)
+    out[0, 1, 1] += m * (d2 - dy * dy)
+    out[0, 2, 2] += m * (d2 - dz * dz)
+    out[0, 0, 1] -= m * dx * dy
+    out[0, 1, 0] -= m * dx * dy
+    out[0, 0, 2] -= m * dx * dz
+    out[0, 2, 0] -= m * dx * dz
+    out[0, 1, 2] -= m * dy * dz
+    out[0, 2, 1] -= m * dy * dz
 
 
 @njit(cache=True, inline="always")
-def _add_rotated(out, R, Ib):
-    """Add :math:`R I_b R^T` (a body inertia turned into the root frame) to ``out`` in place."""
+def _add_rotated(out, rot, k, inertia, j, tmp):
+    """Add :math:`R I_b R^T` with ``R = rot[k]``, ``I_b = inertia[j]`` to ``out[0]``.
+
+    A body inertia turned into the root frame; ``tmp`` (3, 3) holds :math:`R I_b`.
+    """
     for a in range(3):
         for b in range(3):
-            s = 0.0
-            for k in range(3):
-                t = R[b, 0] * Ib[k, 0] + R[b, 1] * Ib[k, 1] + R[b, 2] * Ib[k, 2]
-                s += R[a, k] * t
-            out[a, b] += s
+            tmp[a, b] = (
+                rot[k, a, 0] * inertia[j, 0, b]
+                + rot[k, a, 1] * inertia[j, 1, b]
+                + rot[k, a, 2] * inertia[j, 2, b]
+            )
+    for a in range(3):
+        for b in range(3):
+            out[0, a, b] += (
+                tmp[a, 0] * rot[k, b, 0] + tmp[a, 1] * rot[k, b, 1] + tmp[a, 2] * rot[k, b, 2]
+            )
 
 
-@njit(cache=True)
-def mass_matrix_into(model, q, work, M):
+@njit(cache=True, inline="always")
+def _mass_matrix_from_trig(model, work, M):
     r"""Joint-space inertia :math:`M(q)` (paper Eq. 1) by composite rigid bodies, into ``M``.
 
     Going from the hand inwards, the composite body :math:`j..7` (mass :math:`m^c_j`, centre
@@ -262,21 +280,21 @@ def mass_matrix_into(model, q, work, M):
 
     and :math:`M_{ij} = z_{i-1} \cdot (N_j + (o_{j-1} - o_{i-1}) \times F_j)` for i <= j.
     """
-    base = _RNEA_WORK
-    rot = work[base : base + 72].reshape((8, 3, 3))
-    pos = work[base + 72 : base + 96].reshape((8, 3))
-    Ic = work[base + 96 : base + 105].reshape((3, 3))
-    frames_into(model, q, rot, pos)
-    Ic[:, :] = 0.0
+    rot = work[_ROT:_POS].reshape((8, 3, 3))
+    pos = work[_POS:_IC].reshape((8, 3))
+    Ic = work[_IC:_TMP].reshape((1, 3, 3))  # (1, 3, 3) for _inertia_times
+    tmp = work[_TMP:_ZERO].reshape((3, 3))
+    frames_from_trig_into(model, work[_TRIG : _TRIG + 14], rot, pos)
+    Ic[:, :, :] = 0.0
     mc = 0.0
     ccx = ccy = ccz = 0.0
     for j in range(6, -1, -1):
         m = model.mass[j]
-        R = rot[j + 1]
-        cb = model.com[j]
-        px = pos[j + 1, 0] + R[0, 0] * cb[0] + R[0, 1] * cb[1] + R[0, 2] * cb[2]
-        py = pos[j + 1, 1] + R[1, 0] * cb[0] + R[1, 1] * cb[1] + R[1, 2] * cb[2]
-        pz = pos[j + 1, 2] + R[2, 0] * cb[0] + R[2, 1] * cb[1] + R[2, 2] * cb[2]
+        # Link j's centre of mass in the root frame (index, no row views: see _forward_pass).
+        px, py, pz = _inertia_times(rot, j + 1, model.com[j, 0], model.com[j, 1], model.com[j, 2])
+        px += pos[j + 1, 0]
+        py += pos[j + 1, 1]
+        pz += pos[j + 1, 2]
         m_new = mc + m
         if m > 0.0:
             nx = (mc * ccx + m * px) / m_new
@@ -285,13 +303,13 @@ def mass_matrix_into(model, q, work, M):
             if mc > 0.0:
                 _add_shift(Ic, mc, ccx - nx, ccy - ny, ccz - nz)
             _add_shift(Ic, m, px - nx, py - ny, pz - nz)
-            _add_rotated(Ic, R, model.inertia[j])
+            _add_rotated(Ic, rot, j + 1, model.inertia, j, tmp)
             mc, ccx, ccy, ccz = m_new, nx, ny, nz
         zx, zy, zz = rot[j, 0, 2], rot[j, 1, 2], rot[j, 2, 2]
         dx, dy, dz = ccx - pos[j, 0], ccy - pos[j, 1], ccz - pos[j, 2]
         Fx, Fy, Fz = _cross(zx, zy, zz, dx, dy, dz)
         Fx, Fy, Fz = mc * Fx, mc * Fy, mc * Fz
-        Nx, Ny, Nz = _inertia_times(Ic, zx, zy, zz)
+        Nx, Ny, Nz = _inertia_times(Ic, 0, zx, zy, zz)
         t = _cross(dx, dy, dz, Fx, Fy, Fz)
         Nx, Ny, Nz = Nx + t[0], Ny + t[1], Nz + t[2]
         for i in range(j + 1):
@@ -304,13 +322,20 @@ def mass_matrix_into(model, q, work, M):
     return M
 
 
+@njit(cache=True, inline="always")
+def mass_matrix_into(model, q, work, M):
+    """Joint-space inertia :math:`M(q)` (7, 7) into ``M`` (see :func:`_mass_matrix_from_trig`)."""
+    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
+    return _mass_matrix_from_trig(model, work, M)
+
+
 @njit(cache=True)
 def mass_matrix(model, q):
     """Joint-space inertia matrix :math:`M(q)` (7, 7), symmetric positive definite."""
-    return mass_matrix_into(model, q, np.empty(work_size()), np.empty((7, 7)))
+    return mass_matrix_into(model, q, np.empty(_WORK_SIZE), np.empty((7, 7)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cholesky_solve_into(A, b):
     """Solve :math:`A x = b` for symmetric positive definite ``A`` in place.
 
@@ -346,17 +371,22 @@ def cholesky_solve_into(A, b):
 
 @njit(cache=True)
 def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
-    r"""Joint accelerations :math:`\ddot q = M^{-1}(\tau - C \dot q - G + J_v^T f_{ext})`.
+    r"""Joint accelerations :math:`\ddot q = M^{-1}(\tau - h)` into ``ddq`` (7,).
 
-    Paper Eq. (1) solved for :math:`\ddot q`; written into ``ddq`` (7,). Returns False
-    (``ddq`` undefined) if M is not positive definite, which a valid model never gives.
+    Paper Eq. (1) solved for :math:`\ddot q`, with the bias
+    :math:`h = C \dot q + G - J_v^T f_{ext}` from Newton-Euler at :math:`\ddot q = 0` and M
+    from composite rigid bodies, sharing one evaluation of the link sines and cosines.
+    Returns False (``ddq`` undefined) if M is not positive definite, which a valid model
+    never gives.
     """
-    off = _RNEA_WORK + _CRBA_WORK + 7
-    M = work[off : off + 49].reshape((7, 7))
-    bias_into(model, q, dq, f_ext, work, ddq)
+    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
+    zero = work[_ZERO : _ZERO + 7]
+    zero[:] = 0.0
+    _rnea_from_trig(model, dq, zero, 1.0, f_ext, work, ddq)
     for i in range(7):
         ddq[i] = tau[i] - ddq[i]
-    mass_matrix_into(model, q, work, M)
+    M = work[_MASS:_WORK_SIZE].reshape((7, 7))
+    _mass_matrix_from_trig(model, work, M)
     return cholesky_solve_into(M, ddq)
 
 
@@ -364,17 +394,17 @@ def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
 def forward_dynamics(model, q, dq, tau, f_ext):
     """Joint accelerations (7,) under torques ``tau`` and hand force ``f_ext`` (Eq. 1)."""
     ddq = np.empty(7)
-    forward_dynamics_into(model, q, dq, tau, f_ext, np.empty(work_size()), ddq)
+    forward_dynamics_into(model, q, dq, tau, f_ext, np.empty(_WORK_SIZE), ddq)
     return ddq
 
 
 __all__ = [
-    "bias_into",
     "cholesky_solve_into",
     "coriolis_matrix",
     "forward_dynamics",
     "forward_dynamics_into",
     "gravity",
+    "gravity_into",
     "inverse_dynamics",
     "inverse_dynamics_into",
     "mass_matrix",

@@ -60,34 +60,54 @@ def fk(model, q):
     return fk_into(model, q, np.empty((4, 4)))
 
 
+@njit(cache=True, inline="always")
+def link_trig_into(model, q, cs):
+    """``cs[2i], cs[2i+1] = cos(theta_i), sin(theta_i)`` with ``theta_i = offset_i + q_i``.
+
+    Computed once per state and shared by the dynamics passes (the 14 libm calls are a
+    good part of a Newton-Euler pass).
+    """
+    for i in range(7):
+        theta = model.dh[i, 3] + q[i]
+        cs[2 * i] = np.cos(theta)
+        cs[2 * i + 1] = np.sin(theta)
+
+
+@njit(cache=True, inline="always")
+def frames_from_trig_into(model, cs, rot, pos):
+    """Frames 0..7 (see :func:`frames_into`) from precomputed :func:`link_trig_into` values."""
+    B = model.base
+    for k in range(3):
+        pos[0, k] = B[k, 3]
+        for c in range(3):
+            rot[0, k, c] = B[k, c]
+    dh = model.dh
+    for i in range(7):
+        ct = cs[2 * i]
+        st = cs[2 * i + 1]
+        ca = model.cos_alpha[i]
+        sa = model.sin_alpha[i]
+        a = dh[i, 0]
+        d = dh[i, 1]
+        for row in range(3):
+            x0 = rot[i, row, 0]
+            x1 = rot[i, row, 1]
+            x2 = rot[i, row, 2]
+            rot[i + 1, row, 0] = x0 * ct + x1 * st
+            rot[i + 1, row, 1] = -x0 * st * ca + x1 * ct * ca + x2 * sa
+            rot[i + 1, row, 2] = x0 * st * sa - x1 * ct * sa + x2 * ca
+            pos[i + 1, row] = pos[i, row] + a * (x0 * ct + x1 * st) + d * x2
+
+
 @njit(cache=True)
 def frames_into(model, q, rot, pos):
     """Rotations ``rot`` (8, 3, 3) and origins ``pos`` (8, 3) of DH frames 0..7, root frame.
 
     Frame 0 is the base (H0 and torso at zero); frame i is the frame after link i.
     """
-    T = np.empty((3, 4))
-    T[:, :] = model.base[:3, :]
-    dh = model.dh
-    for k in range(3):
-        pos[0, k] = T[k, 3]
-        for c in range(3):
-            rot[0, k, c] = T[k, c]
-    for i in range(7):
-        theta = dh[i, 3] + q[i]
-        apply_link(
-            T,
-            np.cos(theta),
-            np.sin(theta),
-            model.cos_alpha[i],
-            model.sin_alpha[i],
-            dh[i, 0],
-            dh[i, 1],
-        )
-        for k in range(3):
-            pos[i + 1, k] = T[k, 3]
-            for c in range(3):
-                rot[i + 1, k, c] = T[k, c]
+    cs = np.empty(14)
+    link_trig_into(model, q, cs)
+    frames_from_trig_into(model, cs, rot, pos)
 
 
 @njit(cache=True)
