@@ -30,7 +30,7 @@ from bimanual.robot import icub_arm
 from bimanual.robot import kinematics as kin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
-from conftest import pinocchio_from_tables  # the tests' Pinocchio model of our tables
+from robot_reference import pinocchio_from_tables  # the tests' Pinocchio model of our tables
 
 REPEATS = 7
 PY_CALLS = 20_000

@@ -11,7 +11,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import hand_force, pinocchio_from_tables, relative_error
+from robot_reference import hand_force, pinocchio_from_tables, relative_error
 
 from bimanual.robot import Arm, icub_arm
 from bimanual.robot import dynamics as dyn

@@ -6,7 +6,7 @@ import icub_models
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import URDF_ROBOT
+from robot_reference import URDF_ROBOT
 
 from bimanual.robot import Arm, icub_arm
 
