@@ -5,4 +5,8 @@ keeps a ball between the hands under a PD + feed-forward controller whose gains 
 system tunes online.
 """
 
+from bimanual._cache import configure_numba_cache
+
 __version__ = "0.1.0"
+
+configure_numba_cache()  # before any module imports numba

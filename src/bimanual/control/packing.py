@@ -1,0 +1,80 @@
+"""Pack a controller's arrays into the one float64 ``params`` array a law receives.
+
+A law's signature is fixed (:data:`~bimanual.control.registry.LAW_SIGNATURE`), so a
+controller whose configuration is several arrays (the fuzzy scheduler's rule bases) packs
+them into one float64 array with a small header, and its law takes views of them back: no
+copy, no allocation per call. Integer arrays are stored bit for bit (``view``), not
+converted.
+
+Layout: ``params[base]`` is the number of arrays ``n``; then ``n`` header records of
+``(offset, kind, ndim, dim0, dim1)``; then the data, each array at ``base + offset``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numba import njit
+
+_RECORD = 5
+KIND_FLOAT, KIND_INT = 0, 1
+
+
+def pack_arrays(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """Pack 1-D or 2-D float64/int64 arrays into one float64 array (layout above)."""
+    n = len(arrays)
+    header = np.zeros(1 + _RECORD * n)
+    header[0] = n
+    chunks: list[np.ndarray] = []
+    offset = header.size
+    for k, a in enumerate(arrays):
+        if a.ndim not in (1, 2) or a.dtype not in (np.float64, np.int64):
+            raise TypeError(f"array {k}: cannot pack {a.dtype} with {a.ndim} dimensions")
+        flat = np.ascontiguousarray(a).ravel()
+        data = flat.view(np.float64) if a.dtype == np.int64 else flat
+        d1 = a.shape[1] if a.ndim == 2 else 1
+        kind = KIND_INT if a.dtype == np.int64 else KIND_FLOAT
+        header[1 + _RECORD * k : 1 + _RECORD * (k + 1)] = (offset, kind, a.ndim, a.shape[0], d1)
+        chunks.append(data)
+        offset += data.size
+    return np.ascontiguousarray(np.concatenate([header, *chunks]))
+
+
+def layout(arrays: Sequence[np.ndarray]) -> list[tuple[str, int]]:
+    """``(kind, ndim)`` of each array, to check against the unpacker a law hard-codes."""
+    return [("int" if a.dtype == np.int64 else "float", a.ndim) for a in arrays]
+
+
+@njit(cache=True, inline="always")
+def _record(p: np.ndarray, base: int, k: int) -> tuple[int, int, int]:
+    h = base + 1 + _RECORD * k
+    return base + int(p[h]), int(p[h + 3]), int(p[h + 4])
+
+
+@njit(cache=True, inline="always")
+def float1(p: np.ndarray, base: int, k: int) -> np.ndarray:
+    """View of packed array ``k`` (1-D float64)."""
+    off, d0, _ = _record(p, base, k)
+    return p[off : off + d0]
+
+
+@njit(cache=True, inline="always")
+def float2(p: np.ndarray, base: int, k: int) -> np.ndarray:
+    """View of packed array ``k`` (2-D float64)."""
+    off, d0, d1 = _record(p, base, k)
+    return p[off : off + d0 * d1].reshape((d0, d1))
+
+
+@njit(cache=True, inline="always")
+def int1(p: np.ndarray, base: int, k: int) -> np.ndarray:
+    """View of packed array ``k`` (1-D int64, stored bit for bit)."""
+    off, d0, _ = _record(p, base, k)
+    return p[off : off + d0].view(np.int64)
+
+
+@njit(cache=True, inline="always")
+def int2(p: np.ndarray, base: int, k: int) -> np.ndarray:
+    """View of packed array ``k`` (2-D int64, stored bit for bit)."""
+    off, d0, d1 = _record(p, base, k)
+    return p[off : off + d0 * d1].view(np.int64).reshape((d0, d1))
