@@ -31,7 +31,7 @@ _BASE = 2 * _N
 
 
 @njit(cache=True)
-def _fis(p, k0):  # type: ignore[no-untyped-def]
+def _fis(p, k0):
     """The CompiledFIS packed as arrays ``k0 .. k0 + 19`` (views, no copy)."""
     b = _BASE
     return CompiledFIS(
@@ -45,7 +45,7 @@ def _fis(p, k0):  # type: ignore[no-untyped-def]
 
 
 @njit(LAW_SIGNATURE, cache=True)
-def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):  # type: ignore[no-untyped-def]
+def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
     b, n = _BASE, 2 * _N_FIS
     scheduler = Scheduler(
