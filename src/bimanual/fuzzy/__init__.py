@@ -5,6 +5,7 @@ batch in one compiled call, and :meth:`FuzzySystem.compile` gives the record tha
 evaluates with :func:`evaluate_into` / :func:`evaluate_output`.
 """
 
+from bimanual.fuzzy.fis_io import read_fis, resolve_fis, shipped_fis, write_fis
 from bimanual.fuzzy.inference import CompiledFIS, evaluate_batch, evaluate_into, evaluate_output
 from bimanual.fuzzy.membership import MembershipFunction
 from bimanual.fuzzy.system import FuzzySystem, Rule, Variable
@@ -18,4 +19,8 @@ __all__ = [
     "evaluate_batch",
     "evaluate_into",
     "evaluate_output",
+    "read_fis",
+    "resolve_fis",
+    "shipped_fis",
+    "write_fis",
 ]

@@ -43,6 +43,7 @@ _ON_ENVELOPE_TOL = 1e-9
 _BRACKET_STEPS = 48
 _BISECT_STEPS = 60
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
+_UNFILTERED = -1
 
 
 def work_size(n_sets: int) -> int:
@@ -180,17 +181,21 @@ def _collect(
 ) -> int:
     """Fill ``buf`` with every candidate kink of the envelope (module docstring).
 
-    ``own[i]`` is a set that passes through ``buf[i]``: the candidate is a kink only if that
-    set is on the envelope there.
+    ``own[i]`` is a Gaussian set that passes through ``buf[i]``: the candidate is a kink only
+    if that set is on the envelope there. Candidates of linear sets and of Gaussian-line
+    crossings are marked ``_UNFILTERED`` and always kept: where a line's value is tiny, one
+    rounding of the point's position changes its value by more than any relative tolerance,
+    and a kink wrongly dropped would lose a whole piece.
     """
     n = 0
     for t in range(n_act):
         j = act[t]
         kj = kinds[j]
+        tag = j if kj == GAUSS else _UNFILTERED
         p0, p1, p2, p3 = pars[j, 0], pars[j, 1], pars[j, 2], pars[j, 3]
-        n0 = n
         if kj != GAUSS:
             buf[n], buf[n + 1], buf[n + 2], buf[n + 3] = p0, p1, p2, p3
+            own[n], own[n + 1], own[n + 2], own[n + 3] = tag, tag, tag, tag
             n += 4
         for u in range(n_act):
             k = act[u]
@@ -198,6 +203,7 @@ def _collect(
             # which needs h_k < h_j; k == j gives f_j's own clip points.
             if (k == j or h[k] < h[j]) and (logh[k] < 0.0 or kj != GAUSS):
                 buf[n], buf[n + 1] = _level_points(kj, p0, p1, p2, p3, h[k], logh[k])
+                own[n], own[n + 1] = tag, tag
                 n += 2
             if u <= t:
                 continue
@@ -205,15 +211,29 @@ def _collect(
                 # r_j |y - c_j| = r_k |y - c_k| with r = 1/(sigma sqrt 2): two linear roots.
                 rk, ck = pars[k, 3], pars[k, 0]
                 buf[n] = (p3 * p0 + rk * ck) / (p3 + rk)
+                own[n] = j
                 n += 1
                 if p3 != rk:
                     buf[n] = (p3 * p0 - rk * ck) / (p3 - rk)
+                    own[n] = j
                     n += 1
             else:
+                n1 = n
                 n = _mixed_crossings(kinds, pars, j, k, lo, hi, buf, n)
-        for i in range(n0, n):
-            own[i] = j
+                for i in range(n1, n):
+                    own[i] = _UNFILTERED
     return n
+
+
+@njit(cache=True, inline="always")
+def _insert(buf: NDArray[np.float64], kept: int, y: float) -> int:
+    """Insert ``y`` into the sorted prefix ``buf[:kept]`` (it never overtakes unread items)."""
+    p = kept
+    while p > 0 and buf[p - 1] > y:
+        buf[p] = buf[p - 1]
+        p -= 1
+    buf[p] = y
+    return kept + 1
 
 
 @kernel
@@ -236,6 +256,10 @@ def _filter_sort(
         y = buf[i]
         if not (lo < y < hi):
             continue
+        j = own[i]
+        if j == _UNFILTERED:
+            kept = _insert(buf, kept, y)
+            continue
         top_v = -math.inf
         for t in range(n_act):
             k = act[t]
@@ -244,16 +268,9 @@ def _filter_sort(
                 top_v = v
         # Every kink of the envelope is a kink of, or a crossing with, the set on top; a
         # candidate whose set lies below the envelope cannot be one.
-        j = own[i]
         v = _log_f(kinds[j], pars[j, 0], pars[j, 1], pars[j, 2], pars[j, 3], h[j], logh[j], y)
         if v >= top_v - _ON_ENVELOPE_TOL:
-            # insertion into the sorted prefix buf[:kept]
-            p = kept
-            while p > 0 and buf[p - 1] > y:
-                buf[p] = buf[p - 1]
-                p -= 1
-            buf[p] = y
-            kept += 1
+            kept = _insert(buf, kept, y)
     return kept
 
 
@@ -277,7 +294,8 @@ def _piece_moments(
     m = 0.5 * (a + b)
     if kind == GAUSS:
         c, sigma, k2, r = p0, p1, p2, p3
-        if -(m - c) * (m - c) * k2 >= logh:
+        # On the plateau (clipped, h_j < 1) the piece is the constant h_j.
+        if logh < 0.0 and -(m - c) * (m - c) * k2 >= logh:
             return hj * (b - a), hj * (b - a) * m
         area = sigma * _SQRT_HALF_PI * (math.erf((b - c) * r) - math.erf((a - c) * r))
         ga = math.exp(-(a - c) * (a - c) * k2)

@@ -120,7 +120,7 @@ def _variable(reader: _Reader, sec: _Section) -> Variable:
     try:
         return Variable(name, (rng[0], rng[1]), tuple(sets))
     except InputError as exc:
-        raise reader.fail(sec.line, str(exc)) from None
+        raise reader.fail(rng_line, str(exc)) from None
 
 
 def _rule(reader: _Reader, text: str, line: int, n_in: int, n_out: int) -> Rule:
@@ -146,11 +146,14 @@ def _rule(reader: _Reader, text: str, line: int, n_in: int, n_out: int) -> Rule:
         raise reader.fail(line, str(exc)) from None
 
 
-def _numbered(reader: _Reader, kind: str, count: int) -> list[_Section]:
+def _numbered(reader: _Reader, sys_sec: _Section, kind: str) -> list[_Section]:
+    """The sections ``[Input1]`` .. ``[InputN]`` (or Output) that ``NumInputs`` announces."""
+    count = _int(reader, sys_sec, f"Num{kind}s")
     found = {s.header: s for s in reader.sections if s.header.startswith(kind)}
     missing = [f"[{kind}{k}]" for k in range(1, count + 1) if f"{kind}{k}" not in found]
     if missing:
-        raise reader.fail(reader.sections[0].line, f"missing section {missing[0]}")
+        line = sys_sec.keys[f"Num{kind}s"][1]
+        raise reader.fail(line, f"Num{kind}s={count} but section {missing[0]} is missing")
     extra = sorted(set(found) - {f"{kind}{k}" for k in range(1, count + 1)})
     if extra:
         raise reader.fail(found[extra[0]].line, f"section [{extra[0]}] beyond Num{kind}s={count}")
@@ -178,13 +181,8 @@ def read_fis(path: str | Path) -> FuzzySystem:
             raise reader.fail(
                 sys_sec.keys[key][1], f"{key}={value!r} is not supported (only {wanted!r})"
             )
-    inputs = [
-        _variable(reader, s) for s in _numbered(reader, "Input", _int(reader, sys_sec, "NumInputs"))
-    ]
-    outputs = [
-        _variable(reader, s)
-        for s in _numbered(reader, "Output", _int(reader, sys_sec, "NumOutputs"))
-    ]
+    inputs = [_variable(reader, s) for s in _numbered(reader, sys_sec, "Input")]
+    outputs = [_variable(reader, s) for s in _numbered(reader, sys_sec, "Output")]
     rules_sec = by_name.get("Rules")
     lines = rules_sec.rules if rules_sec else []
     n_rules = _int(reader, sys_sec, "NumRules")
@@ -194,17 +192,22 @@ def read_fis(path: str | Path) -> FuzzySystem:
     rules = [_rule(reader, t, n, len(inputs), len(outputs)) for t, n in lines]
     for (_, line), rule in zip(lines, rules, strict=True):
         _check_rule_sets(reader, line, rule, inputs, outputs)
+    methods = {
+        key: _string(reader, sys_sec, key) for key in ("AndMethod", "OrMethod", "DefuzzMethod")
+    }
+    name = _string(reader, sys_sec, "Name")
     try:
         return FuzzySystem(
             inputs=tuple(inputs),
             outputs=tuple(outputs),
             rules=tuple(rules),
-            and_method=_string(reader, sys_sec, "AndMethod"),
-            or_method=_string(reader, sys_sec, "OrMethod"),
-            defuzz=_string(reader, sys_sec, "DefuzzMethod"),
-            name=_string(reader, sys_sec, "Name"),
+            and_method=methods["AndMethod"],
+            or_method=methods["OrMethod"],
+            defuzz=methods["DefuzzMethod"],
+            name=name,
         )
     except InputError as exc:
+        # Rules and variables are checked above; what is left is one of the methods.
         raise reader.fail(sys_sec.line, str(exc)) from None
 
 
@@ -217,6 +220,8 @@ def _check_rule_sets(
                 line, f"rule names set {abs(idx)} of input {var.name!r}, which has {len(var.sets)}"
             )
     for var, idx in zip(outputs, rule.consequent, strict=True):
+        if idx < 0:
+            raise reader.fail(line, "negated consequents (NOT in THEN) are not supported")
         if abs(idx) > len(var.sets):
             raise reader.fail(
                 line, f"rule names set {abs(idx)} of output {var.name!r}, which has {len(var.sets)}"
