@@ -268,7 +268,7 @@ def _add_rotated(out, rot, k, inertia, j, tmp):
 
 
 @njit(cache=True, inline="always")
-def _mass_matrix_from_trig(model, work, M):
+def _mass_matrix_from_frames(model, work, M):
     r"""Joint-space inertia :math:`M(q)` (paper Eq. 1) by composite rigid bodies, into ``M``.
 
     Going from the hand inwards, the composite body :math:`j..7` (mass :math:`m^c_j`, centre
@@ -279,12 +279,12 @@ def _mass_matrix_from_trig(model, work, M):
               N_j = I^c_j z_{j-1} + (c^c_j - o_{j-1}) \times F_j,
 
     and :math:`M_{ij} = z_{i-1} \cdot (N_j + (o_{j-1} - o_{i-1}) \times F_j)` for i <= j.
+    Uses the frames already in ``work`` (see :func:`_frames_from_trig`).
     """
     rot = work[_ROT:_POS].reshape((8, 3, 3))
     pos = work[_POS:_IC].reshape((8, 3))
     Ic = work[_IC:_TMP].reshape((1, 3, 3))  # (1, 3, 3) for _inertia_times
     tmp = work[_TMP:_ZERO].reshape((3, 3))
-    frames_from_trig_into(model, work[_TRIG : _TRIG + 14], rot, pos)
     Ic[:, :, :] = 0.0
     mc = 0.0
     ccx = ccy = ccz = 0.0
@@ -320,6 +320,64 @@ def _mass_matrix_from_trig(model, work, M):
             M[i, j] = v
             M[j, i] = v
     return M
+
+
+@njit(cache=True, inline="always")
+def _frames_from_trig(model, work):
+    """Frames 0..7 into ``work`` from the link trig already there."""
+    rot = work[_ROT:_POS].reshape((8, 3, 3))
+    pos = work[_POS:_IC].reshape((8, 3))
+    frames_from_trig_into(model, work[_TRIG : _TRIG + 14], rot, pos)
+
+
+@njit(cache=True, inline="always")
+def _mass_matrix_from_trig(model, work, M):
+    _frames_from_trig(model, work)
+    return _mass_matrix_from_frames(model, work, M)
+
+
+@njit(cache=True)
+def prepare_state_into(model, q, work):
+    """Link trig and frames of ``q`` into ``work``, shared by the ``*_prepared`` kernels.
+
+    A simulation step that needs the hand, its Jacobian and the dynamics at one state computes
+    the chain once: this, then :func:`hand_from_prepared`, then
+    :func:`forward_dynamics_prepared`.
+    """
+    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
+    _frames_from_trig(model, work)
+
+
+@njit(cache=True)
+def hand_from_prepared(work, hand, J_v):
+    r"""Hand origin ``hand`` (3,) and linear Jacobian ``J_v`` (3, 7) from a prepared ``work``.
+
+    Column i is :math:`z_{i-1} \times (o_7 - o_{i-1})` (the linear rows of the geometric
+    Jacobian, paper Eq. 6).
+    """
+    rot = work[_ROT:_POS].reshape((8, 3, 3))
+    pos = work[_POS:_IC].reshape((8, 3))
+    for k in range(3):
+        hand[k] = pos[7, k]
+    for i in range(7):
+        zx, zy, zz = rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2]
+        rx, ry, rz = pos[7, 0] - pos[i, 0], pos[7, 1] - pos[i, 1], pos[7, 2] - pos[i, 2]
+        J_v[0, i] = zy * rz - zz * ry
+        J_v[1, i] = zz * rx - zx * rz
+        J_v[2, i] = zx * ry - zy * rx
+
+
+@njit(cache=True)
+def forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq):
+    """Forward dynamics (as :func:`forward_dynamics_into`) at the state prepared in ``work``."""
+    zero = work[_ZERO : _ZERO + 7]
+    zero[:] = 0.0
+    _rnea_from_trig(model, dq, zero, 1.0, f_ext, work, ddq)
+    for i in range(7):
+        ddq[i] = tau[i] - ddq[i]
+    M = work[_MASS:_WORK_SIZE].reshape((7, 7))
+    _mass_matrix_from_frames(model, work, M)
+    return cholesky_solve_into(M, ddq)
 
 
 @njit(cache=True, inline="always")
@@ -403,12 +461,15 @@ __all__ = [
     "coriolis_matrix",
     "forward_dynamics",
     "forward_dynamics_into",
+    "forward_dynamics_prepared",
     "gravity",
     "gravity_into",
+    "hand_from_prepared",
     "inverse_dynamics",
     "inverse_dynamics_into",
     "mass_matrix",
     "mass_matrix_into",
+    "prepare_state_into",
     "rnea_into",
     "work_size",
 ]

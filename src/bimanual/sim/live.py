@@ -16,14 +16,14 @@ import numpy as np
 
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
+from bimanual.sim.loop import make_loop
 from bimanual.sim.results import Results
 from bimanual.sim.run import _OUTCOME, initial_state, prepare
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
     N_COLUMNS,
     RUNNING,
-    make_loop,
-    record_initial,
+    record_start,
     run_ticks,
     signal_slices,
 )
@@ -67,7 +67,7 @@ class LiveSession:
         self._scratch = np.zeros((2, N_COLUMNS))
         self._blocks: list[np.ndarray] = [np.zeros((_BLOCK_ROWS, N_COLUMNS))]
         self._rows = 1
-        record_initial(self._params, self._state, self._target, self._blocks[0])
+        record_start(self._loop, self._target, self._blocks[0])
         self._events: list[dict[str, Any]] = []
         self._input_lost = False
         self._wall = 0.0

@@ -1,4 +1,16 @@
-r"""The follower arm's plant step: rigid-body dynamics with the PD part taken implicitly.
+r"""The follower arm's plant: a digital (zero-order-hold) step, or one with the PD implicit.
+
+Two ways to close the follower's loop, chosen by the scenario's ``follower.servo``:
+
+``digital``
+    The controller is a 1 kHz digital controller: its torque is computed at the tick's start
+    and held over the tick, and the arm's dynamics are integrated accurately under it (RK4,
+    :func:`rk4_hold_step`). This is what a real joint controller does; it is stable when the
+    gains are shaped by the joint inertia (``h K_d / M`` well below 2), as the scenario's are.
+
+``implicit``
+    The PD part acts as a continuous joint servo, taken implicitly (below): stable at any gain,
+    first-order accurate.
 
 The follower obeys Eq. (14), :math:`M(q)\ddot q + C(q,\dot q)\dot q + G(q) = \tau + J^T f`,
 with :math:`f` the force the ball applies to the hand. iCub's wrist links are so light
@@ -30,10 +42,14 @@ from numba import njit
 
 from bimanual.robot.dynamics import (
     cholesky_solve_into,
+    forward_dynamics_prepared,
+    hand_from_prepared,
     inverse_dynamics_into,
     mass_matrix_into,
+    prepare_state_into,
     work_size,
 )
+from bimanual.task import contact_force
 
 #: Return codes of :func:`implicit_pd_step`.
 STEP_OK, STEP_SINGULAR = 0, 1
@@ -49,6 +65,13 @@ class PlantBuffers(NamedTuple):
     x: np.ndarray  # (7,) right-hand side, then v+
     implicit: np.ndarray  # (7,) bool: joint's PD taken implicitly (not saturated)
     zero: np.ndarray  # (7,) zeros: the bias is Newton-Euler at zero acceleration
+    k: np.ndarray  # (4, 2, 7) RK4 stage derivatives of (q, v)
+    qs: np.ndarray  # (7,) RK4 stage position
+    vs: np.ndarray  # (7,) RK4 stage velocity
+    J: np.ndarray  # (3, 7) linear hand Jacobian at a stage
+    hand: np.ndarray  # (3,) follower hand at a stage
+    hand_l: np.ndarray  # (3,) leader hand at a stage
+    force: np.ndarray  # (3,) contact force at a stage
 
 
 @njit(cache=True)
@@ -62,6 +85,13 @@ def plant_buffers(n: int) -> PlantBuffers:
         np.empty(n),
         np.empty(n, dtype=np.bool_),
         np.zeros(n),
+        np.empty((4, 2, n)),
+        np.empty(n),
+        np.empty(n),
+        np.empty((3, n)),
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
     )
 
 
@@ -144,4 +174,70 @@ def implicit_pd_step(
     for i in range(n):
         v[i] = x[i]
         q[i] += h * x[i]
+    return STEP_OK
+
+
+@njit(cache=True)
+def hand_contact(model, ball, q, v, hand_l, v_l, buf):
+    r"""Follower hand, Jacobian and the ball's force on the hand (``buf.force``) at ``(q, v)``.
+
+    Prepares ``buf.work`` at ``q`` (link trig and frames) for the dynamics that follow. The
+    compression rate comes from the hands' velocities,
+    :math:`\dot\Delta = -n \cdot (J_v \dot q - \dot X^l)`. Returns the force's magnitude.
+    """
+    prepare_state_into(model, q, buf.work)
+    hand_from_prepared(buf.work, buf.hand, buf.J)
+    dist = 0.0
+    for i in range(3):
+        dist += (buf.hand[i] - hand_l[i]) ** 2
+    dist = np.sqrt(dist)
+    rate = 0.0
+    if dist > 0.0:
+        for i in range(3):
+            v_f = 0.0
+            for j in range(q.shape[0]):
+                v_f += buf.J[i, j] * v[j]
+            rate -= (buf.hand[i] - hand_l[i]) / dist * (v_f - v_l[i])
+    return contact_force(ball, hand_l, buf.hand, rate, buf.force)
+
+
+@njit(cache=True)
+def _stage(model, ball, q, v, hand_l0, v_l, t, tau, buf, out_k):
+    """RK4 stage: ``out_k = (v, qdd)`` with the leader's hand at ``hand_l0 + t v_l``."""
+    for i in range(3):
+        buf.hand_l[i] = hand_l0[i] + t * v_l[i]
+    hand_contact(model, ball, q, v, buf.hand_l, v_l, buf)
+    for i in range(q.shape[0]):
+        out_k[0, i] = v[i]
+    return forward_dynamics_prepared(model, v, tau, buf.force, buf.work, out_k[1])
+
+
+@njit(cache=True)
+def rk4_hold_step(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf):
+    r"""Advance ``q, v`` by ``h`` under the held torque ``tau`` and the ball's force (RK4).
+
+    .. math:: M(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_v^T f(q, \dot q, t)
+
+    (paper Eq. 14), with the leader's hand moving at ``v_l`` from ``hand_l0`` (its position
+    at the tick's start; ``t0`` is this step's start time within the tick [s]).
+    Returns ``STEP_OK`` or ``STEP_SINGULAR``.
+    """
+    n = q.shape[0]
+    k, qs, vs = buf.k, buf.qs, buf.vs
+    c = (0.0, 0.5, 0.5, 1.0)
+    for stage in range(4):
+        if stage == 0:
+            ok = _stage(model, ball, q, v, hand_l0, v_l, t0, tau, buf, k[0])
+        else:
+            a = c[stage] * h
+            for i in range(n):
+                qs[i] = q[i] + a * k[stage - 1, 0, i]
+                vs[i] = v[i] + a * k[stage - 1, 1, i]
+            ok = _stage(model, ball, qs, vs, hand_l0, v_l, t0 + a, tau, buf, k[stage])
+        if not ok:
+            return STEP_SINGULAR
+    w = h / 6.0
+    for i in range(n):
+        q[i] += w * (k[0, 0, i] + 2.0 * k[1, 0, i] + 2.0 * k[2, 0, i] + k[3, 0, i])
+        v[i] += w * (k[0, 1, i] + 2.0 * k[1, 1, i] + 2.0 * k[2, 1, i] + k[3, 1, i])
     return STEP_OK

@@ -16,6 +16,7 @@ import numpy as np
 from bimanual.control import get_controller
 from bimanual.ik.clik import ClikParams
 from bimanual.operator import Source, lowpass_alpha
+from bimanual.sim.loop import make_loop
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
@@ -26,10 +27,11 @@ from bimanual.sim.tick import (
     IK_PAPER,
     N_COLUMNS,
     RUNNING,
+    SERVO_DIGITAL,
+    SERVO_IMPLICIT,
     TickParams,
     TickState,
-    make_loop,
-    record_initial,
+    record_start,
     run_ticks,
 )
 from bimanual.task import ball_state
@@ -60,6 +62,7 @@ def prepare(scenario: Scenario) -> Prepared:
         ball=scenario.ball,
         dt=scenario.dt,
         substeps=scenario.plant_substeps,
+        servo=SERVO_IMPLICIT if scenario.servo == "implicit" else SERVO_DIGITAL,
         ik_mode=IK_CLIK if scenario.ik_mode == "clik" else IK_PAPER,
         clik=ClikParams.from_mapping(scenario.clik),
         pinv_damping_max=scenario.pinv_damping_max,
@@ -86,6 +89,7 @@ def initial_state(scenario: Scenario, memory_size: int) -> TickState:
         ddq_d=np.zeros(7),
         hand_l=np.ascontiguousarray(scenario.leader.fk(q_l)[:3, 3]),
         hand_f=np.ascontiguousarray(scenario.follower.fk(q_f)[:3, 3]),
+        v_l=np.zeros(3),
         memory=np.zeros(max(memory_size, 1)),
         status=np.zeros(2, dtype=np.int64),
     )
@@ -120,7 +124,7 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
     prep = prepare(scenario)
     loop = make_loop(prep.params, prep.law, prep.state)
     rec = np.zeros((n + 1, N_COLUMNS))
-    record_initial(prep.params, prep.state, targets[0], rec)
+    record_start(loop, targets[0], rec)
     run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
     start = time.perf_counter()
     done = int(run_ticks(loop, targets, rec, n))

@@ -29,6 +29,9 @@ from bimanual.task import Ball
 #: Leader IK forms (see :mod:`bimanual.ik`).
 IK_MODES = ("paper", "clik")
 
+#: Follower servo forms (see :mod:`bimanual.sim.plant`).
+SERVO_MODES = ("digital", "implicit")
+
 #: Sign of the hand frame's z axis that points out of the palm. The last DH link shifts the
 #: hand origin by d = -16 mm (left) / +16 mm (right) along z, from the wrist axis to the palm
 #: (SPEC section 2), so the palm's outward normal is -z on the left hand and +z on the right.
@@ -53,6 +56,7 @@ class Scenario:
     ik_mode: str
     clik: Mapping[str, Any]
     torque_limit: np.ndarray
+    servo: str
     pinv_damping_max: float
     pinv_sigma_threshold_m: float
     accel_filter_hz: float
@@ -138,6 +142,7 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
     tau_lim = follower.vector("torque_limit_nm", 7)
     if np.any(tau_lim <= 0.0):
         raise follower.error("torque_limit_nm", f"every limit must be > 0, got {tau_lim.tolist()}")
+    servo = follower.choice("servo", SERVO_MODES)
     damping = follower.number("reference_damping_max", ge=0.0)
     sigma = follower.number("reference_sigma_threshold_m", gt=0.0)
     accel_hz = follower.number("accel_filter_hz", ge=0.0)
@@ -171,6 +176,7 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
         ik_mode=ik_mode,
         clik=clik,
         torque_limit=tau_lim,
+        servo=servo,
         pinv_damping_max=damping,
         pinv_sigma_threshold_m=sigma,
         accel_filter_hz=accel_hz,

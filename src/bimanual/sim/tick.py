@@ -20,32 +20,33 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
    ends the run with its time recorded.
 
 Everything runs inside :func:`run_ticks` with no Python per tick, for offline batches and for
-the paced live loop alike.
+the paced live loop alike; :mod:`bimanual.sim.loop` holds its arguments.
 """
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit, typeof, types
-from numba.experimental import structref
+from numba import njit
 
-from bimanual.control.registry import LAW_TYPE
 from bimanual.ik.clik import ClikParams, clik_step
 from bimanual.ik.dls import pinv_velocity_into
 from bimanual.ik.paper import pinv_step
-from bimanual.robot.dynamics import inverse_dynamics_into, work_size
-from bimanual.robot.kinematics import fk_into, jacobian_into
+from bimanual.robot.dynamics import inverse_dynamics_into
+from bimanual.robot.kinematics import fk_into
 from bimanual.robot.model import ArmModel
-from bimanual.sim.plant import STEP_OK, implicit_pd_step, plant_buffers
-from bimanual.task import DAMAGED, DROPPED, HELD, Ball, ball_state, compression, contact_force
+from bimanual.sim.plant import STEP_OK, hand_contact, implicit_pd_step, rk4_hold_step
+from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
 
 #: Run status codes, kept in ``TickState.status[0]``.
 RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED = 0, 1, 2, 3
 
 #: Leader IK modes.
 IK_PAPER, IK_CLIK = 0, 1
+
+#: Follower servo modes (see :mod:`bimanual.sim.plant`).
+SERVO_DIGITAL, SERVO_IMPLICIT = 0, 1
 
 #: Recorded signals: (name, width). One row per instant, row 0 the initial state.
 SIGNALS: tuple[tuple[str, int], ...] = (
@@ -96,6 +97,7 @@ class TickParams(NamedTuple):
     ball: Ball
     dt: float  # control period [s]
     substeps: int  # plant steps per control period
+    servo: int  # SERVO_DIGITAL or SERVO_IMPLICIT
     ik_mode: int  # IK_PAPER or IK_CLIK
     clik: ClikParams  # CLIK gains, damping and limits (IK_CLIK only)
     pinv_damping_max: float  # follower reference: DLS damping cap (0 = exact pseudo-inverse)
@@ -118,95 +120,67 @@ class TickState(NamedTuple):
     ddq_d: np.ndarray  # follower reference acceleration, low-passed [rad/s^2]
     hand_l: np.ndarray  # leader hand [m]
     hand_f: np.ndarray  # follower hand [m]
+    v_l: np.ndarray  # leader hand velocity over the last tick [m/s]
     memory: np.ndarray  # the controller law's state
     status: np.ndarray  # int64 (2,): run status, ticks done
 
 
 class _Scratch(NamedTuple):
-    """Per-call scratch arrays."""
+    """Scratch arrays of the tick, allocated once per loop."""
 
-    T: np.ndarray
-    J: np.ndarray
-    J_l: np.ndarray
-    q_tmp: np.ndarray
-    dq_l: np.ndarray
-    v_l: np.ndarray
-    dq_new: np.ndarray
-    e: np.ndarray
-    de: np.ndarray
-    kp: np.ndarray
+    T: np.ndarray  # (4, 4) leader hand pose
+    q_prev: np.ndarray  # (7,) leader joints at the tick's start
+    dq_l: np.ndarray  # (7,) leader joint velocity over the tick
+    v_l: np.ndarray  # (3,) leader hand velocity over the tick
+    dq_new: np.ndarray  # (7,) new reference velocity
+    e: np.ndarray  # (7,) q_d - q at the tick's start
+    de: np.ndarray  # (7,) dq_d - dq
+    kp: np.ndarray  # (7,) gains from the law
     kd: np.ndarray
-    tau_x: np.ndarray
-    tau_ff: np.ndarray
-    tau: np.ndarray
-    q_ref: np.ndarray
-    force: np.ndarray
-    hand_sub: np.ndarray
-    hand_l0: np.ndarray
-    zero3: np.ndarray
-    work: np.ndarray
+    tau_x: np.ndarray  # (7,) the law's extra torque
+    tau_ff: np.ndarray  # (7,) feed-forward torque
+    tau: np.ndarray  # (7,) applied torque
+    q_ref: np.ndarray  # (7,) reference at the tick's start
+    q_sub: np.ndarray  # (7,) reference at an implicit substep's end
+    hand_sub: np.ndarray  # (3,) leader hand at a substep's start
+    hand_l0: np.ndarray  # (3,) leader hand at the tick's start
+    zero3: np.ndarray  # (3,) zeros
+    work: np.ndarray  # robot kernels' work array
 
 
 @njit(cache=True)
 def _scratch(work_n: int) -> _Scratch:
+    v7 = [np.zeros(7) for _ in range(12)]
     return _Scratch(
-        np.empty((4, 4)),
-        np.empty((6, 7)),
-        np.empty((6, 7)),
-        np.empty(7),
-        np.empty(7),
-        np.empty(3),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.zeros(7),
-        np.empty(7),
-        np.zeros(3),
-        np.empty(3),
-        np.empty(3),
-        np.zeros(3),
+        np.empty((4, 4)), v7[0], v7[1], np.zeros(3), v7[2], v7[3], v7[4], v7[5], v7[6],
+        v7[7], v7[8], v7[9], v7[10], v7[11], np.zeros(3), np.zeros(3), np.zeros(3),
         np.empty(work_n),
-    )
+    )  # fmt: skip
 
 
 @njit(cache=True)
-def _hand_into(model, q, T, out):
-    fk_into(model, q, T)
-    out[0], out[1], out[2] = T[0, 3], T[1, 3], T[2, 3]
+def _measure(p, st, buf):
+    """The follower hand and the ball's force on it at the current state (into ``buf``).
 
-
-@njit(cache=True)
-def _follower_contact(p, st, hand_leader, v_leader, s):
-    """Contact force on the follower's hand at its current state; returns its magnitude."""
-    _hand_into(p.follower, st.q_f, s.T, st.hand_f)
-    jacobian_into(p.follower, st.q_f, s.J)
-    rate = 0.0  # dDelta/dt = -n . (v_f - v_l)
-    dist = 0.0
+    What the tick's next control step reads as *measured*: hand position, linear Jacobian
+    and contact force. Returns the force's magnitude.
+    """
+    f_mag = hand_contact(p.follower, p.ball, st.q_f, st.dq_f, st.hand_l, st.v_l, buf)
     for i in range(3):
-        dist += (st.hand_f[i] - hand_leader[i]) ** 2
-    dist = np.sqrt(dist)
-    if dist > 0.0:
-        for i in range(3):
-            v_f = 0.0
-            for j in range(7):
-                v_f += s.J[i, j] * st.dq_f[j]
-            rate -= (st.hand_f[i] - hand_leader[i]) / dist * (v_f - v_leader[i])
-    return contact_force(p.ball, hand_leader, st.hand_f, rate, s.force)
+        st.hand_f[i] = buf.hand[i]
+    return f_mag
 
 
 @njit(cache=True)
-def _record(rec, k, t, x_cmd, st, s, f_mag, distance0, ball):
+def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
+    """Row ``k`` of the recording: the state after a tick (columns of :data:`SIGNALS`)."""
     row = rec[k]
     row[_C_T] = t
     for i in range(3):
         row[_C_X + i] = x_cmd[i]
         row[_C_HL + i] = st.hand_l[i]
         row[_C_HF + i] = st.hand_f[i]
-        row[_C_F + i] = s.force[i]
+        row[_C_F + i] = buf.force[i]
     for i in range(7):
         row[_C_QL + i] = st.q_l[i]
         row[_C_DQL + i] = s.dq_l[i]
@@ -219,61 +193,110 @@ def _record(rec, k, t, x_cmd, st, s, f_mag, distance0, ball):
         row[_C_KP + i] = s.kp[i]
         row[_C_KD + i] = s.kd[i]
         row[_C_TAU + i] = s.tau[i]
-    delta = compression(ball, st.hand_l, st.hand_f)
+    delta = compression(p.ball, st.hand_l, st.hand_f)
     row[_C_DELTA] = delta
     row[_C_FMAG] = f_mag
-    row[_C_DERR] = (2.0 * ball.radius - delta) - distance0
-    row[_C_BALL] = ball_state(ball, delta)
+    row[_C_DERR] = (2.0 * p.ball.radius - delta) - p.distance0
+    row[_C_BALL] = ball_state(p.ball, delta)
 
 
 @njit(cache=True)
 def _leader_step(p, st, x_prev, x_next, s):
-    """Advance the leader's joints toward ``x_next``; fills ``s.dq_l`` and ``s.v_l``."""
+    """Move the leader toward ``x_next`` by its IK (Eqs. 6-9, or CLIK).
+
+    Fills ``s.dq_l`` (joint velocity over the tick), ``s.hand_l0`` (hand at the tick's start)
+    and ``st.v_l``, the hand's velocity over the tick: the :math:`\\dot X^l` that the
+    follower's reference follows (Eq. 16, :math:`\\dot X^f_d = \\dot X^l`).
+    """
     for i in range(3):
-        s.v_l[i] = (x_next[i] - x_prev[i]) / p.dt
+        st.v_l[i] = (x_next[i] - x_prev[i]) / p.dt  # the command's velocity, Xd_d
     for i in range(7):
-        s.q_tmp[i] = st.q_l[i]
+        s.q_prev[i] = st.q_l[i]
     if p.ik_mode == IK_CLIK:
-        clik_step(p.leader, st.q_l, x_next, s.v_l, p.dt, p.clik, st.q_l)
+        clik_step(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, st.q_l)
     else:
-        pinv_step(p.leader, st.q_l, s.v_l, p.dt, st.q_l)
+        pinv_step(p.leader, st.q_l, st.v_l, p.dt, st.q_l)
     for i in range(7):
-        s.dq_l[i] = (st.q_l[i] - s.q_tmp[i]) / p.dt
+        s.dq_l[i] = (st.q_l[i] - s.q_prev[i]) / p.dt
+    fk_into(p.leader, st.q_l, s.T)
     for i in range(3):
-        s.hand_l0[i] = st.hand_l[i]  # the leader's hand at the tick's start
-    _hand_into(p.leader, st.q_l, s.T, st.hand_l)
-    for i in range(3):
-        s.v_l[i] = (st.hand_l[i] - s.hand_l0[i]) / p.dt
+        s.hand_l0[i] = st.hand_l[i]
+        st.hand_l[i] = s.T[i, 3]
+        st.v_l[i] = (st.hand_l[i] - s.hand_l0[i]) / p.dt
 
 
 @njit(cache=True)
-def _reference_step(p, st, s):
-    """Eqs. (16)-(17): integrate the follower reference with J at the measured joints."""
-    jacobian_into(p.follower, st.q_f, s.J)
-    pinv_velocity_into(s.J[:3, :], s.v_l, p.pinv_damping_max, p.pinv_sigma_threshold, s.dq_new)
+def _reference_step(p, st, s, buf):
+    """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
+
+    The Jacobian is the one measured at the follower's joints (``buf.J``, from
+    :func:`_measure`). The reference acceleration for the feed-forward is the difference of
+    the reference velocity, low-passed.
+    """
+    pinv_velocity_into(buf.J, st.v_l, p.pinv_damping_max, p.pinv_sigma_threshold, s.dq_new)
     a = p.accel_alpha
     for i in range(7):
         raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
         st.ddq_d[i] += a * (raw - st.ddq_d[i])
-        s.q_ref[i] = st.q_d[i]  # reference at the tick's start, for interpolation
+        s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
         st.dq_d[i] = s.dq_new[i]
         st.q_d[i] += p.dt * s.dq_new[i]
 
 
 @njit(cache=True)
-def _feedforward(p, st, s, law):
-    """Controller gains from the law, and the feed-forward torque of Eq. (15) into tau_ff."""
+def _control(p, law, st, s, buf):
+    """Gains from the law and the feed-forward torque of Eq. (15), at the tick's start.
+
+    .. math:: \\tau_{ff} = M(q_d)\\ddot q_d + C(q_d, \\dot q_d)\\dot q_d + G(q_d) + J^T F^f
+              + \\tau_x
+
+    with :math:`F^f = -f` the force the hand exerts on the ball, from the measured contact
+    force ``buf.force`` and Jacobian ``buf.J``.
+    """
     for i in range(7):
-        s.e[i] = st.q_d[i] - st.q_f[i]
+        s.e[i] = s.q_ref[i] - st.q_f[i]
         s.de[i] = st.dq_d[i] - st.dq_f[i]
     law(p.law_params, st.memory, s.e, s.de, p.dt, s.kp, s.kd, s.tau_x)
-    inverse_dynamics_into(p.follower, st.q_d, st.dq_d, st.ddq_d, s.zero3, s.work, s.tau_ff)
-    # J^T F^f with F^f = -f: cancel the measured ball force (s.force, s.J from the last contact)
+    inverse_dynamics_into(p.follower, s.q_ref, st.dq_d, st.ddq_d, s.zero3, s.work, s.tau_ff)
     for j in range(7):
         comp = 0.0
         for i in range(3):
-            comp -= s.J[i, j] * s.force[i]
+            comp -= buf.J[i, j] * buf.force[i]
         s.tau_ff[j] += comp + s.tau_x[j]
+
+
+@njit(cache=True)
+def _digital_plant(p, st, s, buf, h):
+    """Hold the controller's torque over the tick (saturated), integrate the arm by RK4."""
+    for i in range(7):
+        tau = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
+        s.tau[i] = min(max(tau, -p.tau_max[i]), p.tau_max[i])
+    for m in range(p.substeps):
+        code = rk4_hold_step(
+            p.follower, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf
+        )
+        if code != STEP_OK:
+            return code
+    return STEP_OK
+
+
+@njit(cache=True)
+def _implicit_plant(p, st, s, buf, h):
+    """PD taken implicitly at every plant step, reference interpolated over the tick."""
+    for m in range(p.substeps):
+        c = (m + 1.0) / p.substeps
+        for i in range(3):
+            s.hand_sub[i] = s.hand_l0[i] + m * h * st.v_l[i]
+        for i in range(7):
+            s.q_sub[i] = s.q_ref[i] + c * (st.q_d[i] - s.q_ref[i])
+        hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
+        code = implicit_pd_step(
+            p.follower, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
+            buf.force, p.tau_max, buf, s.tau,
+        )  # fmt: skip
+        if code != STEP_OK:
+            return code
+    return STEP_OK
 
 
 @njit(cache=True)
@@ -286,63 +309,17 @@ def _diverged(p, st):
     return False
 
 
-@structref.register
-class LoopType(types.StructRef):
-    """numba type of :class:`Loop`."""
-
-    def preprocess_fields(self, fields: Any) -> Any:
-        """Store fields by their non-literal types."""
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
-
-
-class Loop(structref.StructRefProxy):
-    """One run's parameters, state and scratch space, held on the compiled side.
-
-    Passing this handle into compiled code costs a pointer, where unpacking the ~50 arrays
-    of the parameters and state would cost ~100 us a call: that is what lets the live
-    session call the loop once per 1 ms tick.
-    """
-
-
-_FIELDS = ("params", "law", "state", "scratch", "buffers")
-structref.define_proxy(Loop, LoopType, list(_FIELDS))
-
-
-_new_struct: Any = structref.new  # typed Any: mypy cannot see numba's intrinsic signature
-
-
-def _loop_builder(arg_types: tuple[Any, ...]) -> Any:
-    """A compiled constructor of the :class:`Loop` type with these field types."""
-    loop_type = LoopType(list(zip(_FIELDS, arg_types, strict=True)))
-
-    @njit(loop_type(*arg_types))
-    def build(params, law, state, scratch, buffers):
-        loop = _new_struct(loop_type)
-        loop.params = params
-        loop.law = law
-        loop.state = state
-        loop.scratch = scratch
-        loop.buffers = buffers
-        return loop
-
-    return build
-
-
-_BUILDERS: dict[Any, Any] = {}
-
-
-def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
-    """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
-
-    The law is stored as a typed function pointer (``LAW_TYPE``), so the compiled loop does
-    not depend on which controller it is and keeps one on-disk cache entry for all of them.
-    """
-    scratch, buffers = _scratch(work_size()), plant_buffers(7)
-    arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
-    if arg_types not in _BUILDERS:
-        _BUILDERS[arg_types] = _loop_builder(arg_types)
-    loop: Loop = _BUILDERS[arg_types](params, law, state, scratch, buffers)
-    return loop
+@njit(cache=True)
+def _outcome(p, st, code):
+    """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
+    if code != STEP_OK or _diverged(p, st):
+        return DIVERGED
+    state = ball_state(p.ball, compression(p.ball, st.hand_l, st.hand_f))
+    if state == DROPPED:
+        return BALL_DROPPED
+    if state == DAMAGED:
+        return BALL_DAMAGED
+    return RUNNING
 
 
 @njit(cache=True)
@@ -351,53 +328,33 @@ def run_ticks(loop, targets, rec, n):
 
     Row ``j+1`` of ``rec`` receives the state after tick ``j``; time is counted from the
     run's start (``st.status[1]`` ticks done so far), so a live session can call this chunk
-    after chunk. Stops early at the first terminal event (status in ``st.status[0]``).
-    Returns the number of ticks run.
+    after chunk. Stops at the first terminal event (status in ``st.status[0]``) and returns
+    the number of ticks run.
     """
     p, law, st, s, buf = loop.params, loop.law, loop.state, loop.scratch, loop.buffers
     h = p.dt / p.substeps
-    f_mag = _follower_contact(p, st, st.hand_l, s.zero3, s)
     for j in range(n):
         if st.status[0] != RUNNING:
             return j
         _leader_step(p, st, targets[j], targets[j + 1], s)
-        _reference_step(p, st, s)
-        _feedforward(p, st, s, law)
-        for m in range(p.substeps):
-            c = (m + 1.0) / p.substeps
-            for i in range(3):
-                s.hand_sub[i] = s.hand_l0[i] + (m / p.substeps) * (st.hand_l[i] - s.hand_l0[i])
-            for i in range(7):
-                s.q_tmp[i] = s.q_ref[i] + c * (st.q_d[i] - s.q_ref[i])
-            f_mag = _follower_contact(p, st, s.hand_sub, s.v_l, s)
-            code = implicit_pd_step(
-                p.follower, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_tmp, st.dq_d,
-                s.force, p.tau_max, buf, s.tau,
-            )  # fmt: skip
-            if code != STEP_OK:
-                st.status[0] = DIVERGED
-                break
-        f_mag = _follower_contact(p, st, st.hand_l, s.v_l, s)
+        _reference_step(p, st, s, buf)
+        _control(p, law, st, s, buf)
+        if p.servo == SERVO_DIGITAL:
+            code = _digital_plant(p, st, s, buf, h)
+        else:
+            code = _implicit_plant(p, st, s, buf, h)
+        f_mag = _measure(p, st, buf)
         st.status[1] += 1
-        _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], st, s, f_mag, p.distance0, p.ball)
-        if st.status[0] == RUNNING and _diverged(p, st):
-            st.status[0] = DIVERGED
-        if st.status[0] == RUNNING:
-            state = ball_state(p.ball, compression(p.ball, st.hand_l, st.hand_f))
-            if state == DROPPED:
-                st.status[0] = BALL_DROPPED
-            elif state == DAMAGED:
-                st.status[0] = BALL_DAMAGED
+        _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], p, st, s, buf, f_mag)
+        st.status[0] = _outcome(p, st, code)
     return n
 
 
 @njit(cache=True)
-def record_initial(p, st, x0, rec):
-    """Row 0 of ``rec``: the initial state, before any tick."""
-    s = _scratch(work_size())
-    f_mag = _follower_contact(p, st, st.hand_l, s.zero3, s)
-    _record(rec, 0, 0.0, x0, st, s, f_mag, p.distance0, p.ball)
-    return HELD
+def record_start(loop, x0, rec):
+    """Measure the initial state and write it as row 0 of ``rec``."""
+    f_mag = _measure(loop.params, loop.state, loop.buffers)
+    _record(rec, 0, 0.0, x0, loop.params, loop.state, loop.scratch, loop.buffers, f_mag)
 
 
 __all__ = [
@@ -409,11 +366,9 @@ __all__ = [
     "N_COLUMNS",
     "RUNNING",
     "SIGNALS",
-    "Loop",
     "TickParams",
     "TickState",
-    "make_loop",
-    "record_initial",
+    "record_start",
     "run_ticks",
     "signal_slices",
 ]
