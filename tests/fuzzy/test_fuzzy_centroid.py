@@ -65,7 +65,7 @@ def test_centroid_matches_fine_integral(kinds: list[str]) -> None:
     sets = np.stack([skf_membership(mf, y) for mf in var.sets])
     rng = np.random.default_rng(6)
     buf, own = np.zeros(work_size(m)), np.zeros(work_size(m), dtype=np.int64)
-    logh, act = np.zeros(m), np.zeros(m, dtype=np.int64)
+    logh, half, act = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.int64)
     worst = 0.0
     for _ in range(40):
         h = rng.random(m) ** 2
@@ -73,7 +73,7 @@ def test_centroid_matches_fine_integral(kinds: list[str]) -> None:
         h[rng.random(m) < 0.1] = 1.0
         if not h.any():
             continue
-        ours = centroid(f.out_kind[:m], f.out_par[:m], h, *var.range, buf, own, logh, act)
+        ours = centroid(f.out_kind[:m], f.out_par[:m], h, *var.range, buf, own, logh, half, act)
         worst = max(worst, abs(ours - _reference_centroid(sets, y, h)))
     assert worst < 1e-9, worst
 
@@ -92,6 +92,7 @@ def test_empty_output_gives_mid_range() -> None:
         buf,
         own,
         np.zeros(m),
+        np.zeros(m),
         np.zeros(m, dtype=np.int64),
     )
     assert y == 0.5
@@ -109,4 +110,4 @@ def test_levels_match_skfuzzy() -> None:
     for r in range(50):
         evaluate_into(f, x[r], out)
         np.testing.assert_allclose(f.level[:3], ref[0][r], atol=1e-15)
-        np.testing.assert_allclose(f.level[3:], ref[1][r], atol=1e-15)
+        np.testing.assert_allclose(f.level[3:6], ref[1][r], atol=1e-15)

@@ -6,7 +6,14 @@ evaluates with :func:`evaluate_into` / :func:`evaluate_output`.
 """
 
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis, shipped_fis, write_fis
-from bimanual.fuzzy.inference import CompiledFIS, evaluate_batch, evaluate_into, evaluate_output
+from bimanual.fuzzy.inference import (
+    CompiledFIS,
+    evaluate_batch,
+    evaluate_into,
+    evaluate_output,
+    fuzzify_pair,
+    infer_output,
+)
 from bimanual.fuzzy.membership import MembershipFunction
 from bimanual.fuzzy.system import FuzzySystem, Rule, Variable
 
@@ -19,6 +26,8 @@ __all__ = [
     "evaluate_batch",
     "evaluate_into",
     "evaluate_output",
+    "fuzzify_pair",
+    "infer_output",
     "read_fis",
     "resolve_fis",
     "shipped_fis",

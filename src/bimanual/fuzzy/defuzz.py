@@ -44,6 +44,8 @@ _BRACKET_STEPS = 48
 _BISECT_STEPS = 60
 _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
 _UNFILTERED = -1
+# Relative slack of the cheap plateau tests in _collect (they only prune, never decide).
+_SLACK = 1.0 + 1e-9
 
 
 def work_size(n_sets: int) -> int:
@@ -172,6 +174,7 @@ def _collect(
     pars: NDArray[np.float64],
     h: NDArray[np.float64],
     logh: NDArray[np.float64],
+    half: NDArray[np.float64],
     act: NDArray[np.int64],
     n_act: int,
     lo: float,
@@ -202,21 +205,31 @@ def _collect(
             # mu_j meets level h_k at a kink only where f_j's tail meets f_k's plateau,
             # which needs h_k < h_j; k == j gives f_j's own clip points.
             if (k == j or h[k] < h[j]) and (logh[k] < 0.0 or kj != GAUSS):
-                buf[n], buf[n + 1] = _level_points(kj, p0, p1, p2, p3, h[k], logh[k])
-                own[n], own[n + 1] = tag, tag
-                n += 2
+                y0, y1 = _level_points(kj, p0, p1, p2, p3, h[k], logh[k])
+                both_gauss = k != j and kj == GAUSS and kinds[k] == GAUSS
+                # Between Gaussians, the kink needs the point on k's plateau |y - c_k| <= w_k:
+                # a cheap test that spares most candidates the envelope test.
+                if not both_gauss or abs(y0 - pars[k, 0]) <= half[k] * _SLACK:
+                    buf[n], own[n] = y0, tag
+                    n += 1
+                if not both_gauss or abs(y1 - pars[k, 0]) <= half[k] * _SLACK:
+                    buf[n], own[n] = y1, tag
+                    n += 1
             if u <= t:
                 continue
             if kj == GAUSS and kinds[k] == GAUSS:
-                # r_j |y - c_j| = r_k |y - c_k| with r = 1/(sigma sqrt 2): two linear roots.
+                # r_j |y - c_j| = r_k |y - c_k| with r = 1/(sigma sqrt 2): two linear roots,
+                # kinks only where both tails are below their plateaus.
                 rk, ck = pars[k, 3], pars[k, 0]
-                buf[n] = (p3 * p0 + rk * ck) / (p3 + rk)
-                own[n] = j
-                n += 1
-                if p3 != rk:
-                    buf[n] = (p3 * p0 - rk * ck) / (p3 - rk)
-                    own[n] = j
+                y0 = (p3 * p0 + rk * ck) / (p3 + rk)
+                if abs(y0 - p0) * _SLACK >= half[j] and abs(y0 - ck) * _SLACK >= half[k]:
+                    buf[n], own[n] = y0, j
                     n += 1
+                if p3 != rk:
+                    y1 = (p3 * p0 - rk * ck) / (p3 - rk)
+                    if abs(y1 - p0) * _SLACK >= half[j] and abs(y1 - ck) * _SLACK >= half[k]:
+                        buf[n], own[n] = y1, j
+                        n += 1
             else:
                 n1 = n
                 n = _mixed_crossings(kinds, pars, j, k, lo, hi, buf, n)
@@ -310,12 +323,21 @@ def _piece_moments(
 
 
 @njit(cache=True, inline="always")
-def _active(h: NDArray[np.float64], logh: NDArray[np.float64], act: NDArray[np.int64]) -> int:
-    """List the sets with a positive level in ``act``; store their log levels."""
+def _active(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    logh: NDArray[np.float64],
+    half: NDArray[np.float64],
+    act: NDArray[np.int64],
+) -> int:
+    """List the sets with a positive level in ``act``; store their log levels and, for
+    Gaussians, the plateau half-width :math:`w_j = \\sigma_j\\sqrt{-2\\log h_j}`."""
     n_act = 0
     for j in range(h.shape[0]):
         if h[j] > 0.0:
             logh[j] = math.log(h[j])
+            half[j] = math.sqrt(-logh[j]) / pars[j, 3] if kinds[j] == GAUSS else 0.0
             act[n_act] = j
             n_act += 1
     return n_act
@@ -331,18 +353,19 @@ def centroid(
     buf: NDArray[np.float64],
     own: NDArray[np.int64],
     logh: NDArray[np.float64],
+    half: NDArray[np.float64],
     act: NDArray[np.int64],
 ) -> float:
     """Exact continuous centroid of :math:`\\max_j \\min(h_j, \\mu_j)` over ``[lo, hi]``.
 
-    ``buf`` and ``own`` (length :func:`work_size`), ``logh`` and ``act`` (one entry per set)
-    are scratch.
+    ``buf`` and ``own`` (length :func:`work_size`), ``logh``, ``half`` and ``act`` (one entry
+    per set) are scratch.
     An empty output set (every level zero) gives the middle of the range, as MATLAB does.
     """
-    n_act = _active(h, logh, act)
+    n_act = _active(kinds, pars, h, logh, half, act)
     if n_act == 0:
         return 0.5 * (lo + hi)
-    n = _collect(kinds, pars, h, logh, act, n_act, lo, hi, buf, own)
+    n = _collect(kinds, pars, h, logh, half, act, n_act, lo, hi, buf, own)
     n = _filter_sort(kinds, pars, h, logh, act, n_act, lo, hi, buf, own, n)
     area = 0.0
     moment = 0.0

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from bimanual.errors import InputError
 from bimanual.fuzzy._jit import kernel
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
-from bimanual.fuzzy.inference import CompiledFIS, evaluate_output
+from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem
 
 N_JOINTS = 7
@@ -124,6 +124,7 @@ class Scheduler(NamedTuple):
     de_scale: NDArray[np.float64]
     dkp_max: NDArray[np.float64]
     dkd_max: NDArray[np.float64]
+    shared_inputs: bool
 
 
 def load_rule_base(name_or_path: str, defuzz: str) -> FuzzySystem:
@@ -139,13 +140,21 @@ def load_rule_base(name_or_path: str, defuzz: str) -> FuzzySystem:
 
 def build_scheduler(config: SchedulerConfig) -> Scheduler:
     """Compile the scheduler of ``config`` (reads the two ``.fis`` rule bases)."""
+    dkp = load_rule_base(config.dkp_fis, config.defuzz).compile()
+    dkd = load_rule_base(config.dkd_fis, config.defuzz).compile()
+    # The paper's two rule bases fuzzify |e|, |de| with the same sets: do it once per joint.
+    shared = all(
+        np.array_equal(getattr(dkp, name), getattr(dkd, name))
+        for name in ("in_kind", "in_par", "in_start", "in_range")
+    )
     return Scheduler(
-        dkp=load_rule_base(config.dkp_fis, config.defuzz).compile(),
-        dkd=load_rule_base(config.dkd_fis, config.defuzz).compile(),
+        dkp=dkp,
+        dkd=dkd,
         e_scale=np.array(config.e_scale),
         de_scale=np.array(config.de_scale),
         dkp_max=np.array(config.dkp_max),
         dkd_max=np.array(config.dkd_max),
+        shared_inputs=shared,
     )
 
 
@@ -174,10 +183,17 @@ def fuzzy_gains(
     dkp, dkd = scheduler.dkp, scheduler.dkd
     e_scale, de_scale = scheduler.e_scale, scheduler.de_scale
     dkp_max, dkd_max = scheduler.dkp_max, scheduler.dkd_max
+    mu_p = dkp.mu_in
+    mu_d = dkp.mu_in if scheduler.shared_inputs else dkd.mu_in
     for i in range(kp_out.shape[0]):
-        xp0 = _universe(dkp, 0, abs_e[i], e_scale[i])
-        xp1 = _universe(dkp, 1, abs_de[i], de_scale[i])
-        kp_out[i] = kp0[i] + dkp_max[i] * evaluate_output(dkp, xp0, xp1)
-        xd0 = _universe(dkd, 0, abs_e[i], e_scale[i])
-        xd1 = _universe(dkd, 1, abs_de[i], de_scale[i])
-        kd_out[i] = kd0[i] + dkd_max[i] * evaluate_output(dkd, xd0, xd1)
+        fuzzify_pair(
+            dkp, _universe(dkp, 0, abs_e[i], e_scale[i]), _universe(dkp, 1, abs_de[i], de_scale[i])
+        )
+        kp_out[i] = kp0[i] + dkp_max[i] * infer_output(dkp, mu_p)
+        if not scheduler.shared_inputs:
+            fuzzify_pair(
+                dkd,
+                _universe(dkd, 0, abs_e[i], e_scale[i]),
+                _universe(dkd, 1, abs_de[i], de_scale[i]),
+            )
+        kd_out[i] = kd0[i] + dkd_max[i] * infer_output(dkd, mu_d)

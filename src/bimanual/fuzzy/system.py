@@ -143,6 +143,8 @@ class FuzzySystem:
             OR_METHODS.index(self.or_method),
             DEFUZZ_CODES[self.defuzz],
             self.n_samples,
+            int(all(r.connection == "and" for r in self.rules)),
+            int(all(r.weight == 1.0 for r in self.rules)),
         ]
         n_work = max(work_size(len(v.sets)) for v in self.outputs)
         return CompiledFIS(
@@ -150,22 +152,25 @@ class FuzzySystem:
             in_par=in_par,
             in_start=in_start,
             in_range=np.array([v.range for v in self.inputs], dtype=np.float64),
+            in_regular=np.array([_regular_row(v) for v in self.inputs], dtype=np.float64),
+            in_ratio=np.concatenate([_ratios(v) for v in self.inputs]),
             out_kind=out_kind,
             out_par=out_par,
             out_start=out_start,
             out_range=np.array([v.range for v in self.outputs], dtype=np.float64),
             out_centre=np.array([mf.centre for v in self.outputs for mf in v.sets]),
-            ante=np.array([r.antecedent for r in self.rules], dtype=np.int64),
-            cons=np.array([r.consequent for r in self.rules], dtype=np.int64),
+            ante_idx=_antecedent_index(self.rules, in_start),
+            cons_idx=_consequent_index(self.rules, out_start, spare=n_out_sets),
             weight=np.array([r.weight for r in self.rules], dtype=np.float64),
             connect=np.array(
                 [CONNECT_AND if r.connection == "and" else CONNECT_OR for r in self.rules],
                 dtype=np.int64,
             ),
             options=np.array(options, dtype=np.int64),
-            mu_in=np.zeros(in_kind.shape[0]),
-            level=np.zeros(n_out_sets),
+            mu_in=np.concatenate([np.zeros(2 * in_kind.shape[0]), [1.0, 0.0]]),
+            level=np.zeros(n_out_sets + 1),  # + the spare row of cons_idx
             logh=np.zeros(n_out_sets),
+            half=np.zeros(n_out_sets),
             act=np.zeros(n_out_sets, dtype=np.int64),
             buf=np.zeros(n_work),
             own=np.zeros(n_work, dtype=np.int64),
@@ -216,6 +221,74 @@ def _check_rule(
             raise InputError(f"rule {k}: output {var.name!r} has no set number {idx}")
     if all(idx == 0 for idx in rule.consequent):
         raise InputError(f"rule {k}: concludes nothing")
+
+
+# Largest exponent the recurrence may meet (exp overflows past ~709): beyond it, one exp a set.
+_MAX_EXPONENT = 600.0
+# Relative tolerance on equal sigmas and equal centre spacing (files round 1/3 to 17 digits).
+_REGULAR_RTOL = 1e-12
+
+
+def regular_partition(var: Variable) -> tuple[float, float, float] | None:
+    """``(c_0, Delta, K)`` if ``var``'s sets are Gaussians of one sigma at evenly spaced
+    centres (the paper's), so that fuzzification can use the two-``exp`` recurrence; else None.
+    """
+    sets = var.sets
+    if len(sets) < 2 or any(mf.kind != "gaussmf" for mf in sets):
+        return None
+    sigma = sets[0].params[0]
+    centres = np.array([mf.params[1] for mf in sets])
+    steps = np.diff(centres)
+    if not all(abs(mf.params[0] - sigma) <= _REGULAR_RTOL * sigma for mf in sets):
+        return None
+    delta = float(np.mean(steps))
+    if delta <= 0 or np.max(np.abs(steps - delta)) > _REGULAR_RTOL * delta:
+        return None
+    k = 1.0 / (2.0 * sigma * sigma)
+    lo, hi = var.range
+    reach = max(abs(lo - centres[0]), abs(hi - centres[0]))
+    if k * reach * reach > _MAX_EXPONENT or 2.0 * k * delta * reach > _MAX_EXPONENT:
+        return None
+    return float(centres[0]), delta, k
+
+
+def _regular_row(var: Variable) -> tuple[float, float, float]:
+    reg = regular_partition(var)
+    return (0.0, 0.0, 0.0) if reg is None else (1.0, reg[0], 2.0 * reg[2] * reg[1])
+
+
+def _ratios(var: Variable) -> NDArray[np.float64]:
+    reg = regular_partition(var)
+    if reg is None:
+        return np.ones(len(var.sets))
+    _, delta, k = reg
+    return np.array(
+        [1.0] + [math.exp(-k * delta * delta * (2 * j - 1)) for j in range(1, len(var.sets))]
+    )
+
+
+def _antecedent_index(rules: Sequence[Rule], in_start: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Rows of ``CompiledFIS.mu_in`` each antecedent reads (see :class:`CompiledFIS`)."""
+    n = int(in_start[-1])
+    idx = np.empty((len(rules), len(in_start) - 1), dtype=np.int64)
+    for r, rule in enumerate(rules):
+        neutral = 2 * n if rule.connection == "and" else 2 * n + 1  # 1 for AND, 0 for OR
+        for i, a in enumerate(rule.antecedent):
+            row = int(in_start[i]) + abs(a) - 1
+            idx[r, i] = neutral if a == 0 else (row if a > 0 else n + row)
+    return idx
+
+
+def _consequent_index(
+    rules: Sequence[Rule], out_start: NDArray[np.int64], spare: int
+) -> NDArray[np.int64]:
+    """Row of ``CompiledFIS.level`` each rule concludes per output, ``spare`` for none."""
+    idx = np.full((len(rules), len(out_start) - 1), spare, dtype=np.int64)
+    for r, rule in enumerate(rules):
+        for o, c in enumerate(rule.consequent):
+            if c > 0:
+                idx[r, o] = int(out_start[o]) + c - 1
+    return idx
 
 
 def _stack(
