@@ -1,9 +1,9 @@
 """A Mamdani reference built from scikit-fuzzy's primitives, and seeded random systems.
 
-The reference samples the output universe at ``REF_POINTS`` points and uses skfuzzy's
-centroid (exact for the piecewise-linear interpolant of the samples), so its own error is
-O(dy^2): measured below 2e-7 on the paper systems, well inside the 1e-5 asked of the
-engine.
+The reference samples the output universe every ``REF_STEP`` (2,001 points on the paper's
+[0, 1], 6,001 on the random systems' [-1, 2]) and uses skfuzzy's centroid (exact for the
+piecewise-linear interpolant of the samples), so its own error is O(dy^2): measured below
+2e-7 on the paper systems and 1e-6 on the random ones, inside the 1e-5 asked of the engine.
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import skfuzzy as fuzz
 
 from bimanual.fuzzy import FuzzySystem, MembershipFunction, Rule, Variable
 
-REF_POINTS = 2001
+REF_STEP = 5e-4
 
 
 def skf_membership(mf: MembershipFunction, x: np.ndarray) -> np.ndarray:
@@ -57,7 +57,8 @@ def skf_centroid(system: FuzzySystem, x: np.ndarray) -> np.ndarray:
     """Reference continuous centroid (n, n_outputs) via skfuzzy on a fine universe."""
     out = np.empty((x.shape[0], len(system.outputs)))
     for o, (var, lev) in enumerate(zip(system.outputs, skf_levels(system, x), strict=True)):
-        y = np.linspace(*var.range, REF_POINTS)
+        lo, hi = var.range
+        y = np.linspace(lo, hi, round((hi - lo) / REF_STEP) + 1)
         sets = np.stack([skf_membership(mf, y) for mf in var.sets])
         for r in range(x.shape[0]):
             agg = np.max(np.fmin(lev[r][:, None], sets), axis=0)

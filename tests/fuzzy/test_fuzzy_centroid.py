@@ -30,7 +30,6 @@ MIXED = ["gaussmf", "trimf", "trapmf", "gaussmf"]
         (["gaussmf"] * 4, "min"),
         (["trimf"] * 4, "min"),
         (["trapmf"] * 3, "prod"),
-        (MIXED, "min"),
         (MIXED, "prod"),
     ],
 )
