@@ -7,8 +7,10 @@ Rows, for each defuzzification method of this engine:
 
 - ``single (Python)``: ``FuzzySystem.evaluate`` on one (|e|, |de|) pair, per call;
 - ``batch 10k (Python)``: one ``evaluate`` call on 10,000 pairs, per evaluation;
-- ``14 in compiled loop``: ``fuzzy_gains`` (7 joints x dKp, dKd) called from an njit loop,
-  per tick of 14 evaluations, and per evaluation.
+- ``14 in compiled loop``: ``fuzzy_gains`` (7 joints x dKp, dKd) called from an njit loop
+  over 20,000 seeded ticks, per tick of 14 evaluations, and per evaluation. The loop is
+  compiled like the kernels (no NRT reference counting): a caller compiled with NRT pays
+  its own view and reference-count costs on top.
 
 Peers, on the same paper dKp system and the same inputs: scikit-fuzzy's
 ``ControlSystemSimulation`` (universes of ``SKF_POINTS`` samples, centroid), and pyfuzzylite
@@ -28,10 +30,10 @@ from typing import Any
 import numba
 import numpy as np
 import skfuzzy as fuzz
-from numba import njit
 from skfuzzy import control as ctrl
 
 from bimanual.fuzzy import FuzzySystem, read_fis, shipped_fis
+from bimanual.fuzzy._jit import kernel
 from bimanual.fuzzy.scheduler import SchedulerConfig, build_scheduler, fuzzy_gains
 
 REPEATS = 7
@@ -56,7 +58,7 @@ def _median_time(run: Callable[[], object], per: int) -> float:
     return float(np.median(times))
 
 
-@njit(cache=True)
+@kernel  # the loop itself without NRT reference counts, like the kernels it times
 def _ticks(sched, E, DE, kp0, kd0, kp, kd):  # type: ignore[no-untyped-def]
     acc = 0.0
     for t in range(E.shape[0]):

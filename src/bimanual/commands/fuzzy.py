@@ -29,7 +29,6 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     ev.add_argument("inputs", nargs="+", help="input vectors, comma-separated, e.g. 0.2,0.5")
     ev.add_argument("--defuzz", choices=DEFUZZ_METHODS, help="override the file's method")
     ev.set_defaults(func=run_eval)
-    parser.set_defaults(func=run_surface)
 
 
 def _load(name: str, defuzz: str | None) -> FuzzySystem:

@@ -397,12 +397,13 @@ def centroid(
 
 @njit(cache=True, inline="always")
 def centre_of_sets(
-    h: NDArray[np.float64], centres: NDArray[np.float64], lo: float, hi: float
+    h: NDArray[np.float64], centres: NDArray[np.float64], s0: int, s1: int, lo: float, hi: float
 ) -> float:
-    """Eq. (21): :math:`y = \\sum_j h_j c_j / \\sum_j h_j` over the output sets' centres."""
+    """Eq. (21) over sets ``s0:s1``: :math:`y = \\sum_j h_j c_j / \\sum_j h_j`, the sets'
+    centres :math:`c_j` weighted by their levels (index range, not views: no slicing cost)."""
     num = 0.0
     den = 0.0
-    for j in range(h.shape[0]):
+    for j in range(s0, s1):
         num += h[j] * centres[j]
         den += h[j]
     if den <= 0.0:

@@ -152,9 +152,9 @@ def _defuzz(f: CompiledFIS, o: int) -> float:
     s0, s1 = f.out_start[o], f.out_start[o + 1]
     lo, hi = f.out_range[o, 0], f.out_range[o, 1]
     method = f.options[2]
-    level = f.level[s0:s1]
     if method == CENTRE_OF_SETS:
-        return centre_of_sets(level, f.out_centre[s0:s1], lo, hi)
+        return centre_of_sets(f.level, f.out_centre, s0, s1, lo, hi)
+    level = f.level[s0:s1]
     kind, par = f.out_kind[s0:s1], f.out_par[s0:s1]
     if method == SAMPLED_CENTROID:
         return sampled_centroid(kind, par, level, lo, hi, f.options[3])
