@@ -3,7 +3,7 @@
 numba's on-disk cache checks only the source file of the function it caches, not the files
 of the functions it calls, so an edit to ``robot/dynamics.py`` would leave a stale compiled
 tick in ``sim/__pycache__``. Pointing ``NUMBA_CACHE_DIR`` at a folder named after a digest
-of every source file of the package makes any edit start a fresh cache. A user's own
+of every numba-using source file of the package makes any such edit start a fresh cache. A user's own
 ``NUMBA_CACHE_DIR`` is respected.
 """
 
@@ -16,11 +16,17 @@ from pathlib import Path
 
 
 def source_digest(package_dir: Path) -> str:
-    """A short digest of every ``.py`` file under ``package_dir`` (names and contents)."""
+    """A short digest of the package's compiled sources: every ``.py`` file that uses numba.
+
+    Modules without numba code (reports, commands) cannot change a compiled kernel, so an
+    edit there keeps the cache.
+    """
     h = hashlib.sha256()
     for path in sorted(package_dir.rglob("*.py")):
-        h.update(str(path.relative_to(package_dir)).encode())
-        h.update(path.read_bytes())
+        text = path.read_bytes()
+        if b"numba" in text:
+            h.update(str(path.relative_to(package_dir)).encode())
+            h.update(text)
     return h.hexdigest()[:16]
 
 

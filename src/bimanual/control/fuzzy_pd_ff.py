@@ -23,7 +23,8 @@ from bimanual.fuzzy.scheduler import Scheduler, SchedulerConfig, build_scheduler
 _FIS_LAYOUT = [
     ("int", 1), ("float", 2), ("int", 1), ("float", 2), ("int", 1), ("float", 2), ("int", 1),
     ("float", 2), ("float", 1), ("int", 2), ("int", 2), ("float", 1), ("int", 1), ("int", 1),
-    ("float", 1), ("float", 1), ("float", 1), ("int", 1), ("float", 1), ("int", 1),
+    ("float", 1), ("float", 1), ("float", 1), ("float", 1), ("int", 1), ("float", 1),
+    ("int", 1), ("float", 2), ("float", 1),
 ]  # fmt: skip
 _N_FIS = len(_FIS_LAYOUT)
 _N = 7  # joints; the law's params start with kp0 (7) and kd0 (7)
@@ -32,15 +33,16 @@ _BASE = 2 * _N
 
 @njit(cache=True)
 def _fis(p, k0):
-    """The CompiledFIS packed as arrays ``k0 .. k0 + 19`` (views, no copy)."""
+    """The CompiledFIS packed as arrays ``k0 .. k0 + 22`` (views, no copy)."""
     b = _BASE
     return CompiledFIS(
         int1(p, b, k0), float2(p, b, k0 + 1), int1(p, b, k0 + 2), float2(p, b, k0 + 3),
         int1(p, b, k0 + 4), float2(p, b, k0 + 5), int1(p, b, k0 + 6), float2(p, b, k0 + 7),
         float1(p, b, k0 + 8), int2(p, b, k0 + 9), int2(p, b, k0 + 10), float1(p, b, k0 + 11),
         int1(p, b, k0 + 12), int1(p, b, k0 + 13), float1(p, b, k0 + 14),
-        float1(p, b, k0 + 15), float1(p, b, k0 + 16), int1(p, b, k0 + 17),
-        float1(p, b, k0 + 18), int1(p, b, k0 + 19),
+        float1(p, b, k0 + 15), float1(p, b, k0 + 16), float1(p, b, k0 + 17),
+        int1(p, b, k0 + 18), float1(p, b, k0 + 19), int1(p, b, k0 + 20),
+        float2(p, b, k0 + 21), float1(p, b, k0 + 22),
     )  # fmt: skip
 
 
@@ -55,6 +57,7 @@ def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
         float1(params, b, n + 1),
         float1(params, b, n + 2),
         float1(params, b, n + 3),
+        float1(params, b, n + 4)[0] != 0.0,
     )
     fuzzy_gains(scheduler, e, de, params[:_N], params[_N:_BASE], kp_out, kd_out)
     for i in range(tau_out.shape[0]):
@@ -74,7 +77,8 @@ def scheduler_config(config: ControllerConfig) -> SchedulerConfig:
 def build_params(config: ControllerConfig) -> np.ndarray:
     """Pack ``[kp0, kd0]`` and the compiled scheduler into the law's parameter array."""
     s = build_scheduler(scheduler_config(config))
-    arrays = [*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max]
+    shared = np.array([1.0 if s.shared_inputs else 0.0])
+    arrays = [*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max, shared]
     if layout(arrays[:_N_FIS]) != _FIS_LAYOUT or layout(arrays[_N_FIS : 2 * _N_FIS]) != _FIS_LAYOUT:
         raise TypeError("CompiledFIS changed: update _FIS_LAYOUT and _fis to match")
     gains = np.concatenate([config.kp0, config.kd0])

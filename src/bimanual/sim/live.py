@@ -97,16 +97,30 @@ class LiveSession:
         """False once the ball has fallen or broken or the state has diverged."""
         return int(self._state.status[0]) == RUNNING
 
-    def _device_to_target(self, device_position: np.ndarray) -> np.ndarray:
+    def _mapped(self, device_position: np.ndarray) -> np.ndarray:
         p = np.asarray(device_position, dtype=np.float64).reshape(1, 3)
         if not np.all(np.isfinite(p)):
             raise InputError(f"device position must be finite, got {p.ravel().tolist()}")
         target, _ = self.scenario.device.to_root(p)
+        return target[0]
+
+    def anchor(self, device_position: np.ndarray) -> None:
+        """Make ``device_position`` map onto the leader's starting hand (Eq. 8).
+
+        With ``translation_m = "leader-start"`` the first device position a session receives
+        is its anchor unless this is called before; a no-op for a fixed translation.
+        """
         if self.scenario.device_anchored:
-            if self._anchor is None:  # Eq. (8): the first command is where the hand is
-                self._anchor = self.scenario.device.translation - target[0]
+            self._anchor = self.scenario.device.translation - self._mapped(device_position)
+
+    def _device_to_target(self, device_position: np.ndarray) -> np.ndarray:
+        target = self._mapped(device_position)
+        if self.scenario.device_anchored:
+            if self._anchor is None:
+                self.anchor(device_position)
+            assert self._anchor is not None
             target = target + self._anchor
-        return np.ascontiguousarray(target[0])
+        return np.ascontiguousarray(target)
 
     def step(self, device_position: np.ndarray, n_ticks: int = 1) -> None:
         """Advance ``n_ticks`` with the device at ``device_position`` (3,) [m, device frame]."""

@@ -1,0 +1,55 @@
+"""``bimanual reproduce``: the paper's experiments, figures and report in one command."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bimanual.commands.simulate import DEFAULT_SCENARIO
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``reproduce`` command."""
+    parser = subparsers.add_parser(
+        "reproduce",
+        help="reproduce the paper: IK precision, controller comparison, figures, report",
+        description="Run the paper's experiments and write report.html, report.md, figures "
+        "and summary.json.",
+    )
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
+    parser.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder")
+    parser.add_argument("--quick", action="store_true", help="a small smoke-test version")
+    parser.add_argument("--humans", type=int, help="seeded human-like operators (default 10)")
+    parser.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the reproduction with a progress bar; print where the report is and the wall time."""
+    from tqdm import tqdm
+
+    from bimanual.errors import InputError
+    from bimanual.experiments import comparison as cmp
+    from bimanual.experiments.reproduction import ReproduceConfig, reproduce
+
+    if args.humans is not None and args.humans < 2:
+        raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
+    if args.processes is not None and args.processes < 1:
+        raise InputError(f"--processes must be >= 1, got {args.processes}")
+    if not args.scenario.is_file():
+        raise InputError(f"{args.scenario}: no such scenario file")
+    config = (
+        ReproduceConfig.quick(args.scenario, args.out)
+        if args.quick
+        else ReproduceConfig(args.scenario, args.out)
+    )
+    if args.humans is not None:
+        config = ReproduceConfig(**{**config.__dict__, "n_humans": args.humans})
+    if args.processes is not None:
+        config = ReproduceConfig(**{**config.__dict__, "processes": args.processes})
+    total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 2
+    with tqdm(total=total, desc="reproduce", unit="run") as bar:
+        summary = reproduce(config, bar)
+    print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")
+    print(f"wall time: {summary['wall_time_s']:.1f} s")
+    return 0

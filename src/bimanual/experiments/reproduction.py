@@ -1,0 +1,291 @@
+"""``bimanual reproduce``: the paper's experiments, figures, statistics and report in one run.
+
+1. The IK precision experiment of Fig. 5, in the paper's open-loop form and with CLIK.
+2. The controller comparison of Figs. 7-8 on the paper's operator and on seeded human-like
+   operators, with the fixed-gain fairness check (:mod:`bimanual.experiments.comparison`).
+3. Figures (PNG, with the data behind each as CSV), statistics, ``report.html`` (self-contained)
+   and ``report.md``, and ``summary.json`` with every number.
+
+Nothing is tuned here: every parameter comes from the scenario file, and the report says
+plainly when the fuzzy controller does not beat fixed gains.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import platform
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bimanual import __version__
+from bimanual.experiments import comparison as cmp
+from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
+from bimanual.report import figures
+from bimanual.report.document import write_html, write_markdown
+from bimanual.report.stats import PAPER, comparison_table
+from bimanual.sim.scenario import Scenario, load_scenario
+
+
+@dataclass(frozen=True)
+class ReproduceConfig:
+    """What one reproduction runs (``--quick`` shrinks it for a smoke test)."""
+
+    scenario: Path
+    out: Path
+    n_humans: int = 10  # seeded human-like operators (the issue asks for >= 10)
+    ik_trials: int = 50  # the paper's 50 runs
+    ik_duration_s: float = 10.0
+    duration_s: float | None = None  # None: the scenario's
+    processes: int | None = None
+
+    @classmethod
+    def quick(cls, scenario: Path, out: Path) -> ReproduceConfig:
+        """A smoke-test size: 2 human operators, 4 s runs, 4 short IK trials per mode."""
+        return cls(scenario, out, n_humans=2, ik_trials=4, ik_duration_s=3.0, duration_s=4.0)
+
+
+def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
+    mode, trials, duration, out = args
+    config = IkPrecisionConfig(trials=trials, mode=mode, duration_s=duration)
+    summary, trial_data = run(config)
+    write_results(summary, trial_data, out / f"ik-{mode}")
+    summary.pop("trials")
+    return summary
+
+
+def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
+    """Run everything, write the report; return the report's numbers (``summary.json``)."""
+    start = time.perf_counter()
+    out = config.out
+    out.mkdir(parents=True, exist_ok=True)
+    base = load_scenario(config.scenario)
+    if config.duration_s is not None:
+        d = config.duration_s
+        base = base.with_overrides({"time.duration_s": d, "operator.duration": d})
+    tick = progress.update if progress is not None else (lambda n=1: None)
+
+    ik_jobs = [(m, config.ik_trials, config.ik_duration_s, out) for m in ("paper", "clik")]
+    with mp.get_context("fork").Pool(config.processes) as pool:
+        ik_async = pool.map_async(_ik_job, ik_jobs)  # IK runs beside the comparison's warm-up
+        runs = cmp.run_comparison(
+            base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
+            progress=lambda _r: tick(1),
+        )  # fmt: skip
+        ik = {s["mode"]: s for s in ik_async.get()}
+        tick(2)
+    rows = cmp.rows(runs)
+    kept = {r.controller: cmp.as_results(base, r) for r in runs if r.data is not None}
+    figs = _figures(base, kept, out)
+    humans = [r for r in rows if r["operator"] != cmp.PAPER_OPERATOR]
+    stats = {
+        m: comparison_table(humans, cmp.CONTROLLERS, m)
+        for m in ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad")
+    }
+    wall = time.perf_counter() - start
+    summary = {
+        "rows": rows,
+        "statistics": stats,
+        "ik": ik,
+        "paper": PAPER,
+        "wall_time_s": wall,
+        "parameters": _parameters(base, config),
+    }
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    report = _report(summary, figs, rows, stats, ik, wall)
+    write_html(report, out / "report.html")
+    write_markdown(report, out / "report.md")
+    return summary
+
+
+def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]:
+    from bimanual.fuzzy.scheduler import load_rule_base
+    from bimanual.fuzzy.surface import save_surface
+
+    fig = out / "figures"
+    fig.mkdir(exist_ok=True)
+    pair = {k: kept[k] for k in (cmp.FIXED, cmp.FUZZY)}
+    fuzzy = base.controller.extra["fuzzy"]
+    paths = {
+        "fig5_paper": out / "ik-paper" / "ik_precision.png",
+        "fig5_clik": out / "ik-clik" / "ik_precision.png",
+        "fig7": figures.fig7(pair, fig / "fig7_tracking.png"),
+        "fig7_error": figures.fig7_error(kept, fig / "fig7_error.png"),
+        "fig8": figures.fig8(pair, fig / "fig8_joint_errors.png"),
+        "gains": figures.gains(kept[cmp.FUZZY], fig / "fuzzy_gains.png"),
+        "contact": figures.contact(kept, fig / "contact.png"),
+    }
+    for name in ("dkp", "dkd"):
+        system = load_rule_base(fuzzy[f"{name}_fis"], fuzzy["defuzz"])
+        paths[f"surface_{name}"] = save_surface(system, fig / f"surface_{name}.png")
+    return paths
+
+
+def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
+    import numba
+    import scipy
+
+    return {
+        "scenario_file": str(config.scenario),
+        "scenario": base.raw,
+        "defuzzification": base.controller.extra["fuzzy"]["defuzz"],
+        "seed": base.seed,
+        "human_operators": config.n_humans,
+        "ik_trials_per_mode": config.ik_trials,
+        "ik_trial_duration_s": config.ik_duration_s,
+        "reproduce_config": {k: str(v) for k, v in asdict(config).items()},
+        "software": {
+            "bimanual": __version__,
+            "python": platform.python_version(),
+            "numpy": np.__version__,
+            "numba": numba.__version__,
+            "scipy": scipy.__version__,
+            "platform": platform.platform(),
+        },
+    }
+
+
+def _ratio(a: float, b: float) -> float:
+    return a / b if b else float("nan")
+
+
+_PAPER_HEADER = (
+    "quantity",
+    "paper fixed",
+    "paper fuzzy",
+    "paper fixed/fuzzy",
+    "ours fixed",
+    "ours fuzzy",
+    "ours fixed/fuzzy",
+)
+
+
+def _paper_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The paper's Fig. 7 statistics beside ours, on the paper's operator motion."""
+    ours = {r["controller"]: r for r in rows if r["operator"] == cmp.PAPER_OPERATOR}
+    fx, fz = ours[cmp.FIXED], ours[cmp.FUZZY]
+    body = []
+    for name, key, ours_key in (("mean", "mean", "mean_abs_m"), ("variance", "var", "var_m2")):
+        pf, pz = PAPER["fixed"][key], PAPER["fuzzy"][key]
+        body.append(
+            [f"Fig. 7 {name}", pf, pz, _ratio(pf, pz), fx[ours_key], fz[ours_key],
+             _ratio(fx[ours_key], fz[ours_key])]
+        )  # fmt: skip
+    return {
+        "caption": "The paper's figures beside ours (paper's operator motion; the paper prints "
+        "no units, ours are m and m^2)",
+        "header": _PAPER_HEADER,
+        "rows": body,
+    }
+
+
+def _ik_table(ik: dict[str, Any]) -> dict[str, Any]:
+    """IK precision per form, with the paper's figure."""
+    body = [
+        [m, s["config"]["trials"], s["max_error_m"], s["mean_error_m"],
+         PAPER["ik_max_error"] if m == "paper" else "-", s["all_joints_within_limits"]]
+        for m, s in ik.items()
+    ]  # fmt: skip
+    return {
+        "caption": "IK precision (Fig. 5): error between commanded and achieved hand position",
+        "header": ["form", "trials", "max [m]", "mean [m]", "paper max", "joints in limits"],
+        "rows": body,
+    }
+
+
+def _run_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Every run's outcome and errors."""
+    keys = ("operator", "controller", "outcome", "mean_abs_m", "var_m2", "max_abs_m")
+    return {
+        "caption": "Every run (distance error (y^f - y^l) - p along the hands' line)",
+        "header": [*keys, "joint_rms_rad"],
+        "rows": [[r[k] for k in keys] + [r["joint_rms_rad"]] for r in rows],
+    }
+
+
+def _report(
+    summary: dict[str, Any],
+    figs: dict[str, Path],
+    rows: list[dict[str, Any]],
+    stats: dict[str, Any],
+    ik: dict[str, Any],
+    wall: float,
+) -> dict[str, Any]:
+    """Everything the HTML and Markdown documents show."""
+    n = len(stats["mean_abs_m"]["operators"])
+    captions = {
+        "fig5_paper": "Fig. 5: the paper's open-loop IK (worst trial, and every trial)",
+        "fig5_clik": "Fig. 5 with closed-loop IK",
+        "fig7": "Fig. 7: y^f - p against y^l, fixed and fuzzy gains",
+        "fig7_error": "Fig. 7's error (y^f - y^l) - p for every controller",
+        "fig8": "Fig. 8: follower joint errors",
+        "gains": "Fuzzy gains over time (relative to Kp0, Kd0)",
+        "contact": "Ball compression and contact force",
+        "surface_dkp": "dKp control surface (Table III)",
+        "surface_dkd": "dKd control surface (Table IV)",
+    }
+    return {
+        "title": "bimanual: reproduction of the fuzzy-tuned bimanual iCub experiment",
+        "intro": "A virtual iCub carries a ball between its hands; the leading (left) arm "
+        "follows the operator through velocity-Jacobian IK, and the following (right) arm keeps "
+        "the ball under PD + feed-forward control with fixed or fuzzy-tuned gains. Every number "
+        "below comes from this run; the parameters are listed at the end.",
+        "verdict": _verdict(stats["mean_abs_m"], n),
+        "sections": [
+            {"title": "Against the paper", "tables": [_paper_table(rows), _ik_table(ik)]},
+            {
+                "title": f"Across {n} seeded human-like operators",
+                "text": [
+                    "Paired over operators (same input, same initial state for every "
+                    "controller). Differences are fuzzy minus the other controller with a 95% t "
+                    "interval; negative favours the fuzzy controller. 'Fuzzy wins' counts the "
+                    "operators on which the fuzzy controller had the lower value."
+                ],
+                "tables": [_stat_table(stats[m], m) for m in stats],
+            },
+            {
+                "title": "Figures",
+                "figures": [{"path": figs[k], "caption": c} for k, c in captions.items()],
+            },
+            {"title": "Every run", "tables": [_run_table(rows)]},
+        ],
+        "parameters": summary["parameters"],
+        "footer": f"Wall time of the whole reproduction: {wall:.1f} s.",
+    }
+
+
+def _stat_table(table: dict[str, Any], metric: str) -> dict[str, Any]:
+    rows = []
+    for c, ms in table["per_controller"].items():
+        vs = table["versus"].get(c)
+        if vs is None:
+            rows.append([c, ms["mean"], ms["sd"], "-", "-", "-"])
+        else:
+            d = vs["difference"]
+            interval = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
+            rows.append([c, ms["mean"], ms["sd"], d["mean"], interval, f"{vs['wins']} / {d['n']}"])
+    return {
+        "caption": metric,
+        "header": ["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"],
+        "rows": rows,
+    }
+
+
+def _verdict(mean_stats: dict[str, Any], n: int) -> str:
+    parts = []
+    for label in (cmp.FIXED, cmp.FIXED_TOP):
+        vs = mean_stats["versus"][label]
+        d = vs["difference"]
+        better = d["ci_high"] < 0
+        worse = d["ci_low"] > 0
+        word = "beats" if better else "loses to" if worse else "is not distinguishable from"
+        parts.append(
+            f"the fuzzy controller {word} {label} on the mean distance error "
+            f"(fuzzy lower on {vs['wins']} of {n} operators; mean difference {d['mean']:.2e} m, "
+            f"95% CI [{d['ci_low']:.2e}, {d['ci_high']:.2e}])"
+        )
+    return "Across the seeded operators, " + "; ".join(parts) + "."

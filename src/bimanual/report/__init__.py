@@ -1,0 +1,1 @@
+"""Figures, statistics and the reproduction report (HTML and Markdown)."""

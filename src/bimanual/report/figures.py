@@ -1,0 +1,158 @@
+"""The report's figures: the paper's Figs. 7 and 8, gains, compression and force.
+
+Every function takes recorded runs (:class:`~bimanual.sim.results.Results`), draws one figure
+with matplotlib's non-interactive backend, writes it as PNG and returns the path; the data
+behind each figure is written beside it as CSV by :func:`save_data`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bimanual.sim.results import Results
+
+#: The three follower joints of Fig. 8 (the paper shows three without naming them): the two
+#: shoulder joints that carry the motion along Y and the elbow.
+FIG8_JOINTS = (0, 1, 3)
+
+
+def _pyplot() -> Any:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    _pyplot().close(fig)
+    return path
+
+
+def save_data(path: Path, columns: Mapping[str, np.ndarray]) -> Path:
+    """Write the columns behind a figure as CSV (header row, one sample a line)."""
+    names = list(columns)
+    data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
+    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.9g")
+    return path
+
+
+def fig7(runs: Mapping[str, Results], path: Path) -> Path:
+    """Fig. 7: the follower's Y shifted by -p against the leader's Y, one panel per controller."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.6 * len(runs)), sharex=True)
+    axes = np.atleast_1d(axes)
+    data: dict[str, np.ndarray] = {}
+    for ax, (label, r) in zip(axes, runs.items(), strict=True):
+        p = r.scenario.distance0
+        t = r["t"]
+        ax.plot(t, r["hand_l"][:, 1], color="tab:red", lw=1.2, label="$y^l$ (leader)")
+        ax.plot(t, r["hand_f"][:, 1] - p, "--", color="tab:blue", lw=1.0, label="$y^f - p$")
+        ax.set(ylabel="Y [m]", title=label)
+        ax.legend(loc="upper right", fontsize=8)
+        data.setdefault("t", t)
+        data[f"{label}:y_l"] = r["hand_l"][:, 1]
+        data[f"{label}:y_f_minus_p"] = r["hand_f"][:, 1] - p
+        data[f"{label}:distance_error"] = r["distance_error"]
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    save_data(path.with_suffix(".csv"), data)
+    return _save(fig, path)
+
+
+def fig7_error(runs: Mapping[str, Results], path: Path) -> Path:
+    """The Fig. 7 error itself, :math:`(y^f - y^l) - p`, for every controller on one axis."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    for label, r in runs.items():
+        ax.plot(r["t"], 1e3 * r["distance_error"], lw=0.9, label=label)
+    ax.set(xlabel="t [s]", ylabel="distance error [mm]", title="(y^f - y^l) - p")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig8(runs: Mapping[str, Results], path: Path, joints: Sequence[int] = FIG8_JOINTS) -> Path:
+    """Fig. 8: joint-space tracking errors of three follower joints, one panel per controller."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.6 * len(runs)), sharex=True)
+    axes = np.atleast_1d(axes)
+    data: dict[str, np.ndarray] = {}
+    for ax, (label, r) in zip(axes, runs.items(), strict=True):
+        names = r.scenario.follower.joint_names
+        for j in joints:
+            ax.plot(r["t"], np.rad2deg(r["e"][:, j]), lw=0.9, label=names[j])
+            data[f"{label}:e_{names[j]}_rad"] = r["e"][:, j]
+        data.setdefault("t", r["t"])
+        ax.set(ylabel="e [deg]", title=label)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    save_data(path.with_suffix(".csv"), data)
+    return _save(fig, path)
+
+
+def gains(run: Results, path: Path) -> Path:
+    """The fuzzy-tuned gains Kp and Kd of every joint over time (Eq. 23)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    names = run.scenario.follower.joint_names
+    t = run["t"][1:]
+    kp0, kd0 = run.scenario.controller.kp0, run.scenario.controller.kd0
+    for j, name in enumerate(names):
+        axes[0].plot(t, run["kp"][1:, j] / kp0[j], lw=0.8, label=name)
+        axes[1].plot(t, run["kd"][1:, j] / kd0[j], lw=0.8, label=name)
+    axes[0].set(ylabel="$K_p / K_{p0}$", title=f"{run.controller}: scheduled gains")
+    axes[1].set(ylabel="$K_d / K_{d0}$", xlabel="t [s]")
+    axes[0].legend(loc="upper right", fontsize=7, ncol=2)
+    fig.tight_layout()
+    save_data(
+        path.with_suffix(".csv"),
+        {"t": t}
+        | {f"kp_{n}": run["kp"][1:, j] for j, n in enumerate(names)}
+        | {f"kd_{n}": run["kd"][1:, j] for j, n in enumerate(names)},
+    )
+    return _save(fig, path)
+
+
+def contact(runs: Mapping[str, Results], path: Path) -> Path:
+    """Ball compression and contact force over time, per controller."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for label, r in runs.items():
+        axes[0].plot(r["t"], 1e3 * r["compression"], lw=0.9, label=label)
+        axes[1].plot(r["t"], r["contact_force"], lw=0.9, label=label)
+    ball = next(iter(runs.values())).scenario.ball
+    axes[0].axhline(1e3 * ball.damage_compression, color="k", ls=":", lw=0.8, label="damage")
+    axes[0].axhline(0.0, color="k", ls="--", lw=0.8, label="drop")
+    axes[0].set(ylabel="compression [mm]")
+    axes[1].set(ylabel="contact force [N]", xlabel="t [s]")
+    axes[0].legend(loc="center right", fontsize=8)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def overview(r: Results):  # type: ignore[no-untyped-def]
+    """One run at a glance: hands along Y, distance error, compression, joint errors."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    t = r["t"]
+    axes[0].plot(t, r["hand_l"][:, 1], label="$y^l$")
+    axes[0].plot(t, r["hand_f"][:, 1] - r.scenario.distance0, "--", label="$y^f - p$")
+    axes[0].set(ylabel="Y [m]", title=f"{r.scenario.name}: {r.controller}, {r.outcome}")
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[1].plot(t, 1e3 * r["distance_error"])
+    axes[1].set(ylabel="distance error [mm]")
+    axes[2].plot(t, 1e3 * r["compression"])
+    axes[2].set(ylabel="compression [mm]")
+    axes[3].plot(t, np.rad2deg(r["e"]), lw=0.7)
+    axes[3].set(ylabel="joint errors [deg]", xlabel="t [s]")
+    fig.tight_layout()
+    return fig

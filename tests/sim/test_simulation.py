@@ -1,0 +1,166 @@
+"""The closed loop: outcomes, convergence, determinism, divergence, live == offline."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from bimanual.control import ControllerSpec, controller_names, get_controller, register
+from bimanual.control.registry import LAW_SIGNATURE
+from bimanual.sim.live import LiveSession
+from bimanual.sim.run import operator_targets, simulate
+from bimanual.sim.scenario import Scenario
+from bimanual.sim.tick import SIGNALS, signal_slices
+
+
+@pytest.mark.parametrize("controller", ["pd-ff", "fuzzy-pd-ff"])
+def test_both_controllers_complete_the_paper_scenario(paper: Scenario, controller: str) -> None:
+    results = simulate(paper.with_controller(controller))
+    summary = results.summary()
+    assert summary["outcome"] == "completed"
+    assert summary["duration_s"] == pytest.approx(20.0)
+    assert np.all(results["ball_state"] == 0)  # held at every instant
+    delta = results["compression"]
+    assert delta.min() > 0.0 and delta.max() < paper.ball.damage_compression
+    # the follower keeps the distance: the Fig. 7 error stays well under the ball's slack
+    assert summary["distance_error"]["max_abs_m"] < 0.1 * (2 * paper.ball.radius - paper.distance0)
+    # and the leader really moved the ball back and forth along y (+-4 cm commanded)
+    y = results["hand_l"][:, 1]
+    assert y.max() - y.min() == pytest.approx(0.08, rel=0.02)
+
+
+def test_fuzzy_gains_move_within_their_range(paper: Scenario) -> None:
+    results = simulate(paper.with_overrides({"time.duration_s": 4.0}))
+    kp, kd = results["kp"][1:], results["kd"][1:]
+    kp0, kd0 = paper.controller.kp0, paper.controller.kd0
+    fuzzy = paper.controller.extra["fuzzy"]
+    assert np.all(kp >= kp0 - 1e-12) and np.all(kp <= kp0 + np.array(fuzzy["dkp_max"]) + 1e-12)
+    assert np.all(kd >= kd0 - 1e-12) and np.all(kd <= kd0 + np.array(fuzzy["dkd_max"]) + 1e-12)
+    assert np.ptp(kp[:, 0]) > 0.0  # scheduled, not constant
+
+
+def test_halving_the_plant_step_changes_the_error_trace_by_under_one_percent(
+    paper: Scenario,
+) -> None:
+    traces = [
+        simulate(paper.with_overrides({"time.plant_substeps": n}))["distance_error"] for n in (1, 2)
+    ]
+    change = np.linalg.norm(traces[0] - traces[1]) / np.linalg.norm(traces[1])
+    assert change < 0.01
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def test_same_scenario_and_seed_give_identical_timeseries(short: Scenario, tmp_path: Path) -> None:
+    noisy = short.with_overrides({"device.sampling.noise_std_m": 5e-6})
+    a = simulate(noisy).save(tmp_path / "a")
+    b = simulate(noisy).save(tmp_path / "b")
+    c = simulate(noisy.with_overrides({"seed": 2})).save(tmp_path / "c")
+    assert _digest(a / "timeseries.parquet") == _digest(b / "timeseries.parquet")
+    assert _digest(a / "timeseries.parquet") != _digest(c / "timeseries.parquet")
+
+
+def test_a_weak_follower_drops_the_ball(short: Scenario, tmp_path: Path) -> None:
+    # torque limits far below what gravity needs (~2 N m at the shoulder): the arm sags away
+    weak = short.with_overrides({"follower.torque_limit_nm": [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]})
+    results = simulate(weak)
+    assert results.outcome == "ball_dropped"
+    event = results.events[-1]
+    assert event["event"] == "ball_dropped" and event["compression_m"] <= 0.0
+    assert 0.0 < event["t"] < 2.0
+    summary = json.loads((results.save(tmp_path) / "summary.json").read_text())
+    assert summary["outcome"] == "ball_dropped"
+    assert summary["duration_s"] == pytest.approx(event["t"])
+
+
+def test_squeezing_past_the_threshold_damages_the_ball(short: Scenario) -> None:
+    # the follower's reference lags a fast leader: 2 mm of extra squeeze breaks this ball
+    fragile = short.with_overrides(
+        {
+            "ball.damage_compression_m": 0.0102,
+            "operator.amplitude": 0.05,
+            "operator.period": 0.4,
+            "controller.kp0_nm_per_rad": [1.0, 1.0, 0.3, 0.3, 0.01, 0.03, 0.03],
+        }
+    )
+    results = simulate(fragile)
+    assert results.outcome == "ball_damaged"
+    assert results.events[-1]["compression_m"] > 0.0102
+
+
+def test_an_unstable_digital_servo_ends_as_diverged_with_its_data(
+    short: Scenario, tmp_path: Path
+) -> None:
+    # Kd = 5 N m s/rad on a wrist of ~4e-4 kg m^2, held over 1 ms: h Kd / M ~ 12 >> 2
+    unstable = short.with_overrides(
+        {"controller.kd0_nm_s_per_rad": [5.0] * 7, "follower.torque_limit_nm": [1e3] * 7}
+    )
+    results = simulate(unstable)
+    assert results.outcome == "diverged"
+    assert 1 < len(results.data) < short.n_ticks
+    out = results.save(tmp_path)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "diverged"
+    assert summary["ticks"] == len(results.data) - 1
+    # the same gains under the implicit servo are stable
+    implicit = simulate(unstable.with_overrides({"follower.servo": "implicit"}))
+    assert implicit.outcome == "completed"
+
+
+def test_live_session_reproduces_the_offline_run(short: Scenario) -> None:
+    offline = simulate(short)
+    live = LiveSession(short)
+    t = np.arange(short.n_ticks + 1) * short.dt
+    device = short.operator.positions(t)
+    live.anchor(device[0])  # the device's starting point maps onto the leader's hand (Eq. 8)
+    for k in range(1, short.n_ticks + 1):
+        live.step(device[k], 1)
+    np.testing.assert_array_equal(live.results().data, offline.data)
+    assert live.snapshot()["ball_state"] == "held"
+
+
+def test_a_controller_is_one_registered_law(short: Scenario) -> None:
+    from numba import njit
+
+    @njit(LAW_SIGNATURE)
+    def half_gains(params, memory, e, de, dt, kp, kd, tau):
+        for i in range(7):
+            kp[i] = 0.5 * params[i]
+            kd[i] = 0.5 * params[7 + i]
+            tau[i] = 0.0
+
+    base = get_controller("pd-ff")
+    if "test-half-gains" not in controller_names():
+        register(ControllerSpec("test-half-gains", "half of pd-ff", half_gains, base.build_params))
+    results = simulate(short.with_controller("test-half-gains"))
+    assert results.outcome == "completed"
+    kp = results["kp"][1:]
+    np.testing.assert_allclose(kp, np.broadcast_to(0.5 * short.controller.kp0, kp.shape))
+
+
+def test_recorded_columns_match_the_signal_table() -> None:
+    from bimanual.sim import tick
+
+    sl = signal_slices()
+    assert sum(w for _, w in SIGNALS) == tick.N_COLUMNS
+    for name, const in [
+        ("t", tick._C_T), ("x_cmd", tick._C_X), ("q_l", tick._C_QL), ("dq_l", tick._C_DQL),
+        ("q_f", tick._C_QF), ("dq_f", tick._C_DQF), ("q_d", tick._C_QD), ("dq_d", tick._C_DQD),
+        ("e", tick._C_E), ("de", tick._C_DE), ("kp", tick._C_KP), ("kd", tick._C_KD),
+        ("tau", tick._C_TAU), ("hand_l", tick._C_HL), ("hand_f", tick._C_HF),
+        ("compression", tick._C_DELTA), ("contact_force", tick._C_FMAG), ("force", tick._C_F),
+        ("distance_error", tick._C_DERR), ("ball_state", tick._C_BALL),
+    ]:  # fmt: skip
+        assert sl[name].start == const, name
+
+
+def test_operator_targets_start_on_the_leader_hand(paper: Scenario) -> None:
+    targets, clipped = operator_targets(paper, paper.operator, 1000)
+    np.testing.assert_allclose(targets[0], paper.leader.fk(paper.q0_leader)[:3, 3], atol=1e-15)
+    assert clipped == 0
