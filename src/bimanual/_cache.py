@@ -3,8 +3,8 @@
 numba's on-disk cache checks only the source file of the function it caches, not the files
 of the functions it calls, so an edit to ``robot/dynamics.py`` would leave a stale compiled
 tick in ``sim/__pycache__``. Pointing ``NUMBA_CACHE_DIR`` at a folder named after a digest
-of every numba-using source file of the package makes any such edit start a fresh cache. A user's own
-``NUMBA_CACHE_DIR`` is respected.
+of every numba-using source file of the package makes any such edit start a fresh cache.
+A user's own ``NUMBA_CACHE_DIR`` is respected.
 """
 
 from __future__ import annotations
