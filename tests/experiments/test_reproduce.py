@@ -1,0 +1,66 @@
+"""``bimanual reproduce --quick`` end to end: report, figures and summary, all finite."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bimanual.cli import main
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _numbers(node: Any) -> list[float]:
+    if isinstance(node, bool):
+        return []
+    if isinstance(node, int | float):
+        return [float(node)]
+    if isinstance(node, dict):
+        return [x for v in node.values() for x in _numbers(v)]
+    if isinstance(node, list):
+        return [x for v in node for x in _numbers(v)]
+    return []
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("reproduce")
+    scenario = ROOT / "configs" / "paper.toml"
+    assert main(["reproduce", "--quick", "--scenario", str(scenario), "--out", str(out)]) == 0
+    return out
+
+
+def test_report_and_figures_exist(quick_run: Path) -> None:
+    html = (quick_run / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == 9  # every figure embedded: opens offline
+    assert "http://" not in html and "https://" not in html
+    md = (quick_run / "report.md").read_text()
+    assert "| Fig. 7 mean |" in md and "Wall time of the whole reproduction" in md
+    for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):
+        assert (quick_run / "figures" / f"{name}.png").stat().st_size > 10_000
+    for name in ("fig7_tracking", "fig8_joint_errors", "fuzzy_gains"):
+        assert (quick_run / "figures" / f"{name}.csv").read_text().count("\n") > 100
+    assert (quick_run / "ik-paper" / "ik_precision.png").is_file()
+
+
+def test_summary_holds_finite_numbers(quick_run: Path) -> None:
+    summary = json.loads((quick_run / "summary.json").read_text())
+    # 3 controllers x (paper operator + 2 humans), every one holding the ball
+    assert len(summary["rows"]) == 9
+    assert {r["outcome"] for r in summary["rows"]} == {"completed"}
+    numbers = _numbers({k: summary[k] for k in ("rows", "ik", "wall_time_s")})
+    assert numbers and all(math.isfinite(x) for x in numbers)
+    stats = summary["statistics"]["mean_abs_m"]
+    assert stats["operators"] == ["human-1", "human-2"]
+    assert math.isfinite(stats["versus"]["fixed (Kp0, Kd0)"]["difference"]["ci_low"])
+    assert summary["ik"]["clik"]["max_error_m"] < summary["ik"]["paper"]["max_error_m"]
+
+
+def test_bad_arguments_exit_2_without_traceback(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "--humans", "1"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--humans must be >= 2" in err
