@@ -124,7 +124,9 @@ class GamepadDevice:
         try:
             import pygame
         except ImportError as exc:
-            raise InputError(f"the gamepad device needs pygame-ce ({exc})") from exc
+            raise InputError(
+                "the gamepad device needs pygame-ce: pip install -e '.[gamepad]'"
+            ) from exc
         pygame.init()
         pygame.joystick.init()
         count = pygame.joystick.get_count()
