@@ -124,7 +124,11 @@ class LiveSession:
 
     def step(self, device_position: np.ndarray, n_ticks: int = 1) -> None:
         """Advance ``n_ticks`` with the device at ``device_position`` (3,) [m, device frame]."""
-        self._advance(self._device_to_target(device_position), n_ticks)
+        target = self._device_to_target(device_position)
+        if self._input_lost:  # the device is back
+            self._input_lost = False
+            self._events.append({"t": self.t, "event": "input_restored"})
+        self._advance(target, n_ticks)
 
     def hold(self, n_ticks: int = 1) -> None:
         """Advance with the leader holding its last target (input lost)."""
@@ -170,17 +174,20 @@ class LiveSession:
         return self._blocks[k // _BLOCK_ROWS][k % _BLOCK_ROWS]
 
     def flag_input_lost(self) -> None:
-        """Record that the device's input was lost (the caller holds the leader)."""
-        self._input_lost = True
-        self._events.append({"t": self.t, "event": "input_lost"})
+        """Record that the device's input was lost (the caller holds the leader meanwhile).
+
+        A lost input is an episode, not the end: the next :meth:`step` records
+        ``input_restored``. A session saved while its input is lost ends ``input_lost``.
+        """
+        if not self._input_lost:
+            self._input_lost = True
+            self._events.append({"t": self.t, "event": "input_lost"})
 
     @property
     def outcome(self) -> str | None:
-        """None while running normally; otherwise the outcome the session would be saved with."""
+        """None while the task goes on; the terminal outcome once the ball fell or broke."""
         status = int(self._state.status[0])
-        if status != RUNNING:
-            return _OUTCOME[status]
-        return "input_lost" if self._input_lost else None
+        return None if status == RUNNING else _OUTCOME[status]
 
     def snapshot(self) -> dict[str, Any]:
         """The state for the viewer, JSON-ready (lists and floats)."""
@@ -216,7 +223,7 @@ class LiveSession:
     def results(self) -> Results:
         """Everything recorded so far, as offline results."""
         data = np.concatenate(self._blocks)[: self._rows].copy()
-        outcome = self.outcome or "completed"
+        outcome = self.outcome or ("input_lost" if self._input_lost else "completed")
         events = [*self._events]
         if outcome == "completed":
             events.append({"t": self.t, "event": "completed"})
