@@ -29,7 +29,8 @@ from numba import njit
 
 from bimanual.errors import InputError
 from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
-from bimanual.robot.kinematics import fk_into, jacobian_into
+from bimanual.robot._jit import kernel
+from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
 
 
@@ -124,26 +125,58 @@ CLIK_DEFAULTS: dict[str, tuple[Any, str, str]] = {
 }
 
 
+class ClikScratch(NamedTuple):
+    """Scratch arrays of :func:`clik_step_into`, allocated once by :func:`clik_scratch`."""
+
+    T: np.ndarray  # (3, 4) hand pose at a stage
+    J: np.ndarray  # (6, 7) geometric Jacobian at a stage
+    Jm: np.ndarray  # (3, 7) J with the locked joints' columns zeroed
+    G: np.ndarray  # (3, 3)
+    w: np.ndarray  # (3,)
+    u: np.ndarray  # (3,) task-space rate asked of the unlocked joints
+    x_ref: np.ndarray  # (3,) reference at a stage
+    qd0: np.ndarray  # (7,) null-space rate
+    qs: np.ndarray  # (7,) RK4 stage joints
+    qc: np.ndarray  # (7,) joints at a substep's start
+    k: np.ndarray  # (4, 7) RK4 stage rates
+    locked: np.ndarray  # (7,) bool
+
+
 @njit(cache=True)
+def clik_scratch() -> ClikScratch:
+    """Allocate a :class:`ClikScratch`."""
+    return ClikScratch(
+        np.empty((3, 4)),
+        np.empty((6, 7)),
+        np.empty((3, 7)),
+        np.empty((3, 3)),
+        np.empty(3),
+        np.empty(3),
+        np.empty(3),
+        np.empty(7),
+        np.empty(7),
+        np.empty(7),
+        np.empty((4, 7)),
+        np.empty(7, dtype=np.bool_),
+    )
+
+
+@kernel
 def _clik_rate(
     model: ArmModel,
     q: np.ndarray,
     x_ref: np.ndarray,
     xdot: np.ndarray,
     prm: ClikParams,
-    T: np.ndarray,
-    J: np.ndarray,
-    Jm: np.ndarray,
-    G: np.ndarray,
-    w: np.ndarray,
-    u: np.ndarray,
-    qd0: np.ndarray,
-    locked: np.ndarray,
+    scr: ClikScratch,
     out: np.ndarray,
 ) -> float:
-    """CLIK joint velocity ``out`` at ``q`` for the reference ``x_ref``; returns lambda^2."""
-    fk_into(model, q, T)
-    jacobian_into(model, q, J)
+    """CLIK joint velocity ``out`` at ``q`` for the reference ``x_ref``; returns lambda^2.
+
+    The hand and its Jacobian come from one pass over the chain.
+    """
+    J, Jm, G, w, u, qd0, locked = scr.J, scr.Jm, scr.G, scr.w, scr.u, scr.qd0, scr.locked
+    jacobian_hand_into(model, q, scr.T, J)
     for i in range(7):
         span = model.q_max[i] - model.q_min[i]
         mid = 0.5 * (model.q_max[i] + model.q_min[i])
@@ -152,7 +185,7 @@ def _clik_rate(
     lam_sq = 0.0
     for _ in range(8):  # each pass locks at least one more joint, or ends
         for r in range(3):
-            s = xdot[r] + prm.gain * (x_ref[r] - T[r, 3])
+            s = xdot[r] + prm.gain * (x_ref[r] - scr.T[r, 3])
             for i in range(7):
                 Jm[r, i] = 0.0 if locked[i] else J[r, i]
                 s -= Jm[r, i] * (0.0 if locked[i] else qd0[i])
@@ -182,6 +215,43 @@ def _clik_rate(
     for i in range(7):
         out[i] *= scale
     return lam_sq
+
+
+@kernel
+def clik_step_into(
+    model: ArmModel,
+    q: np.ndarray,
+    x_d: np.ndarray,
+    xdot_d: np.ndarray,
+    dt: float,
+    prm: ClikParams,
+    scr: ClikScratch,
+    out: np.ndarray,
+) -> float:
+    """:func:`clik_step` with the caller's scratch ``scr``, without allocating."""
+    qs, qc, x_ref, k = scr.qs, scr.qc, scr.x_ref, scr.k
+    h = dt / prm.substeps
+    for i in range(7):
+        qc[i] = q[i]
+    lam_max = 0.0
+    c = (0.0, 0.5, 0.5, 1.0)
+    for j in range(prm.substeps):
+        t0 = j * h - dt  # time relative to the end of the step (<= 0)
+        for stage in range(4):
+            cs = c[stage]
+            prev = max(stage - 1, 0)
+            for i in range(7):
+                qs[i] = qc[i] + cs * h * k[prev, i] if stage > 0 else qc[i]
+            for r in range(3):
+                x_ref[r] = x_d[r] + xdot_d[r] * (t0 + cs * h)
+            lam = _clik_rate(model, qs, x_ref, xdot_d, prm, scr, k[stage])
+            lam_max = max(lam_max, lam)
+        for i in range(7):
+            qi = qc[i] + h / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
+            qc[i] = min(max(qi, model.q_min[i]), model.q_max[i])
+    for i in range(7):
+        out[i] = qc[i]
+    return lam_max
 
 
 @njit(cache=True)
@@ -218,31 +288,4 @@ def clik_step(
     float
         The largest :math:`\\lambda^2` used in the step (0 when no damping was needed) [m^2].
     """
-    T = np.empty((4, 4))
-    J = np.empty((6, 7))
-    Jm = np.empty((3, 7))
-    G = np.empty((3, 3))
-    w, u, x_ref = np.empty(3), np.empty(3), np.empty(3)
-    qd0, qs, qc = np.empty(7), np.empty(7), np.empty(7)
-    k1, k2, k3, k4 = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
-    locked = np.empty(7, dtype=np.bool_)
-    h = dt / prm.substeps
-    qc[:] = q
-    lam_max = 0.0
-    for j in range(prm.substeps):
-        t0 = j * h - dt  # time relative to the end of the step (<= 0)
-        for stage in range(4):
-            c = (0.0, 0.5, 0.5, 1.0)[stage]
-            k_prev = (k1, k1, k2, k3)[stage]
-            k_out = (k1, k2, k3, k4)[stage]
-            for i in range(7):
-                qs[i] = qc[i] + c * h * k_prev[i] if stage > 0 else qc[i]
-            for r in range(3):
-                x_ref[r] = x_d[r] + xdot_d[r] * (t0 + c * h)
-            lam = _clik_rate(model, qs, x_ref, xdot_d, prm, T, J, Jm, G, w, u, qd0, locked, k_out)
-            lam_max = max(lam_max, lam)
-        for i in range(7):
-            qi = qc[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-            qc[i] = min(max(qi, model.q_min[i]), model.q_max[i])
-    out[:] = qc
-    return lam_max
+    return clik_step_into(model, q, x_d, xdot_d, dt, prm, clik_scratch(), out)

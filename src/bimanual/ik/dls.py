@@ -20,8 +20,10 @@ import math
 import numpy as np
 from numba import njit
 
+from bimanual.robot._jit import kernel
 
-@njit(cache=True)
+
+@kernel
 def gram_into(J: np.ndarray, G: np.ndarray) -> None:
     """``G = J J^T`` for ``J`` (3, n), written into ``G`` (3, 3)."""
     n = J.shape[1]
@@ -34,7 +36,7 @@ def gram_into(J: np.ndarray, G: np.ndarray) -> None:
             G[c, r] = s
 
 
-@njit(cache=True)
+@kernel
 def min_eig_sym3(G: np.ndarray) -> float:
     """Smallest eigenvalue of a symmetric 3x3 matrix, closed form (Smith, CACM 4(4), 1961).
 
@@ -59,7 +61,7 @@ def min_eig_sym3(G: np.ndarray) -> float:
     return m + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
 
 
-@njit(cache=True)
+@kernel
 def damping_sq(G: np.ndarray, damping_max: float, sigma_threshold: float) -> float:
     """:math:`\\lambda^2` of the damping rule from ``G = J_v J_v^T`` (module docstring)."""
     sigma_sq = max(min_eig_sym3(G), 0.0)
@@ -69,7 +71,7 @@ def damping_sq(G: np.ndarray, damping_max: float, sigma_threshold: float) -> flo
     return (1.0 - sigma_sq / eps_sq) * damping_max * damping_max
 
 
-@njit(cache=True)
+@kernel
 def solve_sym3_into(G: np.ndarray, v: np.ndarray, out: np.ndarray) -> bool:
     """Solve ``G out = v`` for symmetric 3x3 ``G`` by its adjugate; False if ``G`` is singular."""
     c00 = G[1, 1] * G[2, 2] - G[1, 2] * G[1, 2]
@@ -87,7 +89,7 @@ def solve_sym3_into(G: np.ndarray, v: np.ndarray, out: np.ndarray) -> bool:
     return True
 
 
-@njit(cache=True)
+@kernel
 def dls_into(
     J: np.ndarray, xdot: np.ndarray, lam_sq: float, G: np.ndarray, w: np.ndarray, out: np.ndarray
 ) -> bool:
@@ -104,6 +106,23 @@ def dls_into(
     return ok
 
 
+@kernel
+def pinv_velocity_work_into(
+    J_v: np.ndarray,
+    xdot: np.ndarray,
+    damping_max: float,
+    sigma_threshold: float,
+    G: np.ndarray,
+    w: np.ndarray,
+    out: np.ndarray,
+) -> float:
+    """:func:`pinv_velocity_into` with the caller's scratch ``G`` (3, 3) and ``w`` (3,)."""
+    gram_into(J_v, G)
+    lam_sq = damping_sq(G, damping_max, sigma_threshold)
+    dls_into(J_v, xdot, lam_sq, G, w, out)
+    return lam_sq
+
+
 @njit(cache=True)
 def pinv_velocity_into(
     J_v: np.ndarray,
@@ -115,13 +134,11 @@ def pinv_velocity_into(
     """Joint velocity ``out`` (7,) for the Cartesian velocity ``xdot`` (3,); returns lambda^2.
 
     ``J_v`` (3, 7) is the linear Jacobian (paper Eq. 6); the damping rule is the module's.
+    Allocates its 3x3 scratch; a compiled tick calls :func:`pinv_velocity_work_into`.
     """
-    G = np.empty((3, 3))
-    w = np.empty(3)
-    gram_into(J_v, G)
-    lam_sq = damping_sq(G, damping_max, sigma_threshold)
-    dls_into(J_v, xdot, lam_sq, G, w, out)
-    return lam_sq
+    return pinv_velocity_work_into(
+        J_v, xdot, damping_max, sigma_threshold, np.empty((3, 3)), np.empty(3), out
+    )
 
 
 @njit(cache=True)

@@ -6,31 +6,80 @@
 with :math:`X_d(0) = fkine(q(0))` (Eq. 8). Nothing feeds the achieved position back, so any
 error (integration, a velocity estimate that is not the exact derivative of the command)
 stays in the result: this is what the paper's Fig. 5 measures.
+
+:func:`pinv_step` is the convenience form; a compiled loop calls :func:`pinv_step_into` with
+a :class:`PinvScratch` allocated once and the Jacobian at the step's start, which it has
+already from the hand position it computed at the end of the previous step.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bimanual.ik.dls import dls_into
-from bimanual.robot.kinematics import jacobian_into
+from bimanual.robot._jit import kernel
+from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
 
 
+class PinvScratch(NamedTuple):
+    """Scratch arrays of :func:`pinv_step_into`, allocated once by :func:`pinv_scratch`."""
+
+    T: np.ndarray  # (3, 4) hand pose at a stage (a by-product of the Jacobian)
+    J: np.ndarray  # (6, 7) geometric Jacobian at a stage
+    G: np.ndarray  # (3, 3) J J^T
+    w: np.ndarray  # (3,) (J J^T)^-1 xdot
+    k: np.ndarray  # (4, 7) RK4 stage rates
+    qs: np.ndarray  # (7,) RK4 stage joints
+
+
 @njit(cache=True)
-def _pinv_rate(
+def pinv_scratch() -> PinvScratch:
+    """Allocate a :class:`PinvScratch`."""
+    return PinvScratch(
+        np.empty((3, 4)),
+        np.empty((6, 7)),
+        np.empty((3, 3)),
+        np.empty(3),
+        np.empty((4, 7)),
+        np.empty(7),
+    )
+
+
+@kernel
+def jacobian_v_into(model: ArmModel, q: np.ndarray, scr: PinvScratch) -> None:
+    """``scr.J[:3]`` = :math:`J_v(q)` and ``scr.T[:, 3]`` = the hand origin at ``q``."""
+    jacobian_hand_into(model, q, scr.T, scr.J)
+
+
+@kernel
+def pinv_step_into(
     model: ArmModel,
     q: np.ndarray,
+    J0: np.ndarray,
     xdot: np.ndarray,
-    J: np.ndarray,
-    G: np.ndarray,
-    w: np.ndarray,
+    dt: float,
+    scr: PinvScratch,
     out: np.ndarray,
 ) -> None:
-    """``out = J_v(q)^+ xdot``, the exact (undamped) pseudo-inverse of paper Eq. (6)."""
-    jacobian_into(model, q, J)
-    dls_into(J[:3, :], xdot, 0.0, G, w, out)
+    """:func:`pinv_step` given ``J0`` = :math:`J_v(q)` (3, 7), without allocating.
+
+    The three later stages' Jacobians are computed into ``scr``; ``J0`` is read only.
+    """
+    k = scr.k
+    dls_into(J0, xdot, 0.0, scr.G, scr.w, k[0])
+    c = (0.5, 0.5, 1.0)
+    for stage in range(1, 4):
+        a = c[stage - 1] * dt
+        for i in range(7):
+            scr.qs[i] = q[i] + a * k[stage - 1, i]
+        jacobian_v_into(model, scr.qs, scr)
+        dls_into(scr.J[:3, :], xdot, 0.0, scr.G, scr.w, k[stage])
+    for i in range(7):
+        out[i] = q[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
 @njit(cache=True)
@@ -54,20 +103,8 @@ def pinv_step(model: ArmModel, q: np.ndarray, xdot: np.ndarray, dt: float, out: 
         Joint angles at the end of the step [rad]; may be ``q`` itself. NaN at a singularity
         (the paper's form has no damping).
     """
-    J = np.empty((6, 7))
-    G = np.empty((3, 3))
-    w = np.empty(3)
-    k1, k2, k3, k4 = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
-    qs = np.empty(7)
-    _pinv_rate(model, q, xdot, J, G, w, k1)
-    for i in range(7):
-        qs[i] = q[i] + 0.5 * dt * k1[i]
-    _pinv_rate(model, qs, xdot, J, G, w, k2)
-    for i in range(7):
-        qs[i] = q[i] + 0.5 * dt * k2[i]
-    _pinv_rate(model, qs, xdot, J, G, w, k3)
-    for i in range(7):
-        qs[i] = q[i] + dt * k3[i]
-    _pinv_rate(model, qs, xdot, J, G, w, k4)
-    for i in range(7):
-        out[i] = q[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    scr = pinv_scratch()
+    J0 = np.empty((3, 7))
+    jacobian_v_into(model, q, scr)
+    J0[:, :] = scr.J[:3, :]
+    pinv_step_into(model, q, J0, xdot, dt, scr, out)

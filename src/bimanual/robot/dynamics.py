@@ -11,7 +11,8 @@ Inverse dynamics is the recursive Newton-Euler algorithm in DH link frames over 
 root frame (:func:`mass_matrix_into`); forward dynamics solves
 :math:`M \ddot q = \tau - h` by Cholesky (:func:`forward_dynamics_into`). The ``*_into``
 variants take their output and a work array (``work_size()`` floats), so a compiled tick
-calls them without allocating.
+calls them without allocating; they are compiled without reference counting
+(:mod:`bimanual.robot._jit`), and so return nothing but scalars: the caller keeps its array.
 
 References
 ----------
@@ -24,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from bimanual.robot._jit import kernel
 from bimanual.robot.coriolis import coriolis_matrix
 from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
 
@@ -41,7 +43,7 @@ _MASS = _ZERO + 7
 _WORK_SIZE = _MASS + 49
 
 
-@njit(cache=True)
+@kernel
 def work_size():
     """Floats a caller allocates once for the ``work`` argument of the ``*_into`` kernels."""
     return _WORK_SIZE
@@ -206,30 +208,34 @@ def rnea_into(model, q, dq, ddq, g_scale, f_ext, work, tau):
     return _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau)
 
 
-@njit(cache=True)
+@kernel
 def inverse_dynamics_into(model, q, dq, ddq, f_ext, work, tau):
     r""":math:`\tau = M \ddot q + C \dot q + G - J_v^T f_{ext}` (paper Eq. 1) into ``tau``."""
-    return rnea_into(model, q, dq, ddq, 1.0, f_ext, work, tau)
+    rnea_into(model, q, dq, ddq, 1.0, f_ext, work, tau)
 
 
 @njit(cache=True)
 def inverse_dynamics(model, q, dq, ddq, f_ext):
     """Joint torques (7,) for motion ``(q, dq, ddq)`` under hand force ``f_ext`` (Eq. 1)."""
-    return rnea_into(model, q, dq, ddq, 1.0, f_ext, np.empty(_WORK_SIZE), np.empty(7))
+    tau = np.empty(7)
+    rnea_into(model, q, dq, ddq, 1.0, f_ext, np.empty(_WORK_SIZE), tau)
+    return tau
 
 
-@njit(cache=True)
+@kernel
 def gravity_into(model, q, work, out):
     """Gravity torques :math:`G(q)`: Newton-Euler at rest with no hand force, into ``out``."""
     zero = work[_ZERO : _ZERO + 7]
     zero[:] = 0.0
-    return rnea_into(model, q, zero, zero, 1.0, zero[:3], work, out)
+    rnea_into(model, q, zero, zero, 1.0, zero[:3], work, out)
 
 
 @njit(cache=True)
 def gravity(model, q):
     """Gravity torques :math:`G(q)` (7,)."""
-    return gravity_into(model, q, np.empty(_WORK_SIZE), np.empty(7))
+    out = np.empty(7)
+    gravity_into(model, q, np.empty(_WORK_SIZE), out)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -336,7 +342,7 @@ def _mass_matrix_from_trig(model, work, M):
     return _mass_matrix_from_frames(model, work, M)
 
 
-@njit(cache=True)
+@kernel
 def prepare_state_into(model, q, work):
     """Link trig and frames of ``q`` into ``work``, shared by the ``*_prepared`` kernels.
 
@@ -348,7 +354,7 @@ def prepare_state_into(model, q, work):
     _frames_from_trig(model, work)
 
 
-@njit(cache=True)
+@kernel
 def hand_from_prepared(work, hand, J_v):
     r"""Hand origin ``hand`` (3,) and linear Jacobian ``J_v`` (3, 7) from a prepared ``work``.
 
@@ -367,7 +373,19 @@ def hand_from_prepared(work, hand, J_v):
         J_v[2, i] = zx * ry - zy * rx
 
 
-@njit(cache=True)
+@kernel
+def inverse_dynamics_prepared(model, dq, ddq, f_ext, work, tau):
+    """Inverse dynamics (as :func:`inverse_dynamics_into`) at the state prepared in ``work``."""
+    _rnea_from_trig(model, dq, ddq, 1.0, f_ext, work, tau)
+
+
+@kernel
+def mass_matrix_prepared(model, work, M):
+    """Joint-space inertia (as :func:`mass_matrix_into`) at the state prepared in ``work``."""
+    _mass_matrix_from_frames(model, work, M)
+
+
+@kernel
 def forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq):
     """Forward dynamics (as :func:`forward_dynamics_into`) at the state prepared in ``work``."""
     zero = work[_ZERO : _ZERO + 7]
@@ -427,7 +445,7 @@ def cholesky_solve_into(A, b):
     return True
 
 
-@njit(cache=True)
+@kernel
 def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
     r"""Joint accelerations :math:`\ddot q = M^{-1}(\tau - h)` into ``ddq`` (7,).
 
@@ -467,8 +485,10 @@ __all__ = [
     "hand_from_prepared",
     "inverse_dynamics",
     "inverse_dynamics_into",
+    "inverse_dynamics_prepared",
     "mass_matrix",
     "mass_matrix_into",
+    "mass_matrix_prepared",
     "prepare_state_into",
     "rnea_into",
     "work_size",

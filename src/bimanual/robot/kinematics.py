@@ -2,7 +2,8 @@ r"""Forward kinematics and the geometric Jacobian of a 7-joint DH arm, as numba 
 
 Every function takes an :class:`~bimanual.robot.model.ArmModel` first and works in the iCub
 root frame: the model's ``base`` already folds H0 and the torso links at q = 0. The
-``*_into`` variants write into a caller's array and allocate nothing, for a compiled tick.
+``*_into`` variants write into a caller's array and allocate nothing, for a compiled tick
+(those compiled without reference counting, see :mod:`bimanual.robot._jit`, return nothing).
 
 The link transform is standard DH (paper Eq. 3, erratum in SPEC section 2):
 
@@ -16,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from bimanual.robot._jit import kernel
 
 
 @njit(cache=True, inline="always")
@@ -35,10 +38,12 @@ def apply_link(T, ct, st, ca, sa, a, d):
         T[row, 3] += a * (x0 * ct + x1 * st) + d * x2
 
 
-@njit(cache=True)
+@kernel
 def fk_into(model, q, out):
     """Hand pose :math:`T_7^{root}(q)` (paper Eqs. 4-5) written into ``out`` (4, 4)."""
-    out[:, :] = model.base
+    for r in range(4):
+        for c in range(4):
+            out[r, c] = model.base[r, c]
     dh = model.dh
     for i in range(7):
         theta = dh[i, 3] + q[i]
@@ -51,13 +56,14 @@ def fk_into(model, q, out):
             dh[i, 0],
             dh[i, 1],
         )
-    return out
 
 
 @njit(cache=True)
 def fk(model, q):
     """Hand pose :math:`T_7^{root}(q)`, a new (4, 4) array (paper Eqs. 4-5)."""
-    return fk_into(model, q, np.empty((4, 4)))
+    out = np.empty((4, 4))
+    fk_into(model, q, out)
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -119,19 +125,22 @@ def frame_positions(model, q):
     return pos
 
 
-@njit(cache=True)
-def jacobian_into(model, q, out):
-    r"""Geometric Jacobian of the hand origin written into ``out`` (6, 7), root frame.
+@kernel
+def jacobian_hand_into(model, q, T, out):
+    r"""Geometric Jacobian of the hand origin into ``out`` (6, 7), and the hand pose into ``T``.
 
     Column i (joint i rotates about :math:`z_{i-1}` through :math:`o_{i-1}`):
 
     .. math:: J_i = \begin{bmatrix} z_{i-1} \times (o_7 - o_{i-1}) \\ z_{i-1}
               \end{bmatrix},
 
-    linear rows first, so :math:`J_v = I_{3 \times 6} J` (paper Eq. 6).
+    linear rows first, so :math:`J_v = I_{3 \times 6} J` (paper Eq. 6). ``T`` (3, 4) or
+    (4, 4) receives the top rows of :math:`T_7^{root}(q)`, the same numbers as
+    :func:`fk_into`: an IK step that needs both pays for one pass over the chain.
     """
-    T = np.empty((3, 4))
-    T[:, :] = model.base[:3, :]
+    for r in range(3):
+        for c in range(4):
+            T[r, c] = model.base[r, c]
     dh = model.dh
     for i in range(7):
         # Keep z_{i-1} in the angular rows and o_{i-1} in the linear rows for now.
@@ -158,6 +167,15 @@ def jacobian_into(model, q, out):
         out[0, i] = zy * rz - zz * ry
         out[1, i] = zz * rx - zx * rz
         out[2, i] = zx * ry - zy * rx
+
+
+@njit(cache=True)
+def jacobian_into(model, q, out):
+    """Geometric Jacobian of the hand origin written into ``out`` (6, 7), root frame.
+
+    See :func:`jacobian_hand_into`, which this calls with a scratch pose.
+    """
+    jacobian_hand_into(model, q, np.empty((3, 4)), out)
     return out
 
 

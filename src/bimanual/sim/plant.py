@@ -40,12 +40,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bimanual.robot._jit import kernel
 from bimanual.robot.dynamics import (
     cholesky_solve_into,
     forward_dynamics_prepared,
     hand_from_prepared,
-    inverse_dynamics_into,
-    mass_matrix_into,
+    inverse_dynamics_prepared,
+    mass_matrix_prepared,
     prepare_state_into,
     work_size,
 )
@@ -95,7 +96,7 @@ def plant_buffers(n: int) -> PlantBuffers:
     )
 
 
-@njit(cache=True)
+@kernel
 def implicit_pd_step(
     model,
     q,
@@ -140,11 +141,26 @@ def implicit_pd_step(
         ``STEP_OK``, or ``STEP_SINGULAR`` when the step's system was not positive definite
         (a NaN in the state, for example).
     """
+    prepare_state_into(model, q, buf.work)
+    return implicit_pd_step_prepared(
+        model, q, v, h, tau_ff, kp, kd, q_ref, v_ref, f_hand, tau_max, buf, tau_out
+    )
+
+
+@kernel
+def implicit_pd_step_prepared(
+    model, q, v, h, tau_ff, kp, kd, q_ref, v_ref, f_hand, tau_max, buf, tau_out
+):
+    """:func:`implicit_pd_step` with ``buf.work`` already prepared at ``q``.
+
+    (:func:`~bimanual.robot.dynamics.prepare_state_into`, as :func:`hand_contact` leaves it.)
+    """
     n = q.shape[0]
     M, A, b, x, implicit = buf.M, buf.A, buf.b, buf.x, buf.implicit
-    mass_matrix_into(model, q, buf.work, M)
-    inverse_dynamics_into(model, q, v, buf.zero, f_hand, buf.work, b)
-    implicit[:] = True
+    mass_matrix_prepared(model, buf.work, M)
+    inverse_dynamics_prepared(model, v, buf.zero, f_hand, buf.work, b)
+    for i in range(n):
+        implicit[i] = True
     for _ in range(n + 1):
         for i in range(n):
             s = -h * b[i]
@@ -177,16 +193,13 @@ def implicit_pd_step(
     return STEP_OK
 
 
-@njit(cache=True)
-def hand_contact(model, ball, q, v, hand_l, v_l, buf):
-    r"""Follower hand, Jacobian and the ball's force on the hand (``buf.force``) at ``(q, v)``.
+@kernel
+def contact_from_prepared(ball, v, hand_l, v_l, buf):
+    r"""The ball's force on the hand (``buf.force``) from ``buf.hand`` and ``buf.J`` at ``q``.
 
-    Prepares ``buf.work`` at ``q`` (link trig and frames) for the dynamics that follow. The
-    compression rate comes from the hands' velocities,
+    The compression rate comes from the hands' velocities,
     :math:`\dot\Delta = -n \cdot (J_v \dot q - \dot X^l)`. Returns the force's magnitude.
     """
-    prepare_state_into(model, q, buf.work)
-    hand_from_prepared(buf.work, buf.hand, buf.J)
     dist = 0.0
     for i in range(3):
         dist += (buf.hand[i] - hand_l[i]) ** 2
@@ -195,24 +208,70 @@ def hand_contact(model, ball, q, v, hand_l, v_l, buf):
     if dist > 0.0:
         for i in range(3):
             v_f = 0.0
-            for j in range(q.shape[0]):
+            for j in range(v.shape[0]):
                 v_f += buf.J[i, j] * v[j]
             rate -= (buf.hand[i] - hand_l[i]) / dist * (v_f - v_l[i])
     return contact_force(ball, hand_l, buf.hand, rate, buf.force)
 
 
-@njit(cache=True)
-def _stage(model, ball, q, v, hand_l0, v_l, t, tau, buf, out_k):
-    """RK4 stage: ``out_k = (v, qdd)`` with the leader's hand at ``hand_l0 + t v_l``."""
+@kernel
+def hand_contact(model, ball, q, v, hand_l, v_l, buf):
+    r"""Follower hand, Jacobian and the ball's force on the hand (``buf.force``) at ``(q, v)``.
+
+    Prepares ``buf.work`` at ``q`` (link trig and frames) for the dynamics that follow, and
+    fills ``buf.hand`` and ``buf.J``; then :func:`contact_from_prepared`. Returns the force's
+    magnitude.
+    """
+    prepare_state_into(model, q, buf.work)
+    hand_from_prepared(buf.work, buf.hand, buf.J)
+    return contact_from_prepared(ball, v, hand_l, v_l, buf)
+
+
+@kernel
+def _stage(model, ball, q, v, hand_l0, v_l, t, tau, buf, out_k, prepared):
+    """RK4 stage: ``out_k = (v, qdd)`` with the leader's hand at ``hand_l0 + t v_l``.
+
+    ``prepared``: ``buf`` holds the frames, hand and Jacobian at ``q`` already.
+    """
     for i in range(3):
         buf.hand_l[i] = hand_l0[i] + t * v_l[i]
-    hand_contact(model, ball, q, v, buf.hand_l, v_l, buf)
+    if prepared:
+        contact_from_prepared(ball, v, buf.hand_l, v_l, buf)
+    else:
+        hand_contact(model, ball, q, v, buf.hand_l, v_l, buf)
     for i in range(q.shape[0]):
         out_k[0, i] = v[i]
     return forward_dynamics_prepared(model, v, tau, buf.force, buf.work, out_k[1])
 
 
-@njit(cache=True)
+@kernel
+def rk4_hold_step_prepared(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, prepared):
+    """:func:`rk4_hold_step`; with ``prepared`` true, ``buf`` holds the frames, hand and
+    Jacobian at ``q`` already (from :func:`hand_contact` at this state), and the first
+    stage does not compute them again.
+    """
+    n = q.shape[0]
+    k, qs, vs = buf.k, buf.qs, buf.vs
+    c = (0.0, 0.5, 0.5, 1.0)
+    for stage in range(4):
+        if stage == 0:
+            ok = _stage(model, ball, q, v, hand_l0, v_l, t0, tau, buf, k[0], prepared)
+        else:
+            a = c[stage] * h
+            for i in range(n):
+                qs[i] = q[i] + a * k[stage - 1, 0, i]
+                vs[i] = v[i] + a * k[stage - 1, 1, i]
+            ok = _stage(model, ball, qs, vs, hand_l0, v_l, t0 + a, tau, buf, k[stage], False)
+        if not ok:
+            return STEP_SINGULAR
+    w = h / 6.0
+    for i in range(n):
+        q[i] += w * (k[0, 0, i] + 2.0 * k[1, 0, i] + 2.0 * k[2, 0, i] + k[3, 0, i])
+        v[i] += w * (k[0, 1, i] + 2.0 * k[1, 1, i] + 2.0 * k[2, 1, i] + k[3, 1, i])
+    return STEP_OK
+
+
+@kernel
 def rk4_hold_step(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf):
     r"""Advance ``q, v`` by ``h`` under the held torque ``tau`` and the ball's force (RK4).
 
@@ -222,22 +281,4 @@ def rk4_hold_step(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf):
     at the tick's start; ``t0`` is this step's start time within the tick [s]).
     Returns ``STEP_OK`` or ``STEP_SINGULAR``.
     """
-    n = q.shape[0]
-    k, qs, vs = buf.k, buf.qs, buf.vs
-    c = (0.0, 0.5, 0.5, 1.0)
-    for stage in range(4):
-        if stage == 0:
-            ok = _stage(model, ball, q, v, hand_l0, v_l, t0, tau, buf, k[0])
-        else:
-            a = c[stage] * h
-            for i in range(n):
-                qs[i] = q[i] + a * k[stage - 1, 0, i]
-                vs[i] = v[i] + a * k[stage - 1, 1, i]
-            ok = _stage(model, ball, qs, vs, hand_l0, v_l, t0 + a, tau, buf, k[stage])
-        if not ok:
-            return STEP_SINGULAR
-    w = h / 6.0
-    for i in range(n):
-        q[i] += w * (k[0, 0, i] + 2.0 * k[1, 0, i] + 2.0 * k[2, 0, i] + k[3, 0, i])
-        v[i] += w * (k[0, 1, i] + 2.0 * k[1, 1, i] + 2.0 * k[2, 1, i] + k[3, 1, i])
-    return STEP_OK
+    return rk4_hold_step_prepared(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, False)

@@ -30,13 +30,19 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bimanual.ik.clik import ClikParams, clik_step
-from bimanual.ik.dls import pinv_velocity_into
-from bimanual.ik.paper import pinv_step
+from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
+from bimanual.ik.dls import pinv_velocity_work_into
+from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
+from bimanual.robot._jit import kernel
 from bimanual.robot.dynamics import inverse_dynamics_into
-from bimanual.robot.kinematics import fk_into
 from bimanual.robot.model import ArmModel
-from bimanual.sim.plant import STEP_OK, hand_contact, implicit_pd_step, rk4_hold_step
+from bimanual.sim.plant import (
+    STEP_OK,
+    contact_from_prepared,
+    hand_contact,
+    implicit_pd_step_prepared,
+    rk4_hold_step_prepared,
+)
 from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
 
 #: Run status codes, kept in ``TickState.status[0]``.
@@ -128,7 +134,11 @@ class TickState(NamedTuple):
 class _Scratch(NamedTuple):
     """Scratch arrays of the tick, allocated once per loop."""
 
-    T: np.ndarray  # (4, 4) leader hand pose
+    J_l: np.ndarray  # (3, 7) leader linear Jacobian at st.q_l (the next IK step's first)
+    pinv: PinvScratch  # the leader's paper IK
+    clik: ClikScratch  # the leader's CLIK
+    G: np.ndarray  # (3, 3) follower reference: J J^T
+    w: np.ndarray  # (3,) follower reference: (J J^T)^-1 v
     q_prev: np.ndarray  # (7,) leader joints at the tick's start
     dq_l: np.ndarray  # (7,) leader joint velocity over the tick
     v_l: np.ndarray  # (3,) leader hand velocity over the tick
@@ -152,13 +162,13 @@ class _Scratch(NamedTuple):
 def _scratch(work_n: int) -> _Scratch:
     v7 = [np.zeros(7) for _ in range(12)]
     return _Scratch(
-        np.empty((4, 4)), v7[0], v7[1], np.zeros(3), v7[2], v7[3], v7[4], v7[5], v7[6],
-        v7[7], v7[8], v7[9], v7[10], v7[11], np.zeros(3), np.zeros(3), np.zeros(3),
-        np.empty(work_n),
+        np.zeros((3, 7)), pinv_scratch(), clik_scratch(), np.zeros((3, 3)), np.zeros(3),
+        v7[0], v7[1], np.zeros(3), v7[2], v7[3], v7[4], v7[5], v7[6], v7[7], v7[8], v7[9],
+        v7[10], v7[11], np.zeros(3), np.zeros(3), np.zeros(3), np.empty(work_n),
     )  # fmt: skip
 
 
-@njit(cache=True)
+@kernel
 def _measure(p, st, buf):
     """The follower hand and the ball's force on it at the current state (into ``buf``).
 
@@ -171,7 +181,7 @@ def _measure(p, st, buf):
     return f_mag
 
 
-@njit(cache=True)
+@kernel
 def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     """Row ``k`` of the recording: the state after a tick (columns of :data:`SIGNALS`)."""
     row = rec[k]
@@ -200,7 +210,7 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     row[_C_BALL] = ball_state(p.ball, delta)
 
 
-@njit(cache=True)
+@kernel
 def _leader_step(p, st, x_prev, x_next, s):
     """Move the leader toward ``x_next`` by its IK (Eqs. 6-9, or CLIK).
 
@@ -213,19 +223,29 @@ def _leader_step(p, st, x_prev, x_next, s):
     for i in range(7):
         s.q_prev[i] = st.q_l[i]
     if p.ik_mode == IK_CLIK:
-        clik_step(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, st.q_l)
+        clik_step_into(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
     else:
-        pinv_step(p.leader, st.q_l, st.v_l, p.dt, st.q_l)
+        pinv_step_into(p.leader, st.q_l, s.J_l, st.v_l, p.dt, s.pinv, st.q_l)
     for i in range(7):
         s.dq_l[i] = (st.q_l[i] - s.q_prev[i]) / p.dt
-    fk_into(p.leader, st.q_l, s.T)
+    # One pass over the chain gives the new hand and the next step's first Jacobian.
+    _leader_frames(p, st, s)
     for i in range(3):
         s.hand_l0[i] = st.hand_l[i]
-        st.hand_l[i] = s.T[i, 3]
+        st.hand_l[i] = s.pinv.T[i, 3]
         st.v_l[i] = (st.hand_l[i] - s.hand_l0[i]) / p.dt
 
 
-@njit(cache=True)
+@kernel
+def _leader_frames(p, st, s):
+    """``s.J_l`` = :math:`J_v^l(q^l)` and ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
+    jacobian_v_into(p.leader, st.q_l, s.pinv)
+    for i in range(3):
+        for j in range(7):
+            s.J_l[i, j] = s.pinv.J[i, j]
+
+
+@kernel
 def _reference_step(p, st, s, buf):
     """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
 
@@ -233,7 +253,9 @@ def _reference_step(p, st, s, buf):
     :func:`_measure`). The reference acceleration for the feed-forward is the difference of
     the reference velocity, low-passed.
     """
-    pinv_velocity_into(buf.J, st.v_l, p.pinv_damping_max, p.pinv_sigma_threshold, s.dq_new)
+    pinv_velocity_work_into(
+        buf.J, st.v_l, p.pinv_damping_max, p.pinv_sigma_threshold, s.G, s.w, s.dq_new
+    )
     a = p.accel_alpha
     for i in range(7):
         raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
@@ -243,7 +265,7 @@ def _reference_step(p, st, s, buf):
         st.q_d[i] += p.dt * s.dq_new[i]
 
 
-@njit(cache=True)
+@kernel
 def _control(p, law, st, s, buf):
     """Gains from the law and the feed-forward torque of Eq. (15), at the tick's start.
 
@@ -265,32 +287,43 @@ def _control(p, law, st, s, buf):
         s.tau_ff[j] += comp + s.tau_x[j]
 
 
-@njit(cache=True)
+@kernel
 def _digital_plant(p, st, s, buf, h):
-    """Hold the controller's torque over the tick (saturated), integrate the arm by RK4."""
+    """Hold the controller's torque over the tick (saturated), integrate the arm by RK4.
+
+    ``buf`` holds the frames, hand and Jacobian at the tick's start (from :func:`_measure`),
+    so the first stage of the first substep does not compute them again.
+    """
     for i in range(7):
         tau = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
         s.tau[i] = min(max(tau, -p.tau_max[i]), p.tau_max[i])
     for m in range(p.substeps):
-        code = rk4_hold_step(
-            p.follower, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf
+        code = rk4_hold_step_prepared(
+            p.follower, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf, m == 0
         )
         if code != STEP_OK:
             return code
     return STEP_OK
 
 
-@njit(cache=True)
+@kernel
 def _implicit_plant(p, st, s, buf, h):
-    """PD taken implicitly at every plant step, reference interpolated over the tick."""
+    """PD taken implicitly at every plant step, reference interpolated over the tick.
+
+    As in :func:`_digital_plant`, the first step starts from the state :func:`_measure`
+    prepared in ``buf``.
+    """
     for m in range(p.substeps):
         c = (m + 1.0) / p.substeps
         for i in range(3):
             s.hand_sub[i] = s.hand_l0[i] + m * h * st.v_l[i]
         for i in range(7):
             s.q_sub[i] = s.q_ref[i] + c * (st.q_d[i] - s.q_ref[i])
-        hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
-        code = implicit_pd_step(
+        if m == 0:
+            contact_from_prepared(p.ball, st.dq_f, s.hand_sub, st.v_l, buf)
+        else:
+            hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
+        code = implicit_pd_step_prepared(
             p.follower, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
             buf.force, p.tau_max, buf, s.tau,
         )  # fmt: skip
@@ -299,7 +332,7 @@ def _implicit_plant(p, st, s, buf, h):
     return STEP_OK
 
 
-@njit(cache=True)
+@kernel
 def _diverged(p, st):
     for i in range(7):
         if not (np.isfinite(st.q_f[i]) and np.isfinite(st.q_l[i])):
@@ -309,7 +342,7 @@ def _diverged(p, st):
     return False
 
 
-@njit(cache=True)
+@kernel
 def _outcome(p, st, code):
     """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
     if code != STEP_OK or _diverged(p, st):
@@ -330,9 +363,23 @@ def run_ticks(loop, targets, rec, n):
     run's start (``st.status[1]`` ticks done so far), so a live session can call this chunk
     after chunk. Stops at the first terminal event (status in ``st.status[0]``) and returns
     the number of ticks run.
+
+    The loop itself is :func:`_run`, compiled without reference counting: this function only
+    unpacks the handle (which needs numba's runtime), once per call, not per tick.
     """
-    p, law, st, s, buf = loop.params, loop.law, loop.state, loop.scratch, loop.buffers
+    return _run(loop.params, loop.law, loop.state, loop.scratch, loop.buffers, targets, rec, n)
+
+
+@kernel
+def _run(p, law, st, s, buf, targets, rec, n):
+    """:func:`run_ticks` on the handle's fields."""
     h = p.dt / p.substeps
+    # Measure the state as it is now: the tick reads the measured hand, Jacobian and force
+    # from ``buf``, and its first plant stage reuses the frames. Recomputing them here
+    # (identically, for a run continued chunk by chunk) keeps that valid whatever happened
+    # to ``buf`` or the state between calls, e.g. a live session's new handle.
+    _measure(p, st, buf)
+    _leader_frames(p, st, s)
     for j in range(n):
         if st.status[0] != RUNNING:
             return j
