@@ -164,3 +164,17 @@ def test_operator_targets_start_on_the_leader_hand(paper: Scenario) -> None:
     targets, clipped = operator_targets(paper, paper.operator, 1000)
     np.testing.assert_allclose(targets[0], paper.leader.fk(paper.q0_leader)[:3, 3], atol=1e-15)
     assert clipped == 0
+
+
+def test_a_lost_input_is_an_episode_of_the_live_session(short: Scenario, tmp_path: Path) -> None:
+    live = LiveSession(short)
+    live.step(np.zeros(3), 10)
+    live.flag_input_lost()
+    live.hold(50)
+    assert live.outcome is None  # the task goes on: the leader holds
+    assert live.results().outcome == "input_lost"  # saved now, it ended with the input lost
+    live.step(np.array([0.0, 0.001, 0.0]), 10)
+    events = [e["event"] for e in live.results().events]
+    assert events == ["input_lost", "input_restored", "completed"]
+    out = live.save(tmp_path / "live")
+    assert json.loads((out / "summary.json").read_text())["ticks"] == 70
