@@ -1,0 +1,336 @@
+"""Cost of one closed-loop tick and real-time factor of the paper scenario, vs Pinocchio.
+
+Run ``.venv/bin/python benchmarks/tick.py`` (needs the test extra for Pinocchio). Prints a
+table and writes ``benchmarks/results/tick.json``.
+
+Rows ("ours"): the compiled loop (:func:`bimanual.sim.tick.run_ticks`) over the whole paper
+scenario (``configs/paper.toml``, 20 s, 20,000 ticks at 1 kHz) with each registered
+controller and each follower servo. Each figure is the median over ``REPEATS`` runs after a
+warm-up run (JIT compilation or cache load excluded), each run from a fresh loop; wall time
+(``time.perf_counter``) and CPU time of this process (``time.process_time``) are both kept.
+The machine is shared and noisy (2 cores, other jobs): medians, and CPU time beside wall.
+
+Peer: the same tick written in plain Python over Pinocchio calls, the way a user would
+write it with the field's standard library: leader IK by RK4 of ``pinv(J_v) Xd_d`` (4
+``computeFrameJacobian`` + ``numpy.linalg.pinv``), leader hand by ``framesForwardKinematics``,
+follower reference ``q_d += dt pinv(J_v^f) Xd^l`` with the low-passed acceleration, PD + FF
+with ``rnea`` at the reference and ``J^T F``, the ball's force, and one RK4 step of
+``aba`` under the held torque with the contact force recomputed at each stage (the same
+integrator as the digital servo), then the measured hand, Jacobian and force. It runs the
+fixed-gain ``pd-ff`` controller (a Python user would not call a Mamdani engine 14 times a
+tick), over the first ``PEER_TICKS`` ticks of the same scenario, per tick. Its distance-error
+trace is checked against ours on those ticks ("max |diff|"). Ratio columns: peer time per
+tick over ours.
+
+Memory: a child process runs a 60 s paper scenario with full recording (every signal every
+tick, :class:`~bimanual.sim.results.Results`, saved as a run directory) and reports its peak
+resident set (``resource.getrusage``, the whole process: Python, numba, LLVM, the data) and
+the peak of Python-side allocations during the run (``tracemalloc``: the recording and its
+table).
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numba
+import numpy as np
+import pinocchio as pin
+
+from bimanual.sim.loop import make_loop
+from bimanual.sim.run import operator_targets, prepare
+from bimanual.sim.scenario import Scenario, load_scenario
+from bimanual.sim.tick import N_COLUMNS, record_start, run_ticks, signal_slices
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
+from robot_reference import pinocchio_from_tables  # the tests' Pinocchio model of our tables
+
+ROOT = Path(__file__).resolve().parents[1]
+REPEATS = 7
+PEER_REPEATS = 5
+PEER_TICKS = 1_000
+MEMORY_DURATION_S = 60.0
+SCENARIO = ROOT / "configs" / "paper.toml"
+RESULTS = Path(__file__).resolve().parent / "results" / "tick.json"
+
+#: (label, controller, scenario overrides).
+CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
+    ("pd-ff, digital", "pd-ff", {}),
+    ("fuzzy-pd-ff (centroid), digital", "fuzzy-pd-ff", {}),
+    (
+        "fuzzy-pd-ff (centre-of-sets), digital",
+        "fuzzy-pd-ff",
+        {"controller.fuzzy.defuzz": "centre-of-sets"},
+    ),
+    ("pd-ff, implicit", "pd-ff", {"follower.servo": "implicit"}),
+    ("fuzzy-pd-ff (centroid), implicit", "fuzzy-pd-ff", {"follower.servo": "implicit"}),
+)
+
+#: The issue's targets for the fuzzy controller over 20 s of the paper scenario.
+TARGETS = {"fuzzy_20s_wall_s": 0.2, "real_time_factor": 100.0, "vs_peer": 20.0, "memory_mb": 300.0}
+
+
+def _run_ours(scenario: Scenario) -> dict[str, Any]:
+    """Median wall and CPU time of the compiled loop over the whole scenario."""
+    n = scenario.n_ticks
+    targets, _ = operator_targets(scenario, scenario.operator, n)
+    rec = np.zeros((n + 1, N_COLUMNS))
+    walls, cpus, done = [], [], 0
+    for k in range(REPEATS + 1):
+        prep = prepare(scenario)
+        loop = make_loop(prep.params, prep.law, prep.state)
+        record_start(loop, targets[0], rec)
+        run_ticks(loop, targets, rec, 0)  # compile or load outside the timing
+        c0, w0 = time.process_time(), time.perf_counter()
+        done = int(run_ticks(loop, targets, rec, n))
+        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+        if k > 0:  # the first run warms caches up
+            walls.append(wall)
+            cpus.append(cpu)
+    wall, cpu = float(np.median(walls)), float(np.median(cpus))
+    return {
+        "ticks": done,
+        "completed": done == n,
+        "run_wall_s": wall,
+        "run_cpu_s": cpu,
+        "us_per_tick_wall": wall / done * 1e6,
+        "us_per_tick_cpu": cpu / done * 1e6,
+        "real_time_factor": done * scenario.dt / wall,
+        "distance_error": rec[: PEER_TICKS + 1, signal_slices()["distance_error"]].ravel().copy(),
+    }
+
+
+class PinocchioTick:
+    """The paper scenario's tick in Python over Pinocchio (pd-ff, digital servo, RK4)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        prep = prepare(scenario)
+        p, st = prep.params, prep.state
+        self.dt, self.alpha, self.distance0 = p.dt, p.accel_alpha, p.distance0
+        self.ball, self.tau_max = p.ball, np.array(p.tau_max)
+        self.kp = np.array(scenario.controller.kp0)
+        self.kd = np.array(scenario.controller.kd0)
+        self.lm, self.lhand = pinocchio_from_tables(p.leader)
+        self.fm, self.fhand = pinocchio_from_tables(p.follower)
+        self.ld, self.fd = self.lm.createData(), self.fm.createData()
+        self.q_l, self.q_f, self.dq_f = st.q_l.copy(), st.q_f.copy(), st.dq_f.copy()
+        self.q_d, self.dq_d, self.ddq_d = st.q_d.copy(), st.dq_d.copy(), st.ddq_d.copy()
+        self.hand_l, self.v_l = st.hand_l.copy(), np.zeros(3)
+        self.hand_f, self.J_f = self._hand(self.fm, self.fd, self.fhand, self.q_f)
+        self.f = self._force(self.hand_l, self.hand_f, self.J_f, self.dq_f, self.v_l)
+
+    @staticmethod
+    def _hand(model: Any, data: Any, frame: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Hand origin and linear Jacobian (root frame) at ``q``."""
+        J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)
+        pin.updateFramePlacement(model, data, frame)
+        return data.oMf[frame].translation.copy(), J[:3]
+
+    def _force(
+        self, hand_l: np.ndarray, hand_f: np.ndarray, J: np.ndarray, v: np.ndarray, v_l: np.ndarray
+    ) -> np.ndarray:
+        """The ball's force on the follower's hand (paper Eqs. 10-12, corrected)."""
+        d = hand_f - hand_l
+        dist = float(np.linalg.norm(d))
+        delta = 2.0 * self.ball.radius - dist
+        rate = -float(d @ (J @ v - v_l)) / dist
+        magnitude = self.ball.stiffness * delta + self.ball.damping * rate
+        if delta <= 0.0 or magnitude <= 0.0:
+            return np.zeros(3)
+        return magnitude * d / dist
+
+    def tick(self, x_prev: np.ndarray, x_next: np.ndarray) -> float:
+        """One tick; returns the distance error after it [m]."""
+        dt = self.dt
+        xdot = (x_next - x_prev) / dt
+
+        def ik_rate(q: np.ndarray) -> np.ndarray:
+            J = pin.computeFrameJacobian(self.lm, self.ld, q, self.lhand, pin.LOCAL_WORLD_ALIGNED)
+            return np.linalg.pinv(J[:3]) @ xdot
+
+        q = self.q_l
+        k1 = ik_rate(q)
+        k2 = ik_rate(q + 0.5 * dt * k1)
+        k3 = ik_rate(q + 0.5 * dt * k2)
+        k4 = ik_rate(q + dt * k3)
+        self.q_l = q + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        pin.framesForwardKinematics(self.lm, self.ld, self.q_l)
+        hand_l0 = self.hand_l
+        self.hand_l = self.ld.oMf[self.lhand].translation.copy()
+        self.v_l = v_l = (self.hand_l - hand_l0) / dt
+
+        dq_new = np.linalg.pinv(self.J_f) @ v_l  # Eqs. (16)-(17), Jacobian at measured q^f
+        self.ddq_d += self.alpha * ((dq_new - self.dq_d) / dt - self.ddq_d)
+        q_ref = self.q_d
+        self.dq_d = dq_new
+        self.q_d = q_ref + dt * dq_new
+
+        e, de = q_ref - self.q_f, self.dq_d - self.dq_f  # Eq. (15)
+        tau_ff = pin.rnea(self.fm, self.fd, q_ref, self.dq_d, self.ddq_d) - self.J_f.T @ self.f
+        tau = np.clip(tau_ff + self.kp * e + self.kd * de, -self.tau_max, self.tau_max)
+
+        def plant(q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+            hand_f, J = self._hand(self.fm, self.fd, self.fhand, q)
+            f = self._force(hand_l0 + t * v_l, hand_f, J, v, v_l)
+            return v, pin.aba(self.fm, self.fd, q, v, tau + J.T @ f)
+
+        q, v = self.q_f, self.dq_f
+        a1, b1 = plant(q, v, 0.0)
+        a2, b2 = plant(q + 0.5 * dt * a1, v + 0.5 * dt * b1, 0.5 * dt)
+        a3, b3 = plant(q + 0.5 * dt * a2, v + 0.5 * dt * b2, 0.5 * dt)
+        a4, b4 = plant(q + dt * a3, v + dt * b3, dt)
+        self.q_f = q + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        self.dq_f = v + dt / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4)
+
+        self.hand_f, self.J_f = self._hand(self.fm, self.fd, self.fhand, self.q_f)
+        self.f = self._force(self.hand_l, self.hand_f, self.J_f, self.dq_f, v_l)
+        return float(np.linalg.norm(self.hand_f - self.hand_l)) - self.distance0
+
+
+def _run_peer(scenario: Scenario) -> dict[str, Any]:
+    """Median time per tick of :class:`PinocchioTick` over the scenario's first ticks."""
+    targets, _ = operator_targets(scenario, scenario.operator, PEER_TICKS)
+    walls, cpus, trace = [], [], np.empty(PEER_TICKS)
+    for _ in range(PEER_REPEATS):
+        peer = PinocchioTick(scenario)
+        c0, w0 = time.process_time(), time.perf_counter()
+        for j in range(PEER_TICKS):
+            trace[j] = peer.tick(targets[j], targets[j + 1])
+        walls.append(time.perf_counter() - w0)
+        cpus.append(time.process_time() - c0)
+    wall, cpu = float(np.median(walls)), float(np.median(cpus))
+    return {
+        "ticks": PEER_TICKS,
+        "us_per_tick_wall": wall / PEER_TICKS * 1e6,
+        "us_per_tick_cpu": cpu / PEER_TICKS * 1e6,
+        "real_time_factor": scenario.dt / (wall / PEER_TICKS),
+        "distance_error": trace,
+    }
+
+
+_MEMORY_CHILD = """
+import json, resource, sys, tempfile, tracemalloc
+from bimanual.sim.run import simulate
+from bimanual.sim.scenario import load_scenario
+d = float(sys.argv[2])
+sc = load_scenario(sys.argv[1]).with_overrides({"time.duration_s": d, "operator.duration": d})
+simulate(sc.with_overrides({"time.duration_s": 0.01}))  # load the compiled code first
+rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+tracemalloc.start()
+results = simulate(sc)
+with tempfile.TemporaryDirectory() as out:
+    results.save(out)
+peak_py = tracemalloc.get_traced_memory()[1] / 2**20
+tracemalloc.stop()
+print(json.dumps({
+    "duration_s": d, "rows": int(results.data.shape[0]), "outcome": results.outcome,
+    "recording_mb": results.data.nbytes / 2**20, "python_peak_mb": peak_py,
+    "rss_before_run_mb": rss_before,
+    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+}))
+"""
+
+
+def _memory() -> dict[str, Any]:
+    """Peak memory of a 60 s run with full recording, in a fresh process."""
+    out = subprocess.run(
+        [sys.executable, "-c", _MEMORY_CHILD, str(SCENARIO), str(MEMORY_DURATION_S)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    result: dict[str, Any] = json.loads(out.stdout.strip().splitlines()[-1])
+    return result
+
+
+def main() -> None:
+    """Run every case and the peer, print the table, write the JSON."""
+    paper = load_scenario(SCENARIO)
+    peer = _run_peer(paper.with_controller("pd-ff"))
+    rows = []
+    for label, controller, overrides in CASES:
+        scenario = paper.with_controller(controller).with_overrides(overrides)
+        ours = _run_ours(scenario)
+        trace = ours.pop("distance_error")
+        row = {"case": label, **ours}
+        row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
+        row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
+        if label == "pd-ff, digital":  # the peer's tick: the traces must agree
+            diff = np.abs(trace[1:] - peer["distance_error"])
+            row["peer_max_abs_diff_m"] = float(np.max(diff))
+        rows.append(row)
+    memory = _memory()
+    peer.pop("distance_error")
+
+    print(f"paper scenario, {paper.n_ticks} ticks at {1 / paper.dt:.0f} Hz; medians of {REPEATS}")
+    head = ("case", "us/tick", "(cpu)", "20 s run", "x real", "vs peer")
+    print(f"{head[0]:40s} {head[1]:>8s} {head[2]:>7s} {head[3]:>9s} {head[4]:>7s} {head[5]:>8s}")
+    for r in rows:
+        print(
+            f"{r['case']:40s} {r['us_per_tick_wall']:8.2f} {r['us_per_tick_cpu']:7.2f} "
+            f"{r['run_wall_s']:8.3f}s {r['real_time_factor']:7.0f} {r['vs_peer_wall']:7.1f}x"
+        )
+    print(
+        f"{'peer: Python over Pinocchio, pd-ff':40s} {peer['us_per_tick_wall']:8.1f} "
+        f"{peer['us_per_tick_cpu']:7.1f} {peer['us_per_tick_wall'] * paper.n_ticks / 1e6:8.2f}s "
+        f"{peer['real_time_factor']:7.1f}"
+    )
+    print(
+        f"peer vs ours (pd-ff), distance error over {PEER_TICKS} ticks: max |diff| "
+        f"{rows[0]['peer_max_abs_diff_m']:.2e} m"
+    )
+    print(
+        f"60 s run, full recording: peak RSS {memory['peak_rss_mb']:.0f} MB "
+        f"(before the run {memory['rss_before_run_mb']:.0f} MB), Python-side peak "
+        f"{memory['python_peak_mb']:.0f} MB, recording {memory['recording_mb']:.0f} MB"
+    )
+    fuzzy = rows[1]
+    met = {
+        "fuzzy_20s_wall_s": fuzzy["run_wall_s"] <= TARGETS["fuzzy_20s_wall_s"],
+        "real_time_factor": fuzzy["real_time_factor"] >= TARGETS["real_time_factor"],
+        "vs_peer": fuzzy["vs_peer_wall"] >= TARGETS["vs_peer"],
+        "memory_mb": memory["peak_rss_mb"] <= TARGETS["memory_mb"],
+    }
+    print(
+        "targets (fuzzy centroid, digital): "
+        + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in met.items())
+    )
+    RESULTS.parent.mkdir(exist_ok=True)
+    RESULTS.write_text(
+        json.dumps(
+            {
+                "what": "one closed-loop tick of the paper scenario, ours vs Python+Pinocchio",
+                "scenario": str(SCENARIO.relative_to(ROOT)),
+                "repeats": REPEATS,
+                "peer_repeats": PEER_REPEATS,
+                "machine": {
+                    "platform": platform.platform(),
+                    "processor": platform.processor(),
+                    "note": "2 cores, shared and noisy: medians; CPU time beside wall time",
+                },
+                "versions": {
+                    "python": platform.python_version(),
+                    "numba": numba.__version__,
+                    "numpy": np.__version__,
+                    "pinocchio": pin.__version__,
+                },
+                "rows": rows,
+                "peer": peer,
+                "memory": memory,
+                "targets": TARGETS,
+                "targets_met": met,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
+
+
+if __name__ == "__main__":
+    main()
