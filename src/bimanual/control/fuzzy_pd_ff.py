@@ -10,6 +10,8 @@ table configures it (rule bases, defuzzification, input scales, output ranges).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -27,11 +29,15 @@ _FIS_LAYOUT = [
     ("int", 1), ("float", 2), ("float", 1),
 ]  # fmt: skip
 _N_FIS = len(_FIS_LAYOUT)
+#: The law only takes views of its parameter array: it needs no reference counting, whose
+#: atomic increments on ~50 views would cost more than the centre-of-sets inference itself
+#: (``_nrt`` is a numba flag its stubs do not list, hence the untyped mapping).
+_NO_NRT: dict[str, Any] = {"cache": True, "_nrt": False}
 _N = 7  # joints; the law's params start with kp0 (7) and kd0 (7)
 _BASE = 2 * _N
 
 
-@njit(cache=True)
+@njit(**_NO_NRT)
 def _fis(p, k0):
     """The CompiledFIS packed as arrays ``k0 .. k0 + 22`` (views, no copy)."""
     b = _BASE
@@ -46,7 +52,7 @@ def _fis(p, k0):
     )  # fmt: skip
 
 
-@njit(LAW_SIGNATURE, cache=True)
+@njit(LAW_SIGNATURE, **_NO_NRT)
 def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
     b, n = _BASE, 2 * _N_FIS

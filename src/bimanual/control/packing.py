@@ -13,11 +13,14 @@ Layout: ``params[base]`` is the number of arrays ``n``; then ``n`` header record
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numba import njit
 
 _RECORD = 5
+#: Views allocate nothing, so these compile without reference counting (see fuzzy_pd_ff).
+_VIEW_FLAGS: dict[str, Any] = {"cache": True, "inline": "always", "_nrt": False}
 KIND_FLOAT, KIND_INT = 0, 1
 
 
@@ -46,34 +49,34 @@ def layout(arrays: Sequence[np.ndarray]) -> list[tuple[str, int]]:
     return [("int" if a.dtype == np.int64 else "float", a.ndim) for a in arrays]
 
 
-@njit(cache=True, inline="always")
+@njit(**_VIEW_FLAGS)
 def _record(p: np.ndarray, base: int, k: int) -> tuple[int, int, int]:
     h = base + 1 + _RECORD * k
     return base + int(p[h]), int(p[h + 3]), int(p[h + 4])
 
 
-@njit(cache=True, inline="always")
+@njit(**_VIEW_FLAGS)
 def float1(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (1-D float64)."""
     off, d0, _ = _record(p, base, k)
     return p[off : off + d0]
 
 
-@njit(cache=True, inline="always")
+@njit(**_VIEW_FLAGS)
 def float2(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (2-D float64)."""
     off, d0, d1 = _record(p, base, k)
     return p[off : off + d0 * d1].reshape((d0, d1))
 
 
-@njit(cache=True, inline="always")
+@njit(**_VIEW_FLAGS)
 def int1(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (1-D int64, stored bit for bit)."""
     off, d0, _ = _record(p, base, k)
     return p[off : off + d0].view(np.int64)
 
 
-@njit(cache=True, inline="always")
+@njit(**_VIEW_FLAGS)
 def int2(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (2-D int64, stored bit for bit)."""
     off, d0, d1 = _record(p, base, k)
