@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bimanual.control import ControllerSpec, controller_names, get_controller, register
-from bimanual.control.registry import LAW_SIGNATURE
+from bimanual.control.registry import LAW_SIGNATURE, unregister
 from bimanual.sim.live import LiveSession
 from bimanual.sim.run import operator_targets, simulate
 from bimanual.sim.scenario import Scenario
@@ -136,9 +136,12 @@ def test_a_controller_is_one_registered_law(short: Scenario) -> None:
             tau[i] = 0.0
 
     base = get_controller("pd-ff")
-    if "test-half-gains" not in controller_names():
-        register(ControllerSpec("test-half-gains", "half of pd-ff", half_gains, base.build_params))
-    results = simulate(short.with_controller("test-half-gains"))
+    register(ControllerSpec("test-half-gains", "half of pd-ff", half_gains, base.build_params))
+    try:
+        results = simulate(short.with_controller("test-half-gains"))
+    finally:
+        unregister("test-half-gains")  # the registry is global: leave it as found
+    assert "test-half-gains" not in controller_names()
     assert results.outcome == "completed"
     kp = results["kp"][1:]
     np.testing.assert_allclose(kp, np.broadcast_to(0.5 * short.controller.kp0, kp.shape))

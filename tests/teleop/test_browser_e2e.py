@@ -16,10 +16,8 @@ import numpy as np
 import pytest
 
 from bimanual.teleop.app import AppConfig, TeleopApp
-from bimanual.teleop.backend import LiveBackend, SimulationMissingError, open_backend
+from bimanual.teleop.backend import LiveBackend, open_backend
 from bimanual.teleop.safety import SafetyConfig
-
-from .fakes import FakeBackend
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ROOT = Path(__file__).resolve().parents[2]
@@ -43,11 +41,8 @@ pytestmark = pytest.mark.skipif(
 
 
 def _backend() -> LiveBackend:
-    # The e2e test drives the real simulation when it is built; the double otherwise.
-    try:
-        return open_backend(ROOT / "configs" / "paper.toml", None)
-    except SimulationMissingError:
-        return FakeBackend()
+    # The real simulation, on the paper's scenario.
+    return open_backend(ROOT / "configs" / "paper.toml", None)
 
 
 def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path: Path) -> None:

@@ -85,6 +85,11 @@ def register(spec: ControllerSpec) -> ControllerSpec:
     return spec
 
 
+def unregister(name: str) -> None:
+    """Remove a registered controller (for plug-ins and tests that register their own)."""
+    _REGISTRY.pop(name, None)
+
+
 def controller_names() -> tuple[str, ...]:
     """Names of the registered controllers, sorted."""
     return tuple(sorted(_REGISTRY))
