@@ -21,6 +21,12 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
 
 Everything runs inside :func:`run_ticks` with no Python per tick, for offline batches and for
 the paced live loop alike; :mod:`bimanual.sim.loop` holds its arguments.
+
+Cost: the loop and every kernel it calls are compiled without numba's reference counting
+(:mod:`bimanual.robot._jit`) and allocate nothing; each arm state's kinematic chain is
+evaluated once (the leader's Jacobian at the end of a tick serves as the first RK4 stage of
+the next IK step, the follower's measured frames as the first plant stage). A tick costs
+~4-6 us plus the controller law (``benchmarks/tick.py``).
 """
 
 from __future__ import annotations
