@@ -24,7 +24,7 @@ tick over ours.
 
 Memory: a child process runs a 60 s paper scenario with full recording (every signal every
 tick, :class:`~bimanual.sim.results.Results`, saved as a run directory) and reports its peak
-resident set (``resource.getrusage``, the whole process: Python, numba, LLVM, the data) and
+resident set (``VmHWM``, the whole process: Python, numba, LLVM, the data) and
 the peak of Python-side allocations during the run (``tracemalloc``: the recording and its
 table).
 """
@@ -216,12 +216,20 @@ def _run_peer(scenario: Scenario) -> dict[str, Any]:
 
 _MEMORY_CHILD = """
 import json, resource, sys, tempfile, tracemalloc
+def peak_mb():
+    # VmHWM is this process's own peak; ru_maxrss also counts the parent's RSS at the fork
+    # (Linux keeps it across exec), so it is only the fallback.
+    try:
+        with open("/proc/self/status") as f:
+            return next(int(l.split()[1]) for l in f if l.startswith("VmHWM")) / 1024.0
+    except OSError:
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import load_scenario
 d = float(sys.argv[2])
 sc = load_scenario(sys.argv[1]).with_overrides({"time.duration_s": d, "operator.duration": d})
 simulate(sc.with_overrides({"time.duration_s": 0.01}))  # load the compiled code first
-rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+rss_before = peak_mb()
 tracemalloc.start()
 results = simulate(sc)
 with tempfile.TemporaryDirectory() as out:
@@ -232,7 +240,7 @@ print(json.dumps({
     "duration_s": d, "rows": int(results.data.shape[0]), "outcome": results.outcome,
     "recording_mb": results.data.nbytes / 2**20, "python_peak_mb": peak_py,
     "rss_before_run_mb": rss_before,
-    "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0,
+    "peak_rss_mb": peak_mb(),
 }))
 """
 
