@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 
 from bimanual.ik.dls import dls_into
-from bimanual.robot._jit import kernel
+from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
 
@@ -49,7 +49,7 @@ def pinv_scratch() -> PinvScratch:
     )
 
 
-@kernel
+@inline_kernel
 def jacobian_v_into(model: ArmModel, q: np.ndarray, scr: PinvScratch) -> None:
     """``scr.J[:3]`` = :math:`J_v(q)` and ``scr.T[:, 3]`` = the hand origin at ``q``."""
     jacobian_hand_into(model, q, scr.T, scr.J)

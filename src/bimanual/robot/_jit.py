@@ -8,6 +8,12 @@ never allocate and touch only arrays their caller owns, so they are compiled wit
 runtime (NRT) and its reference counts. Such a kernel cannot call ``np.empty``; its
 allocating convenience wrapper (``fk``, ``pinv_step``...) stays an ordinary ``njit``.
 
+:data:`inline_kernel` is for the short kernels called many times a tick with a model or
+buffer tuple: numba passes a tuple of arrays as its flattened fields (an ``ArmModel`` is
+~100 machine words), so inlining them into the caller saves the copies of every call
+(measured: 5.6 -> 4.9 us a pd-ff tick). Inlining the RK4 step and the IK steps as well made
+the tick slower (7.8 us), so those stay calls.
+
 ``_nrt`` is a numba compiler flag that its type stubs do not list, hence the untyped mapping.
 The same trick is used by the fuzzy engine (:mod:`bimanual.fuzzy._jit`).
 """

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import kernel
+from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.coriolis import coriolis_matrix
 from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
 
@@ -342,7 +342,7 @@ def _mass_matrix_from_trig(model, work, M):
     return _mass_matrix_from_frames(model, work, M)
 
 
-@kernel
+@inline_kernel
 def prepare_state_into(model, q, work):
     """Link trig and frames of ``q`` into ``work``, shared by the ``*_prepared`` kernels.
 
@@ -354,7 +354,7 @@ def prepare_state_into(model, q, work):
     _frames_from_trig(model, work)
 
 
-@kernel
+@inline_kernel
 def hand_from_prepared(work, hand, J_v):
     r"""Hand origin ``hand`` (3,) and linear Jacobian ``J_v`` (3, 7) from a prepared ``work``.
 
@@ -385,7 +385,7 @@ def mass_matrix_prepared(model, work, M):
     _mass_matrix_from_frames(model, work, M)
 
 
-@kernel
+@inline_kernel
 def forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq):
     """Forward dynamics (as :func:`forward_dynamics_into`) at the state prepared in ``work``."""
     zero = work[_ZERO : _ZERO + 7]

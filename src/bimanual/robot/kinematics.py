@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import kernel
+from bimanual.robot._jit import inline_kernel, kernel
 
 
 @njit(cache=True, inline="always")
@@ -125,7 +125,7 @@ def frame_positions(model, q):
     return pos
 
 
-@kernel
+@inline_kernel
 def jacobian_hand_into(model, q, T, out):
     r"""Geometric Jacobian of the hand origin into ``out`` (6, 7), and the hand pose into ``T``.
 

@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import kernel
+from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.dynamics import (
     cholesky_solve_into,
     forward_dynamics_prepared,
@@ -193,7 +193,7 @@ def implicit_pd_step_prepared(
     return STEP_OK
 
 
-@kernel
+@inline_kernel
 def contact_from_prepared(ball, v, hand_l, v_l, buf):
     r"""The ball's force on the hand (``buf.force``) from ``buf.hand`` and ``buf.J`` at ``q``.
 
@@ -214,7 +214,7 @@ def contact_from_prepared(ball, v, hand_l, v_l, buf):
     return contact_force(ball, hand_l, buf.hand, rate, buf.force)
 
 
-@kernel
+@inline_kernel
 def hand_contact(model, ball, q, v, hand_l, v_l, buf):
     r"""Follower hand, Jacobian and the ball's force on the hand (``buf.force``) at ``(q, v)``.
 
@@ -227,7 +227,7 @@ def hand_contact(model, ball, q, v, hand_l, v_l, buf):
     return contact_from_prepared(ball, v, hand_l, v_l, buf)
 
 
-@kernel
+@inline_kernel
 def _stage(model, ball, q, v, hand_l0, v_l, t, tau, buf, out_k, prepared):
     """RK4 stage: ``out_k = (v, qdd)`` with the leader's hand at ``hand_l0 + t v_l``.
 

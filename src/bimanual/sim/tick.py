@@ -25,8 +25,9 @@ the paced live loop alike; :mod:`bimanual.sim.loop` holds its arguments.
 Cost: the loop and every kernel it calls are compiled without numba's reference counting
 (:mod:`bimanual.robot._jit`) and allocate nothing; each arm state's kinematic chain is
 evaluated once (the leader's Jacobian at the end of a tick serves as the first RK4 stage of
-the next IK step, the follower's measured frames as the first plant stage). A tick costs
-~4-6 us plus the controller law (``benchmarks/tick.py``).
+the next IK step, the follower's measured frames as the first plant stage), and the helpers
+below are inlined into :func:`_run`. A tick costs ~5 us plus the controller law
+(``benchmarks/tick.py``).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ from numba import njit
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
 from bimanual.ik.dls import pinv_velocity_work_into
 from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
-from bimanual.robot._jit import kernel
+from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.dynamics import inverse_dynamics_into
 from bimanual.robot.model import ArmModel
 from bimanual.sim.plant import (
@@ -174,7 +175,7 @@ def _scratch(work_n: int) -> _Scratch:
     )  # fmt: skip
 
 
-@kernel
+@inline_kernel
 def _measure(p, st, buf):
     """The follower hand and the ball's force on it at the current state (into ``buf``).
 
@@ -187,7 +188,7 @@ def _measure(p, st, buf):
     return f_mag
 
 
-@kernel
+@inline_kernel
 def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     """Row ``k`` of the recording: the state after a tick (columns of :data:`SIGNALS`)."""
     row = rec[k]
@@ -216,7 +217,7 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     row[_C_BALL] = ball_state(p.ball, delta)
 
 
-@kernel
+@inline_kernel
 def _leader_step(p, st, x_prev, x_next, s):
     """Move the leader toward ``x_next`` by its IK (Eqs. 6-9, or CLIK).
 
@@ -242,7 +243,7 @@ def _leader_step(p, st, x_prev, x_next, s):
         st.v_l[i] = (st.hand_l[i] - s.hand_l0[i]) / p.dt
 
 
-@kernel
+@inline_kernel
 def _leader_frames(p, st, s):
     """``s.J_l`` = :math:`J_v^l(q^l)` and ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
     jacobian_v_into(p.leader, st.q_l, s.pinv)
@@ -251,7 +252,7 @@ def _leader_frames(p, st, s):
             s.J_l[i, j] = s.pinv.J[i, j]
 
 
-@kernel
+@inline_kernel
 def _reference_step(p, st, s, buf):
     """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
 
@@ -271,7 +272,7 @@ def _reference_step(p, st, s, buf):
         st.q_d[i] += p.dt * s.dq_new[i]
 
 
-@kernel
+@inline_kernel
 def _control(p, law, st, s, buf):
     """Gains from the law and the feed-forward torque of Eq. (15), at the tick's start.
 
@@ -293,7 +294,7 @@ def _control(p, law, st, s, buf):
         s.tau_ff[j] += comp + s.tau_x[j]
 
 
-@kernel
+@inline_kernel
 def _digital_plant(p, st, s, buf, h):
     """Hold the controller's torque over the tick (saturated), integrate the arm by RK4.
 
@@ -312,7 +313,7 @@ def _digital_plant(p, st, s, buf, h):
     return STEP_OK
 
 
-@kernel
+@inline_kernel
 def _implicit_plant(p, st, s, buf, h):
     """PD taken implicitly at every plant step, reference interpolated over the tick.
 
@@ -338,7 +339,7 @@ def _implicit_plant(p, st, s, buf, h):
     return STEP_OK
 
 
-@kernel
+@inline_kernel
 def _diverged(p, st):
     for i in range(7):
         if not (np.isfinite(st.q_f[i]) and np.isfinite(st.q_l[i])):
@@ -348,7 +349,7 @@ def _diverged(p, st):
     return False
 
 
-@kernel
+@inline_kernel
 def _outcome(p, st, code):
     """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
     if code != STEP_OK or _diverged(p, st):
