@@ -215,7 +215,7 @@ def _run_peer(scenario: Scenario) -> dict[str, Any]:
 
 
 _MEMORY_CHILD = """
-import json, resource, sys, tempfile, tracemalloc
+import json, resource, sys, tempfile
 def peak_mb():
     # VmHWM is this process's own peak; ru_maxrss also counts the parent's RSS at the fork
     # (Linux keeps it across exec), so it is only the fallback.
@@ -230,15 +230,13 @@ d = float(sys.argv[2])
 sc = load_scenario(sys.argv[1]).with_overrides({"time.duration_s": d, "operator.duration": d})
 simulate(sc.with_overrides({"time.duration_s": 0.01}))  # load the compiled code first
 rss_before = peak_mb()
-tracemalloc.start()
+# no tracemalloc here: its own bookkeeping would inflate the peak being measured
 results = simulate(sc)
 with tempfile.TemporaryDirectory() as out:
     results.save(out)
-peak_py = tracemalloc.get_traced_memory()[1] / 2**20
-tracemalloc.stop()
 print(json.dumps({
     "duration_s": d, "rows": int(results.data.shape[0]), "outcome": results.outcome,
-    "recording_mb": results.data.nbytes / 2**20, "python_peak_mb": peak_py,
+    "recording_mb": results.data.nbytes / 2**20,
     "rss_before_run_mb": rss_before,
     "peak_rss_mb": peak_mb(),
 }))
@@ -295,8 +293,8 @@ def main() -> None:
     )
     print(
         f"60 s run, full recording: peak RSS {memory['peak_rss_mb']:.0f} MB "
-        f"(before the run {memory['rss_before_run_mb']:.0f} MB), Python-side peak "
-        f"{memory['python_peak_mb']:.0f} MB, recording {memory['recording_mb']:.0f} MB"
+        f"(before the run {memory['rss_before_run_mb']:.0f} MB), "
+        f"recording {memory['recording_mb']:.0f} MB"
     )
     fuzzy = rows[1]
     met = {

@@ -31,6 +31,9 @@ if TYPE_CHECKING:
 OUTCOMES = ("completed", "ball_dropped", "ball_damaged", "diverged", "input_lost")
 
 _AXES = ("x", "y", "z")
+#: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
+#: small: a 60 s run peaks ~20 MB above its recording, against ~85 MB in one group.
+_ROW_GROUP = 2_000
 
 
 def column_names() -> list[str]:
@@ -91,10 +94,10 @@ class Results:
         """Simulated time actually run [s]."""
         return float(self.data[-1, 0]) if len(self.data) else 0.0
 
-    def to_table(self) -> pa.Table:
-        """The recording as an Arrow table, one flat float64 column per component."""
-        cols = {n: pa.array(self.data[:, i]) for i, n in enumerate(column_names())}
-        return pa.table(cols)
+    def to_table(self, rows: slice = slice(None)) -> pa.Table:
+        """The recording (or some of its rows) as an Arrow table, one float64 column each."""
+        block = self.data[rows]
+        return pa.table({n: pa.array(block[:, i]) for i, n in enumerate(column_names())})
 
     def to_pandas(self) -> Any:
         """The recording as a pandas DataFrame (needs pandas)."""
@@ -153,7 +156,13 @@ class Results:
         """Write ``timeseries.parquet`` and ``summary.json`` into ``out_dir``; return it."""
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        pq.write_table(self.to_table(), out / "timeseries.parquet", compression="zstd")
+        # Written in row groups, so that saving never holds a second copy of the whole
+        # recording (a 60 s run is ~45 MB).
+        first = self.to_table(slice(0, _ROW_GROUP))
+        with pq.ParquetWriter(out / "timeseries.parquet", first.schema, compression="zstd") as w:
+            w.write_table(first)
+            for start in range(_ROW_GROUP, len(self.data), _ROW_GROUP):
+                w.write_table(self.to_table(slice(start, start + _ROW_GROUP)))
         (out / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
         return out
 

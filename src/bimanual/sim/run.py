@@ -133,7 +133,9 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
     events = _events(scenario, rec[: done + 1], status)
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
-    return Results(scenario, rec[: done + 1].copy(), _OUTCOME[status], events, wall)
+    # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
+    data = rec if done == n else rec[: done + 1].copy()
+    return Results(scenario, data, _OUTCOME[status], events, wall)
 
 
 def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
