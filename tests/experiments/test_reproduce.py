@@ -42,9 +42,13 @@ def test_report_and_figures_exist(quick_run: Path) -> None:
     assert "| Fig. 7 mean |" in md and "Wall time of the whole reproduction" in md
     for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):
         assert (quick_run / "figures" / f"{name}.png").stat().st_size > 10_000
-    for name in ("fig7_tracking", "fig8_joint_errors", "fuzzy_gains"):
+    for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):
         assert (quick_run / "figures" / f"{name}.csv").read_text().count("\n") > 100
-    assert (quick_run / "ik-paper" / "ik_precision.png").is_file()
+    for name in ("surface_dkp", "surface_dkd"):  # 61 x 61 grid, header first
+        assert (quick_run / "figures" / f"{name}.csv").read_text().count("\n") == 61 * 61 + 1
+    for mode in ("paper", "clik"):
+        assert (quick_run / f"ik-{mode}" / "ik_precision.png").is_file()
+        assert (quick_run / f"ik-{mode}" / "ik_precision.csv").read_text().count("\n") > 100
 
 
 def test_summary_holds_finite_numbers(quick_run: Path) -> None:

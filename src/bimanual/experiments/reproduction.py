@@ -53,7 +53,14 @@ def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
     mode, trials, duration, out = args
     config = IkPrecisionConfig(trials=trials, mode=mode, duration_s=duration)
     summary, trial_data = run(config)
-    write_results(summary, trial_data, out / f"ik-{mode}")
+    folder = out / f"ik-{mode}"
+    write_results(summary, trial_data, folder)
+    worst = max(trial_data, key=lambda tr: float(np.max(tr.error)))  # the trial Fig. 5 shows
+    figures.save_data(
+        folder / "ik_precision.csv",
+        {"t": worst.t, "y_commanded_m": worst.commanded[:, 1],
+         "y_achieved_m": worst.achieved[:, 1], "error_m": worst.error},
+    )  # fmt: skip
     summary.pop("trials")
     return summary
 
@@ -104,7 +111,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
 
 def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]:
     from bimanual.fuzzy.scheduler import load_rule_base
-    from bimanual.fuzzy.surface import save_surface
+    from bimanual.fuzzy.surface import control_surface, save_surface
 
     fig = out / "figures"
     fig.mkdir(exist_ok=True)
@@ -122,6 +129,11 @@ def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]
     for name in ("dkp", "dkd"):
         system = load_rule_base(fuzzy[f"{name}_fis"], fuzzy["defuzz"])
         paths[f"surface_{name}"] = save_surface(system, fig / f"surface_{name}.png")
+        x0, x1, y = control_surface(system)
+        figures.save_data(
+            fig / f"surface_{name}.csv",
+            {"abs_e": x0.ravel(), "abs_de": x1.ravel(), f"{name}_normalised": y.ravel()},
+        )
     return paths
 
 

@@ -76,6 +76,9 @@ def fig7_error(runs: Mapping[str, Results], path: Path) -> Path:
     ax.set(xlabel="t [s]", ylabel="distance error [mm]", title="(y^f - y^l) - p")
     ax.legend(loc="upper right", fontsize=8)
     fig.tight_layout()
+    data = {"t": next(iter(runs.values()))["t"]}
+    data |= {f"{label}:distance_error_m": r["distance_error"] for label, r in runs.items()}
+    save_data(path.with_suffix(".csv"), data)
     return _save(fig, path)
 
 
@@ -136,6 +139,11 @@ def contact(runs: Mapping[str, Results], path: Path) -> Path:
     axes[1].set(ylabel="contact force [N]", xlabel="t [s]")
     axes[0].legend(loc="center right", fontsize=8)
     fig.tight_layout()
+    data = {"t": next(iter(runs.values()))["t"]}
+    for label, r in runs.items():
+        data[f"{label}:compression_m"] = r["compression"]
+        data[f"{label}:contact_force_n"] = r["contact_force"]
+    save_data(path.with_suffix(".csv"), data)
     return _save(fig, path)
 
 
