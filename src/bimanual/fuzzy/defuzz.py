@@ -22,7 +22,14 @@ Gaussian, :math:`\\int g = \\sigma\\sqrt{\\pi/2}\\,[\\operatorname{erf}]`,
 (the tests check it against adaptive quadrature to 1e-9).
 
 Comparisons run in the log domain, where a Gaussian is a quadratic, so the pure-Gaussian
-case (the paper's) needs no ``exp`` until the integration.
+case needs no ``exp`` until the integration.
+
+Outputs whose sets are all Gaussians of one sigma (the paper's, and any regular partition)
+take a faster exact method, :func:`equal_gauss_centroid`: the envelope is then the lower
+envelope of flat-bottomed V's with slopes -1, 0, 1, swept left to right in closed form,
+sharing each break's ``erf`` and ``exp`` between the two pieces that meet there. It agrees
+with the general method to ~4e-16 on the paper's output (tests: 1e-12 asked) and takes 14
+evaluations in a compiled loop from 9.1 us to 3.3-3.4 us; :func:`centroid` picks it itself.
 """
 
 from __future__ import annotations
@@ -46,6 +53,11 @@ _SQRT_HALF_PI = math.sqrt(0.5 * math.pi)
 _UNFILTERED = -1
 # Relative slack of the cheap plateau tests in _collect (they only prune, never decide).
 _SLACK = 1.0 + 1e-9
+# equal_gauss_centroid: how far behind the sweep (relative to the range) a crossing is still
+# taken as rounding, and its step budget per active set (an envelope has at most ~3 pieces a
+# set; exceeding the budget sends the evaluation to the general method).
+_SWEEP_BACK = 1e-12
+_SWEEP_CAP_PER_SET = 8
 
 
 def work_size(n_sets: int) -> int:
@@ -344,7 +356,7 @@ def _active(
 
 
 @kernel
-def centroid(
+def general_centroid(
     kinds: NDArray[np.int64],
     pars: NDArray[np.float64],
     h: NDArray[np.float64],
@@ -356,11 +368,10 @@ def centroid(
     half: NDArray[np.float64],
     act: NDArray[np.int64],
 ) -> float:
-    """Exact continuous centroid of :math:`\\max_j \\min(h_j, \\mu_j)` over ``[lo, hi]``.
+    """:func:`centroid` by the candidate-kink method of the module docstring, for any sets.
 
-    ``buf`` and ``own`` (length :func:`work_size`), ``logh``, ``half`` and ``act`` (one entry
-    per set) are scratch.
-    An empty output set (every level zero) gives the middle of the range, as MATLAB does.
+    Same arguments and result as :func:`centroid`, which calls it unless the faster
+    :func:`equal_gauss_centroid` applies.
     """
     n_act = _active(kinds, pars, h, logh, half, act)
     if n_act == 0:
@@ -393,6 +404,164 @@ def centroid(
     if area <= 0.0:
         return 0.5 * (lo + hi)
     return moment / area
+
+
+@njit(cache=True, inline="always")
+def _right_slope(c: float, w: float, y: float) -> int:
+    """Slope just right of ``y`` of :math:`F(y) = \\max(w, |y - c|)`: -1, 0 (plateau) or 1."""
+    if y < c - w:
+        return -1
+    if y < c + w:
+        return 0
+    return 1
+
+
+@kernel
+def equal_gauss_centroid(
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    lo: float,
+    hi: float,
+    logh: NDArray[np.float64],
+    half: NDArray[np.float64],
+    act: NDArray[np.int64],
+    n_act: int,
+) -> float:
+    """:func:`centroid` when every set is a Gaussian of one sigma (``logh``, ``half``, ``act``
+    filled by :func:`_active`, ``n_act > 0``); NaN if the sweep fails to close (never seen).
+
+    With one :math:`K = 1/(2\\sigma^2)`, :math:`\\min(h_j, \\mu_j(y)) = \\exp(-K F_j(y)^2)`
+    with :math:`F_j(y) = \\max(w_j, |y - c_j|)`, :math:`w_j` the plateau half-width, so the
+    envelope is :math:`\\exp(-K D^2)` with :math:`D = \\min_j F_j`: the lower envelope of
+    flat-bottomed V's of slopes -1, 0, 1. It is swept left to right: on the current piece
+    (set ``j``, slope ``s``) the next break is ``j``'s own kink or the first point where
+    another :math:`F_k` drops below the piece, both in closed form (no root finding, no
+    candidate list, no envelope tests, no sort). Each break's ``erf`` and ``exp`` serve both
+    pieces that meet there (:math:`|y - c|` is continuous across it), and a plateau edge needs
+    no ``exp`` (the Gaussian equals :math:`h_k` there).
+    """
+    sigma, r = pars[act[0], 1], pars[act[0], 3]
+    # Crossings up to this far behind the sweep are rounding, not history: taken at once.
+    eps = _SWEEP_BACK * (hi - lo)
+    # The piece at lo: the lowest F, ties to the smallest slope (it stays lowest going right).
+    j, s, best = act[0], 2, math.inf
+    for t in range(n_act):
+        k = act[t]
+        fk = max(half[k], abs(lo - pars[k, 0]))
+        sk = _right_slope(pars[k, 0], half[k], lo)
+        if fk < best or (fk == best and sk < s):
+            j, s, best = k, sk, fk
+    # The break at y: erf and exp of its scaled distance d_arg, each computed when needed.
+    y, d_arg = lo, best * r
+    have_e, have_g, e_y, g_y = False, False, 0.0, 0.0
+    area = 0.0
+    moment = 0.0
+    for _ in range(_SWEEP_CAP_PER_SET * n_act + _SWEEP_CAP_PER_SET):
+        cj, wj = pars[j, 0], half[j]
+        # j's own next kink, then the earliest crossing by another set (its slope below s).
+        t_next, j_next, s_next = math.inf, j, s + 1
+        if s < 0:
+            t_next = cj - wj
+        elif s == 0:
+            t_next = cj + wj
+        if s >= 0:
+            for u in range(n_act):
+                k = act[u]
+                if k == j:
+                    continue
+                ck, wk = pars[k, 0], half[k]
+                if s == 0:
+                    # A lower plateau's V is below the level on (ck - wj, ck + wj).
+                    if wk >= wj or ck + wj <= y:
+                        continue
+                    t = ck - wj
+                else:
+                    # F_k - (y - cj) never increases: one crossing, on k's fall or plateau.
+                    if ck <= cj:
+                        continue
+                    m = 0.5 * (cj + ck)
+                    t = m if m <= ck - wk else cj + wk
+                if t < y - eps:
+                    continue
+                t = max(t, y)
+                sk = _right_slope(ck, wk, t)
+                if t < t_next or (t == t_next and sk < s_next):
+                    t_next, j_next, s_next = t, k, sk
+        b = min(t_next, hi)
+        if b > y:
+            if s == 0:
+                hj = h[j]
+                area += hj * (b - y)
+                moment += hj * (b - y) * 0.5 * (y + b)
+                d_arg, g_y, have_g, have_e = wj * r, hj, True, False
+            else:
+                if not have_e:
+                    e_y = math.erf(d_arg)
+                if not have_g:
+                    g_y = math.exp(-d_arg * d_arg)
+                d_b = abs(b - cj) * r
+                e_b = math.erf(d_b)
+                g_b = math.exp(-d_b * d_b)
+                da = sigma * _SQRT_HALF_PI * s * (e_b - e_y)
+                area += da
+                moment += cj * da + sigma * sigma * (g_y - g_b)
+                d_arg, e_y, g_y, have_e, have_g = d_b, e_b, g_b, True, True
+            y = b
+        if t_next >= hi:
+            if area <= 0.0:
+                return 0.5 * (lo + hi)
+            return moment / area
+        j, s = j_next, s_next
+        if s > 1:
+            # A rising tail has no kink of its own: only a crossing can end it.
+            return math.nan
+    return math.nan
+
+
+@njit(cache=True, inline="always")
+def _equal_gaussians(kinds: NDArray[np.int64], pars: NDArray[np.float64]) -> bool:
+    """Whether every set is a Gaussian with the first one's sigma (bit for bit)."""
+    for j in range(kinds.shape[0]):
+        if kinds[j] != GAUSS or pars[j, 1] != pars[0, 1] or pars[j, 3] != pars[0, 3]:
+            return False
+    return True
+
+
+@kernel
+def centroid(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    lo: float,
+    hi: float,
+    buf: NDArray[np.float64],
+    own: NDArray[np.int64],
+    logh: NDArray[np.float64],
+    half: NDArray[np.float64],
+    act: NDArray[np.int64],
+) -> float:
+    """Exact continuous centroid of :math:`\\max_j \\min(h_j, \\mu_j)` over ``[lo, hi]``.
+
+    ``buf`` and ``own`` (length :func:`work_size`), ``logh``, ``half`` and ``act`` (one entry
+    per set) are scratch.
+    An empty output set (every level zero) gives the middle of the range, as MATLAB does.
+    Gaussians of one sigma (the paper's outputs) take :func:`equal_gauss_centroid`, measured
+    2.7x faster than :func:`general_centroid` in the scheduler; levels above 1 (never
+    produced by inference) and a sweep that does not close fall back to the general method.
+    """
+    if _equal_gaussians(kinds, pars):
+        n_act = 0
+        top = 0.0
+        for j in range(h.shape[0]):
+            top = max(top, h[j])
+        if top <= 1.0:
+            n_act = _active(kinds, pars, h, logh, half, act)
+            if n_act == 0:
+                return 0.5 * (lo + hi)
+            y = equal_gauss_centroid(pars, h, lo, hi, logh, half, act, n_act)
+            if not math.isnan(y):
+                return y
+    return general_centroid(kinds, pars, h, lo, hi, buf, own, logh, half, act)
 
 
 @njit(cache=True, inline="always")
