@@ -22,3 +22,28 @@ def test_ci_runs_the_readme_test_command() -> None:
     test_command = _quickstart_commands()[1]
     ci_lines = (ROOT / ".ci" / "run").read_text().splitlines()
     assert test_command in ci_lines
+
+
+def test_the_readme_controller_example_runs(tmp_path: Path) -> None:
+    import runpy
+
+    from bimanual.control import controller_names
+    from bimanual.control.registry import unregister
+    from bimanual.sim.run import simulate
+    from bimanual.sim.scenario import load_scenario
+
+    text = (ROOT / "README.md").read_text()
+    code = text.split("```python\n", 1)[1].split("```", 1)[0]
+    example = tmp_path / "readme_controller.py"  # numba's cache needs a real source file
+    example.write_text(code)
+    runpy.run_path(str(example))
+    try:
+        assert "stiff-shoulders" in controller_names()
+        paper = load_scenario(ROOT / "configs" / "paper.toml")
+        short = paper.with_overrides({"time.duration_s": 0.2, "controller.name": "stiff-shoulders"})
+        results = simulate(short)
+        assert results.outcome == "completed"
+        kp = results["kp"][-1]
+        assert kp[0] == 2.0 * paper.controller.kp0[0] and kp[5] == paper.controller.kp0[5]
+    finally:
+        unregister("stiff-shoulders")
