@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from bimanual.control.packing import float1, float2, int1, int2, layout, pack_arrays
-from bimanual.control.registry import LAW_SIGNATURE, ControllerConfig, ControllerSpec, register
+from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.errors import InputError
 from bimanual.fuzzy.inference import CompiledFIS
 from bimanual.fuzzy.scheduler import Scheduler, SchedulerConfig, build_scheduler, fuzzy_gains
@@ -52,7 +52,7 @@ def _fis(p, k0):
     )  # fmt: skip
 
 
-@njit(LAW_SIGNATURE, **_NO_NRT)
+@njit(**_NO_NRT)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
     b, n = _BASE, 2 * _N_FIS

@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual.control.registry import LAW_SIGNATURE, ControllerConfig, ControllerSpec, register
+from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 
 
-@njit(LAW_SIGNATURE, cache=True)
+@njit(cache=True)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def fixed_gains(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p = K_{p0}``, ``K_d = K_{d0}``, no extra torque. ``params = [kp0, kd0]``."""
     n = kp_out.shape[0]

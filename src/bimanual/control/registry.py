@@ -9,7 +9,7 @@ The tick computes the feed-forward part; a controller's *law* chooses the diagon
 period. The PD part is then integrated implicitly with the plant (see :mod:`bimanual.sim.plant`),
 which keeps iCub's light wrist stable at any gain.
 
-A law is an ``@njit`` function with the signature :data:`LAW_SIGNATURE`::
+A law is an ``@njit`` function that compiles for the signature :data:`LAW_SIGNATURE`::
 
     law(params, memory, e, de, dt, kp_out, kd_out, tau_out) -> None
 
@@ -72,6 +72,16 @@ class ControllerSpec:
     memory_size: int = 0
     #: The sub-tables of ``[controller]`` this controller reads.
     tables: tuple[str, ...] = ()
+
+    def compiled_law(self) -> Any:
+        """The law, compiled for :data:`LAW_SIGNATURE` (or loaded from numba's disk cache).
+
+        Laws are compiled on first use rather than at import, so that importing the registry
+        is cheap and a process can compile one controller while another compiles the loop.
+        """
+        if LAW_SIGNATURE.args not in self.law.overloads:  # a law may come compiled eagerly
+            self.law.compile(LAW_SIGNATURE.args)
+        return self.law
 
 
 _REGISTRY: dict[str, ControllerSpec] = {}

@@ -65,6 +65,31 @@ def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
     return summary
 
 
+_WARM_BASE: Scenario | None = None  # the scenario the forked warm-up worker compiles for
+
+
+def _compile_loop() -> None:
+    """Compile (or load from numba's cache) the tick with its robot and IK kernels."""
+    from bimanual.sim.run import simulate
+
+    assert _WARM_BASE is not None
+    short = cmp.controller_scenario(_WARM_BASE, cmp.FIXED)
+    simulate(short.with_overrides({"time.duration_s": 0.002}))
+
+
+def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, Any]]:
+    """Compile the fuzzy law, then run the IK experiments, beside :func:`_compile_loop`.
+
+    The first run after install compiles for about a minute, most of it the tick; this half
+    (fuzzy law, IK kernels, the IK experiments themselves) fits in that time on the other
+    core. Later runs only load numba's cache.
+    """
+    from bimanual.control import get_controller
+
+    get_controller("fuzzy-pd-ff").compiled_law()
+    return [_ik_job(job) for job in jobs]
+
+
 def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     """Run everything, write the report; return the report's numbers (``summary.json``)."""
     start = time.perf_counter()
@@ -75,10 +100,13 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         d = config.duration_s
         base = base.with_overrides({"time.duration_s": d, "operator.duration": d})
     tick = progress.update if progress is not None else (lambda n=1: None)
-
+    global _WARM_BASE
+    _WARM_BASE = base
     ik_jobs = [(m, config.ik_trials, config.ik_duration_s, out) for m in ("paper", "clik")]
-    with mp.get_context("fork").Pool(config.processes) as pool:
-        ik_async = pool.map_async(_ik_job, ik_jobs)  # IK runs beside the comparison's warm-up
+    with mp.get_context("fork").Pool(2) as pool:
+        loop = pool.apply_async(_compile_loop)
+        ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
+        loop.get()  # the tick is in numba's cache now: the comparison's workers load it
         runs = cmp.run_comparison(
             base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
             progress=lambda _r: tick(1),

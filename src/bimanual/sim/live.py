@@ -83,7 +83,7 @@ class LiveSession:
         fresh = initial_state(self.scenario, spec.memory_size)
         self._state = self._state._replace(memory=fresh.memory)
         self._params = self._params._replace(law_params=spec.build_params(self.scenario.controller))
-        self._law = spec.law
+        self._law = spec.compiled_law()
         self._loop = make_loop(self._params, self._law, self._state)
         self._events.append({"t": self.t, "event": "controller", "name": name})
 

@@ -73,7 +73,7 @@ def prepare(scenario: Scenario) -> Prepared:
         tau_max=np.ascontiguousarray(scenario.torque_limit),
         law_params=spec.build_params(scenario.controller),
     )
-    return Prepared(params, initial_state(scenario, spec.memory_size), spec.law)
+    return Prepared(params, initial_state(scenario, spec.memory_size), spec.compiled_law())
 
 
 def initial_state(scenario: Scenario, memory_size: int) -> TickState:
