@@ -62,6 +62,13 @@ def test_summary_holds_finite_numbers(quick_run: Path) -> None:
     assert stats["operators"] == ["human-1", "human-2"]
     assert math.isfinite(stats["versus"]["fixed (Kp0, Kd0)"]["difference"]["ci_low"])
     assert summary["ik"]["clik"]["max_error_m"] < summary["ik"]["paper"]["max_error_m"]
+    robust = summary["robustness"]
+    assert [r["controller"] for r in robust] == [
+        "fuzzy",
+        "fixed (Kp0, Kd0)",
+        "fixed (top of fuzzy range)",
+    ]
+    assert all(r["payload_kg"] == 0.1 and math.isfinite(r["mean_abs_m"]) for r in robust)
 
 
 def test_bad_arguments_exit_2_without_traceback(capsys: pytest.CaptureFixture[str]) -> None:

@@ -11,6 +11,7 @@ import pytest
 
 from bimanual.control import ControllerSpec, controller_names, get_controller, register
 from bimanual.control.registry import LAW_SIGNATURE, unregister
+from bimanual.errors import InputError
 from bimanual.sim.live import LiveSession
 from bimanual.sim.run import operator_targets, simulate
 from bimanual.sim.scenario import Scenario
@@ -181,3 +182,13 @@ def test_a_lost_input_is_an_episode_of_the_live_session(short: Scenario, tmp_pat
     assert events == ["input_lost", "input_restored", "completed"]
     out = live.save(tmp_path / "live")
     assert json.loads((out / "summary.json").read_text())["ticks"] == 70
+
+
+def test_an_unmodelled_payload_degrades_tracking_but_not_the_task(short: Scenario) -> None:
+    exact = simulate(short).summary()["distance_error"]
+    heavy = simulate(short.with_overrides({"follower.plant.payload_kg": 0.1}))
+    assert heavy.outcome == "completed"
+    # the feed-forward misses 0.1 kg at the hand: the fixed-gain servo sags by far more
+    assert heavy.summary()["distance_error"]["mean_abs_m"] > 10 * exact["mean_abs_m"]
+    with pytest.raises(InputError, match=r"follower\.plant\.mass_scale: must be > 0"):
+        short.with_overrides({"follower.plant.mass_scale": 0.0})

@@ -42,6 +42,7 @@ class ReproduceConfig:
     ik_duration_s: float = 10.0
     duration_s: float | None = None  # None: the scenario's
     processes: int | None = None
+    payload_kg: float = 0.1  # robustness check: an unmodelled mass at the follower's hand
 
     @classmethod
     def quick(cls, scenario: Path, out: Path) -> ReproduceConfig:
@@ -66,6 +67,31 @@ def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
 
 
 _WARM_BASE: Scenario | None = None  # the scenario the forked warm-up worker compiles for
+
+
+def _robustness(base: Scenario, payload_kg: float) -> list[dict[str, Any]]:
+    """Every compared controller on the paper's operator with ``payload_kg`` the model lacks.
+
+    The paper's scenario gives the feed-forward the exact arm; a mass at the hand that the
+    controller does not know is the classic case for adapting gains.
+    """
+    from bimanual.sim.run import simulate
+
+    heavy = base.with_overrides({"follower.plant.payload_kg": payload_kg})
+    out = []
+    for label in cmp.CONTROLLERS:
+        s = simulate(cmp.controller_scenario(heavy, label)).summary()
+        out.append(
+            {
+                "controller": label,
+                "payload_kg": payload_kg,
+                "outcome": s["outcome"],
+                "duration_s": s["duration_s"],
+                "mean_abs_m": s["distance_error"]["mean_abs_m"],
+                "max_abs_m": s["distance_error"]["max_abs_m"],
+            }
+        )
+    return out
 
 
 def _compile_loop() -> None:
@@ -114,6 +140,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         ik = {s["mode"]: s for s in ik_async.get()}
         tick(2)
     rows = cmp.rows(runs)
+    robustness = _robustness(base, config.payload_kg)
     kept = {r.controller: cmp.as_results(base, r) for r in runs if r.data is not None}
     figs = _figures(base, kept, out)
     humans = [r for r in rows if r["operator"] != cmp.PAPER_OPERATOR]
@@ -124,6 +151,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     wall = time.perf_counter() - start
     summary = {
         "rows": rows,
+        "robustness": robustness,
         "statistics": stats,
         "ik": ik,
         "paper": PAPER,
@@ -237,6 +265,12 @@ def _ik_table(ik: dict[str, Any]) -> dict[str, Any]:
     }
 
 
+def _robustness_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The robustness runs."""
+    keys = ("controller", "payload_kg", "outcome", "duration_s", "mean_abs_m", "max_abs_m")
+    return {"caption": "", "header": list(keys), "rows": [[r[k] for k in keys] for r in rows]}
+
+
 def _run_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Every run's outcome and errors."""
     keys = ("operator", "controller", "outcome", "mean_abs_m", "var_m2", "max_abs_m")
@@ -290,6 +324,15 @@ def _report(
             {
                 "title": "Figures",
                 "figures": [{"path": figs[k], "caption": c} for k, c in captions.items()],
+            },
+            {
+                "title": "Robustness: a mass at the hand that the controller's model lacks",
+                "text": [
+                    "The paper's operator motion with an unmodelled point mass at the follower's "
+                    "hand (scenario key follower.plant.payload_kg); the feed-forward still uses "
+                    "the nominal arm."
+                ],
+                "tables": [_robustness_table(summary["robustness"])],
             },
             {"title": "Every run", "tables": [_run_table(rows)]},
         ],

@@ -119,3 +119,31 @@ def build_model(side: str, version: str) -> ArmModel:
         axis=np.column_stack((np.zeros(params.N_JOINTS), sa, ca)),
     )
     return ArmModel(*(np.ascontiguousarray(x, dtype=np.float64) for x in arrays))
+
+
+def plant_model(model: ArmModel, mass_scale: float = 1.0, payload_kg: float = 0.0) -> ArmModel:
+    r"""The arm as it really is, when it differs from the controller's model.
+
+    Every link's mass and inertia scaled by ``mass_scale`` (a model that under- or
+    over-estimates the arm), and a point mass ``payload_kg`` at the hand origin (an unmodelled
+    object or hand). The payload joins the last link: with link mass :math:`m`, centre
+    :math:`c` and the payload :math:`m_p` at the frame origin, the new centre is
+    :math:`c' = m c / (m + m_p)` and the inertia about it gains the parallel-axis terms of
+    both bodies, :math:`m\,S(c - c') + m_p\,S(c')` with :math:`S(d) = |d|^2 E - d d^T`.
+    Kinematics are unchanged.
+    """
+    mass = model.mass * mass_scale
+    com = model.com.copy()
+    inertia = model.inertia * mass_scale
+    if payload_kg > 0.0:
+        m, c = mass[-1], com[-1].copy()
+        c_new = m * c / (m + payload_kg)
+        for body_mass, d in ((m, c - c_new), (payload_kg, c_new)):
+            inertia[-1] += body_mass * (float(d @ d) * np.eye(3) - np.outer(d, d))
+        mass[-1] = m + payload_kg
+        com[-1] = c_new
+    return model._replace(
+        mass=np.ascontiguousarray(mass),
+        com=np.ascontiguousarray(com),
+        inertia=np.ascontiguousarray(inertia),
+    )

@@ -16,6 +16,7 @@ import numpy as np
 from bimanual.control import get_controller
 from bimanual.ik.clik import ClikParams
 from bimanual.operator import Source, lowpass_alpha
+from bimanual.robot.model import plant_model
 from bimanual.sim.loop import make_loop
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario
@@ -59,6 +60,9 @@ def prepare(scenario: Scenario) -> Prepared:
     params = TickParams(
         leader=scenario.leader.model,
         follower=scenario.follower.model,
+        plant=plant_model(
+            scenario.follower.model, scenario.plant_mass_scale, scenario.plant_payload_kg
+        ),
         ball=scenario.ball,
         dt=scenario.dt,
         substeps=scenario.plant_substeps,

@@ -57,6 +57,8 @@ class Scenario:
     clik: Mapping[str, Any]
     torque_limit: np.ndarray
     servo: str
+    plant_mass_scale: float
+    plant_payload_kg: float
     pinv_damping_max: float
     pinv_sigma_threshold_m: float
     accel_filter_hz: float
@@ -147,6 +149,10 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
     sigma = follower.number("reference_sigma_threshold_m", gt=0.0)
     accel_hz = follower.number("accel_filter_hz", ge=0.0)
     max_speed = follower.number("max_joint_speed_rad_s", gt=0.0)
+    plant = follower.table("plant")
+    mass_scale = plant.number("mass_scale", gt=0.0)
+    payload = plant.number("payload_kg", ge=0.0)
+    plant.finish()
     follower.finish()
 
     ball, tilt, distance0 = _ball(top.table("ball"), leader_arm, follower_arm, q0_l, q0_f)
@@ -177,6 +183,8 @@ def scenario_from_mapping(raw: Mapping[str, Any], where: str = "scenario") -> Sc
         clik=clik,
         torque_limit=tau_lim,
         servo=servo,
+        plant_mass_scale=mass_scale,
+        plant_payload_kg=payload,
         pinv_damping_max=damping,
         pinv_sigma_threshold_m=sigma,
         accel_filter_hz=accel_hz,

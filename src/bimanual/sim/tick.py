@@ -106,7 +106,8 @@ class TickParams(NamedTuple):
     """Everything constant over a run, as numba-passable values (SI units)."""
 
     leader: ArmModel
-    follower: ArmModel
+    follower: ArmModel  # the follower as the controller models it (feed-forward)
+    plant: ArmModel  # the follower as it is (dynamics); differs by mass errors and payload
     ball: Ball
     dt: float  # control period [s]
     substeps: int  # plant steps per control period
@@ -306,7 +307,7 @@ def _digital_plant(p, st, s, buf, h):
         s.tau[i] = min(max(tau, -p.tau_max[i]), p.tau_max[i])
     for m in range(p.substeps):
         code = rk4_hold_step_prepared(
-            p.follower, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf, m == 0
+            p.plant, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf, m == 0
         )
         if code != STEP_OK:
             return code
@@ -331,7 +332,7 @@ def _implicit_plant(p, st, s, buf, h):
         else:
             hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
         code = implicit_pd_step_prepared(
-            p.follower, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
+            p.plant, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
             buf.force, p.tau_max, buf, s.tau,
         )  # fmt: skip
         if code != STEP_OK:
