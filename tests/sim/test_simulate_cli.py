@@ -48,3 +48,16 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
         assert proc.stderr.startswith("bimanual simulate: error: ")
+
+
+def test_set_overrides_a_scenario_value(tmp_path: Path) -> None:
+    short = tmp_path / "short.toml"
+    short.write_text(PAPER.read_text().replace("duration_s = 20.0", "duration_s = 0.2"))
+    out = tmp_path / "run"
+    args = ["simulate", "--scenario", str(short), "--out", str(out)]
+    assert main([*args, "--set", "follower.plant.payload_kg=0.2", "--set", 'leader.ik="clik"']) == 0
+    scenario = json.loads((out / "summary.json").read_text())["scenario"]
+    assert scenario["follower"]["plant"]["payload_kg"] == 0.2
+    assert scenario["leader"]["ik"] == "clik"
+    assert main([*args, "--set", "ball.radius_m"]) == 2
+    assert main([*args, "--set", "ball.radius_m=oops"]) == 2

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import tomllib
 from pathlib import Path
+from typing import Any
+
+from bimanual.errors import InputError
 
 DEFAULT_SCENARIO = Path("configs/paper.toml")
 
@@ -23,9 +27,30 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a CSV recording (t,x,y,z) or a named source, e.g. 'human:seed=3' or "
         "'back-and-forth:amplitude=0.03,period=3'",
     )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value (TOML syntax), e.g. --set follower.plant.payload_kg=0.3",
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/simulate"), help="run directory")
     parser.add_argument("--plot", action="store_true", help="also save overview.png")
     parser.set_defaults(func=run)
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """``["ball.radius_m=0.07", ...]`` as ``{"ball.radius_m": 0.07}``, values read as TOML."""
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        if not sep or not key.strip():
+            raise InputError(f"--set {item!r}: expected KEY=VALUE")
+        try:
+            out[key.strip()] = tomllib.loads(f"v = {text}")["v"]
+        except tomllib.TOMLDecodeError:
+            raise InputError(f"--set {item!r}: {text!r} is not a TOML value") from None
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.set:
+        scenario = scenario.with_overrides(parse_overrides(args.set))
     if args.controller:
         scenario = scenario.with_controller(args.controller)
     source = parse_operator_spec(args.operator) if args.operator else None
