@@ -455,15 +455,8 @@ def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
     Returns False (``ddq`` undefined) if M is not positive definite, which a valid model
     never gives.
     """
-    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    zero = work[_ZERO : _ZERO + 7]
-    zero[:] = 0.0
-    _rnea_from_trig(model, dq, zero, 1.0, f_ext, work, ddq)
-    for i in range(7):
-        ddq[i] = tau[i] - ddq[i]
-    M = work[_MASS:_WORK_SIZE].reshape((7, 7))
-    _mass_matrix_from_trig(model, work, M)
-    return cholesky_solve_into(M, ddq)
+    prepare_state_into(model, q, work)
+    return forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq)
 
 
 @njit(cache=True)
