@@ -32,8 +32,8 @@ import numpy as np
 import skfuzzy as fuzz
 from skfuzzy import control as ctrl
 
+from bimanual._jit import kernel
 from bimanual.fuzzy import FuzzySystem, read_fis, shipped_fis
-from bimanual.fuzzy._jit import kernel
 from bimanual.fuzzy.scheduler import SchedulerConfig, build_scheduler, fuzzy_gains
 
 REPEATS = 7

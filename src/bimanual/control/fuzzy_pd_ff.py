@@ -10,11 +10,10 @@ table configures it (rule bases, defuzzification, input scales, output ranges).
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from numba import njit
 
+from bimanual._jit import NO_NRT
 from bimanual.control.packing import float1, float2, int1, int2, layout, pack_arrays
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.errors import InputError
@@ -29,15 +28,11 @@ _FIS_LAYOUT = [
     ("int", 1), ("float", 2), ("float", 1),
 ]  # fmt: skip
 _N_FIS = len(_FIS_LAYOUT)
-#: The law only takes views of its parameter array: it needs no reference counting, whose
-#: atomic increments on ~50 views would cost more than the centre-of-sets inference itself
-#: (``_nrt`` is a numba flag its stubs do not list, hence the untyped mapping).
-_NO_NRT: dict[str, Any] = {"cache": True, "_nrt": False}
 _N = 7  # joints; the law's params start with kp0 (7) and kd0 (7)
 _BASE = 2 * _N
 
 
-@njit(**_NO_NRT)
+@njit(**NO_NRT)  # views only: no reference counting (see bimanual._jit)
 def _fis(p, k0):
     """The CompiledFIS packed as arrays ``k0 .. k0 + 22`` (views, no copy)."""
     b = _BASE
@@ -52,7 +47,7 @@ def _fis(p, k0):
     )  # fmt: skip
 
 
-@njit(**_NO_NRT)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
+@njit(**NO_NRT)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
     b, n = _BASE, 2 * _N_FIS

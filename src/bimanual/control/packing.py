@@ -18,9 +18,11 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from bimanual._jit import NO_NRT
+
 _RECORD = 5
 #: Views allocate nothing, so these compile without reference counting (see fuzzy_pd_ff).
-_VIEW_FLAGS: dict[str, Any] = {"cache": True, "inline": "always", "_nrt": False}
+_VIEW_FLAGS: dict[str, Any] = {**NO_NRT, "inline": "always"}
 KIND_FLOAT, KIND_INT = 0, 1
 
 

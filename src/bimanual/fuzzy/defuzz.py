@@ -40,7 +40,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from bimanual.fuzzy._jit import kernel
+from bimanual._jit import kernel
 from bimanual.fuzzy.membership import GAUSS, mf_value, trap_value
 
 # Relative (log-domain) slack when deciding whether a candidate lies on the envelope: keeps

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from bimanual.fuzzy._jit import kernel
+from bimanual._jit import kernel
 from bimanual.fuzzy.defuzz import centre_of_sets, centroid, sampled_centroid
 from bimanual.fuzzy.membership import mf_value
 

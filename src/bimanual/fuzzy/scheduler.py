@@ -32,8 +32,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from bimanual._jit import kernel
 from bimanual.errors import InputError
-from bimanual.fuzzy._jit import kernel
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem

@@ -27,9 +27,9 @@ from typing import Any, NamedTuple
 import numpy as np
 from numba import njit
 
+from bimanual._jit import kernel
 from bimanual.errors import InputError
 from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
-from bimanual.robot._jit import kernel
 from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
 

@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import kernel
+from bimanual._jit import kernel
 
 
 @kernel

@@ -19,8 +19,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bimanual._jit import inline_kernel, kernel
 from bimanual.ik.dls import dls_into
-from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
 

@@ -12,7 +12,7 @@ root frame (:func:`mass_matrix_into`); forward dynamics solves
 :math:`M \ddot q = \tau - h` by Cholesky (:func:`forward_dynamics_into`). The ``*_into``
 variants take their output and a work array (``work_size()`` floats), so a compiled tick
 calls them without allocating; they are compiled without reference counting
-(:mod:`bimanual.robot._jit`), and so return nothing but scalars: the caller keeps its array.
+(:mod:`bimanual._jit`), and so return nothing but scalars: the caller keeps its array.
 
 References
 ----------
@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import inline_kernel, kernel
+from bimanual._jit import inline_kernel, kernel
 from bimanual.robot.coriolis import coriolis_matrix
 from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
 

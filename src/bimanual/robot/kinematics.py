@@ -3,7 +3,7 @@ r"""Forward kinematics and the geometric Jacobian of a 7-joint DH arm, as numba 
 Every function takes an :class:`~bimanual.robot.model.ArmModel` first and works in the iCub
 root frame: the model's ``base`` already folds H0 and the torso links at q = 0. The
 ``*_into`` variants write into a caller's array and allocate nothing, for a compiled tick
-(those compiled without reference counting, see :mod:`bimanual.robot._jit`, return nothing).
+(those compiled without reference counting, see :mod:`bimanual._jit`, return nothing).
 
 The link transform is standard DH (paper Eq. 3, erratum in SPEC section 2):
 
@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import inline_kernel, kernel
+from bimanual._jit import inline_kernel, kernel
 
 
 @njit(cache=True, inline="always")

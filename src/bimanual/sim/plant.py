@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bimanual.robot._jit import inline_kernel, kernel
+from bimanual._jit import inline_kernel, kernel
 from bimanual.robot.dynamics import (
     cholesky_solve_into,
     forward_dynamics_prepared,

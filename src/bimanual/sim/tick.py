@@ -23,7 +23,7 @@ Everything runs inside :func:`run_ticks` with no Python per tick, for offline ba
 the paced live loop alike; :mod:`bimanual.sim.loop` holds its arguments.
 
 Cost: the loop and every kernel it calls are compiled without numba's reference counting
-(:mod:`bimanual.robot._jit`) and allocate nothing; each arm state's kinematic chain is
+(:mod:`bimanual._jit`) and allocate nothing; each arm state's kinematic chain is
 evaluated once (the leader's Jacobian at the end of a tick serves as the first RK4 stage of
 the next IK step, the follower's measured frames as the first plant stage), and the helpers
 below are inlined into :func:`_run`. A tick costs ~5 us plus the controller law
@@ -37,10 +37,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bimanual._jit import inline_kernel, kernel
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
 from bimanual.ik.dls import pinv_velocity_work_into
 from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
-from bimanual.robot._jit import inline_kernel, kernel
 from bimanual.robot.dynamics import inverse_dynamics_into
 from bimanual.robot.model import ArmModel
 from bimanual.sim.plant import (
