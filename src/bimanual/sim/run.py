@@ -34,6 +34,7 @@ from bimanual.sim.tick import (
     TickState,
     record_start,
     run_ticks,
+    signal_slices,
 )
 from bimanual.task import ball_state
 
@@ -149,8 +150,6 @@ def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, 
         return [{"t": t_end, "event": "completed"}]
     event: dict[str, Any] = {"t": t_end, "event": _OUTCOME[status]}
     if status in (BALL_DROPPED, BALL_DAMAGED):
-        from bimanual.sim.tick import signal_slices
-
         delta = float(rec[-1, signal_slices()["compression"]][0])
         event["compression_m"] = delta
         event["ball_state"] = int(ball_state(scenario.ball, delta))
