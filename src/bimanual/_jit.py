@@ -9,10 +9,23 @@ are therefore compiled without numba's runtime (NRT): :data:`kernel`. Such a ker
 call ``np.empty`` or hand an array back; its allocating convenience wrapper (``fk``,
 ``pinv_step``...) stays an ordinary ``njit``.
 
-:data:`inline_kernel` also inlines the kernel into its caller at numba's IR level: numba
-copies every field of a tuple argument on each call, and inlining the tick's helpers saved
-13% of a pd-ff tick (5.6 -> 4.9 us). Inlining the RK4 step and the IK steps as well made the
-tick slower (7.8 us), so those stay calls.
+:data:`inline_kernel` asks LLVM to inline the kernel into its callers (``alwaysinline``):
+numba copies every field of a tuple argument on each call, and inlining the tick's helpers
+saved 13% of a pd-ff tick (5.6 -> 4.9 us). :data:`ir_inline_kernel` inlines at numba's IR
+level instead, which numba does by deep-copying the callee's IR at every call site and typing
+it again: it costs a second or more of compilation per site, so it is kept for the tick's own
+helpers (one or two sites each) and for kernels that return a view, which an NRT-free call
+cannot. Moving the robot, IK and plant kernels from IR to LLVM inlining cut the cold
+compilation of the tick from 49 s to 25 s with the same tick cost and bit-identical traces.
+
+Every compiled function of the package states its mode (:data:`compiled` with the runtime,
+or one of the kernels without), never inheriting it: numba keys a function's compiled
+versions, in memory and in its disk cache, by argument types alone, so a function that
+inherits its caller's mode runs in the mode of whichever caller compiled it first, in this
+process or in an earlier one. A kernel version of a function that returns an array, called
+from a function with the runtime, has that array freed under its caller (seen as
+``malloc(): unaligned tcache chunk detected``); kernels therefore return scalars or nothing.
+``tests/test_jit_policy.py`` checks both rules.
 
 ``_nrt`` is a numba compiler flag that its type stubs do not list, hence the untyped mapping.
 """
@@ -23,11 +36,20 @@ from typing import Any
 
 from numba import njit
 
+#: ``njit(**WITH_NRT)``: cached, with numba's runtime (may allocate and return arrays).
+WITH_NRT: dict[str, Any] = {"cache": True, "_nrt": True}
+
 #: ``njit(**NO_NRT)``: cached, compiled without reference counting.
 NO_NRT: dict[str, Any] = {"cache": True, "_nrt": False}
+
+#: ``@compiled``: an ordinary compiled function (allocating wrappers, scratch builders).
+compiled = njit(**WITH_NRT)
 
 #: ``@kernel``: an allocation-free kernel compiled without reference counting.
 kernel = njit(**NO_NRT)
 
-#: ``@inline_kernel``: the same, inlined into its caller at numba's IR level.
-inline_kernel = njit(inline="always", **NO_NRT)
+#: ``@inline_kernel``: the same, inlined into its callers by LLVM.
+inline_kernel = njit(forceinline=True, **NO_NRT)
+
+#: ``@ir_inline_kernel``: the same, inlined into its callers at numba's IR level.
+ir_inline_kernel = njit(inline="always", **NO_NRT)

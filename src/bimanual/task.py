@@ -15,7 +15,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+
+from bimanual._jit import compiled
 
 #: Ball states, as stored in the recorder and the summary.
 HELD, DROPPED, DAMAGED = 0, 1, 2
@@ -31,7 +32,7 @@ class Ball(NamedTuple):
     damage_compression: float
 
 
-@njit(cache=True)
+@compiled
 def compression(ball: Ball, hand_leader: np.ndarray, hand_follower: np.ndarray) -> float:
     r"""Compression of the ball between the hands, Eq. (10).
 
@@ -46,7 +47,7 @@ def compression(ball: Ball, hand_leader: np.ndarray, hand_follower: np.ndarray) 
     return 2.0 * ball.radius - np.sqrt(dx * dx + dy * dy + dz * dz)
 
 
-@njit(cache=True)
+@compiled
 def contact_force(
     ball: Ball,
     hand_leader: np.ndarray,
@@ -91,7 +92,7 @@ def contact_force(
     return magnitude
 
 
-@njit(cache=True)
+@compiled
 def ball_state(ball: Ball, delta: float) -> int:
     """Ball state at compression ``delta``: ``DROPPED`` if <= 0, ``DAMAGED`` past the threshold."""
     if delta <= 0.0:

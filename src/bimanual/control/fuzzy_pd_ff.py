@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from bimanual._jit import NO_NRT
+from bimanual._jit import NO_NRT, ir_inline_kernel
 from bimanual.control.packing import float1, float2, int1, int2, layout, pack_arrays
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.errors import InputError
@@ -32,7 +32,7 @@ _N = 7  # joints; the law's params start with kp0 (7) and kd0 (7)
 _BASE = 2 * _N
 
 
-@njit(**NO_NRT)  # views only: no reference counting (see bimanual._jit)
+@ir_inline_kernel  # returns views: inlined, never called (see bimanual._jit)
 def _fis(p, k0):
     """The CompiledFIS packed as arrays ``k0 .. k0 + 22`` (views, no copy)."""
     b = _BASE

@@ -9,12 +9,12 @@ The tick supplies the feed-forward terms; this law only sets the fixed diagonal 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from bimanual._jit import kernel
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 
 
-@njit(cache=True)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
+@kernel  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def fixed_gains(params, memory, e, de, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p = K_{p0}``, ``K_d = K_{d0}``, no extra torque. ``params = [kp0, kd0]``."""
     n = kp_out.shape[0]

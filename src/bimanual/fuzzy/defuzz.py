@@ -37,10 +37,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from bimanual._jit import kernel
+from bimanual._jit import inline_kernel, kernel
 from bimanual.fuzzy.membership import GAUSS, mf_value, trap_value
 
 # Relative (log-domain) slack when deciding whether a candidate lies on the envelope: keeps
@@ -66,7 +65,7 @@ def work_size(n_sets: int) -> int:
     return 2 + 6 * n_sets + pairs * (4 + 2 * _BRACKET_STEPS + 4) + 2
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _log_f(
     kind: int, a: float, b: float, c: float, d: float, h: float, logh: float, y: float
 ) -> float:
@@ -85,7 +84,7 @@ def _log_f(
     return math.log(v) if v > 0.0 else -math.inf
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _line(pars: NDArray[np.float64], j: int, rising: bool) -> tuple[float, float, bool]:
     """Slope and intercept of a trapezoid's rising or falling edge; False if it is vertical."""
     par = pars[j]
@@ -138,7 +137,7 @@ def _gauss_line_roots(
     return n
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _level_points(
     kind: int, p0: float, p1: float, p2: float, p3: float, level: float, loglevel: float
 ) -> tuple[float, float]:
@@ -250,7 +249,7 @@ def _collect(
     return n
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _insert(buf: NDArray[np.float64], kept: int, y: float) -> int:
     """Insert ``y`` into the sorted prefix ``buf[:kept]`` (it never overtakes unread items)."""
     p = kept
@@ -299,7 +298,7 @@ def _filter_sort(
     return kept
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _piece_moments(
     kind: int,
     p0: float,
@@ -334,7 +333,7 @@ def _piece_moments(
     return w * (fa + 4.0 * fm + fb) / 6.0, w * (a * fa + 4.0 * m * fm + b * fb) / 6.0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _active(
     kinds: NDArray[np.int64],
     pars: NDArray[np.float64],
@@ -406,7 +405,7 @@ def general_centroid(
     return moment / area
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _right_slope(c: float, w: float, y: float) -> int:
     """Slope just right of ``y`` of :math:`F(y) = \\max(w, |y - c|)`: -1, 0 (plateau) or 1."""
     if y < c - w:
@@ -518,7 +517,7 @@ def equal_gauss_centroid(
     return math.nan
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _equal_gaussians(kinds: NDArray[np.int64], pars: NDArray[np.float64]) -> bool:
     """Whether every set is a Gaussian with the first one's sigma (bit for bit)."""
     for j in range(kinds.shape[0]):
@@ -564,7 +563,7 @@ def centroid(
     return general_centroid(kinds, pars, h, lo, hi, buf, own, logh, half, act)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def centre_of_sets(
     h: NDArray[np.float64], centres: NDArray[np.float64], s0: int, s1: int, lo: float, hi: float
 ) -> float:
@@ -580,7 +579,7 @@ def centre_of_sets(
     return num / den
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def sampled_centroid(
     kinds: NDArray[np.int64],
     pars: NDArray[np.float64],

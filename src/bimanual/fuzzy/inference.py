@@ -19,10 +19,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from bimanual._jit import kernel
+from bimanual._jit import inline_kernel, kernel
 from bimanual.fuzzy.defuzz import centre_of_sets, centroid, sampled_centroid
 from bimanual.fuzzy.membership import mf_value
 
@@ -78,7 +77,7 @@ class CompiledFIS(NamedTuple):
     in_ratio: NDArray[np.float64]
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _fuzzify_one(f: CompiledFIS, mu_in: NDArray[np.float64], i: int, xi: float) -> None:
     """Memberships (and complements) of input ``i``'s sets at ``xi``, saturated to its range.
 
@@ -110,7 +109,7 @@ def _fuzzify_one(f: CompiledFIS, mu_in: NDArray[np.float64], i: int, xi: float) 
         mu_in[n + s] = 1.0 - v
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _fire(f: CompiledFIS, mu_in: NDArray[np.float64]) -> None:
     """Steps 2-3: output-set levels ``f.level`` from input memberships ``mu_in``."""
     level, ante, cons, weight, connect = f.level, f.ante_idx, f.cons_idx, f.weight, f.connect
@@ -147,7 +146,7 @@ def _fire(f: CompiledFIS, mu_in: NDArray[np.float64]) -> None:
             level[j] = max(level[j], w)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _defuzz(f: CompiledFIS, o: int) -> float:
     s0, s1 = f.out_start[o], f.out_start[o + 1]
     lo, hi = f.out_range[o, 0], f.out_range[o, 1]
@@ -161,7 +160,7 @@ def _defuzz(f: CompiledFIS, o: int) -> float:
     return centroid(kind, par, level, lo, hi, f.buf, f.own, f.logh, f.half, f.act)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def evaluate_into(f: CompiledFIS, x: NDArray[np.float64], out: NDArray[np.float64]) -> None:
     """Evaluate one input vector ``x`` (n_inputs,) into ``out`` (n_outputs,); no allocation."""
     mu_in = f.mu_in
@@ -172,7 +171,7 @@ def evaluate_into(f: CompiledFIS, x: NDArray[np.float64], out: NDArray[np.float6
         out[o] = _defuzz(f, o)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def fuzzify_pair(f: CompiledFIS, x0: float, x1: float) -> None:
     """Fill ``f.mu_in`` for a two-input system at ``(x0, x1)``."""
     mu_in = f.mu_in
@@ -180,7 +179,7 @@ def fuzzify_pair(f: CompiledFIS, x0: float, x1: float) -> None:
     _fuzzify_one(f, mu_in, 1, x1)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def infer_output(f: CompiledFIS, mu_in: NDArray[np.float64]) -> float:
     """Output 0 from input memberships ``mu_in`` (laid out as ``f.mu_in``; may be another
     system's with the same input sets)."""
@@ -188,7 +187,7 @@ def infer_output(f: CompiledFIS, mu_in: NDArray[np.float64]) -> float:
     return _defuzz(f, 0)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def evaluate_output(f: CompiledFIS, x0: float, x1: float) -> float:
     """Output 0 of a two-input system at ``(x0, x1)``."""
     fuzzify_pair(f, x0, x1)

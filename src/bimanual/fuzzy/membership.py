@@ -18,9 +18,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from bimanual._jit import inline_kernel
 from bimanual.errors import InputError
 
 GAUSS = 0
@@ -91,7 +91,7 @@ class MembershipFunction:
         return TRAP, (p[0], p[1], p[2], p[3])
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def trap_value(a: float, b: float, c: float, d: float, x: float) -> float:
     """Trapezoid (or triangle, ``b == c``) membership at ``x``; vertical edges allowed."""
     if x < a or x > d:
@@ -103,7 +103,7 @@ def trap_value(a: float, b: float, c: float, d: float, x: float) -> float:
     return 1.0
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def mf_value(kind: int, pars: NDArray[np.float64], j: int, x: float) -> float:
     """Membership of ``x`` in compiled set ``j`` (kind ``kind``, parameter row ``pars[j]``).
 

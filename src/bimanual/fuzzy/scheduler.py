@@ -29,10 +29,9 @@ from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-from bimanual._jit import kernel
+from bimanual._jit import inline_kernel, kernel
 from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output
@@ -158,7 +157,7 @@ def build_scheduler(config: SchedulerConfig) -> Scheduler:
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _universe(f: CompiledFIS, i: int, value: float, scale: float) -> float:
     """``|value|`` scaled onto input ``i``'s range, saturated at its top."""
     lo, hi = f.in_range[i, 0], f.in_range[i, 1]

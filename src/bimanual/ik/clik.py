@@ -25,9 +25,8 @@ from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import kernel
+from bimanual._jit import compiled, kernel
 from bimanual.errors import InputError
 from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
 from bimanual.robot.kinematics import jacobian_hand_into
@@ -142,7 +141,7 @@ class ClikScratch(NamedTuple):
     locked: np.ndarray  # (7,) bool
 
 
-@njit(cache=True)
+@compiled
 def clik_scratch() -> ClikScratch:
     """Allocate a :class:`ClikScratch`."""
     return ClikScratch(
@@ -254,7 +253,7 @@ def clik_step_into(
     return lam_max
 
 
-@njit(cache=True)
+@compiled
 def clik_step(
     model: ArmModel,
     q: np.ndarray,

@@ -18,9 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import kernel
+from bimanual._jit import compiled, kernel
 
 
 @kernel
@@ -123,7 +122,7 @@ def pinv_velocity_work_into(
     return lam_sq
 
 
-@njit(cache=True)
+@compiled
 def pinv_velocity_into(
     J_v: np.ndarray,
     xdot: np.ndarray,
@@ -141,7 +140,7 @@ def pinv_velocity_into(
     )
 
 
-@njit(cache=True)
+@compiled
 def pinv_velocity(
     J_v: np.ndarray, xdot: np.ndarray, damping_max: float, sigma_threshold: float
 ) -> np.ndarray:

@@ -17,9 +17,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import inline_kernel, kernel
+from bimanual._jit import compiled, inline_kernel, kernel
 from bimanual.ik.dls import dls_into
 from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
@@ -36,7 +35,7 @@ class PinvScratch(NamedTuple):
     qs: np.ndarray  # (7,) RK4 stage joints
 
 
-@njit(cache=True)
+@compiled
 def pinv_scratch() -> PinvScratch:
     """Allocate a :class:`PinvScratch`."""
     return PinvScratch(
@@ -82,7 +81,7 @@ def pinv_step_into(
         out[i] = q[i] + dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
 
 
-@njit(cache=True)
+@compiled
 def pinv_step(model: ArmModel, q: np.ndarray, xdot: np.ndarray, dt: float, out: np.ndarray) -> None:
     """One classical RK4 step of paper Eq. (9) with ``xdot`` (3,) constant over ``dt`` [s].
 

@@ -8,15 +8,15 @@ The achieved hand position of tick ``k`` is ``fk(q[k])``, compared with the comm
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from bimanual._jit import compiled
 from bimanual.ik.clik import ClikParams, clik_step
 from bimanual.ik.paper import pinv_step
 from bimanual.robot.kinematics import fk_into
 from bimanual.robot.model import ArmModel
 
 
-@njit(cache=True)
+@compiled
 def track_paper(model: ArmModel, q0: np.ndarray, xdot: np.ndarray, dt: float) -> np.ndarray:
     """Joint path (n, 7) [rad] of paper Eq. (9) for velocities ``xdot`` (n, 3) [m/s]."""
     n = xdot.shape[0]
@@ -27,7 +27,7 @@ def track_paper(model: ArmModel, q0: np.ndarray, xdot: np.ndarray, dt: float) ->
     return q
 
 
-@njit(cache=True)
+@compiled
 def track_clik(
     model: ArmModel,
     q0: np.ndarray,
@@ -45,7 +45,7 @@ def track_clik(
     return q
 
 
-@njit(cache=True)
+@compiled
 def hand_positions(model: ArmModel, q: np.ndarray) -> np.ndarray:
     """Hand positions (n, 3) [m], root frame, along a joint path ``q`` (n, 7) (paper Eq. 5)."""
     T = np.empty((4, 4))

@@ -11,8 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
+from bimanual._jit import compiled
 from bimanual.operator.replay import sample_times
 from bimanual.operator.source import Source, require
 
@@ -84,7 +84,7 @@ def lowpass_alpha(cutoff_hz: float, dt: float) -> float:
     return dt / (dt + tau)
 
 
-@njit(cache=True)
+@compiled
 def velocity_step(
     v: np.ndarray, x: np.ndarray, x_prev: np.ndarray, dt: float, alpha: float
 ) -> None:

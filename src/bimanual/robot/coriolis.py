@@ -26,18 +26,18 @@ References
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from bimanual._jit import compiled
 from bimanual.robot.kinematics import frames_into
 
 
-@njit(cache=True)
+@compiled
 def _skew(v):
     r""":math:`[v]_\times`, the matrix with :math:`[v]_\times u = v \times u`."""
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-@njit(cache=True)
+@compiled
 def _joint_axes_and_rates(rot, pos, dq):
     r"""Joint axes ``z`` (7, 3), their rates, origins' velocities and link angular velocities.
 
@@ -61,7 +61,7 @@ def _joint_axes_and_rates(rot, pos, dq):
     return z, zdot, odot, omega
 
 
-@njit(cache=True)
+@compiled
 def coriolis_matrix(model, q, dq):
     r"""Christoffel-form Coriolis matrix :math:`C(q, \dot q)` (7, 7) of paper Eq. (1)."""
     rot = np.empty((8, 3, 3))

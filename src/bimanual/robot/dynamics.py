@@ -23,9 +23,8 @@ References
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import inline_kernel, kernel
+from bimanual._jit import compiled, inline_kernel, kernel
 from bimanual.robot.coriolis import coriolis_matrix
 from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
 
@@ -49,24 +48,24 @@ def work_size():
     return _WORK_SIZE
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _cross(ax, ay, az, bx, by, bz):
     return ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _rot_t(ct, st, ca, sa, x, y, z):
     """``R^T v`` for the DH link rotation ``R = Rz(theta) Rx(alpha)``: frame i-1 -> frame i."""
     return ct * x + st * y, -st * ca * x + ct * ca * y + sa * z, st * sa * x - ct * sa * y + ca * z
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _rot(ct, st, ca, sa, x, y, z):
     """``R v`` for the DH link rotation ``R = Rz(theta) Rx(alpha)``: frame i -> frame i-1."""
     return ct * x - st * ca * y + st * sa * z, st * x + ct * ca * y - ct * sa * z, sa * y + ca * z
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _inertia_times(inertia, i, x, y, z):
     """``inertia[i] @ (x, y, z)`` without making a view of ``inertia[i]``."""
     return (
@@ -76,7 +75,7 @@ def _inertia_times(inertia, i, x, y, z):
     )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
     r"""Newton-Euler outward pass: link velocities and accelerations in link frames.
 
@@ -148,7 +147,7 @@ def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
     return fx, fy, fz
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _backward_pass(model, cs, w, fx, fy, fz, tau):
     r"""Newton-Euler inward pass: joint torques from link forces and moments.
 
@@ -192,20 +191,19 @@ def _backward_pass(model, cs, w, fx, fy, fz, tau):
         tau[i] = model.sin_alpha[i] * ny + model.cos_alpha[i] * nz
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau):
     cs = work[_TRIG : _TRIG + 14]
     w = work[_LINK:_ROT].reshape((7, 9))
     fx, fy, fz = _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w)
     _backward_pass(model, cs, w, fx, fy, fz, tau)
-    return tau
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def rnea_into(model, q, dq, ddq, g_scale, f_ext, work, tau):
     """Newton-Euler torques with gravity scaled by ``g_scale`` (0 or 1), into ``tau`` (7,)."""
     link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    return _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau)
+    _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau)
 
 
 @kernel
@@ -214,7 +212,7 @@ def inverse_dynamics_into(model, q, dq, ddq, f_ext, work, tau):
     rnea_into(model, q, dq, ddq, 1.0, f_ext, work, tau)
 
 
-@njit(cache=True)
+@compiled
 def inverse_dynamics(model, q, dq, ddq, f_ext):
     """Joint torques (7,) for motion ``(q, dq, ddq)`` under hand force ``f_ext`` (Eq. 1)."""
     tau = np.empty(7)
@@ -230,7 +228,7 @@ def gravity_into(model, q, work, out):
     rnea_into(model, q, zero, zero, 1.0, zero[:3], work, out)
 
 
-@njit(cache=True)
+@compiled
 def gravity(model, q):
     """Gravity torques :math:`G(q)` (7,)."""
     out = np.empty(7)
@@ -238,7 +236,7 @@ def gravity(model, q):
     return out
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _add_shift(out, m, dx, dy, dz):
     """Add the parallel-axis term :math:`m (|d|^2 E - d d^T)` to ``out[0]`` in place."""
     d2 = dx * dx + dy * dy + dz * dz
@@ -253,7 +251,7 @@ def _add_shift(out, m, dx, dy, dz):
     out[0, 2, 1] -= m * dy * dz
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _add_rotated(out, rot, k, inertia, j, tmp):
     """Add :math:`R I_b R^T` with ``R = rot[k]``, ``I_b = inertia[j]`` to ``out[0]``.
 
@@ -273,7 +271,7 @@ def _add_rotated(out, rot, k, inertia, j, tmp):
             )
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _mass_matrix_from_frames(model, work, M):
     r"""Joint-space inertia :math:`M(q)` (paper Eq. 1) by composite rigid bodies, into ``M``.
 
@@ -325,10 +323,9 @@ def _mass_matrix_from_frames(model, work, M):
             v = rot[i, 0, 2] * (Nx + e[0]) + rot[i, 1, 2] * (Ny + e[1]) + rot[i, 2, 2] * (Nz + e[2])
             M[i, j] = v
             M[j, i] = v
-    return M
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _frames_from_trig(model, work):
     """Frames 0..7 into ``work`` from the link trig already there."""
     rot = work[_ROT:_POS].reshape((8, 3, 3))
@@ -336,10 +333,10 @@ def _frames_from_trig(model, work):
     frames_from_trig_into(model, work[_TRIG : _TRIG + 14], rot, pos)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def _mass_matrix_from_trig(model, work, M):
     _frames_from_trig(model, work)
-    return _mass_matrix_from_frames(model, work, M)
+    _mass_matrix_from_frames(model, work, M)
 
 
 @inline_kernel
@@ -398,20 +395,22 @@ def forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq):
     return cholesky_solve_into(M, ddq)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def mass_matrix_into(model, q, work, M):
     """Joint-space inertia :math:`M(q)` (7, 7) into ``M`` (see :func:`_mass_matrix_from_trig`)."""
     link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    return _mass_matrix_from_trig(model, work, M)
+    _mass_matrix_from_trig(model, work, M)
 
 
-@njit(cache=True)
+@compiled
 def mass_matrix(model, q):
     """Joint-space inertia matrix :math:`M(q)` (7, 7), symmetric positive definite."""
-    return mass_matrix_into(model, q, np.empty(_WORK_SIZE), np.empty((7, 7)))
+    M = np.empty((7, 7))
+    mass_matrix_into(model, q, np.empty(_WORK_SIZE), M)
+    return M
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def cholesky_solve_into(A, b):
     """Solve :math:`A x = b` for symmetric positive definite ``A`` in place.
 
@@ -459,7 +458,7 @@ def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
     return forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq)
 
 
-@njit(cache=True)
+@compiled
 def forward_dynamics(model, q, dq, tau, f_ext):
     """Joint accelerations (7,) under torques ``tau`` and hand force ``f_ext`` (Eq. 1)."""
     ddq = np.empty(7)

@@ -16,12 +16,11 @@ and the hand pose is :math:`T_7^{root} = T_{base} T_1^0 \cdots T_7^6` (paper Eq.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import inline_kernel, kernel
+from bimanual._jit import compiled, inline_kernel, kernel
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def apply_link(T, ct, st, ca, sa, a, d):
     """Right-multiply the 3x4 (or 4x4) top of ``T`` by one DH link transform, in place.
 
@@ -58,7 +57,7 @@ def fk_into(model, q, out):
         )
 
 
-@njit(cache=True)
+@compiled
 def fk(model, q):
     """Hand pose :math:`T_7^{root}(q)`, a new (4, 4) array (paper Eqs. 4-5)."""
     out = np.empty((4, 4))
@@ -66,7 +65,7 @@ def fk(model, q):
     return out
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def link_trig_into(model, q, cs):
     """``cs[2i], cs[2i+1] = cos(theta_i), sin(theta_i)`` with ``theta_i = offset_i + q_i``.
 
@@ -79,7 +78,7 @@ def link_trig_into(model, q, cs):
         cs[2 * i + 1] = np.sin(theta)
 
 
-@njit(cache=True, inline="always")
+@inline_kernel
 def frames_from_trig_into(model, cs, rot, pos):
     """Frames 0..7 (see :func:`frames_into`) from precomputed :func:`link_trig_into` values."""
     B = model.base
@@ -105,7 +104,7 @@ def frames_from_trig_into(model, cs, rot, pos):
             pos[i + 1, row] = pos[i, row] + a * (x0 * ct + x1 * st) + d * x2
 
 
-@njit(cache=True)
+@compiled
 def frames_into(model, q, rot, pos):
     """Rotations ``rot`` (8, 3, 3) and origins ``pos`` (8, 3) of DH frames 0..7, root frame.
 
@@ -116,7 +115,7 @@ def frames_into(model, q, rot, pos):
     frames_from_trig_into(model, cs, rot, pos)
 
 
-@njit(cache=True)
+@compiled
 def frame_positions(model, q):
     """Origins (8, 3) of the base frame and of DH frames 1..7 in the root frame [m]."""
     rot = np.empty((8, 3, 3))
@@ -169,7 +168,7 @@ def jacobian_hand_into(model, q, T, out):
         out[2, i] = zx * ry - zy * rx
 
 
-@njit(cache=True)
+@compiled
 def jacobian_into(model, q, out):
     """Geometric Jacobian of the hand origin written into ``out`` (6, 7), root frame.
 
@@ -179,7 +178,7 @@ def jacobian_into(model, q, out):
     return out
 
 
-@njit(cache=True)
+@compiled
 def jacobian(model, q):
     """Geometric Jacobian (6, 7) of the hand origin, root frame, linear rows first."""
     return jacobian_into(model, q, np.empty((6, 7)))

@@ -38,9 +38,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import inline_kernel, kernel
+from bimanual._jit import compiled, inline_kernel, kernel
 from bimanual.robot.dynamics import (
     cholesky_solve_into,
     forward_dynamics_prepared,
@@ -75,7 +74,7 @@ class PlantBuffers(NamedTuple):
     force: np.ndarray  # (3,) contact force at a stage
 
 
-@njit(cache=True)
+@compiled
 def plant_buffers(n: int) -> PlantBuffers:
     """Allocate the scratch arrays for an ``n``-joint arm."""
     return PlantBuffers(

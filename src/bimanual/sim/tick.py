@@ -35,9 +35,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
-from bimanual._jit import inline_kernel, kernel
+from bimanual._jit import compiled, ir_inline_kernel, kernel
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
 from bimanual.ik.dls import pinv_velocity_work_into
 from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
@@ -166,7 +165,7 @@ class _Scratch(NamedTuple):
     work: np.ndarray  # robot kernels' work array
 
 
-@njit(cache=True)
+@compiled
 def _scratch(work_n: int) -> _Scratch:
     v7 = [np.zeros(7) for _ in range(12)]
     return _Scratch(
@@ -176,7 +175,7 @@ def _scratch(work_n: int) -> _Scratch:
     )  # fmt: skip
 
 
-@inline_kernel
+@ir_inline_kernel
 def _measure(p, st, buf):
     """The follower hand and the ball's force on it at the current state (into ``buf``).
 
@@ -189,7 +188,7 @@ def _measure(p, st, buf):
     return f_mag
 
 
-@inline_kernel
+@ir_inline_kernel
 def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     """Row ``k`` of the recording: the state after a tick (columns of :data:`SIGNALS`)."""
     row = rec[k]
@@ -218,7 +217,7 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     row[_C_BALL] = ball_state(p.ball, delta)
 
 
-@inline_kernel
+@ir_inline_kernel
 def _leader_step(p, st, x_prev, x_next, s):
     """Move the leader toward ``x_next`` by its IK (Eqs. 6-9, or CLIK).
 
@@ -244,7 +243,7 @@ def _leader_step(p, st, x_prev, x_next, s):
         st.v_l[i] = (st.hand_l[i] - s.hand_l0[i]) / p.dt
 
 
-@inline_kernel
+@ir_inline_kernel
 def _leader_frames(p, st, s):
     """``s.J_l`` = :math:`J_v^l(q^l)` and ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
     jacobian_v_into(p.leader, st.q_l, s.pinv)
@@ -253,7 +252,7 @@ def _leader_frames(p, st, s):
             s.J_l[i, j] = s.pinv.J[i, j]
 
 
-@inline_kernel
+@ir_inline_kernel
 def _reference_step(p, st, s, buf):
     """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
 
@@ -273,7 +272,7 @@ def _reference_step(p, st, s, buf):
         st.q_d[i] += p.dt * s.dq_new[i]
 
 
-@inline_kernel
+@ir_inline_kernel
 def _control(p, law, st, s, buf):
     """Gains from the law and the feed-forward torque of Eq. (15), at the tick's start.
 
@@ -295,7 +294,7 @@ def _control(p, law, st, s, buf):
         s.tau_ff[j] += comp + s.tau_x[j]
 
 
-@inline_kernel
+@ir_inline_kernel
 def _digital_plant(p, st, s, buf, h):
     """Hold the controller's torque over the tick (saturated), integrate the arm by RK4.
 
@@ -314,7 +313,7 @@ def _digital_plant(p, st, s, buf, h):
     return STEP_OK
 
 
-@inline_kernel
+@ir_inline_kernel
 def _implicit_plant(p, st, s, buf, h):
     """PD taken implicitly at every plant step, reference interpolated over the tick.
 
@@ -340,7 +339,7 @@ def _implicit_plant(p, st, s, buf, h):
     return STEP_OK
 
 
-@inline_kernel
+@ir_inline_kernel
 def _diverged(p, st):
     for i in range(7):
         if not (np.isfinite(st.q_f[i]) and np.isfinite(st.q_l[i])):
@@ -350,7 +349,7 @@ def _diverged(p, st):
     return False
 
 
-@inline_kernel
+@ir_inline_kernel
 def _outcome(p, st, code):
     """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
     if code != STEP_OK or _diverged(p, st):
@@ -363,7 +362,7 @@ def _outcome(p, st, code):
     return RUNNING
 
 
-@njit(cache=True)
+@compiled
 def run_ticks(loop, targets, rec, n):
     """Run ``n`` ticks: tick ``j`` moves the leader from ``targets[j]`` to ``targets[j+1]``.
 
@@ -405,7 +404,7 @@ def _run(p, law, st, s, buf, targets, rec, n):
     return n
 
 
-@njit(cache=True)
+@compiled
 def record_start(loop, x0, rec):
     """Measure the initial state and write it as row 0 of ``rec``."""
     f_mag = _measure(loop.params, loop.state, loop.buffers)
