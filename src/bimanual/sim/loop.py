@@ -11,9 +11,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from numba import njit, typeof, types
+from numba import typeof, types
 from numba.experimental import structref
 
+from bimanual._jit import compiled
 from bimanual.control.registry import LAW_TYPE
 from bimanual.robot.dynamics import work_size
 from bimanual.sim.plant import plant_buffers
@@ -37,27 +38,10 @@ _FIELDS = ("params", "law", "state", "scratch", "buffers")
 structref.define_proxy(Loop, LoopType, list(_FIELDS))
 
 
-_new_struct: Any = structref.new  # typed Any: mypy cannot see numba's intrinsic signature
-
-
-def _loop_builder(arg_types: tuple[Any, ...]) -> Any:
-    """A compiled constructor of the :class:`Loop` type with these field types."""
-    loop_type = LoopType(list(zip(_FIELDS, arg_types, strict=True)))
-
-    @njit(loop_type(*arg_types))
-    def build(params, law, state, scratch, buffers):
-        loop = _new_struct(loop_type)
-        loop.params = params
-        loop.law = law
-        loop.state = state
-        loop.scratch = scratch
-        loop.buffers = buffers
-        return loop
-
-    return build
-
-
-_BUILDERS: dict[Any, Any] = {}
+@compiled
+def _build(params, law, state, scratch, buffers):
+    """A :class:`Loop` of these fields (compiled per field types; cached on disk)."""
+    return Loop(params, law, state, scratch, buffers)
 
 
 def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
@@ -68,7 +52,9 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     """
     scratch, buffers = _scratch(work_size()), plant_buffers(7)
     arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
-    if arg_types not in _BUILDERS:
-        _BUILDERS[arg_types] = _loop_builder(arg_types)
-    loop: Loop = _BUILDERS[arg_types](params, law, state, scratch, buffers)
+    if arg_types not in _build.overloads:
+        _build.compile(arg_types)
+    # The overload's own entry point: a plain call would type the law as this one
+    # dispatcher, not as the function pointer, and compile a new, uncacheable loop type.
+    loop: Loop = _build.overloads[arg_types].entry_point(params, law, state, scratch, buffers)
     return loop
