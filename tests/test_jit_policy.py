@@ -11,7 +11,11 @@ compiled the mass-matrix helper before ``Arm.mass_matrix`` asked for it).
 from __future__ import annotations
 
 import importlib
+import json
+import os
 import pkgutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -23,7 +27,8 @@ from bimanual.robot import icub_arm
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import load_scenario
 
-PAPER = Path(__file__).resolve().parents[1] / "configs" / "paper.toml"
+HERE = Path(__file__).resolve().parent
+PAPER = HERE.parent / "configs" / "paper.toml"
 
 
 def _dispatchers() -> dict[str, CPUDispatcher]:
@@ -50,31 +55,71 @@ def test_every_compiled_function_states_its_runtime_mode() -> None:
     assert not inherited, f"compiled functions that inherit their runtime mode: {inherited}"
 
 
-def test_no_runtime_free_call_returns_an_array() -> None:
-    # Compile (or load) what the package runs: both controllers, both servos, the arm's API.
-    paper = load_scenario(PAPER)
-    for overrides in (
-        {"controller.name": "pd-ff"},
-        {"controller.name": "fuzzy-pd-ff"},
-        {"follower.servo": "implicit"},
-        {"leader.ik": "clik"},
-    ):
-        simulate(paper.with_overrides({"time.duration_s": 0.005, **overrides}))
-    arm = icub_arm("right")
-    q = 0.5 * (arm.q_min + arm.q_max)
-    for call in (arm.fk, arm.jacobian, arm.mass_matrix, arm.gravity):
-        call(q)
-    checked, offenders = 0, []
-    for name, d in _dispatchers().items():
-        inlined = d.targetoptions.get("inline") == "always"  # typed inside each caller
-        if d.targetoptions.get("_nrt") is not False or inlined:
-            continue
-        for cres in d.overloads.values():
-            checked += 1
-            if _holds_array(cres.signature.return_type):
-                offenders.append(f"{name}{cres.signature}")
-    assert checked > 40
-    assert not offenders, f"runtime-free functions returning arrays: {offenders}"
+_AUDIT = """
+import json, sys
+from numba.core import compiler
+seen = []
+_compile_extra = compiler.compile_extra
+
+
+def recording(typingctx, targetctx, func, args, return_type, flags, locals, **kw):
+    cres = _compile_extra(typingctx, targetctx, func, args, return_type, flags, locals, **kw)
+    seen.append((func, flags.nrt, cres.signature.return_type))
+    return cres
+
+
+compiler.compile_extra = recording
+import numpy as np
+from bimanual.robot import icub_arm
+from bimanual.sim.run import simulate
+from bimanual.sim.scenario import load_scenario
+from test_jit_policy import RUNS, _dispatchers, _holds_array
+
+paper = load_scenario(sys.argv[1])
+for overrides in RUNS:
+    simulate(paper.with_overrides({"time.duration_s": 0.005, **overrides}))
+arm = icub_arm("right")
+q = 0.5 * (arm.q_min + arm.q_max)
+for call in (arm.fk, arm.jacobian, arm.mass_matrix, arm.gravity):
+    call(q)
+options = {d.py_func: (name, d.targetoptions) for name, d in _dispatchers().items()}
+inherited, returning = set(), set()
+for func, nrt, ret in seen:
+    if not (func.__module__ or "").startswith("bimanual."):
+        continue  # numba's own implementations (min, max, int...) take the caller's mode
+    name, opts = options.get(func, (f"{func.__module__}.{func.__qualname__}", {}))
+    if not nrt and "_nrt" not in opts:
+        inherited.add(name)
+    if not nrt and opts.get("inline") != "always" and _holds_array(ret):
+        returning.add(name)
+print(json.dumps({"compiled": len(seen), "inherited": sorted(inherited),
+                  "returning": sorted(returning)}))
+"""
+
+#: What the audit compiles: both controllers, both servos, both IK modes.
+RUNS = (
+    {"controller.name": "pd-ff"},
+    {"controller.name": "fuzzy-pd-ff"},
+    {"follower.servo": "implicit"},
+    {"leader.ik": "clik"},
+)
+
+
+def test_nothing_compiles_in_an_inherited_mode_and_no_kernel_returns_an_array(
+    tmp_path: Path,
+) -> None:
+    # A fresh process and an empty numba cache: every function the runs reach is compiled
+    # here, with the flags it was really compiled with (a cached load shows none of them).
+    path = os.pathsep.join([str(HERE), *filter(None, [os.environ.get("PYTHONPATH")])])
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "PYTHONPATH": path}
+    out = subprocess.run(
+        [sys.executable, "-c", _AUDIT, str(PAPER)], env=env, capture_output=True, text=True
+    )
+    assert out.returncode == 0, out.stderr[-2000:]
+    audit = json.loads(out.stdout.strip().splitlines()[-1])
+    assert audit["compiled"] > 50  # the robot, IK, fuzzy, plant and tick kernels
+    assert audit["inherited"] == [], "compiled in their caller's runtime mode"
+    assert audit["returning"] == [], "runtime-free functions returning arrays"
 
 
 def test_the_arm_api_is_unchanged_after_the_tick_compiled_in_the_same_process() -> None:
