@@ -32,7 +32,7 @@ from bimanual.robot import NAMED_POSES, icub_arm
 from bimanual.robot.kinematics import fk, jacobian
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
-from conftest import pinocchio_from_tables  # the tests' Pinocchio model of our tables
+from robot_reference import pinocchio_from_tables  # the tests' Pinocchio model of our tables
 
 REPEATS = 7
 PY_CALLS = 5_000
