@@ -106,7 +106,7 @@ def _compile_loop() -> None:
 def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, Any]]:
     """Compile the fuzzy law, then run the IK experiments, beside :func:`_compile_loop`.
 
-    The first run after install compiles for about a minute, most of it the tick; this half
+    The first run after install compiles for about 25 s, most of it the tick; this half
     (fuzzy law, IK kernels, the IK experiments themselves) fits in that time on the other
     core. Later runs only load numba's cache.
     """
