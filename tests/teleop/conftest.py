@@ -21,10 +21,17 @@ def make_app(
     return TeleopApp(FakeBackend(), config, SafetyConfig(**safety))
 
 
+#: The network tests' watchdog timeout [s]. The default 0.1 s is 100 periods at 1 kHz; on a
+#: loaded 2-core machine the client process (or the server thread) can stall that long,
+#: which trips the watchdog where the test means no silence. 0.3 s keeps the behaviour
+#: under test (a silence trips it once, the leader holds) and the margin.
+NETWORK_TIMEOUT_S = 0.3
+
+
 @pytest.fixture
 def network_app(tmp_path: Path) -> Iterator[TeleopApp]:
     """A started app whose device is the UDP network device."""
-    app = make_app(tmp_path, device="network")
+    app = make_app(tmp_path, device="network", timeout_s=NETWORK_TIMEOUT_S)
     app.start()
     app.session.control("start").result(timeout=5)
     yield app
