@@ -23,6 +23,7 @@ from numba.core import types
 from numba.core.registry import CPUDispatcher
 
 import bimanual
+from bimanual._cache import compiled_sources
 from bimanual.robot import icub_arm
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import load_scenario
@@ -46,6 +47,15 @@ def _holds_array(t: types.Type) -> bool:
     if isinstance(t, types.Array):
         return True
     return isinstance(t, types.BaseTuple) and any(_holds_array(x) for x in t.types)
+
+
+def test_every_module_that_compiles_keys_the_numba_cache() -> None:
+    # numba checks only the cached function's own file; the cache folder is named after a
+    # digest of these files so that an edit to a callee recompiles its callers.
+    keyed = set(compiled_sources(Path(bimanual.__file__).parent))
+    modules = {importlib.import_module(d.py_func.__module__) for d in _dispatchers().values()}
+    missing = sorted(m.__name__ for m in modules if Path(str(m.__file__)) not in keyed)
+    assert not missing, f"modules with compiled code outside the cache digest: {missing}"
 
 
 def test_every_compiled_function_states_its_runtime_mode() -> None:

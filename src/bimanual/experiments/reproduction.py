@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
-import platform
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -22,13 +21,13 @@ from typing import Any
 
 import numpy as np
 
-from bimanual import __version__
 from bimanual.experiments import comparison as cmp
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
 from bimanual.report import figures
 from bimanual.report.document import write_html, write_markdown
 from bimanual.report.stats import PAPER, comparison_table
 from bimanual.sim.scenario import Scenario, load_scenario
+from bimanual.versions import software_versions
 
 
 @dataclass(frozen=True)
@@ -194,8 +193,6 @@ def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]
 
 
 def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
-    import numba
-    import scipy
 
     return {
         "scenario_file": str(config.scenario),
@@ -206,14 +203,7 @@ def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
         "ik_trials_per_mode": config.ik_trials,
         "ik_trial_duration_s": config.ik_duration_s,
         "reproduce_config": {k: str(v) for k, v in asdict(config).items()},
-        "software": {
-            "bimanual": __version__,
-            "python": platform.python_version(),
-            "numpy": np.__version__,
-            "numba": numba.__version__,
-            "scipy": scipy.__version__,
-            "platform": platform.platform(),
-        },
+        "software": software_versions(),
     }
 
 

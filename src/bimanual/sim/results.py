@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import math
-import platform
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -19,8 +18,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bimanual import __version__
 from bimanual.sim.tick import SIGNALS, signal_slices
+from bimanual.versions import software_versions
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -144,11 +143,7 @@ class Results:
             "wall_time_s": self.wall_time_s,
             "real_time_factor": sim / self.wall_time_s if self.wall_time_s > 0 else None,
             "ticks": len(self.data) - 1,
-            "software": {
-                "bimanual": __version__,
-                "python": platform.python_version(),
-                "numpy": np.__version__,
-            },
+            "software": software_versions(),
             "scenario": self.scenario.raw,
         }
 
