@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -65,7 +65,11 @@ def operator_labels(n_humans: int) -> list[str]:
 
 @dataclass
 class Run:
-    """One (operator, controller) run: its metrics, and its recording when kept."""
+    """One (operator, variant) run: its metrics, and its recording when kept.
+
+    ``controller`` is the compared variant's label: one of :data:`CONTROLLERS` in the
+    paper's comparison, a user's label in ``bimanual compare``.
+    """
 
     operator: str
     controller: str
@@ -73,37 +77,40 @@ class Run:
     data: np.ndarray | None
 
 
-_BASE: Scenario | None = None  # the scenario the forked workers run, set before forking
+_VARIANTS: dict[str, Scenario] = {}  # what the forked workers run, set before forking
 _KEEP: frozenset[str] = frozenset()
 
 
 def _run_job(job: tuple[str, str]) -> Run:
-    operator, controller = job
-    assert _BASE is not None
-    results = simulate(controller_scenario(_BASE, controller), operator_source(_BASE, operator))
+    operator, label = job
+    scenario = _VARIANTS[label]
+    results = simulate(scenario, operator_source(scenario, operator))
     summary = results.summary()
     summary.pop("scenario")
     keep = operator in _KEEP
-    return Run(operator, controller, summary, results.data if keep else None)
+    return Run(operator, label, summary, results.data if keep else None)
 
 
-def run_comparison(
-    base: Scenario,
-    n_humans: int,
-    keep: Iterable[str] = (PAPER_OPERATOR,),
+def run_paired(
+    variants: Mapping[str, Scenario],
+    operators: Sequence[str],
+    keep: Iterable[str] = (),
     processes: int | None = None,
     progress: Callable[[Run], None] | None = None,
 ) -> list[Run]:
-    """Run every controller on every operator; recordings are kept for ``keep`` operators.
+    """Run every variant on every operator (labels of :func:`operator_source`), paired.
 
-    Runs are spread over ``processes`` worker processes (default: the CPU count), forked after
-    the compiled loop is loaded so that no worker compiles again.
+    A seeded human operator gives every variant the same input, and every variant starts
+    from its own scenario's initial state (the same one unless a variant changes it).
+    Recordings are kept for the ``keep`` operators. Runs are spread over ``processes`` worker
+    processes (default: the CPU count), forked after the compiled loop and every variant's
+    law are loaded, so that no worker compiles again.
     """
-    global _BASE, _KEEP
-    _BASE, _KEEP = base, frozenset(keep)
-    jobs = [(o, c) for o in operator_labels(n_humans) for c in CONTROLLERS]
-    for label in CONTROLLERS:  # load (or compile) every law and the loop once, here
-        simulate(controller_scenario(base, label).with_overrides({"time.duration_s": 0.002}))
+    global _VARIANTS, _KEEP
+    _VARIANTS, _KEEP = dict(variants), frozenset(keep)
+    jobs = [(o, label) for o in operators for label in _VARIANTS]
+    for scenario in _VARIANTS.values():  # load (or compile) every law and the loop once, here
+        simulate(scenario.with_overrides({"time.duration_s": 0.002}))
     n = processes or os.cpu_count() or 1
     runs: list[Run] = []
     if n == 1:
@@ -118,6 +125,18 @@ def run_comparison(
             if progress:
                 progress(run)
     return runs
+
+
+def run_comparison(
+    base: Scenario,
+    n_humans: int,
+    keep: Iterable[str] = (PAPER_OPERATOR,),
+    processes: int | None = None,
+    progress: Callable[[Run], None] | None = None,
+) -> list[Run]:
+    """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators."""
+    variants = {label: controller_scenario(base, label) for label in CONTROLLERS}
+    return run_paired(variants, operator_labels(n_humans), keep, processes, progress)
 
 
 def as_results(base: Scenario, run: Run) -> Results:

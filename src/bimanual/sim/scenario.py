@@ -91,6 +91,8 @@ class Scenario:
             *path, last = dotted.split(".")
             for part in path:
                 node = node.setdefault(part, {})
+                if not isinstance(node, dict):
+                    raise InputError(f"{self.source}: {dotted}: {part} is a value, not a table")
             node[last] = value
         return scenario_from_mapping(raw, self.source)
 

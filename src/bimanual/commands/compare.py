@@ -1,0 +1,84 @@
+"""``bimanual compare``: any scenario variants, paired over seeded operators, with statistics."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bimanual.commands.simulate import DEFAULT_SCENARIO, parse_overrides
+
+_EPILOG = """\
+variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax) or a controller's name;
+the first one is the reference. Examples:
+  bimanual compare --variant fuzzy-pd-ff --variant pd-ff
+  bimanual compare --variant fuzzy-pd-ff \\
+      --variant 'fuzzy, centre of sets: controller.fuzzy.defuzz="centre-of-sets"' \\
+      --set follower.plant.payload_kg=0.1 --humans 20
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``compare`` command."""
+    parser = subparsers.add_parser(
+        "compare",
+        help="compare scenario variants (controllers, rules, ball, operator) over operators",
+        description="Run every variant on the same seeded human-like operators and report "
+        "paired statistics against the first variant.",
+        epilog=_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
+    parser.add_argument(
+        "--variant", action="append", default=[], metavar="SPEC", help="a compared variant"
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value for every variant (TOML syntax)",
+    )
+    parser.add_argument("--humans", type=int, default=10, help="seeded operators (default 10)")
+    parser.add_argument(
+        "--no-scenario-operator",
+        action="store_true",
+        help="leave out the scenario's own operator (the paper's back-and-forth)",
+    )
+    parser.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    parser.add_argument("--out", type=Path, default=Path("runs/compare"), help="output folder")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the comparison with a progress bar, print the main table, write the files."""
+    from tqdm import tqdm
+
+    from bimanual.errors import InputError
+    from bimanual.experiments.variants import (
+        CompareConfig,
+        compare,
+        markdown,
+        parse_variant,
+        variant_scenarios,
+        write,
+    )
+    from bimanual.sim.scenario import load_scenario
+
+    if args.humans < 2:
+        raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
+    if args.processes is not None and args.processes < 1:
+        raise InputError(f"--processes must be >= 1, got {args.processes}")
+    base = load_scenario(args.scenario)
+    if args.set:
+        base = base.with_overrides(parse_overrides(args.set))
+    variants = tuple(parse_variant(v) for v in args.variant)
+    variant_scenarios(base, variants)  # every variant checked before anything runs
+    config = CompareConfig(
+        base, variants, args.humans, not args.no_scenario_operator, args.processes
+    )
+    with tqdm(total=len(config.operators()) * len(variants), desc="compare", unit="run") as bar:
+        result = compare(config, lambda _run: bar.update(1))
+    write(result, args.out)
+    print(markdown(result, metrics=("mean_abs_m",)), end="")
+    print(f"\nwrote {args.out / 'report.md'}, runs.csv and summary.json")
+    return 0

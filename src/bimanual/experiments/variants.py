@@ -1,0 +1,223 @@
+"""A paired comparison of any scenario variants over seeded operators (``bimanual compare``).
+
+A *variant* is a label and scenario overrides, ``"stiff ball: ball.stiffness_n_per_m=600"``,
+or just a registered controller's name (``"pd-ff"``). Every variant runs on the same seeded
+human-like operators (and, optionally, on its scenario's own operator), so the comparison
+is paired as in the paper's reproduction (:mod:`bimanual.experiments.comparison`): the
+first variant is the reference, and each other one is compared with it operator by operator
+(mean difference with a 95% t interval, wins and losses).
+
+A run that does not complete (ball dropped or damaged, diverged) has error statistics over a
+shorter time, which do not compare with a full run's: each variant is compared with the
+reference over the operators on which both completed, and the outcomes are counted per
+variant.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from bimanual.commands.simulate import parse_overrides
+from bimanual.control import controller_names
+from bimanual.errors import InputError
+from bimanual.experiments import comparison as cmp
+from bimanual.report.stats import comparison_table, mean_sd
+from bimanual.sim.scenario import Scenario
+from bimanual.versions import software_versions
+
+#: The metrics of each run (columns of ``runs.csv``) that the statistics compare.
+METRICS = ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad")
+#: Label of a variant's own scenario operator in the tables.
+SCENARIO_OPERATOR = cmp.PAPER_OPERATOR
+#: Overrides a variant may not make: they would unpair the runs or change what is measured.
+_SHARED_KEYS = ("time.duration_s", "time.control_rate_hz", "seed")
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A compared variant: its label and its overrides of the base scenario."""
+
+    label: str
+    overrides: dict[str, Any]
+
+
+def parse_variant(text: str) -> Variant:
+    """``"LABEL: KEY=VALUE; KEY=VALUE"`` (values in TOML syntax) or a controller's name."""
+    label, sep, body = text.partition(":")
+    label = label.strip()
+    if not sep:
+        if label not in controller_names():
+            raise InputError(
+                f"variant {text!r}: expected 'LABEL: KEY=VALUE; ...' or a controller "
+                f"({', '.join(controller_names())})"
+            )
+        return Variant(label, {"controller.name": label})
+    if not label:
+        raise InputError(f"variant {text!r}: the label before ':' is empty")
+    items = [item.strip() for item in body.split(";") if item.strip()]
+    try:
+        overrides = parse_overrides(items)
+    except InputError as exc:
+        raise InputError(f"variant {label!r}: {str(exc).removeprefix('--set ')}") from None
+    for key in overrides:
+        if key in _SHARED_KEYS:
+            raise InputError(f"variant {label!r}: {key} must be the same for every variant")
+    return Variant(label, overrides)
+
+
+def variant_scenarios(base: Scenario, variants: Sequence[Variant]) -> dict[str, Scenario]:
+    """Each variant's checked scenario, by label (refuses fewer than two or repeated labels)."""
+    if len(variants) < 2:
+        raise InputError("compare needs at least two --variant (the first is the reference)")
+    out: dict[str, Scenario] = {}
+    for v in variants:
+        if v.label in out:
+            raise InputError(f"variant label {v.label!r} is used twice")
+        try:
+            out[v.label] = base.with_overrides(v.overrides)
+        except InputError as exc:
+            raise InputError(f"variant {v.label!r}: {exc}") from None
+    return out
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """What ``bimanual compare`` runs."""
+
+    base: Scenario
+    variants: tuple[Variant, ...]
+    n_humans: int = 10
+    scenario_operator: bool = True
+    processes: int | None = None
+
+    def operators(self) -> list[str]:
+        """The operator labels: the scenario's own (if asked), then ``human-1..n``."""
+        humans = [f"human-{s}" for s in range(1, self.n_humans + 1)]
+        return [SCENARIO_OPERATOR, *humans] if self.scenario_operator else humans
+
+
+def compare(
+    config: CompareConfig, progress: Callable[[cmp.Run], None] | None = None
+) -> dict[str, Any]:
+    """Run every variant on every operator; return the rows, outcomes and paired statistics."""
+    scenarios = variant_scenarios(config.base, config.variants)
+    runs = cmp.run_paired(
+        scenarios, config.operators(), processes=config.processes, progress=progress
+    )
+    rows = cmp.rows(runs)
+    labels = list(scenarios)
+    return {
+        "variants": {v.label: v.overrides for v in config.variants},
+        "operators": config.operators(),
+        "rows": rows,
+        "outcomes": _outcomes(rows, labels),
+        "statistics": {m: _statistics(rows, labels, m) for m in METRICS},
+        "software": software_versions(),
+    }
+
+
+def _outcomes(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> dict[str, Any]:
+    """How many runs of each variant ended in each outcome."""
+    out: dict[str, dict[str, int]] = {label: {} for label in labels}
+    for r in rows:
+        counts = out[r["controller"]]
+        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    return out
+
+
+def _completed(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> list[Any]:
+    """The rows of ``labels`` on the operators where each of them completed."""
+    done = {(r["operator"], r["controller"]) for r in rows if r["outcome"] == "completed"}
+    keep = {o for o, _ in done if all((o, label) in done for label in labels)}
+    return [r for r in rows if r["operator"] in keep and r["controller"] in labels]
+
+
+def _statistics(
+    rows: Sequence[Mapping[str, Any]], labels: Sequence[str], metric: str
+) -> dict[str, Any]:
+    """Per variant over its completed runs; each variant against the reference, paired over
+    the operators both completed (fewer than two such operators: no interval)."""
+    ref = labels[0]
+    per_variant = {}
+    for label in labels:
+        values = [r[metric] for r in _completed(rows, [label])]
+        per_variant[label] = {**mean_sd(values), "n": len(values)} if values else {"n": 0}
+    versus = {}
+    for label in labels[1:]:
+        paired = _completed(rows, [ref, label])
+        if len({r["operator"] for r in paired}) < 2:
+            ops = sorted({r["operator"] for r in paired})
+            versus[label] = {"operators": ops, "difference": None, "wins": 0, "losses": 0}
+            continue
+        table = comparison_table(paired, [ref, label], metric)
+        versus[label] = {"operators": table["operators"], **table["versus"][label]}
+    return {"metric": metric, "per_variant": per_variant, "versus": versus}
+
+
+def write(result: Mapping[str, Any], out: Path) -> None:
+    """``runs.csv`` (one row per run), ``summary.json`` (everything) and ``report.md``.
+
+    The rows name the variant ``variant`` (the comparison's own rows call it ``controller``).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    rows = [
+        {("variant" if k == "controller" else k): v for k, v in r.items()} for r in result["rows"]
+    ]
+    with open(out / "runs.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    summary = {**result, "rows": rows}
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    (out / "report.md").write_text(markdown(result))
+
+
+def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str:
+    """The variants, their outcomes and one paired table per metric, as Markdown."""
+    labels = list(result["variants"])
+    lines = ["# Paired comparison", ""]
+    for label, overrides in result["variants"].items():
+        shown = "; ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items()) or "(base)"
+        lines.append(f"- **{label}**: {shown}")
+    lines += ["", "| variant | " + " | ".join(("completed", "other outcomes")) + " |"]
+    lines.append("|---|---|---|")
+    for label in labels:
+        counts = dict(result["outcomes"][label])
+        done = counts.pop("completed", 0)
+        other = ", ".join(f"{k} {n}" for k, n in sorted(counts.items())) or "-"
+        lines.append(f"| {label} | {done} / {len(result['operators'])} | {other} |")
+    for metric in metrics:
+        lines += ["", *_metric_table(metric, result["statistics"][metric], labels)]
+    return "\n".join(lines) + "\n"
+
+
+def _metric_table(metric: str, table: Mapping[str, Any], labels: Sequence[str]) -> list[str]:
+    ref = labels[0]
+    lines = [
+        f"**{metric}**: mean and sd over each variant's completed runs; {ref} minus the "
+        f"variant, paired over the operators both completed (negative favours {ref})",
+        "",
+        f"| variant | runs | mean | sd | pairs | {ref} - this | 95% CI | {ref} lower on |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for label in labels:
+        pv = table["per_variant"][label]
+        row = f"| {label} | {pv['n']} |"
+        row += f" {pv['mean']:.3e} | {pv['sd']:.3e} |" if pv["n"] else " - | - |"
+        if label == ref:
+            lines.append(row + " - | - | - | - |")
+            continue
+        vs = table["versus"][label]
+        n = len(vs["operators"])
+        if n < 2:
+            lines.append(row + f" {n} | - | - | - |")
+            continue
+        d = vs["difference"]
+        ci = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
+        lines.append(row + f" {n} | {d['mean']:+.3e} | {ci} | {vs['wins']} / {n} |")
+    return lines

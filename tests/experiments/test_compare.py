@@ -1,0 +1,109 @@
+"""``bimanual compare``: variants parsed and checked, runs paired, statistics recomputed by hand."""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats as sps
+
+from bimanual.cli import main
+from bimanual.errors import InputError
+from bimanual.experiments.variants import CompareConfig, Variant, compare, parse_variant
+from bimanual.sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+PAPER = ROOT / "configs" / "paper.toml"
+SHORT = ["--set", "time.duration_s=0.5", "--set", "operator.duration=0.5"]
+
+
+def test_a_variant_is_a_controller_or_a_label_with_overrides() -> None:
+    assert parse_variant("pd-ff") == Variant("pd-ff", {"controller.name": "pd-ff"})
+    v = parse_variant('cos: controller.fuzzy.defuzz="centre-of-sets"; ball.radius_m=0.07')
+    assert v == Variant("cos", {"controller.fuzzy.defuzz": "centre-of-sets", "ball.radius_m": 0.07})
+    assert parse_variant("same: ").overrides == {}  # the base scenario itself
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("no-such-controller", "expected 'LABEL: KEY=VALUE; ...' or a controller"),
+        (": ball.radius_m=0.07", "the label before ':' is empty"),
+        ("x: ball.radius_m", "expected KEY=VALUE"),
+        ("x: controller.name=pd-ff", "is not a TOML value"),
+        ("x: time.duration_s=5.0", "time.duration_s must be the same for every variant"),
+        ("x: seed=2", "seed must be the same for every variant"),
+    ],
+)
+def test_malformed_variants_are_refused_by_name(text: str, message: str) -> None:
+    with pytest.raises(InputError, match=message):
+        parse_variant(text)
+
+
+def test_identical_variants_give_identical_runs_and_zero_differences() -> None:
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.5, "operator.duration": 0.5})
+    same = (
+        parse_variant("a: controller.name='pd-ff'"),
+        parse_variant("b: controller.name='pd-ff'"),
+    )
+    result = compare(CompareConfig(base, same, n_humans=2, processes=1))
+    by = {(r["operator"], r["controller"]): r for r in result["rows"]}
+    for op in result["operators"]:
+        a, b = by[(op, "a")], by[(op, "b")]
+        assert {k: v for k, v in a.items() if k not in ("controller", "wall_time_s")} == {
+            k: v for k, v in b.items() if k not in ("controller", "wall_time_s")
+        }
+    versus = result["statistics"]["mean_abs_m"]["versus"]["b"]
+    assert versus["difference"]["mean"] == 0.0
+    assert versus["wins"] == versus["losses"] == 0
+
+
+def test_compare_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    heavy = 'heavy: controller.name="pd-ff"; follower.plant.payload_kg=0.3'  # drops at 0.21 s
+    args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", "--variant", heavy]
+    assert main([*args, *SHORT, "--humans", "3", "--processes", "2", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "| pd-ff | 4 |" in printed and "| heavy | 0 |" in printed
+    with open(tmp_path / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3 * 4  # variants x (scenario's operator + 3 humans)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcomes"]["heavy"] == {"ball_dropped": 4}
+    assert summary["outcomes"]["pd-ff"] == {"completed": 4}
+    assert summary["statistics"]["mean_abs_m"]["versus"]["heavy"]["difference"] is None
+    assert (tmp_path / "report.md").read_text().startswith("# Paired comparison")
+    # The paired statistics, recomputed here from the CSV: fuzzy minus pd-ff per operator.
+    value = {(r["operator"], r["variant"]): float(r["mean_abs_m"]) for r in rows}
+    ops = sorted({r["operator"] for r in rows})
+    d = np.array([value[(o, "fuzzy-pd-ff")] - value[(o, "pd-ff")] for o in ops])
+    half = sps.t.ppf(0.975, d.size - 1) * d.std(ddof=1) / np.sqrt(d.size)
+    got = summary["statistics"]["mean_abs_m"]["versus"]["pd-ff"]
+    assert got["operators"] == ops
+    np.testing.assert_allclose(got["difference"]["mean"], d.mean(), rtol=1e-12)
+    np.testing.assert_allclose(
+        [got["difference"]["ci_low"], got["difference"]["ci_high"]],
+        [d.mean() - half, d.mean() + half],
+        rtol=1e-9,
+    )
+    assert got["wins"] == int(np.sum(d < 0)) and got["losses"] == int(np.sum(d > 0))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--variant", "pd-ff"], "at least two --variant"),
+        (["--variant", "pd-ff", "--variant", "pd-ff"], "variant label 'pd-ff' is used twice"),
+        (["--variant", "pd-ff", "--variant", "x: ball.no_such_key=1"], "variant 'x': "),
+        (["--variant", "pd-ff", "--variant", "fuzzy-pd-ff", "--humans", "1"], "--humans must"),
+        (["--variant", "pd-ff", "--variant", "x: seed.value=1"], "seed is a value, not a table"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(
+    args: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["compare", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err
