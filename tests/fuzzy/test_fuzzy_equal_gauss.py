@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 from conftest import skf_membership
+from scipy.integrate import quad
 
 from bimanual.fuzzy import MembershipFunction, Variable, read_fis, shipped_fis
 from bimanual.fuzzy.defuzz import (
@@ -138,3 +139,45 @@ def test_dispatch_returns_the_sweep() -> None:
         got = centroid(kinds, pars, h, *var.range, buf, own, logh, half, act)
         fast, _ = _both(kinds, pars, h, *var.range)
         assert got == fast
+
+
+def _tail_reference(pars: np.ndarray, h: np.ndarray, lo: float, hi: float) -> float:
+    """The centroid by adaptive quadrature (QUADPACK), in the log domain scaled by the
+    envelope's top so that sets seen only through their far tails (mass ~1e-100 in the range)
+    do not underflow; the plateau edges are given as break points."""
+    logh = np.log(h)
+    sets = list(zip(pars[:, 0].tolist(), pars[:, 2].tolist(), logh.tolist(), strict=True))
+
+    def log_mu(y: float) -> float:  # plain floats: quad calls it ~10^5 times
+        return max(min(lh, -(y - c) * (y - c) * k) for c, k, lh in sets)
+
+    width = pars[:, 1] * np.sqrt(-2.0 * logh)
+    edges = np.concatenate([pars[:, 0] - width, pars[:, 0] + width])
+    points = sorted(e for e in edges if lo < e < hi)
+    grid = np.linspace(lo, hi, 20_001)[:, None]
+    top = float(np.max(np.minimum(logh, -((grid - pars[:, 0]) ** 2) * pars[:, 2])))
+    opts = {"points": points or None, "limit": 1000, "epsabs": 0.0, "epsrel": 1e-11}
+    area = quad(lambda y: math.exp(log_mu(y) - top), lo, hi, **opts)[0]
+    moment = quad(lambda y: y * math.exp(log_mu(y) - top), lo, hi, **opts)[0]
+    return moment / area
+
+
+@pytest.mark.parametrize("equal_sigma", [True, False])
+def test_sets_seen_only_through_their_far_tails(equal_sigma: bool) -> None:
+    # Centres 6-30 sigma outside the range: erf(v) - erf(u) rounds to 0 there, which made
+    # the centroid fall back to mid-range (411 of 3000 random cases before erfc was used).
+    rng = np.random.default_rng(17)
+    lo, hi = -1.0, 2.0
+    for _ in range(200):
+        m = int(rng.integers(1, 4))
+        sigma = 10 ** rng.uniform(-2.5, -1.0, 1 if equal_sigma else m) * np.ones(m)
+        side = rng.choice([-1.0, 1.0], m)
+        centre = np.where(side < 0, lo, hi) + side * sigma * rng.uniform(6.0, 30.0, m)
+        h = 10 ** rng.uniform(-6.0, 0.0, m)
+        pars = np.column_stack([centre, sigma, 0.5 / sigma**2, 1.0 / (sigma * math.sqrt(2.0))])
+        kinds = np.full(m, GAUSS, dtype=np.int64)
+        ref = _tail_reference(pars, h, lo, hi)
+        fast, general = _both(kinds, pars, h, lo, hi)  # the sweep is exact for equal sigmas
+        assert abs(general - ref) <= 1e-6 * (hi - lo), (centre, sigma, h)
+        if equal_sigma:
+            assert abs(fast - ref) <= 1e-6 * (hi - lo), (centre, sigma, h)

@@ -299,6 +299,22 @@ def _filter_sort(
 
 
 @inline_kernel
+def _erf_difference(u: float, v: float) -> float:
+    r""":math:`\operatorname{erf}(v) - \operatorname{erf}(u)` without cancellation in the tails.
+
+    Beyond ~6 both erf values round to +-1 and their difference to 0, while the Gaussian's
+    mass there is still far above the smallest double; the complementary function keeps it:
+    :math:`\operatorname{erfc}(u) - \operatorname{erfc}(v)` for :math:`u \ge 0`, and the
+    mirror image for :math:`v \le 0`.
+    """
+    if u >= 0.0:
+        return math.erfc(u) - math.erfc(v)
+    if v <= 0.0:
+        return math.erfc(-v) - math.erfc(-u)
+    return math.erf(v) - math.erf(u)
+
+
+@inline_kernel
 def _piece_moments(
     kind: int,
     p0: float,
@@ -321,7 +337,7 @@ def _piece_moments(
         # On the plateau (clipped, h_j < 1) the piece is the constant h_j.
         if logh < 0.0 and -(m - c) * (m - c) * k2 >= logh:
             return hj * (b - a), hj * (b - a) * m
-        area = sigma * _SQRT_HALF_PI * (math.erf((b - c) * r) - math.erf((a - c) * r))
+        area = sigma * _SQRT_HALF_PI * _erf_difference((a - c) * r, (b - c) * r)
         ga = math.exp(-(a - c) * (a - c) * k2)
         gb = math.exp(-(b - c) * (b - c) * k2)
         return area, c * area + sigma * sigma * (ga - gb)
@@ -435,7 +451,7 @@ def equal_gauss_centroid(
     flat-bottomed V's of slopes -1, 0, 1. It is swept left to right: on the current piece
     (set ``j``, slope ``s``) the next break is ``j``'s own kink or the first point where
     another :math:`F_k` drops below the piece, both in closed form (no root finding, no
-    candidate list, no envelope tests, no sort). Each break's ``erf`` and ``exp`` serve both
+    candidate list, no envelope tests, no sort). Each break's ``erfc`` and ``exp`` serve both
     pieces that meet there (:math:`|y - c|` is continuous across it), and a plateau edge needs
     no ``exp`` (the Gaussian equals :math:`h_k` there).
     """
@@ -450,7 +466,7 @@ def equal_gauss_centroid(
         sk = _right_slope(pars[k, 0], half[k], lo)
         if fk < best or (fk == best and sk < s):
             j, s, best = k, sk, fk
-    # The break at y: erf and exp of its scaled distance d_arg, each computed when needed.
+    # The break at y: erfc and exp of its scaled distance d_arg, each computed when needed.
     y, d_arg = lo, best * r
     have_e, have_g, e_y, g_y = False, False, 0.0, 0.0
     area = 0.0
@@ -495,13 +511,13 @@ def equal_gauss_centroid(
                 d_arg, g_y, have_g, have_e = wj * r, hj, True, False
             else:
                 if not have_e:
-                    e_y = math.erf(d_arg)
+                    e_y = math.erfc(d_arg)  # erfc: exact differences far out in the tails
                 if not have_g:
                     g_y = math.exp(-d_arg * d_arg)
                 d_b = abs(b - cj) * r
-                e_b = math.erf(d_b)
+                e_b = math.erfc(d_b)
                 g_b = math.exp(-d_b * d_b)
-                da = sigma * _SQRT_HALF_PI * s * (e_b - e_y)
+                da = sigma * _SQRT_HALF_PI * s * (e_y - e_b)
                 area += da
                 moment += cj * da + sigma * sigma * (g_y - g_b)
                 d_arg, e_y, g_y, have_e, have_g = d_b, e_b, g_b, True, True
