@@ -75,6 +75,11 @@ def test_compare_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert summary["outcomes"]["pd-ff"] == {"completed": 4}
     assert summary["statistics"]["mean_abs_m"]["versus"]["heavy"]["difference"] is None
     assert (tmp_path / "report.md").read_text().startswith("# Paired comparison")
+    assert (tmp_path / "paired_mean_abs_m.png").stat().st_size > 10_000
+    with open(tmp_path / "paired_mean_abs_m.csv") as f:
+        table = list(csv.DictReader(f))
+    figure_data = {k: [float(r[k]) for r in table] for k in ("pd-ff", "heavy")}
+    assert len(table) == 4 and np.all(np.isnan(figure_data["heavy"]))  # dropped: not plotted
     # The paired statistics, recomputed here from the CSV: fuzzy minus pd-ff per operator.
     value = {(r["operator"], r["variant"]): float(r["mean_abs_m"]) for r in rows}
     ops = sorted({r["operator"] for r in rows})
@@ -89,6 +94,8 @@ def test_compare_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         rtol=1e-9,
     )
     assert got["wins"] == int(np.sum(d < 0)) and got["losses"] == int(np.sum(d > 0))
+    # The figure's table holds the runs' values (written with 9 significant digits).
+    np.testing.assert_allclose(figure_data["pd-ff"], [value[(o, "pd-ff")] for o in ops], rtol=1e-8)
 
 
 @pytest.mark.parametrize(

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +27,7 @@ from bimanual.commands.simulate import parse_overrides
 from bimanual.control import controller_names
 from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
+from bimanual.report import figures
 from bimanual.report.stats import comparison_table, mean_sd
 from bimanual.sim.scenario import Scenario
 from bimanual.versions import software_versions
@@ -160,7 +162,8 @@ def _statistics(
 
 
 def write(result: Mapping[str, Any], out: Path) -> None:
-    """``runs.csv`` (one row per run), ``summary.json`` (everything) and ``report.md``.
+    """``runs.csv`` (one row per run), ``summary.json`` (everything), ``report.md`` and
+    ``paired_mean_abs_m.png`` (with its CSV), the completed runs' errors operator by operator.
 
     The rows name the variant ``variant`` (the comparison's own rows call it ``controller``).
     """
@@ -174,7 +177,13 @@ def write(result: Mapping[str, Any], out: Path) -> None:
         writer.writerows(rows)
     summary = {**result, "rows": rows}
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    (out / "report.md").write_text(markdown(result))
+    values: dict[str, dict[str, float]] = {label: {} for label in result["variants"]}
+    for r in rows:
+        if r["outcome"] == "completed":
+            values[r["variant"]][r["operator"]] = r["mean_abs_m"]
+    figures.paired(values, out / "paired_mean_abs_m.png", "mean |distance error| [m]")
+    figure = "![mean |distance error| per operator](paired_mean_abs_m.png)\n"
+    (out / "report.md").write_text(markdown(result) + "\n" + figure)
 
 
 def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str:
@@ -218,6 +227,7 @@ def _metric_table(metric: str, table: Mapping[str, Any], labels: Sequence[str]) 
             lines.append(row + f" {n} | - | - | - |")
             continue
         d = vs["difference"]
-        ci = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
+        same = math.isnan(d["ci_low"])  # every difference equal (identical runs): no interval
+        ci = "-" if same else f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
         lines.append(row + f" {n} | {d['mean']:+.3e} | {ci} | {vs['wins']} / {n} |")
     return lines

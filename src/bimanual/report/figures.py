@@ -164,3 +164,28 @@ def overview(r: Results):  # type: ignore[no-untyped-def]
     axes[3].set(ylabel="joint errors [deg]", xlabel="t [s]")
     fig.tight_layout()
     return fig
+
+
+def paired(values: Mapping[str, Mapping[str, float]], path: Path, ylabel: str) -> Path:
+    """One metric of paired runs: a line per operator across the variants, their means marked.
+
+    ``values[variant][operator]``; an operator missing for a variant (a run that did not
+    complete) breaks that operator's line there. The CSV beside it is the operator x variant
+    table (NaN where missing).
+    """
+    plt = _pyplot()
+    variants = list(values)
+    operators = sorted({o for v in values.values() for o in v})
+    table = np.array([[values[v].get(o, np.nan) for v in variants] for o in operators])
+    x = np.arange(len(variants))
+    fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(variants), 4.0))
+    for row in table:
+        ax.plot(x, row, "-o", color="0.6", lw=0.8, ms=3, alpha=0.8)
+    means = np.array([np.nanmean(c) if np.any(np.isfinite(c)) else np.nan for c in table.T])
+    ax.plot(x, means, "D", color="tab:red", ms=8, label="mean over operators")
+    ax.set_xticks(x, variants, rotation=15, ha="right")
+    ax.set(ylabel=ylabel, title=f"{len(operators)} operators, paired")
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    save_data(path.with_suffix(".csv"), {v: table[:, i] for i, v in enumerate(variants)})
+    return _save(fig, path)
