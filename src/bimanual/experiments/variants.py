@@ -2,7 +2,8 @@
 
 A *variant* is a label and scenario overrides, ``"stiff ball: ball.stiffness_n_per_m=600"``,
 or just a registered controller's name (``"pd-ff"``). Every variant runs on the same seeded
-human-like operators (and, optionally, on its scenario's own operator), so the comparison
+human-like operators (and, optionally, on its scenario's own operator, which a variant's
+``operator.*`` overrides change; the seeded ones stay the same for all), so the comparison
 is paired as in the paper's reproduction (:mod:`bimanual.experiments.comparison`): the
 first variant is the reference, and each other one is compared with it operator by operator
 (mean difference with a 95% t interval, wins and losses).
@@ -114,6 +115,7 @@ def compare(
     rows = cmp.rows(runs)
     labels = list(scenarios)
     return {
+        "base_scenario": config.base.raw,  # with the command's --set applied
         "variants": {v.label: v.overrides for v in config.variants},
         "operators": config.operators(),
         "rows": rows,
