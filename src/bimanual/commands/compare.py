@@ -59,7 +59,6 @@ def run(args: argparse.Namespace) -> int:
         compare,
         markdown,
         parse_variant,
-        variant_scenarios,
         write,
     )
     from bimanual.sim.scenario import load_scenario
@@ -72,11 +71,11 @@ def run(args: argparse.Namespace) -> int:
     if args.set:
         base = base.with_overrides(parse_overrides(args.set))
     variants = tuple(parse_variant(v) for v in args.variant)
-    variant_scenarios(base, variants)  # every variant checked before anything runs
     config = CompareConfig(
         base, variants, args.humans, not args.no_scenario_operator, args.processes
     )
-    with tqdm(total=len(config.operators()) * len(variants), desc="compare", unit="run") as bar:
+    n_runs = len(config.scenarios) * len(config.operators())  # checks every variant first
+    with tqdm(total=n_runs, desc="compare", unit="run") as bar:
         result = compare(config, lambda _run: bar.update(1))
     write(result, args.out)
     print(markdown(result, metrics=("mean_abs_m",)), end="")

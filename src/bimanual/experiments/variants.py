@@ -21,6 +21,7 @@ import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -98,6 +99,11 @@ class CompareConfig:
     scenario_operator: bool = True
     processes: int | None = None
 
+    @cached_property
+    def scenarios(self) -> dict[str, Scenario]:
+        """Each variant's checked scenario, by label (:func:`variant_scenarios`, once)."""
+        return variant_scenarios(self.base, self.variants)
+
     def operators(self) -> list[str]:
         """The operator labels: the scenario's own (if asked), then ``human-1..n``."""
         humans = [f"human-{s}" for s in range(1, self.n_humans + 1)]
@@ -108,12 +114,11 @@ def compare(
     config: CompareConfig, progress: Callable[[cmp.Run], None] | None = None
 ) -> dict[str, Any]:
     """Run every variant on every operator; return the rows, outcomes and paired statistics."""
-    scenarios = variant_scenarios(config.base, config.variants)
     runs = cmp.run_paired(
-        scenarios, config.operators(), processes=config.processes, progress=progress
+        config.scenarios, config.operators(), processes=config.processes, progress=progress
     )
     rows = cmp.rows(runs)
-    labels = list(scenarios)
+    labels = list(config.scenarios)
     return {
         "base_scenario": config.base.raw,  # with the command's --set applied
         "variants": {v.label: v.overrides for v in config.variants},
