@@ -4,8 +4,8 @@ One session per configuration: the paced 1 kHz loop runs for ``--seconds``, the 
 network client streams a recorded trace over UDP at 1 kHz, and a headless Chromium page watches.
 Prints a table and writes ``benchmarks/results/teleop_realtime.json``.
 
-Backend: the compiled simulation's live session when it exists, else the test double
-(``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
+Backend: the compiled simulation (``bimanual.sim.live.LiveSimulation``), or with ``--fake`` the
+test double (``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
 """
 
 from __future__ import annotations
@@ -23,19 +23,16 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bimanual.teleop.app import AppConfig, TeleopApp  # noqa: E402
-from bimanual.teleop.backend import SimulationMissingError, open_backend  # noqa: E402
 from bimanual.teleop.safety import SafetyConfig  # noqa: E402
+from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 
 def backend(fake: bool = False):  # type: ignore[no-untyped-def]
-    try:
-        if fake:
-            raise SimulationMissingError("asked for the test double (--fake)")
-        return open_backend(ROOT / "configs" / "paper.toml", None), "bimanual.sim.live"
-    except SimulationMissingError:
+    if fake:
         from tests.teleop.fakes import FakeBackend
 
         return FakeBackend(), "test double (tests/teleop/fakes.py)"
+    return open_backend(ROOT / "configs" / "paper.toml", None), "bimanual.sim.live"
 
 
 def session(seconds: float, spin_us: float, tmp: Path, fake: bool) -> dict:

@@ -12,7 +12,7 @@ import pytest
 from bimanual.control import ControllerSpec, controller_names, get_controller, register
 from bimanual.control.registry import LAW_SIGNATURE, unregister
 from bimanual.errors import InputError
-from bimanual.sim.live import LiveSession
+from bimanual.sim.live import LiveSimulation
 from bimanual.sim.run import operator_targets, simulate
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import SIGNALS, signal_slices
@@ -116,7 +116,7 @@ def test_an_unstable_digital_servo_ends_as_diverged_with_its_data(
 
 def test_live_session_reproduces_the_offline_run(short: Scenario) -> None:
     offline = simulate(short)
-    live = LiveSession(short)
+    live = LiveSimulation(short)
     t = np.arange(short.n_ticks + 1) * short.dt
     device = short.operator.positions(t)
     live.anchor(device[0])  # the device's starting point maps onto the leader's hand (Eq. 8)
@@ -171,7 +171,7 @@ def test_operator_targets_start_on_the_leader_hand(paper: Scenario) -> None:
 
 
 def test_a_lost_input_is_an_episode_of_the_live_session(short: Scenario, tmp_path: Path) -> None:
-    live = LiveSession(short)
+    live = LiveSimulation(short)
     live.step(np.zeros(3), 10)
     live.flag_input_lost()
     live.hold(50)

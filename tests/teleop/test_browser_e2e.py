@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 from bimanual.teleop.app import AppConfig, TeleopApp
-from bimanual.teleop.backend import LiveBackend, open_backend
+from bimanual.teleop.backend import LiveBackend
 from bimanual.teleop.safety import SafetyConfig
+from bimanual.teleop.simulation import open_backend
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ROOT = Path(__file__).resolve().parents[2]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bimanual.commands.simulate import DEFAULT_SCENARIO, parse_overrides
+from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 _EPILOG = """\
 variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax) or a controller's name;

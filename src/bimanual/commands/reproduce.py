@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from bimanual.commands.simulate import DEFAULT_SCENARIO
+from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

@@ -4,13 +4,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import tomllib
 from pathlib import Path
-from typing import Any
 
-from bimanual.errors import InputError
-
-DEFAULT_SCENARIO = Path("configs/paper.toml")
+from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -39,23 +35,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.set_defaults(func=run)
 
 
-def parse_overrides(items: list[str]) -> dict[str, Any]:
-    """``["ball.radius_m=0.07", ...]`` as ``{"ball.radius_m": 0.07}``, values read as TOML."""
-    out: dict[str, Any] = {}
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise InputError(f"--set {item!r}: expected KEY=VALUE")
-        try:
-            out[key.strip()] = tomllib.loads(f"v = {text}")["v"]
-        except tomllib.TOMLDecodeError:
-            raise InputError(f"--set {item!r}: {text!r} is not a TOML value") from None
-    return out
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the scenario; the run directory is written whatever the outcome."""
     from bimanual.operator import parse_operator_spec
+    from bimanual.report.figures import overview
     from bimanual.sim.run import simulate
     from bimanual.sim.scenario import load_scenario
 
@@ -68,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     results = simulate(scenario, source)
     out = results.save(args.out)
     if args.plot:
-        results.plot().savefig(out / "overview.png", dpi=120)
+        overview(results).savefig(out / "overview.png", dpi=120)
     summary = results.summary()
     err = summary["distance_error"]
     print(

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from bimanual.errors import InputError
+from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
 def register(subparsers: Any) -> None:
@@ -18,7 +19,7 @@ def register(subparsers: Any) -> None:
         help="live teleoperation: the simulation paced to real time, a human on the leader",
         description="Run the scenario paced to real time; the leader follows a live device.",
     )
-    p.add_argument("--scenario", type=Path, default=Path("configs/paper.toml"))
+    p.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     p.add_argument("--device", choices=("browser", "gamepad", "network"), default="browser")
     p.add_argument("--controller", default=None, help="follower controller (default: scenario's)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback)")
@@ -43,8 +44,8 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Open the backend, serve the page, pace the loop; Ctrl-C (or --duration) ends it."""
     from bimanual.teleop.app import AppConfig, TeleopApp
-    from bimanual.teleop.backend import open_backend
     from bimanual.teleop.safety import SafetyConfig
+    from bimanual.teleop.simulation import open_backend
 
     if not args.scenario.is_file():
         raise InputError(f"scenario file not found: {args.scenario}")

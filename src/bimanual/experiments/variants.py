@@ -25,12 +25,12 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from bimanual.commands.simulate import parse_overrides
 from bimanual.control import controller_names
 from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
 from bimanual.report import figures
 from bimanual.report.stats import comparison_table, mean_sd
+from bimanual.sim.overrides import parse_overrides
 from bimanual.sim.scenario import Scenario
 from bimanual.versions import software_versions
 

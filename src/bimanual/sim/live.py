@@ -1,9 +1,10 @@
-"""A live session: the same compiled loop as :func:`bimanual.sim.run.simulate`, fed tick by tick.
+"""A live simulation: the compiled loop of :func:`bimanual.sim.run.simulate`, fed tick by tick.
 
-The teleoperation loop (:mod:`bimanual.teleop`) calls :meth:`LiveSession.step` with each
-device position as it arrives; the session maps it through the scenario's device map, runs
-the ticks, records them, and reports a JSON-ready :meth:`LiveSession.snapshot` for the
-viewer. Any session can be saved as a run directory and replayed offline.
+The teleoperation session (:class:`bimanual.teleop.session.TeleopSession`, through its
+backend adapter :mod:`bimanual.teleop.simulation`) calls :meth:`LiveSimulation.step` with
+each device position as it arrives; the simulation maps it through the scenario's device map,
+runs the ticks, records them, and reports a JSON-ready :meth:`LiveSimulation.snapshot` for
+the viewer. Any live simulation can be saved as a run directory and replayed offline.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ import numpy as np
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
 from bimanual.sim.loop import make_loop
-from bimanual.sim.results import Results
-from bimanual.sim.run import _OUTCOME, initial_state, prepare
+from bimanual.sim.results import OUTCOME_OF_STATUS, Results
+from bimanual.sim.run import initial_state, prepare
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
     N_COLUMNS,
@@ -29,11 +30,11 @@ from bimanual.sim.tick import (
 )
 from bimanual.task import BALL_STATES, ball_state
 
-#: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the session runs.
+#: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the simulation runs.
 _BLOCK_ROWS = 10_000
 
 
-class LiveSession:
+class LiveSimulation:
     """A bimanual simulation driven live by a device.
 
     Parameters
@@ -107,8 +108,8 @@ class LiveSession:
     def anchor(self, device_position: np.ndarray) -> None:
         """Make ``device_position`` map onto the leader's starting hand (Eq. 8).
 
-        With ``translation_m = "leader-start"`` the first device position a session receives
-        is its anchor unless this is called before; a no-op for a fixed translation.
+        With ``translation_m = "leader-start"`` the first device position the simulation
+        receives is its anchor unless this is called before; a no-op for a fixed translation.
         """
         if self.scenario.device_anchored:
             self._anchor = self.scenario.device.translation - self._mapped(device_position)
@@ -149,7 +150,7 @@ class LiveSession:
         self._target = target.copy()
         if not self.running:
             status = int(self._state.status[0])
-            self._events.append({"t": self.t, "event": _OUTCOME[status]})
+            self._events.append({"t": self.t, "event": OUTCOME_OF_STATUS[status]})
 
     def _rows_for(self, n: int) -> np.ndarray:
         """A scratch block whose rows 1..n receive the next ticks (row 0 is unused)."""
@@ -177,7 +178,7 @@ class LiveSession:
         """Record that the device's input was lost (the caller holds the leader meanwhile).
 
         A lost input is an episode, not the end: the next :meth:`step` records
-        ``input_restored``. A session saved while its input is lost ends ``input_lost``.
+        ``input_restored``. A simulation saved while its input is lost ends ``input_lost``.
         """
         if not self._input_lost:
             self._input_lost = True
@@ -187,7 +188,7 @@ class LiveSession:
     def outcome(self) -> str | None:
         """None while the task goes on; the terminal outcome once the ball fell or broke."""
         status = int(self._state.status[0])
-        return None if status == RUNNING else _OUTCOME[status]
+        return None if status == RUNNING else OUTCOME_OF_STATUS[status]
 
     def snapshot(self) -> dict[str, Any]:
         """The state for the viewer, JSON-ready (lists and floats)."""
@@ -230,5 +231,5 @@ class LiveSession:
         return Results(self.scenario, data, outcome, events, self._wall)
 
     def save(self, out_dir: str | Path) -> Path:
-        """Write the session as a run directory like ``bimanual simulate``'s."""
+        """Write the simulation as a run directory like ``bimanual simulate``'s."""
         return self.results().save(out_dir)

@@ -2,8 +2,9 @@
 
 :class:`Results` holds the recording (one row per instant, the columns of
 :data:`bimanual.sim.tick.SIGNALS`), exports it to a table (``to_table``, Arrow; ``to_pandas``
-when pandas is installed), plots it, and writes a run directory with ``timeseries.parquet``
-and ``summary.json``.
+when pandas is installed) and writes a run directory with ``timeseries.parquet`` and
+``summary.json``. Its figures are drawn a layer up, by :mod:`bimanual.report.figures`
+(``overview(results)`` for one run).
 """
 
 from __future__ import annotations
@@ -18,16 +19,29 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bimanual.sim.tick import SIGNALS, signal_slices
+from bimanual.sim.tick import (
+    BALL_DAMAGED,
+    BALL_DROPPED,
+    DIVERGED,
+    RUNNING,
+    SIGNALS,
+    signal_slices,
+)
 from bimanual.versions import software_versions
 
 if TYPE_CHECKING:
-    from matplotlib.figure import Figure
-
     from bimanual.sim.scenario import Scenario
 
 #: Every outcome a run can end with.
 OUTCOMES = ("completed", "ball_dropped", "ball_damaged", "diverged", "input_lost")
+#: The outcome of a run whose compiled loop stopped with status code ``status[0]``
+#: (:mod:`bimanual.sim.tick`); a loop still ``RUNNING`` at its last tick completed.
+OUTCOME_OF_STATUS = {
+    RUNNING: "completed",
+    BALL_DROPPED: "ball_dropped",
+    BALL_DAMAGED: "ball_damaged",
+    DIVERGED: "diverged",
+}
 
 _AXES = ("x", "y", "z")
 #: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
@@ -160,9 +174,3 @@ class Results:
                 w.write_table(self.to_table(slice(start, start + _ROW_GROUP)))
         (out / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
         return out
-
-    def plot(self) -> Figure:
-        """Fig. 7-style overview: hands along Y, distance error, compression, joint errors."""
-        from bimanual.sim.plots import plot_overview
-
-        return plot_overview(self)

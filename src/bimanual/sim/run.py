@@ -18,12 +18,11 @@ from bimanual.ik.clik import ClikParams
 from bimanual.operator import Source, lowpass_alpha
 from bimanual.robot.model import plant_model
 from bimanual.sim.loop import make_loop
-from bimanual.sim.results import Results
+from bimanual.sim.results import OUTCOME_OF_STATUS, Results
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
     BALL_DAMAGED,
     BALL_DROPPED,
-    DIVERGED,
     IK_CLIK,
     IK_PAPER,
     N_COLUMNS,
@@ -37,13 +36,6 @@ from bimanual.sim.tick import (
     signal_slices,
 )
 from bimanual.task import ball_state
-
-_OUTCOME = {
-    RUNNING: "completed",
-    BALL_DROPPED: "ball_dropped",
-    BALL_DAMAGED: "ball_damaged",
-    DIVERGED: "diverged",
-}
 
 
 @dataclass
@@ -140,7 +132,7 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
     # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
     data = rec if done == n else rec[: done + 1].copy()
-    return Results(scenario, data, _OUTCOME[status], events, wall)
+    return Results(scenario, data, OUTCOME_OF_STATUS[status], events, wall)
 
 
 def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
@@ -148,7 +140,7 @@ def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, 
     t_end = float(rec[-1, 0])
     if status == RUNNING:
         return [{"t": t_end, "event": "completed"}]
-    event: dict[str, Any] = {"t": t_end, "event": _OUTCOME[status]}
+    event: dict[str, Any] = {"t": t_end, "event": OUTCOME_OF_STATUS[status]}
     if status in (BALL_DROPPED, BALL_DAMAGED):
         delta = float(rec[-1, signal_slices()["compression"]][0])
         event["compression_m"] = delta

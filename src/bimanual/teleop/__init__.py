@@ -1,6 +1,10 @@
 """Teleoperation: a human drives the leader live from a browser, a gamepad or a device bridge.
 
-The server (:mod:`bimanual.teleop.server`) paces a :class:`~bimanual.sim.live.LiveSession` at
-the control rate and streams the arms, the ball and the contact force to the page; the inputs
-pass the safety layer (:mod:`bimanual.teleop.safety`: limits, watchdog, dropped messages).
+The paced loop (:mod:`bimanual.teleop.app`) steps a
+:class:`~bimanual.teleop.session.TeleopSession` at the control rate; the session drives a
+:class:`~bimanual.teleop.backend.LiveBackend`, and the server (:mod:`bimanual.teleop.server`)
+streams the arms, the ball and the contact force to the page. The inputs pass the safety layer
+(:mod:`bimanual.teleop.safety`: limits, watchdog, dropped messages). The backend is the
+compiled simulation (:class:`bimanual.sim.live.LiveSimulation`), opened by the adapter
+:mod:`bimanual.teleop.simulation`, the one module here that imports :mod:`bimanual.sim`.
 """

@@ -1,19 +1,17 @@
 """The simulation as the teleoperation loop sees it: a small protocol, nothing more.
 
 The live loop depends only on :class:`LiveBackend`; the compiled simulation
-(``bimanual.sim.live.LiveSession``) implements it, and :func:`open_backend` builds one from a
-scenario file.
+(:class:`bimanual.sim.live.LiveSimulation`) implements it, and
+:func:`bimanual.teleop.simulation.open_backend` opens one on a scenario file. Tests drive the
+loop with fakes that honour the same protocol (``tests/teleop/fakes.py``).
 """
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
-
-from bimanual.errors import InputError
 
 
 class LiveBackend(Protocol):
@@ -31,7 +29,10 @@ class LiveBackend(Protocol):
 
     dt: float
     controllers: tuple[str, ...]
-    controller: str
+
+    @property
+    def controller(self) -> str:
+        """The follower controller in use (read-only: :meth:`set_controller` changes it)."""
 
     def reset(self) -> None:
         """Return to the scenario's initial state."""
@@ -57,28 +58,3 @@ class LiveBackend(Protocol):
 
     def save(self, out_dir: Path) -> Path:
         """Write a run directory like ``bimanual simulate``'s and return its path."""
-
-
-def open_backend(scenario: Path, controller: str | None) -> LiveBackend:
-    """Load ``scenario`` and open the compiled simulation's live session on it.
-
-    Raises
-    ------
-    InputError
-        If the scenario is bad; :class:`SimulationMissingError` if this build has no live session.
-    """
-    try:
-        live = importlib.import_module("bimanual.sim.live")
-        scenario_module = importlib.import_module("bimanual.sim.scenario")
-    except ModuleNotFoundError as exc:
-        if not (exc.name or "").startswith("bimanual.sim"):
-            raise
-        raise SimulationMissingError(f"the live simulation is not available ({exc})") from exc
-    session: LiveBackend = live.LiveSession(
-        scenario_module.load_scenario(scenario), controller=controller
-    )
-    return session
-
-
-class SimulationMissingError(InputError):
-    """This build has no ``bimanual.sim.live`` (the compiled simulation's live session)."""

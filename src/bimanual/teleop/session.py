@@ -1,4 +1,4 @@
-"""A live session: the one owner of the backend, stepped by the paced loop's thread.
+"""The teleoperation session: the one owner of the backend, stepped by the paced loop's thread.
 
 Devices (browser, gamepad, network) only :meth:`TeleopSession.submit` commands; the page only
 asks for :meth:`TeleopSession.control` actions, which are queued and carried out by the loop
