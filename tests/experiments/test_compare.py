@@ -50,11 +50,11 @@ def test_identical_variants_give_identical_runs_and_zero_differences() -> None:
         parse_variant("b: controller.name='pd-ff'"),
     )
     result = compare(CompareConfig(base, same, n_humans=2, processes=1))
-    by = {(r["operator"], r["controller"]): r for r in result["rows"]}
+    by = {(r["operator"], r["variant"]): r for r in result["rows"]}
     for op in result["operators"]:
         a, b = by[(op, "a")], by[(op, "b")]
-        assert {k: v for k, v in a.items() if k not in ("controller", "wall_time_s")} == {
-            k: v for k, v in b.items() if k not in ("controller", "wall_time_s")
+        assert {k: v for k, v in a.items() if k not in ("variant", "wall_time_s")} == {
+            k: v for k, v in b.items() if k not in ("variant", "wall_time_s")
         }
     versus = result["statistics"]["mean_abs_m"]["versus"]["b"]
     assert versus["difference"]["mean"] == 0.0

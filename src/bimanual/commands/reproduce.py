@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 from pathlib import Path
 
 from bimanual.sim.overrides import DEFAULT_SCENARIO
@@ -44,9 +45,9 @@ def run(args: argparse.Namespace) -> int:
         else ReproduceConfig(args.scenario, args.out)
     )
     if args.humans is not None:
-        config = ReproduceConfig(**{**config.__dict__, "n_humans": args.humans})
+        config = replace(config, n_humans=args.humans)
     if args.processes is not None:
-        config = ReproduceConfig(**{**config.__dict__, "processes": args.processes})
+        config = replace(config, processes=args.processes)
     total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 2
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)

@@ -16,7 +16,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -63,32 +63,113 @@ def operator_labels(n_humans: int) -> list[str]:
     return [PAPER_OPERATOR, *(f"human-{s}" for s in range(1, n_humans + 1))]
 
 
-@dataclass
-class Run:
-    """One (operator, variant) run: its metrics, and its recording when kept.
+@dataclass(frozen=True)
+class RunSummary:
+    """One (operator, variant) run: its outcome and the metrics the comparison tables show.
 
-    ``controller`` is the compared variant's label: one of :data:`CONTROLLERS` in the
-    paper's comparison, a user's label in ``bimanual compare``.
+    Attributes
+    ----------
+    operator : str
+        The operator's label (:func:`operator_source`).
+    variant : str
+        The compared variant's label: one of :data:`CONTROLLERS` in the paper's comparison,
+        a user's label in ``bimanual compare``.
+    outcome : str
+        How the run ended (:data:`bimanual.sim.results.OUTCOMES`).
+    mean_abs_m, var_m2, max_abs_m, rms_m : float or None
+        Mean absolute value [m], variance [m^2], maximum absolute value [m] and RMS [m] of the
+        distance error (the paper's Fig. 7 quantity); None where not finite.
+    joint_rms_rad : float
+        RMS over the follower's joints of each joint's RMS tracking error [rad] (Fig. 8).
+    wall_time_s : float
+        Wall time of the simulation loop [s].
     """
 
     operator: str
-    controller: str
-    summary: dict[str, Any]
-    data: np.ndarray | None
+    variant: str
+    outcome: str
+    mean_abs_m: float | None
+    var_m2: float | None
+    max_abs_m: float | None
+    rms_m: float | None
+    joint_rms_rad: float
+    wall_time_s: float
+
+    @classmethod
+    def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
+        """The summary of ``results``, the run of ``variant`` on ``operator``."""
+        metrics = results.metrics()
+        d = metrics["distance_error"]
+        joint_rms = float(np.sqrt(np.mean(np.square(metrics["joint_error"]["rms_rad"]))))
+        return cls(
+            operator,
+            variant,
+            results.outcome,
+            d["mean_abs_m"],
+            d["var_m2"],
+            d["max_abs_m"],
+            d["rms_m"],
+            joint_rms,
+            results.wall_time_s,
+        )
+
+    def row(self, label: str = "variant") -> dict[str, Any]:
+        """The run as one flat row (``runs.csv``, ``summary.json``), the variant under ``label``.
+
+        The paper's reproduction names its variants ``controller``: they are its controllers.
+        """
+        return {(label if k == "variant" else k): v for k, v in asdict(self).items()}
 
 
-_VARIANTS: dict[str, Scenario] = {}  # what the forked workers run, set before forking
-_KEEP: frozenset[str] = frozenset()
+@dataclass
+class PairedRuns:
+    """Every run of a paired comparison, in job order (operators, then variants).
+
+    Attributes
+    ----------
+    summaries : list of RunSummary
+        One per (operator, variant).
+    recordings : dict
+        The full results of the kept operators' runs, by ``(operator, variant)``.
+    """
+
+    summaries: list[RunSummary]
+    recordings: dict[tuple[str, str], Results]
+
+    def recorded(self, operator: str) -> dict[str, Results]:
+        """The kept runs of ``operator``, by variant (in the variants' order)."""
+        return {v: r for (o, v), r in self.recordings.items() if o == operator}
 
 
-def _run_job(job: tuple[str, str]) -> Run:
-    operator, label = job
-    scenario = _VARIANTS[label]
-    results = simulate(scenario, operator_source(scenario, operator))
-    summary = results.summary()
-    summary.pop("scenario")
-    keep = operator in _KEEP
-    return Run(operator, label, summary, results.data if keep else None)
+@dataclass(frozen=True)
+class _Jobs:
+    """What every job of :func:`run_paired` needs: the variants' scenarios, what to keep."""
+
+    variants: dict[str, Scenario]
+    keep: frozenset[str]
+
+    def run(self, job: tuple[str, str]) -> tuple[RunSummary, Results | None]:
+        operator, variant = job
+        scenario = self.variants[variant]
+        results = simulate(scenario, operator_source(scenario, operator))
+        return RunSummary.of(operator, variant, results), (
+            results if operator in self.keep else None
+        )
+
+
+#: A worker process's jobs, set once by the pool's initializer (:func:`_start_worker`).
+_worker_jobs: _Jobs | None = None
+
+
+def _start_worker(jobs: _Jobs) -> None:
+    """The pool's initializer: hand the (forked, so not pickled) jobs to this worker."""
+    global _worker_jobs
+    _worker_jobs = jobs
+
+
+def _run_in_worker(job: tuple[str, str]) -> tuple[RunSummary, Results | None]:
+    assert _worker_jobs is not None, "run by a pool started with _start_worker"
+    return _worker_jobs.run(job)
 
 
 def run_paired(
@@ -96,35 +177,40 @@ def run_paired(
     operators: Sequence[str],
     keep: Iterable[str] = (),
     processes: int | None = None,
-    progress: Callable[[Run], None] | None = None,
-) -> list[Run]:
+    progress: Callable[[RunSummary], None] | None = None,
+) -> PairedRuns:
     """Run every variant on every operator (labels of :func:`operator_source`), paired.
 
     A seeded human operator gives every variant the same input, and every variant starts
     from its own scenario's initial state (the same one unless a variant changes it).
     Recordings are kept for the ``keep`` operators. Runs are spread over ``processes`` worker
     processes (default: the CPU count), forked after the compiled loop and every variant's
-    law are loaded, so that no worker compiles again.
+    law are loaded, so that no worker compiles again; the pool's initializer gives each
+    worker the scenarios.
     """
-    global _VARIANTS, _KEEP
-    _VARIANTS, _KEEP = dict(variants), frozenset(keep)
-    jobs = [(o, label) for o in operators for label in _VARIANTS]
-    for scenario in _VARIANTS.values():  # load (or compile) every law and the loop once, here
+    jobs = _Jobs(dict(variants), frozenset(keep))
+    order = [(o, variant) for o in operators for variant in jobs.variants]
+    for scenario in jobs.variants.values():  # load (or compile) every law and the loop once
         simulate(scenario.with_overrides({"time.duration_s": 0.002}))
     n = processes or os.cpu_count() or 1
-    runs: list[Run] = []
+    out = PairedRuns([], {})
+
+    def collect(done: tuple[RunSummary, Results | None]) -> None:
+        summary, results = done
+        out.summaries.append(summary)
+        if results is not None:
+            out.recordings[(summary.operator, summary.variant)] = results
+        if progress:
+            progress(summary)
+
     if n == 1:
-        for job in jobs:
-            runs.append(_run_job(job))
-            if progress:
-                progress(runs[-1])
-        return runs
-    with mp.get_context("fork").Pool(n) as pool:
-        for run in pool.imap(_run_job, jobs):
-            runs.append(run)
-            if progress:
-                progress(run)
-    return runs
+        for job in order:
+            collect(jobs.run(job))
+        return out
+    with mp.get_context("fork").Pool(n, initializer=_start_worker, initargs=(jobs,)) as pool:
+        for done in pool.imap(_run_in_worker, order):
+            collect(done)
+    return out
 
 
 def run_comparison(
@@ -132,41 +218,19 @@ def run_comparison(
     n_humans: int,
     keep: Iterable[str] = (PAPER_OPERATOR,),
     processes: int | None = None,
-    progress: Callable[[Run], None] | None = None,
-) -> list[Run]:
+    progress: Callable[[RunSummary], None] | None = None,
+) -> PairedRuns:
     """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators."""
     variants = {label: controller_scenario(base, label) for label in CONTROLLERS}
     return run_paired(variants, operator_labels(n_humans), keep, processes, progress)
 
 
-def as_results(base: Scenario, run: Run) -> Results:
-    """A kept run as :class:`Results` (for the figures)."""
-    assert run.data is not None
-    return Results(
-        controller_scenario(base, run.controller),
-        run.data,
-        run.summary["outcome"],
-        run.summary["events"],
-        run.summary["wall_time_s"],
-    )
-
-
-def rows(runs: Iterable[Run]) -> list[dict[str, Any]]:
-    """One flat row of metrics per run, for the statistics and the report's tables."""
-    out = []
-    for r in runs:
-        s = r.summary
-        out.append(
-            {
-                "operator": r.operator,
-                "controller": r.controller,
-                "outcome": s["outcome"],
-                "mean_abs_m": s["distance_error"]["mean_abs_m"],
-                "var_m2": s["distance_error"]["var_m2"],
-                "max_abs_m": s["distance_error"]["max_abs_m"],
-                "rms_m": s["distance_error"]["rms_m"],
-                "joint_rms_rad": float(np.sqrt(np.mean(np.square(s["joint_error"]["rms_rad"])))),
-                "wall_time_s": s["wall_time_s"],
-            }
-        )
-    return out
+def metric_values(
+    summaries: Iterable[RunSummary], variants: Sequence[str], metric: str
+) -> dict[str, dict[str, Any]]:
+    """``metric`` of each run, ``values[variant][operator]``, for the ``variants`` given."""
+    values: dict[str, dict[str, Any]] = {v: {} for v in variants}
+    for s in summaries:
+        if s.variant in values:
+            values[s.variant][s.operator] = getattr(s, metric)
+    return values

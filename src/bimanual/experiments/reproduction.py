@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 import multiprocessing as mp
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -22,10 +23,12 @@ from typing import Any
 import numpy as np
 
 from bimanual.experiments import comparison as cmp
+from bimanual.experiments.comparison import RunSummary
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
 from bimanual.report import figures
-from bimanual.report.document import write_html, write_markdown
+from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
 from bimanual.report.stats import PAPER, comparison_table
+from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario, load_scenario
 from bimanual.versions import software_versions
 
@@ -65,10 +68,33 @@ def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
     return summary
 
 
-_WARM_BASE: Scenario | None = None  # the scenario the forked warm-up worker compiles for
+@dataclass(frozen=True)
+class RobustnessRun:
+    """One compared controller on the paper's operator with a mass the model lacks.
+
+    Attributes
+    ----------
+    controller : str
+        The compared controller (:data:`~bimanual.experiments.comparison.CONTROLLERS`).
+    payload_kg : float
+        The unmodelled point mass at the follower's hand [kg].
+    outcome : str
+        How the run ended.
+    duration_s : float
+        Simulated time run [s].
+    mean_abs_m, max_abs_m : float or None
+        Mean and maximum absolute distance error [m]; None where not finite.
+    """
+
+    controller: str
+    payload_kg: float
+    outcome: str
+    duration_s: float
+    mean_abs_m: float | None
+    max_abs_m: float | None
 
 
-def _robustness(base: Scenario, payload_kg: float) -> list[dict[str, Any]]:
+def _robustness(base: Scenario, payload_kg: float) -> list[RobustnessRun]:
     """Every compared controller on the paper's operator with ``payload_kg`` the model lacks.
 
     The paper's scenario gives the feed-forward the exact arm; a mass at the hand that the
@@ -79,26 +105,21 @@ def _robustness(base: Scenario, payload_kg: float) -> list[dict[str, Any]]:
     heavy = base.with_overrides({"follower.plant.payload_kg": payload_kg})
     out = []
     for label in cmp.CONTROLLERS:
-        s = simulate(cmp.controller_scenario(heavy, label)).summary()
+        r = simulate(cmp.controller_scenario(heavy, label))
+        d = r.metrics()["distance_error"]
         out.append(
-            {
-                "controller": label,
-                "payload_kg": payload_kg,
-                "outcome": s["outcome"],
-                "duration_s": s["duration_s"],
-                "mean_abs_m": s["distance_error"]["mean_abs_m"],
-                "max_abs_m": s["distance_error"]["max_abs_m"],
-            }
+            RobustnessRun(
+                label, payload_kg, r.outcome, r.duration_s, d["mean_abs_m"], d["max_abs_m"]
+            )
         )
     return out
 
 
-def _compile_loop() -> None:
+def _compile_loop(base: Scenario) -> None:
     """Compile (or load from numba's cache) the tick with its robot and IK kernels."""
     from bimanual.sim.run import simulate
 
-    assert _WARM_BASE is not None
-    short = cmp.controller_scenario(_WARM_BASE, cmp.FIXED)
+    short = cmp.controller_scenario(base, cmp.FIXED)
     simulate(short.with_overrides({"time.duration_s": 0.002}))
 
 
@@ -125,46 +146,44 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         d = config.duration_s
         base = base.with_overrides({"time.duration_s": d, "operator.duration": d})
     tick = progress.update if progress is not None else (lambda n=1: None)
-    global _WARM_BASE
-    _WARM_BASE = base
     ik_jobs = [(m, config.ik_trials, config.ik_duration_s, out) for m in ("paper", "clik")]
     with mp.get_context("fork").Pool(2) as pool:
-        loop = pool.apply_async(_compile_loop)
+        loop = pool.apply_async(_compile_loop, (base,))
         ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
-        runs = cmp.run_comparison(
+        paired = cmp.run_comparison(
             base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
             progress=lambda _r: tick(1),
         )  # fmt: skip
         ik = {s["mode"]: s for s in ik_async.get()}
         tick(2)
-    rows = cmp.rows(runs)
+    runs = paired.summaries
     robustness = _robustness(base, config.payload_kg)
-    kept = {r.controller: cmp.as_results(base, r) for r in runs if r.data is not None}
-    figs = _figures(base, kept, out)
-    humans = [r for r in rows if r["operator"] != cmp.PAPER_OPERATOR]
+    figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
+    humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
     stats = {
-        m: comparison_table(humans, cmp.CONTROLLERS, m)
+        m: comparison_table(cmp.metric_values(humans, cmp.CONTROLLERS, m), m)
         for m in ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad")
     }
     wall = time.perf_counter() - start
+    parameters = _parameters(base, config)
     summary = {
-        "rows": rows,
-        "robustness": robustness,
+        "rows": [r.row("controller") for r in runs],  # the variants here are the controllers
+        "robustness": [asdict(r) for r in robustness],
         "statistics": stats,
         "ik": ik,
         "paper": PAPER,
         "wall_time_s": wall,
-        "parameters": _parameters(base, config),
+        "parameters": parameters,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    report = _report(summary, figs, rows, stats, ik, wall)
+    report = _report(parameters, figs, runs, robustness, stats, ik, wall)
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
     return summary
 
 
-def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]:
+def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, Path]:
     from bimanual.fuzzy.scheduler import load_rule_base
     from bimanual.fuzzy.surface import control_surface, save_surface
 
@@ -222,63 +241,62 @@ _PAPER_HEADER = (
 )
 
 
-def _paper_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def _paper_table(runs: Sequence[RunSummary]) -> Table:
     """The paper's Fig. 7 statistics beside ours, on the paper's operator motion."""
-    ours = {r["controller"]: r for r in rows if r["operator"] == cmp.PAPER_OPERATOR}
+    ours = {r.variant: r for r in runs if r.operator == cmp.PAPER_OPERATOR}
     fx, fz = ours[cmp.FIXED], ours[cmp.FUZZY]
     body = []
     for name, key, ours_key in (("mean", "mean", "mean_abs_m"), ("variance", "var", "var_m2")):
         pf, pz = PAPER["fixed"][key], PAPER["fuzzy"][key]
-        body.append(
-            [f"Fig. 7 {name}", pf, pz, _ratio(pf, pz), fx[ours_key], fz[ours_key],
-             _ratio(fx[ours_key], fz[ours_key])]
-        )  # fmt: skip
-    return {
-        "caption": "The paper's figures beside ours (paper's operator motion; the paper prints "
+        a, b = getattr(fx, ours_key), getattr(fz, ours_key)
+        body.append([f"Fig. 7 {name}", pf, pz, _ratio(pf, pz), a, b, _ratio(a, b)])
+    return Table(
+        _PAPER_HEADER,
+        body,
+        "The paper's figures beside ours (paper's operator motion; the paper prints "
         "no units, ours are m and m^2)",
-        "header": _PAPER_HEADER,
-        "rows": body,
-    }
+    )
 
 
-def _ik_table(ik: dict[str, Any]) -> dict[str, Any]:
+def _ik_table(ik: dict[str, Any]) -> Table:
     """IK precision per form, with the paper's figure."""
     body = [
         [m, s["config"]["trials"], s["max_error_m"], s["mean_error_m"],
          PAPER["ik_max_error"] if m == "paper" else "-", s["all_joints_within_limits"]]
         for m, s in ik.items()
     ]  # fmt: skip
-    return {
-        "caption": "IK precision (Fig. 5): error between commanded and achieved hand position",
-        "header": ["form", "trials", "max [m]", "mean [m]", "paper max", "joints in limits"],
-        "rows": body,
-    }
+    return Table(
+        ["form", "trials", "max [m]", "mean [m]", "paper max", "joints in limits"],
+        body,
+        "IK precision (Fig. 5): error between commanded and achieved hand position",
+    )
 
 
-def _robustness_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def _robustness_table(runs: Sequence[RobustnessRun]) -> Table:
     """The robustness runs."""
     keys = ("controller", "payload_kg", "outcome", "duration_s", "mean_abs_m", "max_abs_m")
-    return {"caption": "", "header": list(keys), "rows": [[r[k] for k in keys] for r in rows]}
+    return Table(list(keys), [[getattr(r, k) for k in keys] for r in runs])
 
 
-def _run_table(rows: list[dict[str, Any]]) -> dict[str, Any]:
+def _run_table(runs: Sequence[RunSummary]) -> Table:
     """Every run's outcome and errors."""
     keys = ("operator", "controller", "outcome", "mean_abs_m", "var_m2", "max_abs_m")
-    return {
-        "caption": "Every run (distance error (y^f - y^l) - p along the hands' line)",
-        "header": [*keys, "joint_rms_rad"],
-        "rows": [[r[k] for k in keys] + [r["joint_rms_rad"]] for r in rows],
-    }
+    return Table(
+        [*keys, "joint_rms_rad"],
+        [[*(r.row("controller")[k] for k in keys), r.joint_rms_rad] for r in runs],
+        "Every run (distance error (y^f - y^l) - p along the hands' line)",
+    )
 
 
 def _report(
-    summary: dict[str, Any],
+    parameters: dict[str, Any],
     figs: dict[str, Path],
-    rows: list[dict[str, Any]],
+    runs: Sequence[RunSummary],
+    robustness: Sequence[RobustnessRun],
     stats: dict[str, Any],
     ik: dict[str, Any],
     wall: float,
-) -> dict[str, Any]:
+) -> Report:
     """Everything the HTML and Markdown documents show."""
     n = len(stats["mean_abs_m"]["operators"])
     captions = {
@@ -292,46 +310,43 @@ def _report(
         "surface_dkp": "dKp control surface (Table III)",
         "surface_dkd": "dKd control surface (Table IV)",
     }
-    return {
-        "title": "bimanual: reproduction of the fuzzy-tuned bimanual iCub experiment",
-        "intro": "A virtual iCub carries a ball between its hands; the leading (left) arm "
+    return Report(
+        title="bimanual: reproduction of the fuzzy-tuned bimanual iCub experiment",
+        intro="A virtual iCub carries a ball between its hands; the leading (left) arm "
         "follows the operator through velocity-Jacobian IK, and the following (right) arm keeps "
         "the ball under PD + feed-forward control with fixed or fuzzy-tuned gains. Every number "
         "below comes from this run; the parameters are listed at the end.",
-        "verdict": _verdict(stats["mean_abs_m"], n),
-        "sections": [
-            {"title": "Against the paper", "tables": [_paper_table(rows), _ik_table(ik)]},
-            {
-                "title": f"Across {n} seeded human-like operators",
-                "text": [
+        verdict=_verdict(stats["mean_abs_m"], n),
+        sections=[
+            Section("Against the paper", tables=[_paper_table(runs), _ik_table(ik)]),
+            Section(
+                f"Across {n} seeded human-like operators",
+                text=[
                     "Paired over operators (same input, same initial state for every "
                     "controller). Differences are fuzzy minus the other controller with a 95% t "
                     "interval; negative favours the fuzzy controller. 'Fuzzy wins' counts the "
                     "operators on which the fuzzy controller had the lower value."
                 ],
-                "tables": [_stat_table(stats[m], m) for m in stats],
-            },
-            {
-                "title": "Figures",
-                "figures": [{"path": figs[k], "caption": c} for k, c in captions.items()],
-            },
-            {
-                "title": "Robustness: a mass at the hand that the controller's model lacks",
-                "text": [
+                tables=[_stat_table(stats[m], m) for m in stats],
+            ),
+            Section("Figures", figures=[Figure(figs[k], c) for k, c in captions.items()]),
+            Section(
+                "Robustness: a mass at the hand that the controller's model lacks",
+                text=[
                     "The paper's operator motion with an unmodelled point mass at the follower's "
                     "hand (scenario key follower.plant.payload_kg); the feed-forward still uses "
                     "the nominal arm."
                 ],
-                "tables": [_robustness_table(summary["robustness"])],
-            },
-            {"title": "Every run", "tables": [_run_table(rows)]},
+                tables=[_robustness_table(robustness)],
+            ),
+            Section("Every run", tables=[_run_table(runs)]),
         ],
-        "parameters": summary["parameters"],
-        "footer": f"Wall time of the whole reproduction: {wall:.1f} s.",
-    }
+        parameters=parameters,
+        footer=f"Wall time of the whole reproduction: {wall:.1f} s.",
+    )
 
 
-def _stat_table(table: dict[str, Any], metric: str) -> dict[str, Any]:
+def _stat_table(table: dict[str, Any], metric: str) -> Table:
     rows = []
     for c, ms in table["per_controller"].items():
         vs = table["versus"].get(c)
@@ -341,11 +356,7 @@ def _stat_table(table: dict[str, Any], metric: str) -> dict[str, Any]:
             d = vs["difference"]
             interval = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
             rows.append([c, ms["mean"], ms["sd"], d["mean"], interval, f"{vs['wins']} / {d['n']}"])
-    return {
-        "caption": metric,
-        "header": ["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"],
-        "rows": rows,
-    }
+    return Table(["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"], rows, metric)
 
 
 def _verdict(mean_stats: dict[str, Any], n: int) -> str:

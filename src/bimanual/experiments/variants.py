@@ -111,59 +111,63 @@ class CompareConfig:
 
 
 def compare(
-    config: CompareConfig, progress: Callable[[cmp.Run], None] | None = None
+    config: CompareConfig, progress: Callable[[cmp.RunSummary], None] | None = None
 ) -> dict[str, Any]:
-    """Run every variant on every operator; return the rows, outcomes and paired statistics."""
+    """Run every variant on every operator; return the rows, outcomes and paired statistics.
+
+    The result is what ``summary.json`` holds: one row per run (:meth:`RunSummary.row
+    <bimanual.experiments.comparison.RunSummary.row>`, the variant's label under
+    ``variant``), the outcome counts and, per metric, :func:`_statistics`.
+    """
     runs = cmp.run_paired(
         config.scenarios, config.operators(), processes=config.processes, progress=progress
-    )
-    rows = cmp.rows(runs)
+    ).summaries
     labels = list(config.scenarios)
     return {
         "base_scenario": config.base.raw,  # with the command's --set applied
         "variants": {v.label: v.overrides for v in config.variants},
         "operators": config.operators(),
-        "rows": rows,
-        "outcomes": _outcomes(rows, labels),
-        "statistics": {m: _statistics(rows, labels, m) for m in METRICS},
+        "rows": [r.row() for r in runs],
+        "outcomes": _outcomes(runs, labels),
+        "statistics": {m: _statistics(runs, labels, m) for m in METRICS},
         "software": software_versions(),
     }
 
 
-def _outcomes(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> dict[str, Any]:
+def _outcomes(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> dict[str, Any]:
     """How many runs of each variant ended in each outcome."""
     out: dict[str, dict[str, int]] = {label: {} for label in labels}
-    for r in rows:
-        counts = out[r["controller"]]
-        counts[r["outcome"]] = counts.get(r["outcome"], 0) + 1
+    for r in runs:
+        counts = out[r.variant]
+        counts[r.outcome] = counts.get(r.outcome, 0) + 1
     return out
 
 
-def _completed(rows: Sequence[Mapping[str, Any]], labels: Sequence[str]) -> list[Any]:
-    """The rows of ``labels`` on the operators where each of them completed."""
-    done = {(r["operator"], r["controller"]) for r in rows if r["outcome"] == "completed"}
+def _completed(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> list[cmp.RunSummary]:
+    """The runs of ``labels`` on the operators where each of them completed."""
+    done = {(r.operator, r.variant) for r in runs if r.outcome == "completed"}
     keep = {o for o, _ in done if all((o, label) in done for label in labels)}
-    return [r for r in rows if r["operator"] in keep and r["controller"] in labels]
+    return [r for r in runs if r.operator in keep and r.variant in labels]
 
 
 def _statistics(
-    rows: Sequence[Mapping[str, Any]], labels: Sequence[str], metric: str
+    runs: Sequence[cmp.RunSummary], labels: Sequence[str], metric: str
 ) -> dict[str, Any]:
     """Per variant over its completed runs; each variant against the reference, paired over
     the operators both completed (fewer than two such operators: no interval)."""
     ref = labels[0]
     per_variant = {}
     for label in labels:
-        values = [r[metric] for r in _completed(rows, [label])]
+        values = [getattr(r, metric) for r in _completed(runs, [label])]
         per_variant[label] = {**mean_sd(values), "n": len(values)} if values else {"n": 0}
     versus = {}
     for label in labels[1:]:
-        paired = _completed(rows, [ref, label])
-        if len({r["operator"] for r in paired}) < 2:
-            ops = sorted({r["operator"] for r in paired})
+        paired = _completed(runs, [ref, label])
+        if len({r.operator for r in paired}) < 2:
+            ops = sorted({r.operator for r in paired})
             versus[label] = {"operators": ops, "difference": None, "wins": 0, "losses": 0}
             continue
-        table = comparison_table(paired, [ref, label], metric)
+        table = comparison_table(cmp.metric_values(paired, [ref, label], metric), metric)
         versus[label] = {"operators": table["operators"], **table["versus"][label]}
     return {"metric": metric, "per_variant": per_variant, "versus": versus}
 
@@ -171,19 +175,14 @@ def _statistics(
 def write(result: Mapping[str, Any], out: Path) -> None:
     """``runs.csv`` (one row per run), ``summary.json`` (everything), ``report.md`` and
     ``paired_mean_abs_m.png`` (with its CSV), the completed runs' errors operator by operator.
-
-    The rows name the variant ``variant`` (the comparison's own rows call it ``controller``).
     """
     out.mkdir(parents=True, exist_ok=True)
-    rows = [
-        {("variant" if k == "controller" else k): v for k, v in r.items()} for r in result["rows"]
-    ]
+    rows = result["rows"]
     with open(out / "runs.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    summary = {**result, "rows": rows}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    (out / "summary.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
     values: dict[str, dict[str, float]] = {label: {} for label in result["variants"]}
     for r in rows:
         if r["outcome"] == "completed":

@@ -1,9 +1,9 @@
 """The reproduction report: one self-contained HTML file and a Markdown summary.
 
-Both are written from the same ``report`` mapping (see
-:func:`bimanual.experiments.reproduction.reproduce`): the statistics, the parameters, the
-software versions and the figures (embedded in the HTML as base64 PNG, so that the file opens
-offline and alone).
+Both are written from the same :class:`Report` (built by
+:func:`bimanual.experiments.reproduction.reproduce`): sections of text, tables and figures,
+the parameters and the software versions (the figures embedded in the HTML as base64 PNG, so
+that the file opens offline and alone).
 """
 
 from __future__ import annotations
@@ -12,8 +12,48 @@ import base64
 import html
 import json
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+
+
+@dataclass(frozen=True)
+class Table:
+    """A table: its header, its rows (floats shown with 4 significant digits), a caption."""
+
+    header: Sequence[str]
+    rows: Sequence[Sequence[Any]]
+    caption: str = ""
+
+
+@dataclass(frozen=True)
+class Figure:
+    """A figure's PNG file and its caption."""
+
+    path: Path
+    caption: str
+
+
+@dataclass(frozen=True)
+class Section:
+    """A titled section: paragraphs, then tables, then figures."""
+
+    title: str
+    text: Sequence[str] = ()
+    tables: Sequence[Table] = ()
+    figures: Sequence[Figure] = ()
+
+
+@dataclass(frozen=True)
+class Report:
+    """A whole report: title, introduction, verdict, sections, parameters and a footer."""
+
+    title: str
+    intro: str
+    verdict: str
+    sections: Sequence[Section]
+    parameters: Mapping[str, Any] = field(default_factory=dict)
+    footer: str = ""
 
 
 def _fmt(x: Any, digits: int = 3) -> str:
@@ -57,46 +97,46 @@ pre{background:#f4f4f4;padding:.8em;overflow-x:auto;font-size:.8em}
 """
 
 
-def write_html(report: Mapping[str, Any], path: Path) -> Path:
+def write_html(report: Report, path: Path) -> Path:
     """The self-contained HTML report."""
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'>",
-        f"<title>{html.escape(report['title'])}</title><style>{_STYLE}</style></head><body>",
-        f"<h1>{html.escape(report['title'])}</h1>",
-        f"<p>{html.escape(report['intro'])}</p>",
-        f"<p class='verdict'>{html.escape(report['verdict'])}</p>",
+        f"<title>{html.escape(report.title)}</title><style>{_STYLE}</style></head><body>",
+        f"<h1>{html.escape(report.title)}</h1>",
+        f"<p>{html.escape(report.intro)}</p>",
+        f"<p class='verdict'>{html.escape(report.verdict)}</p>",
     ]
-    for section in report["sections"]:
-        parts.append(f"<h2>{html.escape(section['title'])}</h2>")
-        for text in section.get("text", []):
+    for section in report.sections:
+        parts.append(f"<h2>{html.escape(section.title)}</h2>")
+        for text in section.text:
             parts.append(f"<p>{html.escape(text)}</p>")
-        for table in section.get("tables", []):
-            if table.get("caption"):
-                parts.append(f"<p><b>{html.escape(table['caption'])}</b></p>")
-            parts.append(_html_table(table["header"], table["rows"]))
-        for fig in section.get("figures", []):
-            parts.append(_img(Path(fig["path"]), fig["caption"]))
+        for table in section.tables:
+            if table.caption:
+                parts.append(f"<p><b>{html.escape(table.caption)}</b></p>")
+            parts.append(_html_table(table.header, table.rows))
+        for fig in section.figures:
+            parts.append(_img(fig.path, fig.caption))
     parts.append("<h2>Parameters and software</h2>")
-    parts.append(f"<pre>{html.escape(json.dumps(report['parameters'], indent=2))}</pre>")
-    parts.append(f"<p>{html.escape(report['footer'])}</p></body></html>")
+    parts.append(f"<pre>{html.escape(json.dumps(report.parameters, indent=2))}</pre>")
+    parts.append(f"<p>{html.escape(report.footer)}</p></body></html>")
     path.write_text("\n".join(parts))
     return path
 
 
-def write_markdown(report: Mapping[str, Any], path: Path) -> Path:
+def write_markdown(report: Report, path: Path) -> Path:
     """The Markdown summary (tables and figure links, no embedded images)."""
-    lines = [f"# {report['title']}", "", report["intro"], "", f"> {report['verdict']}", ""]
-    for section in report["sections"]:
-        lines += [f"## {section['title']}", ""]
-        for text in section.get("text", []):
+    lines = [f"# {report.title}", "", report.intro, "", f"> {report.verdict}", ""]
+    for section in report.sections:
+        lines += [f"## {section.title}", ""]
+        for text in section.text:
             lines += [text, ""]
-        for table in section.get("tables", []):
-            if table.get("caption"):
-                lines += [f"**{table['caption']}**", ""]
-            lines += [markdown_table(table["header"], table["rows"]), ""]
-        for fig in section.get("figures", []):
-            rel = Path(fig["path"]).relative_to(path.parent)
-            lines += [f"![{fig['caption']}]({rel.as_posix()})", ""]
-    lines += [report["footer"], ""]
+        for table in section.tables:
+            if table.caption:
+                lines += [f"**{table.caption}**", ""]
+            lines += [markdown_table(table.header, table.rows), ""]
+        for fig in section.figures:
+            rel = fig.path.relative_to(path.parent)
+            lines += [f"![{fig.caption}]({rel.as_posix()})", ""]
+    lines += [report.footer, ""]
     path.write_text("\n".join(lines))
     return path

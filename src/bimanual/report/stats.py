@@ -60,29 +60,38 @@ def wins(a: Sequence[float], b: Sequence[float]) -> int:
     return int(np.sum(np.asarray(a) < np.asarray(b)))
 
 
-def comparison_table(
-    rows: Sequence[Mapping[str, Any]], controllers: Sequence[str], metric: str
-) -> dict[str, Any]:
+def comparison_table(values: Mapping[str, Mapping[str, float]], metric: str) -> dict[str, Any]:
     """Across operators: mean +- sd of ``metric`` per controller, and each vs the first.
 
-    ``rows`` hold ``operator``, ``controller`` and the metric; only operators every controller
-    ran are used, in the same order, so that the samples are paired.
+    Parameters
+    ----------
+    values : mapping
+        ``values[controller][operator]``, the metric of each run; the first controller is the
+        reference. Only the operators every controller ran are used, in sorted order, so that
+        the samples are paired.
+    metric : str
+        The metric's name, recorded in the table.
+
+    Returns
+    -------
+    dict
+        ``metric``, ``operators``, ``per_controller`` (mean and sd of each) and ``versus``
+        (each other controller: the reference minus it, :func:`paired_difference`, and the
+        reference's ``wins`` and ``losses``).
     """
-    by = {(r["operator"], r["controller"]): r[metric] for r in rows}
-    operators = sorted(
-        {r["operator"] for r in rows if all((r["operator"], c) in by for c in controllers)}
-    )
-    values = {c: [by[(o, c)] for o in operators] for c in controllers}
+    controllers = list(values)
+    operators = sorted(set.intersection(*(set(values[c]) for c in controllers)))
+    paired = {c: [values[c][o] for o in operators] for c in controllers}
     ref = controllers[0]
     return {
         "metric": metric,
         "operators": operators,
-        "per_controller": {c: mean_sd(values[c]) for c in controllers},
+        "per_controller": {c: mean_sd(paired[c]) for c in controllers},
         "versus": {
             c: {
-                "difference": paired_difference(values[ref], values[c]),
-                "wins": wins(values[ref], values[c]),
-                "losses": wins(values[c], values[ref]),
+                "difference": paired_difference(paired[ref], paired[c]),
+                "wins": wins(paired[ref], paired[c]),
+                "losses": wins(paired[c], paired[ref]),
             }
             for c in controllers[1:]
         },
