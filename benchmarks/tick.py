@@ -113,9 +113,9 @@ class PinocchioTick:
         prep = prepare(scenario)
         p, st = prep.params, prep.state
         self.dt, self.alpha, self.distance0 = p.dt, p.accel_alpha, p.distance0
-        self.ball, self.tau_max = p.ball, np.array(p.tau_max)
-        self.kp = np.array(scenario.controller.kp0)
-        self.kd = np.array(scenario.controller.kd0)
+        self.ball, self.tau_max = p.ball, np.array(p.torque_limit)
+        self.kp = np.array(scenario.config.controller.kp0_nm_per_rad)
+        self.kd = np.array(scenario.config.controller.kd0_nm_s_per_rad)
         self.lm, self.lhand = pinocchio_from_tables(p.leader)
         self.fm, self.fhand = pinocchio_from_tables(p.follower)
         self.ld, self.fd = self.lm.createData(), self.fm.createData()

@@ -44,6 +44,7 @@ def test_the_readme_controller_example_runs(tmp_path: Path) -> None:
         results = simulate(short)
         assert results.outcome == "completed"
         kp = results["kp"][-1]
-        assert kp[0] == 2.0 * paper.controller.kp0[0] and kp[5] == paper.controller.kp0[5]
+        kp0 = paper.config.controller.kp0_nm_per_rad
+        assert kp[0] == 2.0 * kp0[0] and kp[5] == kp0[5]
     finally:
         unregister("stiff-shoulders")

@@ -37,9 +37,9 @@ _DELETE = object()
 
 
 def test_paper_scenario_loads(paper: Scenario) -> None:
-    assert paper.control_rate_hz == 1000.0
+    assert paper.config.time.control_rate_hz == 1000.0
     assert paper.n_ticks == 20_000
-    assert paper.controller.name == "fuzzy-pd-ff"
+    assert paper.config.controller.name == "fuzzy-pd-ff"
     # the hands start 12 cm apart (SPEC's sanity pose), inside the 13 cm ball
     assert paper.distance0 == pytest.approx(0.12, abs=1e-3)
     assert paper.distance0 < 2 * paper.ball.radius

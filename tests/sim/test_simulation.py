@@ -37,8 +37,11 @@ def test_both_controllers_complete_the_paper_scenario(paper: Scenario, controlle
 def test_fuzzy_gains_move_within_their_range(paper: Scenario) -> None:
     results = simulate(paper.with_overrides({"time.duration_s": 4.0}))
     kp, kd = results["kp"][1:], results["kd"][1:]
-    kp0, kd0 = paper.controller.kp0, paper.controller.kd0
-    fuzzy = paper.controller.extra["fuzzy"]
+    kp0, kd0 = (
+        np.array(paper.config.controller.kp0_nm_per_rad),
+        np.array(paper.config.controller.kd0_nm_s_per_rad),
+    )
+    fuzzy = paper.config.controller.model_dump()["fuzzy"]
     assert np.all(kp >= kp0 - 1e-12) and np.all(kp <= kp0 + np.array(fuzzy["dkp_max"]) + 1e-12)
     assert np.all(kd >= kd0 - 1e-12) and np.all(kd <= kd0 + np.array(fuzzy["dkd_max"]) + 1e-12)
     assert np.ptp(kp[:, 0]) > 0.0  # scheduled, not constant
@@ -145,7 +148,9 @@ def test_a_controller_is_one_registered_law(short: Scenario) -> None:
     assert "test-half-gains" not in controller_names()
     assert results.outcome == "completed"
     kp = results["kp"][1:]
-    np.testing.assert_allclose(kp, np.broadcast_to(0.5 * short.controller.kp0, kp.shape))
+    np.testing.assert_allclose(
+        kp, np.broadcast_to(0.5 * np.array(short.config.controller.kp0_nm_per_rad), kp.shape)
+    )
 
 
 def test_recorded_columns_match_the_signal_table() -> None:

@@ -10,6 +10,8 @@ table configures it (rule bases, defuzzification, input scales, output ranges).
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 from numba import njit
 
@@ -65,14 +67,19 @@ def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
         tau_out[i] = 0.0
 
 
+class FuzzyTable(SchedulerConfig):
+    """The scenario's ``[controller.fuzzy]`` table: the scheduler's configuration."""
+
+    owner: ClassVar[str | None] = "fuzzy-pd-ff controller"
+
+
 def scheduler_config(config: ControllerConfig) -> SchedulerConfig:
-    """The ``[controller.fuzzy]`` table as a :class:`SchedulerConfig`."""
-    if "fuzzy" not in config.extra:
+    """The validated ``[controller.fuzzy]`` table."""
+    table = config.table("fuzzy")
+    if table is None:
         raise InputError("fuzzy-pd-ff needs a [controller.fuzzy] table")
-    try:
-        return SchedulerConfig.from_mapping(config.extra["fuzzy"])
-    except InputError as exc:
-        raise InputError(f"fuzzy: {exc}") from None
+    fuzzy: SchedulerConfig = table
+    return fuzzy
 
 
 def build_params(config: ControllerConfig) -> np.ndarray:
@@ -82,7 +89,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     arrays = [*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max, shared]
     if layout(arrays[:_N_FIS]) != _FIS_LAYOUT or layout(arrays[_N_FIS : 2 * _N_FIS]) != _FIS_LAYOUT:
         raise TypeError("CompiledFIS changed: update _FIS_LAYOUT and _fis to match")
-    gains = np.concatenate([config.kp0, config.kd0])
+    gains = np.concatenate([config.kp0_nm_per_rad, config.kd0_nm_s_per_rad])
     return np.ascontiguousarray(np.concatenate([gains, pack_arrays(arrays)]))
 
 
@@ -92,6 +99,6 @@ SPEC = register(
         summary="PD + feed-forward with fuzzy-tuned gains Kp0 + dKp, Kd0 + dKd (Eqs. 15, 18-23)",
         law=fuzzy_law,
         build_params=build_params,
-        tables=("fuzzy",),
+        tables={"fuzzy": FuzzyTable},
     )
 )

@@ -26,7 +26,8 @@ def fixed_gains(params, memory, e, de, dt, kp_out, kd_out, tau_out):
 
 def build_params(config: ControllerConfig) -> np.ndarray:
     """Pack ``[kp0, kd0]`` into the law's parameter array."""
-    return np.ascontiguousarray(np.concatenate([config.kp0, config.kd0]), dtype=np.float64)
+    gains = [config.kp0_nm_per_rad, config.kd0_nm_s_per_rad]
+    return np.ascontiguousarray(np.concatenate(gains), dtype=np.float64)
 
 
 SPEC = register(

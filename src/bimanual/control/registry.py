@@ -23,12 +23,14 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from numba import types
+from pydantic import Field, create_model, model_validator
 
 from bimanual.errors import InputError
+from bimanual.validation import KeyedError, NonNegative, StrictModel, Text, joints
 
 _VEC = types.float64[::1]
 
@@ -39,26 +41,33 @@ LAW_SIGNATURE = types.void(_VEC, _VEC, _VEC, _VEC, types.float64, _VEC, _VEC, _V
 LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
 
 
-@dataclass(frozen=True)
-class ControllerConfig:
+class ControllerConfig(StrictModel):
     """The scenario's ``[controller]`` table.
 
-    Attributes
-    ----------
-    name : str
-        The registered controller to run.
-    kp0 : ndarray, shape (7,)
-        Initial (or fixed) proportional gains :math:`K_{p0}` [N m/rad].
-    kd0 : ndarray, shape (7,)
-        Initial (or fixed) derivative gains :math:`K_{d0}` [N m s/rad].
-    extra : dict
-        Sub-tables that individual controllers read (for example ``fuzzy``).
+    :func:`controller_model` adds a field per sub-table a registered controller reads (for
+    example ``fuzzy``, a :class:`~bimanual.fuzzy.scheduler.SchedulerConfig`) and restricts
+    ``name`` to the registered controllers; :meth:`table` reads a sub-table.
     """
 
-    name: str
-    kp0: np.ndarray
-    kd0: np.ndarray
-    extra: Mapping[str, Any] = field(default_factory=dict)
+    name: Text = Field(description="[-] the registered controller to run")
+    kp0_nm_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
+        description="[N m/rad] per joint, initial (or fixed) proportional gains Kp0"
+    )
+    kd0_nm_s_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
+        description="[N m s/rad] per joint, initial (or fixed) derivative gains Kd0"
+    )
+
+    def table(self, key: str) -> Any:
+        """The validated ``[controller.<key>]`` sub-table, or None when absent."""
+        return getattr(self, key, None)
+
+    @model_validator(mode="after")
+    def _tables_present(self) -> ControllerConfig:
+        spec = _REGISTRY.get(self.name)
+        for key in () if spec is None else sorted(spec.tables):
+            if self.table(key) is None:
+                raise KeyedError(key, f"missing ({self.name} reads it)")
+        return self
 
 
 @dataclass(frozen=True)
@@ -70,8 +79,8 @@ class ControllerSpec:
     law: Any  # a numba dispatcher compiled with LAW_SIGNATURE
     build_params: Callable[[ControllerConfig], np.ndarray]
     memory_size: int = 0
-    #: The sub-tables of ``[controller]`` this controller reads.
-    tables: tuple[str, ...] = ()
+    #: The sub-tables of ``[controller]`` this controller reads, each with its model.
+    tables: Mapping[str, type[StrictModel]] = field(default_factory=dict)
 
     def compiled_law(self) -> Any:
         """The law, compiled for :data:`LAW_SIGNATURE` (or loaded from numba's disk cache).
@@ -83,14 +92,25 @@ class ControllerSpec:
             self.law.compile(LAW_SIGNATURE.args)
         return self.law
 
+    def fresh_memory(self) -> np.ndarray:
+        """The law's memory at the start of a run (zeros; one element at least)."""
+        return np.zeros(max(self.memory_size, 1))
+
 
 _REGISTRY: dict[str, ControllerSpec] = {}
 
 
 def register(spec: ControllerSpec) -> ControllerSpec:
-    """Register a controller by its name; a second registration of a name is refused."""
+    """Register a controller by its name; a second registration of a name is refused.
+
+    A sub-table another controller reads already must come with the same model.
+    """
     if spec.name in _REGISTRY:
         raise ValueError(f"controller {spec.name!r} is registered already")
+    for key, model in spec.tables.items():
+        other = known_tables().get(key, model)
+        if other is not model or key in ControllerConfig.model_fields:
+            raise ValueError(f"controller {spec.name!r}: [controller.{key}] is taken already")
     _REGISTRY[spec.name] = spec
     return spec
 
@@ -98,6 +118,48 @@ def register(spec: ControllerSpec) -> ControllerSpec:
 def unregister(name: str) -> None:
     """Remove a registered controller (for plug-ins and tests that register their own)."""
     _REGISTRY.pop(name, None)
+
+
+def registry_state() -> tuple[tuple[str, tuple[tuple[str, type[StrictModel]], ...]], ...]:
+    """What the scenario's model depends on: each controller's name and sub-tables."""
+    return tuple(
+        (name, tuple(sorted(_REGISTRY[name].tables.items()))) for name in sorted(_REGISTRY)
+    )
+
+
+_MODELS: dict[Any, type[ControllerConfig]] = {}
+
+
+def controller_model() -> type[ControllerConfig]:
+    """The ``[controller]`` table's model for the registered controllers (built once each)."""
+    state = registry_state()
+    model = _MODELS.get(state)
+    if model is None:
+        names = controller_names()
+        tables: dict[str, Any] = {
+            key: (sub | None, Field(None, description=f"[controller.{key}], read by {who}"))
+            for key, (sub, who) in sorted(_table_readers().items())
+        }
+        model = create_model(
+            "ControllerTable",
+            __base__=ControllerConfig,
+            __doc__=ControllerConfig.__doc__,
+            name=(Literal[names], Field(description="[-] the registered controller to run")),  # type: ignore[arg-type]
+            **tables,
+        )
+        _MODELS.clear()
+        _MODELS[state] = model
+    return model
+
+
+def _table_readers() -> dict[str, tuple[type[StrictModel], str]]:
+    """Each registered sub-table: its model and the controllers that read it."""
+    out: dict[str, tuple[type[StrictModel], str]] = {}
+    for name in controller_names():
+        for key, model in _REGISTRY[name].tables.items():
+            who = out[key][1] + ", " + name if key in out else name
+            out[key] = (model, who)
+    return out
 
 
 def controller_names() -> tuple[str, ...]:
@@ -114,6 +176,6 @@ def get_controller(name: str) -> ControllerSpec:
         raise InputError(f"unknown controller {name!r} (known: {known})") from None
 
 
-def known_tables() -> set[str]:
-    """Every ``[controller]`` sub-table some registered controller reads."""
-    return {t for spec in _REGISTRY.values() for t in spec.tables}
+def known_tables() -> dict[str, type[StrictModel]]:
+    """Every ``[controller]`` sub-table some registered controller reads, with its model."""
+    return {key: model for key, (model, _who) in _table_readers().items()}

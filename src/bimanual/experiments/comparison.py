@@ -39,12 +39,14 @@ def controller_scenario(base: Scenario, label: str) -> Scenario:
     if label == FIXED:
         return base.with_controller("pd-ff")
     if label == FIXED_TOP:
-        fuzzy = base.controller.extra["fuzzy"]
+        gains, fuzzy = base.config.controller, base.config.controller.table("fuzzy")
         return base.with_overrides(
             {
                 "controller.name": "pd-ff",
-                "controller.kp0_nm_per_rad": (base.controller.kp0 + fuzzy["dkp_max"]).tolist(),
-                "controller.kd0_nm_s_per_rad": (base.controller.kd0 + fuzzy["dkd_max"]).tolist(),
+                "controller.kp0_nm_per_rad": (np.add(gains.kp0_nm_per_rad, fuzzy.dkp_max)).tolist(),
+                "controller.kd0_nm_s_per_rad": (
+                    np.add(gains.kd0_nm_s_per_rad, fuzzy.dkd_max)
+                ).tolist(),
             }
         )
     raise ValueError(f"unknown compared controller {label!r}")
@@ -55,7 +57,7 @@ def operator_source(base: Scenario, label: str) -> Source:
     if label == PAPER_OPERATOR:
         return base.operator
     seed = int(label.removeprefix("human-"))
-    return HumanOperator(seed=seed, duration=base.duration_s)
+    return HumanOperator(seed=seed, duration=base.config.time.duration_s)
 
 
 def operator_labels(n_humans: int) -> list[str]:

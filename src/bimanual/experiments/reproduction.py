@@ -171,7 +171,7 @@ def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]
     fig = out / "figures"
     fig.mkdir(exist_ok=True)
     pair = {k: kept[k] for k in (cmp.FIXED, cmp.FUZZY)}
-    fuzzy = base.controller.extra["fuzzy"]
+    fuzzy = base.config.controller.table("fuzzy")
     paths = {
         "fig5_paper": out / "ik-paper" / "ik_precision.png",
         "fig5_clik": out / "ik-clik" / "ik_precision.png",
@@ -182,7 +182,7 @@ def _figures(base: Scenario, kept: dict[str, Any], out: Path) -> dict[str, Path]
         "contact": figures.contact(kept, fig / "contact.png"),
     }
     for name in ("dkp", "dkd"):
-        system = load_rule_base(fuzzy[f"{name}_fis"], fuzzy["defuzz"])
+        system = load_rule_base(getattr(fuzzy, f"{name}_fis"), fuzzy.defuzz)
         paths[f"surface_{name}"] = save_surface(system, fig / f"surface_{name}.png")
         x0, x1, y = control_surface(system)
         figures.save_data(
@@ -197,8 +197,8 @@ def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
     return {
         "scenario_file": str(config.scenario),
         "scenario": base.raw,
-        "defuzzification": base.controller.extra["fuzzy"]["defuzz"],
-        "seed": base.seed,
+        "defuzzification": base.config.controller.table("fuzzy").defuzz,
+        "seed": base.config.seed,
         "human_operators": config.n_humans,
         "ik_trials_per_mode": config.ik_trials,
         "ik_trial_duration_s": config.ik_duration_s,

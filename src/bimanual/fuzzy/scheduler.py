@@ -23,95 +23,69 @@ The paper, section III-B, Eqs. (18)-(23), Tables III and IV.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
-from typing import Any, NamedTuple
+from typing import Annotated, Any, Literal, NamedTuple, get_args
 
 import numpy as np
 from numpy.typing import NDArray
+from pydantic import Field, field_validator
 
 from bimanual._jit import inline_kernel, kernel
 from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem
+from bimanual.validation import NonNegative, Positive, StrictModel, Text, joints, validate
 
 N_JOINTS = 7
 
 
-@dataclass(frozen=True)
-class SchedulerConfig:
-    """Configuration of the gain scheduler; every field is validated.
+#: Defuzzification methods a scheduler's rule bases may use (those of :data:`DEFUZZ_METHODS`).
+Defuzz = Literal["centroid", "centre-of-sets", "sampled-centroid"]
+assert get_args(Defuzz) == DEFUZZ_METHODS, "Defuzz must list DEFUZZ_METHODS"
 
-    Parameters
-    ----------
-    dkp_fis, dkd_fis : str
-        Shipped rule-base name (``"paper_dkp"``, ``"paper_dkd"``) or path to a ``.fis`` file.
-    defuzz : str
-        ``"centroid"``, ``"centre-of-sets"`` or ``"sampled-centroid"``; overrides the files'.
-    e_scale : tuple of 7 float, rad
-        The ``|e_i|`` that maps to the top of the input universe (larger values saturate).
-    de_scale : tuple of 7 float, rad/s
-        Same for ``|de_i|``.
-    dkp_max : tuple of 7 float, N m/rad
-        ``dKp_i = dkp_max_i * y`` with ``y`` the dKp system's output.
-    dkd_max : tuple of 7 float, N m s/rad
-        ``dKd_i = dkd_max_i * y``.
-    """
+#: A rule base: a shipped name or a path to a ``.fis`` file.
+RuleBase = Annotated[Text, Field(min_length=1)]
 
-    dkp_fis: str
-    dkd_fis: str
-    defuzz: str
-    e_scale: tuple[float, ...]
-    de_scale: tuple[float, ...]
-    dkp_max: tuple[float, ...]
-    dkd_max: tuple[float, ...]
 
-    def __post_init__(self) -> None:
-        for name in ("dkp_fis", "dkd_fis", "defuzz"):
-            if not isinstance(getattr(self, name), str) or not getattr(self, name):
-                raise InputError(f"SchedulerConfig.{name} must be a non-empty string")
-        if self.defuzz not in DEFUZZ_METHODS:
-            raise InputError(
-                f"SchedulerConfig.defuzz must be one of {', '.join(DEFUZZ_METHODS)}; "
-                f"got {self.defuzz!r}"
-            )
-        for name, positive in (
-            ("e_scale", True),
-            ("de_scale", True),
-            ("dkp_max", False),
-            ("dkd_max", False),
-        ):
-            object.__setattr__(self, name, _joint_vector(name, getattr(self, name), positive))
+class SchedulerConfig(StrictModel):
+    """Configuration of the gain scheduler, the scenario's ``[controller.fuzzy]`` table."""
+
+    dkp_fis: RuleBase = Field(
+        description="dKp rule base (Table III): a shipped name (paper_dkp) or a .fis path"
+    )
+    dkd_fis: RuleBase = Field(
+        description="dKd rule base (Table IV): a shipped name (paper_dkd) or a .fis path"
+    )
+    defuzz: Defuzz = Field(description="defuzzification of both rule bases (overrides the files')")
+    e_scale: joints(Positive) = Field(  # type: ignore[valid-type]
+        description="[rad] per joint, the |e_i| that maps to the top of the input universe "
+        "(larger values saturate)"
+    )
+    de_scale: joints(Positive) = Field(  # type: ignore[valid-type]
+        description="[rad/s] per joint, the same for |de_i|"
+    )
+    dkp_max: joints(NonNegative) = Field(  # type: ignore[valid-type]
+        description="[N m/rad] per joint, dKp_i = dkp_max_i y with y the dKp system's output"
+    )
+    dkd_max: joints(NonNegative) = Field(  # type: ignore[valid-type]
+        description="[N m s/rad] per joint, dKd_i = dkd_max_i y"
+    )
+
+    @field_validator("dkp_fis", "dkd_fis")
+    @classmethod
+    def _rule_base_exists(cls, value: str) -> str:
+        try:
+            resolve_fis(value)
+        except InputError as exc:
+            raise ValueError(str(exc)) from None
+        return value
 
     @classmethod
     def from_mapping(cls, data: Mapping[str, Any]) -> SchedulerConfig:
-        """Build from a mapping (a scenario section); unknown or missing keys are refused."""
-        names = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(names))
-        if unknown:
-            raise InputError(f"SchedulerConfig: unknown key(s) {', '.join(unknown)}")
-        missing = [n for n in names if n not in data]
-        if missing:
-            raise InputError(f"SchedulerConfig: missing key(s) {', '.join(missing)}")
-        return cls(**{n: data[n] for n in names})
-
-
-def _joint_vector(name: str, value: Any, positive: bool) -> tuple[float, ...]:
-    try:
-        vec = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise InputError(f"SchedulerConfig.{name} must be {N_JOINTS} numbers") from None
-    if len(vec) != N_JOINTS:
-        raise InputError(f"SchedulerConfig.{name} must have {N_JOINTS} values, got {len(vec)}")
-    if not all(math.isfinite(v) for v in vec):
-        raise InputError(f"SchedulerConfig.{name} must be finite")
-    if positive and min(vec) <= 0.0:
-        raise InputError(f"SchedulerConfig.{name} must be > 0")
-    if not positive and min(vec) < 0.0:
-        raise InputError(f"SchedulerConfig.{name} must be >= 0")
-    return vec
+        """Validate a mapping (a scenario section); unknown or missing keys are refused."""
+        config: SchedulerConfig = validate(cls, data, "SchedulerConfig", listing="key(s)")
+        return config
 
 
 class Scheduler(NamedTuple):

@@ -9,13 +9,14 @@
 All are ``numba.njit`` kernels taking an :class:`~bimanual.robot.model.ArmModel` first.
 """
 
-from bimanual.ik.clik import CLIK_DEFAULTS, ClikParams, clik_step
+from bimanual.ik.clik import CLIK_DEFAULTS, ClikConfig, ClikParams, clik_step
 from bimanual.ik.dls import damping_sq, min_eig_sym3, pinv_velocity, pinv_velocity_into
 from bimanual.ik.paper import pinv_step
 from bimanual.ik.track import hand_positions, track_clik, track_paper
 
 __all__ = [
     "CLIK_DEFAULTS",
+    "ClikConfig",
     "ClikParams",
     "clik_step",
     "damping_sq",

@@ -20,21 +20,55 @@ inverse the error obeys :math:`\\dot e = -K e` whatever the velocity estimate.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
+from pydantic import Field
 
 from bimanual._jit import compiled, kernel
-from bimanual.errors import InputError
 from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
 from bimanual.robot.kinematics import jacobian_hand_into
 from bimanual.robot.model import ArmModel
+from bimanual.validation import Integer, NonNegative, Positive, StrictModel, joints, validate
+
+
+class ClikConfig(StrictModel):
+    """The scenario's ``[leader.clik]`` table (every key optional: the defaults are reasoned)."""
+
+    gain_per_s: Positive = Field(
+        8000.0,
+        description="K [1/s], Cartesian error feedback: error time constant 1/K = 0.125 ms; "
+        "with 5 RK4 substeps at 1 kHz (K h = 1.6, where RK4's decay factor is smallest, "
+        "0.27) one tick leaves 1.4e-3 of the previous error",
+    )
+    damping_max_m: Positive = Field(
+        0.01,
+        description="lambda_max [m], damped least squares at a singularity: a 0.1 m/s hand "
+        "command asks at most ~5 rad/s; a tenth of the iCub arm's typical sigma_min (~0.1 m)",
+    )
+    sigma_threshold_m: Positive = Field(
+        0.02,
+        description="epsilon [m]: damping only where J_v's smallest singular value drops "
+        "below it, far from the task's poses (sigma_min ~0.1 m): there the inverse is exact",
+    )
+    null_gain_rad_s: NonNegative = Field(
+        0.5,
+        description="k_0 [rad/s], null-space pull of a joint at a limit towards mid-range; a "
+        "tenth of the speed limit",
+    )
+    qd_max_deg_s: Positive | joints(Positive) = Field(  # type: ignore[valid-type]
+        100.0,
+        description="joint speed limit [deg/s], one for all joints or one per joint: iCub "
+        "arm jntVelMax, icub-models conf/gazebo_icub_left_arm_no_hand_for_no_hand_model.ini",
+    )
+    substeps: Integer = Field(
+        5, ge=1, description="RK4 substeps per control step [-], see gain_per_s"
+    )
 
 
 class ClikParams(NamedTuple):
-    """Parameters of :func:`clik_step`; build with :meth:`from_mapping` (units, reasons there).
+    """Parameters of :func:`clik_step`, SI; built from a :class:`ClikConfig` (units there).
 
     Attributes
     ----------
@@ -60,67 +94,27 @@ class ClikParams(NamedTuple):
     substeps: int
 
     @classmethod
-    def from_mapping(cls, table: Mapping[str, Any] | None = None) -> ClikParams:
-        """Build from a configuration table; missing keys take :data:`CLIK_DEFAULTS`."""
-        table = dict(table or {})
-        unknown = sorted(set(table) - set(CLIK_DEFAULTS))
-        if unknown:
-            raise InputError(
-                f"clik: unknown key(s) {', '.join(unknown)}; known: {', '.join(CLIK_DEFAULTS)}"
-            )
-        v = {k: table.get(k, default) for k, (default, _unit, _why) in CLIK_DEFAULTS.items()}
-        for key in ("gain_per_s", "damping_max_m", "sigma_threshold_m"):
-            if not (isinstance(v[key], int | float) and math.isfinite(v[key]) and v[key] > 0):
-                raise InputError(f"clik: {key} must be a number > 0, got {v[key]!r}")
-        if not (isinstance(v["null_gain_rad_s"], int | float) and v["null_gain_rad_s"] >= 0):
-            raise InputError(f"clik: null_gain_rad_s must be >= 0, got {v['null_gain_rad_s']!r}")
-        qd = np.asarray(v["qd_max_deg_s"], dtype=np.float64)
-        if qd.shape not in ((), (7,)) or not np.all(np.isfinite(qd) & (qd > 0)):
-            raise InputError(f"clik: qd_max_deg_s must be > 0 (one or 7 values), got {qd}")
-        n = v["substeps"]
-        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise InputError(f"clik: substeps must be an integer >= 1, got {n!r}")
+    def from_config(cls, config: ClikConfig) -> ClikParams:
+        """The kernel's parameters of a validated ``[leader.clik]`` table (deg -> rad)."""
+        qd = np.asarray(config.qd_max_deg_s, dtype=np.float64)
         return cls(
-            gain=float(v["gain_per_s"]),
-            damping_max=float(v["damping_max_m"]),
-            sigma_threshold=float(v["sigma_threshold_m"]),
-            null_gain=float(v["null_gain_rad_s"]),
+            gain=float(config.gain_per_s),
+            damping_max=float(config.damping_max_m),
+            sigma_threshold=float(config.sigma_threshold_m),
+            null_gain=float(config.null_gain_rad_s),
             qd_max=np.ascontiguousarray(np.deg2rad(np.broadcast_to(qd, (7,)))),
-            substeps=n,
+            substeps=config.substeps,
         )
 
+    @classmethod
+    def from_mapping(cls, table: Mapping[str, Any] | None = None) -> ClikParams:
+        """Validate a ``[leader.clik]``-like table (missing keys take the defaults) and build."""
+        return cls.from_config(validate(ClikConfig, dict(table or {}), "clik", listing="key(s)"))
 
-#: Defaults of :class:`ClikParams`: ``key: (value, unit, why)``.
-CLIK_DEFAULTS: dict[str, tuple[Any, str, str]] = {
-    "gain_per_s": (
-        8000.0,
-        "1/s",
-        "error time constant 1/K = 0.125 ms; with 5 RK4 substeps at 1 kHz (K h = 1.6, where "
-        "RK4's decay factor is smallest, 0.27) one tick leaves 1.4e-3 of the previous error",
-    ),
-    "damping_max_m": (
-        0.01,
-        "m",
-        "at a singularity a 0.1 m/s hand command asks at most ~5 rad/s; a tenth of the "
-        "iCub arm's typical sigma_min (~0.1 m) so tracking is barely affected",
-    ),
-    "sigma_threshold_m": (
-        0.02,
-        "m",
-        "damping only where J_v's smallest singular value drops below 2 cm, far from "
-        "the poses of the task (sigma_min ~0.1 m): there the inverse is exact",
-    ),
-    "null_gain_rad_s": (
-        0.5,
-        "rad/s",
-        "null-space pull of a joint at a limit towards mid-range; a tenth of the speed limit",
-    ),
-    "qd_max_deg_s": (
-        100.0,
-        "deg/s",
-        "iCub arm jntVelMax, icub-models conf/gazebo_icub_left_arm_no_hand_for_no_hand_model.ini",
-    ),
-    "substeps": (5, "-", "RK4 substeps per control step, see gain_per_s"),
+
+#: Defaults of :class:`ClikConfig`: ``key: (value, why)``.
+CLIK_DEFAULTS: dict[str, tuple[Any, str]] = {
+    name: (info.default, info.description or "") for name, info in ClikConfig.model_fields.items()
 }
 
 

@@ -11,17 +11,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field, field_validator
 
 from bimanual.errors import InputError
+from bimanual.validation import Finite, Flag, Positive, StrictModel, validate
 
 #: Novint Falcon workspace: a 4 in (0.1016 m) cube, so +-0.0508 m per axis (Novint Falcon
 #: technical specifications); rounded to the "about +-5 cm" of SPEC section 6.
 FALCON_WORKSPACE_HALF_M = (0.05, 0.05, 0.05)
-
-_KEYS = ("scale", "translation", "rotation", "workspace_half_m", "strict")
 
 
 def _vector3(name: str, value: Any) -> np.ndarray:
@@ -46,6 +46,40 @@ def _rotation(value: Any) -> np.ndarray:
     if not np.allclose(r @ r.T, np.eye(3), atol=1e-9) or np.linalg.det(r) < 0.0:
         raise InputError("device map: rotation must be orthonormal with determinant +1")
     return r
+
+
+#: Three finite numbers (a position or a half side, in metres).
+Vector3 = Annotated[tuple[Finite, ...], Field(min_length=3, max_length=3)]
+
+
+class DeviceMapConfig(StrictModel):
+    """A device map's table: the :class:`DeviceMap`'s values with their units."""
+
+    scale: Positive = Field(1.0, description="[-] root-frame metres per device metre")
+    translation_m: Literal["leader-start"] | Vector3 = Field(
+        (0.0, 0.0, 0.0),
+        description='[m] root-frame position of the device origin, or "leader-start": the '
+        "leader's starting hand (the paper's Eq. 8)",
+    )
+    rotation: Annotated[tuple[Vector3, ...], Field(min_length=3, max_length=3)] | None = Field(
+        None,
+        description="[-] device-to-root rotation, three rows; identity when omitted",
+    )
+    workspace_half_m: Annotated[tuple[Positive, ...], Field(min_length=3, max_length=3)] = Field(
+        FALCON_WORKSPACE_HALF_M, description="[m] device workspace half sides"
+    )
+    strict: Flag = Field(
+        False, description="refuse samples outside the workspace instead of clipping them"
+    )
+
+    @field_validator("rotation")
+    @classmethod
+    def _proper(cls, value: tuple[tuple[float, ...], ...] | None) -> Any:
+        if value is not None:
+            r = np.asarray(value, dtype=np.float64)
+            if not np.allclose(r @ r.T, np.eye(3), atol=1e-9) or np.linalg.det(r) < 0.0:
+                raise ValueError("must be orthonormal with determinant +1")
+        return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,17 +120,36 @@ class DeviceMap:
         object.__setattr__(self, "strict", bool(self.strict))
 
     @classmethod
+    def from_config(
+        cls, config: DeviceMapConfig, leader_start: np.ndarray | None = None
+    ) -> DeviceMap:
+        """The map a validated table describes.
+
+        ``translation_m = "leader-start"`` puts the device origin on ``leader_start``, the
+        leader's starting hand [m].
+        """
+        if config.translation_m == "leader-start":
+            if leader_start is None:
+                raise InputError('device map: translation_m = "leader-start" needs the leader')
+            translation = leader_start
+        else:
+            translation = np.asarray(config.translation_m, dtype=np.float64)
+        return cls(
+            scale=config.scale,
+            translation=translation,
+            rotation=None if config.rotation is None else np.asarray(config.rotation),
+            workspace_half_m=np.asarray(config.workspace_half_m, dtype=np.float64),
+            strict=config.strict,
+        )
+
+    @classmethod
     def from_mapping(cls, table: Mapping[str, Any]) -> DeviceMap:
-        """Build from a scenario table; unknown keys are refused, naming them."""
-        unknown = sorted(set(table) - set(_KEYS))
-        if unknown:
-            raise InputError(
-                f"device map: unknown key(s) {', '.join(unknown)}; known: {', '.join(_KEYS)}"
-            )
-        strict = table.get("strict", False)
-        if not isinstance(strict, bool):
-            raise InputError(f"device map: strict must be true or false, got {strict!r}")
-        return cls(**dict(table))
+        """Build from the keyword names of :class:`DeviceMap` (``translation`` in metres)."""
+        data = dict(table)
+        if "translation" in data:
+            data["translation_m"] = data.pop("translation")
+        config = validate(DeviceMapConfig, data, "device map", listing="key(s)")
+        return cls.from_config(config)
 
     @property
     def linear(self) -> np.ndarray:

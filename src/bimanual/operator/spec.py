@@ -8,12 +8,22 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, ClassVar, Literal, get_args
+
+from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
 from bimanual.errors import InputError
 from bimanual.operator.replay import CsvReplay
 from bimanual.operator.source import Source, params_from_mapping
 from bimanual.operator.synthetic import BackAndForth, HumanOperator
+from bimanual.validation import (
+    Integer,
+    NonNegative,
+    Positive,
+    StrictModel,
+    Text,
+    input_error,
+)
 
 #: Every source by name; the name is the spec's prefix and the scenario table's ``kind``.
 SOURCES: dict[str, type] = {
@@ -76,9 +86,82 @@ def parse_operator_spec(text: str) -> Source:
     )
 
 
+class BackAndForthTable(StrictModel):
+    """``[operator]`` of ``kind = "back-and-forth"`` (:class:`BackAndForth`)."""
+
+    owner: ClassVar[str | None] = "back-and-forth operator"
+
+    kind: Literal["back-and-forth"] = Field(description="the paper's motion along the device Y")
+    amplitude: NonNegative = Field(0.03, description="A [m], each way, device frame")
+    period: Positive = Field(4.0, description="T [s], one full back-and-forth")
+    duration: Positive = Field(10.0, description="t_f [s], length of the motion")
+
+
+class HumanTable(StrictModel):
+    """``[operator]`` of ``kind = "human"`` (:class:`HumanOperator`)."""
+
+    owner: ClassVar[str | None] = "human operator"
+
+    kind: Literal["human"] = Field(description="minimum-jerk reaches, dwells and tremor")
+    seed: Integer = Field(0, ge=0, description="[-] seed of the schedule: one seed, one operator")
+    duration: Positive = Field(20.0, description="[s] length of the motion")
+    extent: Positive = Field(0.03, description="[m] half side of the targets' box, device frame")
+    reach_min: Positive = Field(0.4, description="[s] shortest reach")
+    reach_max: Positive = Field(1.2, description="[s] longest reach")
+    dwell_min: NonNegative = Field(0.1, description="[s] shortest pause between reaches")
+    dwell_max: NonNegative = Field(0.8, description="[s] longest pause between reaches")
+    tremor_amplitude: NonNegative = Field(2e-4, description="[m] bound of the tremor per axis")
+    tremor_min_hz: Positive = Field(8.0, description="[Hz] lowest tremor frequency")
+    tremor_max_hz: Positive = Field(12.0, description="[Hz] highest tremor frequency")
+    tremor_components: Integer = Field(3, ge=1, description="[-] sinusoids per axis")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> HumanTable:
+        for lo, hi in (
+            ("reach_min", "reach_max"),
+            ("dwell_min", "dwell_max"),
+            ("tremor_min_hz", "tremor_max_hz"),
+        ):
+            if getattr(self, lo) > getattr(self, hi):
+                raise ValueError(f"need {lo} <= {hi}, got {getattr(self, lo)}, {getattr(self, hi)}")
+        return self
+
+
+class CsvTable(StrictModel):
+    """``[operator]`` of ``kind = "csv"`` (:class:`CsvReplay`)."""
+
+    owner: ClassVar[str | None] = "csv operator"
+
+    kind: Literal["csv"] = Field(description="a recorded motion, resampled")
+    path: Text = Field(min_length=1, description="the CSV recording (see read_csv)")
+
+
+#: The ``[operator]`` table: one source, tagged by ``kind``.
+OperatorTable = Annotated[BackAndForthTable | HumanTable | CsvTable, Field(discriminator="kind")]
+
+#: Each table model by the source it builds.
+_TABLE_SOURCES: dict[type[StrictModel], type] = {
+    BackAndForthTable: BackAndForth,
+    HumanTable: HumanOperator,
+    CsvTable: CsvReplay,
+}
+assert {get_args(m.model_fields["kind"].annotation)[0] for m in _TABLE_SOURCES} == set(SOURCES)
+
+_OPERATOR = TypeAdapter(OperatorTable)
+
+
+def source_from_table(table: StrictModel) -> Source:
+    """The source a validated ``[operator]`` table describes."""
+    cls = _TABLE_SOURCES[type(table)]
+    source: Source = cls(**table.model_dump(exclude={"kind"}))
+    return source
+
+
 def from_mapping(table: Mapping[str, Any]) -> Source:
     """Build a source from the scenario's ``[operator]`` table: ``kind`` plus its parameters."""
-    if "kind" not in table:
-        raise InputError(f"[operator]: missing 'kind'; known: {', '.join(sorted(SOURCES))}")
-    params = {k: v for k, v in table.items() if k != "kind"}
-    return make_source(str(table["kind"]), params, "[operator]")
+    where = "[operator]"
+    try:
+        model = _OPERATOR.validate_python(dict(table))
+    except ValidationError as exc:
+        raise input_error(exc, where, dict(table), listing="parameter(s)") from None
+    return source_from_table(model)

@@ -108,7 +108,8 @@ def gains(run: Results, path: Path) -> Path:
     fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
     names = run.scenario.follower.joint_names
     t = run["t"][1:]
-    kp0, kd0 = run.scenario.controller.kp0, run.scenario.controller.kd0
+    gains = run.scenario.config.controller
+    kp0, kd0 = gains.kp0_nm_per_rad, gains.kd0_nm_s_per_rad
     for j, name in enumerate(names):
         axes[0].plot(t, run["kp"][1:, j] / kp0[j], lw=0.8, label=name)
         axes[1].plot(t, run["kd"][1:, j] / kd0[j], lw=0.8, label=name)
@@ -154,7 +155,7 @@ def overview(r: Results):  # type: ignore[no-untyped-def]
     t = r["t"]
     axes[0].plot(t, r["hand_l"][:, 1], label="$y^l$")
     axes[0].plot(t, r["hand_f"][:, 1] - r.scenario.distance0, "--", label="$y^f - p$")
-    axes[0].set(ylabel="Y [m]", title=f"{r.scenario.name}: {r.controller}, {r.outcome}")
+    axes[0].set(ylabel="Y [m]", title=f"{r.scenario.config.name}: {r.controller}, {r.outcome}")
     axes[0].legend(loc="upper right", fontsize=8)
     axes[1].plot(t, 1e3 * r["distance_error"])
     axes[1].set(ylabel="distance error [mm]")

@@ -54,7 +54,7 @@ class LiveSession:
     @property
     def controller(self) -> str:
         """The controller now running."""
-        return self.scenario.controller.name
+        return self.scenario.config.controller.name
 
     def reset(self) -> None:
         """Back to the initial state; the recording starts anew."""
@@ -73,16 +73,16 @@ class LiveSession:
         self._wall = 0.0
 
     def set_controller(self, name: str) -> None:
-        """Switch the follower's controller; the arms' state carries over."""
+        """Switch the follower's controller; the arms' state carries over, its memory is new."""
         if name not in self.controllers:
             raise InputError(f"unknown controller {name!r} (known: {', '.join(self.controllers)})")
         if name == self.controller:
             return
-        self.scenario = self.scenario.with_controller(name)
+        self.scenario = self.scenario.with_controller(name)  # checks [controller] only
         spec = get_controller(name)
         fresh = initial_state(self.scenario, spec.memory_size)
         self._state = self._state._replace(memory=fresh.memory)
-        self._params = self._params._replace(law_params=spec.build_params(self.scenario.controller))
+        self._params = self._params._replace(law_params=self.scenario.law_params)
         self._law = spec.compiled_law()
         self._loop = make_loop(self._params, self._law, self._state)
         self._events.append({"t": self.t, "event": "controller", "name": name})
@@ -198,7 +198,7 @@ class LiveSession:
         # The ball pushes the leader's hand with -f; the device renders it in its own frame.
         rotation = self.scenario.device.rotation
         assert rotation is not None
-        rendered = -self.scenario.force_feedback_gain * (rotation.T @ force)
+        rendered = -self.scenario.config.device.force_feedback_gain * (rotation.T @ force)
         delta = float(row[c["compression"]][0])
         hand_l, hand_f = row[c["hand_l"]], row[c["hand_f"]]
         return {

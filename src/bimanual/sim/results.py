@@ -80,7 +80,7 @@ class Results:
     @property
     def controller(self) -> str:
         """The controller that ran."""
-        return self.scenario.controller.name
+        return self.scenario.config.controller.name
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A signal by name: ``results["q_f"]`` is (n_rows, 7), ``results["t"]`` is (n_rows,)."""
@@ -137,7 +137,7 @@ class Results:
             "outcome": self.outcome,
             "controller": self.controller,
             "duration_s": sim,
-            "planned_duration_s": self.scenario.duration_s,
+            "planned_duration_s": self.scenario.config.time.duration_s,
             **self.metrics(),
             "events": self.events,
             "wall_time_s": self.wall_time_s,

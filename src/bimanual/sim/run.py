@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from bimanual.control import get_controller
-from bimanual.ik.clik import ClikParams
 from bimanual.operator import Source, lowpass_alpha
 from bimanual.robot.model import plant_model
 from bimanual.sim.loop import make_loop
@@ -57,26 +56,28 @@ class Prepared:
 
 def prepare(scenario: Scenario) -> Prepared:
     """Parameters, initial state and law of ``scenario``'s run."""
-    spec = get_controller(scenario.controller.name)
+    config = scenario.config
+    follower = config.follower
+    spec = get_controller(config.controller.name)
     params = TickParams(
         leader=scenario.leader.model,
         follower=scenario.follower.model,
         plant=plant_model(
-            scenario.follower.model, scenario.plant_mass_scale, scenario.plant_payload_kg
+            scenario.follower.model, follower.plant.mass_scale, follower.plant.payload_kg
         ),
         ball=scenario.ball,
         dt=scenario.dt,
-        substeps=scenario.plant_substeps,
-        servo=SERVO_IMPLICIT if scenario.servo == "implicit" else SERVO_DIGITAL,
-        ik_mode=IK_CLIK if scenario.ik_mode == "clik" else IK_PAPER,
-        clik=ClikParams.from_mapping(scenario.clik),
-        pinv_damping_max=scenario.pinv_damping_max,
-        pinv_sigma_threshold=scenario.pinv_sigma_threshold_m,
-        accel_alpha=lowpass_alpha(scenario.accel_filter_hz, scenario.dt),
-        max_joint_speed=scenario.max_joint_speed,
+        plant_substeps=config.time.plant_substeps,
+        servo=SERVO_IMPLICIT if follower.servo == "implicit" else SERVO_DIGITAL,
+        ik=IK_CLIK if config.leader.ik == "clik" else IK_PAPER,
+        clik=scenario.clik,
+        reference_damping_max=follower.reference_damping_max,
+        reference_sigma_threshold=follower.reference_sigma_threshold_m,
+        accel_alpha=lowpass_alpha(follower.accel_filter_hz, scenario.dt),
+        max_joint_speed=follower.max_joint_speed_rad_s,
         distance0=scenario.distance0,
-        tau_max=np.ascontiguousarray(scenario.torque_limit),
-        law_params=spec.build_params(scenario.controller),
+        torque_limit=np.ascontiguousarray(follower.torque_limit_nm, dtype=np.float64),
+        law_params=scenario.law_params,
     )
     return Prepared(params, initial_state(scenario, spec.memory_size), spec.compiled_law())
 
@@ -109,7 +110,7 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     :math:`X_d(0) = fkine(q(0))` (Eq. 8), wherever the device starts.
     """
     t = np.arange(n_ticks + 1) * scenario.dt
-    rng = np.random.default_rng(scenario.seed)
+    rng = np.random.default_rng(scenario.config.seed)
     device = scenario.sampler.corrupt(source.positions(t), rng)
     targets, n_clipped = scenario.device.to_root(device)
     if scenario.device_anchored:

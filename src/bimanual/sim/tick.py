@@ -102,23 +102,27 @@ _C_DELTA, _C_FMAG, _C_F, _C_DERR, _C_BALL = 87, 88, 89, 92, 93
 
 
 class TickParams(NamedTuple):
-    """Everything constant over a run, as numba-passable values (SI units)."""
+    """Everything constant over a run, as numba-passable values (SI units).
+
+    A value read from the scenario file keeps the file's key name, without its unit suffix
+    (``follower.torque_limit_nm`` is ``torque_limit``); derived values have their own names.
+    """
 
     leader: ArmModel
     follower: ArmModel  # the follower as the controller models it (feed-forward)
     plant: ArmModel  # the follower as it is (dynamics); differs by mass errors and payload
-    ball: Ball
-    dt: float  # control period [s]
-    substeps: int  # plant steps per control period
-    servo: int  # SERVO_DIGITAL or SERVO_IMPLICIT
-    ik_mode: int  # IK_PAPER or IK_CLIK
-    clik: ClikParams  # CLIK gains, damping and limits (IK_CLIK only)
-    pinv_damping_max: float  # follower reference: DLS damping cap (0 = exact pseudo-inverse)
-    pinv_sigma_threshold: float  # follower reference: singular value where damping starts [m]
+    ball: Ball  # [ball]
+    dt: float  # control period [s], 1 / time.control_rate_hz
+    plant_substeps: int  # time.plant_substeps: plant steps per control period
+    servo: int  # follower.servo: SERVO_DIGITAL or SERVO_IMPLICIT
+    ik: int  # leader.ik: IK_PAPER or IK_CLIK
+    clik: ClikParams  # leader.clik: CLIK gains, damping and limits (IK_CLIK only)
+    reference_damping_max: float  # follower reference: DLS damping cap (0 = exact pseudo-inverse)
+    reference_sigma_threshold: float  # follower reference: where damping starts [m]
     accel_alpha: float  # reference-acceleration low-pass coefficient, in (0, 1]
     max_joint_speed: float  # |dq| beyond this is a runaway [rad/s]
     distance0: float  # initial hand distance p [m]
-    tau_max: np.ndarray  # follower torque limits [N m]
+    torque_limit: np.ndarray  # follower torque limits [N m]
     law_params: np.ndarray  # the controller's packed parameters
 
 
@@ -229,7 +233,7 @@ def _leader_step(p, st, x_prev, x_next, s):
         st.v_l[i] = (x_next[i] - x_prev[i]) / p.dt  # the command's velocity, Xd_d
     for i in range(7):
         s.q_prev[i] = st.q_l[i]
-    if p.ik_mode == IK_CLIK:
+    if p.ik == IK_CLIK:
         clik_step_into(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
     else:
         pinv_step_into(p.leader, st.q_l, s.J_l, st.v_l, p.dt, s.pinv, st.q_l)
@@ -261,7 +265,7 @@ def _reference_step(p, st, s, buf):
     the reference velocity, low-passed.
     """
     pinv_velocity_work_into(
-        buf.J, st.v_l, p.pinv_damping_max, p.pinv_sigma_threshold, s.G, s.w, s.dq_new
+        buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.G, s.w, s.dq_new
     )
     a = p.accel_alpha
     for i in range(7):
@@ -303,8 +307,8 @@ def _digital_plant(p, st, s, buf, h):
     """
     for i in range(7):
         tau = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
-        s.tau[i] = min(max(tau, -p.tau_max[i]), p.tau_max[i])
-    for m in range(p.substeps):
+        s.tau[i] = min(max(tau, -p.torque_limit[i]), p.torque_limit[i])
+    for m in range(p.plant_substeps):
         code = rk4_hold_step_prepared(
             p.plant, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf, m == 0
         )
@@ -320,8 +324,8 @@ def _implicit_plant(p, st, s, buf, h):
     As in :func:`_digital_plant`, the first step starts from the state :func:`_measure`
     prepared in ``buf``.
     """
-    for m in range(p.substeps):
-        c = (m + 1.0) / p.substeps
+    for m in range(p.plant_substeps):
+        c = (m + 1.0) / p.plant_substeps
         for i in range(3):
             s.hand_sub[i] = s.hand_l0[i] + m * h * st.v_l[i]
         for i in range(7):
@@ -332,7 +336,7 @@ def _implicit_plant(p, st, s, buf, h):
             hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
         code = implicit_pd_step_prepared(
             p.plant, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
-            buf.force, p.tau_max, buf, s.tau,
+            buf.force, p.torque_limit, buf, s.tau,
         )  # fmt: skip
         if code != STEP_OK:
             return code
@@ -380,7 +384,7 @@ def run_ticks(loop, targets, rec, n):
 @kernel
 def _run(p, law, st, s, buf, targets, rec, n):
     """:func:`run_ticks` on the handle's fields."""
-    h = p.dt / p.substeps
+    h = p.dt / p.plant_substeps
     # Measure the state as it is now: the tick reads the measured hand, Jacobian and force
     # from ``buf``, and its first plant stage reuses the frames. Recomputing them here
     # (identically, for a run continued chunk by chunk) keeps that valid whatever happened

@@ -1,0 +1,317 @@
+"""The one validation style of the project's configuration: strict pydantic models.
+
+Every table a user writes (a scenario file, its ``[leader.clik]``, ``[controller.fuzzy]``,
+``[device]`` and ``[operator]`` tables, a plug-in controller's own sub-table) is a
+:class:`StrictModel`: unknown keys are refused, numbers are strict (a string or a bool is not
+a number; an integer is a float), floats are finite, per-joint lists have exactly seven
+entries, and every constraint sits on its field, so the JSON Schema exported from the models
+(``bimanual scenario schema``) states them too.
+
+:func:`input_error` turns pydantic's :class:`~pydantic.ValidationError` into the project's
+one-line :class:`~bimanual.errors.InputError`, ``where: dotted.key: problem``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Annotated, Any, ClassVar, get_args
+
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError
+
+from bimanual.errors import InputError
+
+#: Joints per arm: the length of every per-joint list.
+N_JOINTS = 7
+
+#: Unit suffixes of key names, longest first: a key's name without its unit is the name its
+#: value keeps in every record down to the compiled kernel's parameters.
+UNIT_SUFFIXES = (
+    "_nm_s_per_rad",
+    "_n_s_per_m",
+    "_nm_per_rad",
+    "_n_per_m",
+    "_rad_s",
+    "_deg_s",
+    "_per_s",
+    "_deg",
+    "_rad",
+    "_nm",
+    "_kg",
+    "_hz",
+    "_m",
+    "_s",
+)
+
+
+class KeyedError(ValueError):
+    """A model validator's error about ``key`` (dotted, from the validated model's table).
+
+    A check that involves several fields raises it to name the key at fault, as a field's
+    own constraint would: :func:`input_error` appends ``key`` to the error's location.
+    """
+
+    def __init__(self, key: str, problem: str) -> None:
+        super().__init__(problem)
+        self.key = key
+        self.problem = problem
+
+
+def without_unit(key: str) -> str:
+    """``key`` without its unit suffix (``torque_limit_nm`` -> ``torque_limit``)."""
+    for suffix in UNIT_SUFFIXES:
+        if key.endswith(suffix) and len(key) > len(suffix):
+            return key[: -len(suffix)]
+    return key
+
+
+class StrictModel(BaseModel):
+    """Base of every configuration table: closed, immutable, finite.
+
+    Its scalar fields use the strict types below (:data:`Finite`, :data:`Integer`,
+    :data:`Text`, :data:`Flag`); lists are read from a TOML array or a Python tuple.
+    """
+
+    #: Who reads this table, when a component does (named in its errors); None otherwise.
+    owner: ClassVar[str | None] = None
+
+    model_config = ConfigDict(
+        extra="forbid",
+        frozen=True,
+        allow_inf_nan=False,
+        validate_default=False,
+        hide_input_in_errors=True,
+    )
+
+
+#: A finite float (an integer is accepted and converted; a bool or a string is refused).
+Finite = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+#: A finite float > 0.
+Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+#: A finite float >= 0.
+NonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
+#: An integer (a bool or a float is refused).
+Integer = Annotated[int, Strict()]
+#: A string.
+Text = Annotated[str, Strict()]
+#: true or false.
+Flag = Annotated[bool, Strict()]
+
+
+def joints(item: Any) -> Any:
+    """A per-joint list type: exactly :data:`N_JOINTS` entries of type ``item``."""
+    return Annotated[tuple[item, ...], Field(min_length=N_JOINTS, max_length=N_JOINTS)]
+
+
+def _dotted(loc: Sequence[int | str], data: Any, missing: bool = False) -> list[str]:
+    """``loc`` as key names, without the tags pydantic inserts for a tagged union's member.
+
+    A tagged union's member shows in ``loc`` as its tag (``operator.back-and-forth.period``);
+    the file has no such key, so a part absent from the data it indexes is dropped (except
+    the last of a ``missing`` error, a key the data lacks).
+    """
+    out: list[str] = []
+    node = data
+    for i, part in enumerate(loc):
+        last = missing and i == len(loc) - 1
+        if isinstance(node, Mapping):
+            if part not in node and not last:
+                continue  # a tagged union's member
+        elif isinstance(part, str):
+            continue  # an untagged union's member (``float``, ``tuple[...]``) at a value
+        out.append(str(part))
+        if isinstance(node, Mapping):
+            node = node.get(part)
+        elif isinstance(node, list | tuple) and isinstance(part, int) and part < len(node):
+            node = node[part]
+        else:
+            node = None
+    return out
+
+
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The models an annotation admits (itself, an optional one, a union's members)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in get_args(annotation) for m in _models_in(arg)]
+
+
+def _tag_of(model: type[BaseModel]) -> tuple[Any, ...]:
+    """The values of a tagged union member's ``kind`` (empty when it has none)."""
+    info = model.model_fields.get("kind")
+    return () if info is None else get_args(info.annotation)
+
+
+def _walk(
+    model: type[BaseModel] | None, loc: Sequence[int | str]
+) -> tuple[list[type[BaseModel]], type[BaseModel] | None]:
+    """The models met along pydantic's ``loc`` from ``model``, and the one ``loc`` ends at.
+
+    A tagged union's member is chosen by the tag that follows its field in ``loc``.
+    """
+    met: list[type[BaseModel]] = []
+    i = 0
+    while model is not None and i < len(loc):
+        met.append(model)
+        info = model.model_fields.get(str(loc[i]))
+        members = [] if info is None else _models_in(info.annotation)
+        i += 1
+        if len(members) > 1 and i < len(loc):
+            members = [m for m in members if loc[i] in _tag_of(m)]
+            i += 1
+        model = members[0] if len(members) == 1 else None
+    return met, model
+
+
+def _known_keys(model: type[BaseModel] | None, loc: Sequence[int | str]) -> list[str] | None:
+    """The keys the table at ``loc`` accepts, when its model is known."""
+    _met, end = _walk(model, loc)
+    return None if end is None else sorted(end.model_fields)
+
+
+def _problem(error: Mapping[str, Any]) -> str:
+    """One error's problem, in the project's words."""
+    kind, ctx = error["type"], error.get("ctx") or {}
+    got = error.get("input")
+    if kind == "missing":
+        return "missing"
+    if kind in ("greater_than", "greater_than_equal", "less_than", "less_than_equal"):
+        word = {"greater_than": ">", "greater_than_equal": ">=", "less_than": "<"}.get(kind, "<=")
+        bound = next(iter(ctx.values()))
+        return f"must be {word} {bound:g}, got {got}"
+    if kind == "finite_number":
+        return f"must be finite, got {got}"
+    if kind in ("float_type", "int_type", "int_from_float", "float_parsing"):
+        what = "an integer" if kind.startswith("int") else "a number"
+        return f"must be {what}, got {got!r}"
+    if kind in ("too_short", "too_long", "tuple_type", "list_type"):
+        n = ctx.get("min_length") or ctx.get("max_length") or N_JOINTS
+        return f"must be a list of {n} values, got {got!r}"
+    if kind == "literal_error":
+        expected = str(ctx.get("expected", "")).replace(" or ", ", ")
+        return f"must be one of {expected}; got {got!r}"
+    if kind == "union_tag_invalid":  # the [operator] table is the tagged union of sources
+        return f"unknown source {ctx.get('tag')!r}; known: {ctx.get('expected_tags')}"
+    if kind == "union_tag_not_found":
+        return f"missing {ctx.get('discriminator')}"
+    if kind == "bool_type":
+        return f"must be true or false, got {got!r}"
+    if kind == "string_type":
+        return f"must be a string, got {got!r}"
+    if kind in ("model_type", "dict_type", "model_attributes_type"):
+        return f"must be a table, got {got!r}"
+    return str(error["msg"]).removeprefix("Value error, ")
+
+
+def input_error(
+    exc: ValidationError,
+    where: str,
+    data: Any,
+    model: type[BaseModel] | None = None,
+    *,
+    listing: str | None = None,
+    at: str = "",
+) -> InputError:
+    """The first error of ``exc`` as one line, ``where: dotted.key: problem``.
+
+    A table that a component reads (a model with an :attr:`StrictModel.owner`) says so:
+    ``paper.toml: device.scale: haptic device: scale must be > 0, got -2.0``.
+
+    Parameters
+    ----------
+    exc : ValidationError
+        What pydantic found.
+    where : str
+        The file (or the component) the data came from.
+    data : object
+        The data that was validated (to drop a tagged union's tags from the location).
+    model : type of BaseModel, optional
+        The model validated; names the keys of a table with an unknown key.
+    listing : str, optional
+        A component's own table checked alone: its word for a key (``"key(s)"``), and the
+        message is ``where: key problem``, every unknown or missing key of the table listed.
+    at : str, optional
+        The dotted key of the validated table in its file, when it is not the whole file.
+    """
+    errors = exc.errors(include_url=False)
+    first: dict[str, Any] = dict(errors[0])
+    keyed = (first.get("ctx") or {}).get("error")
+    if not isinstance(keyed, KeyedError):
+        keyed = None
+    else:
+        first["loc"] = (*first["loc"], *keyed.key.split("."))
+        first["msg"] = keyed.problem
+    prefix = at.split(".") if at else []
+    loc = prefix + _dotted(first["loc"], data, first["type"] == "missing" or keyed is not None)
+    table = loc[:-1]
+    if first["type"] in ("extra_forbidden", "missing") and (
+        listing or first["type"] == "extra_forbidden"
+    ):
+        keys = sorted(
+            {
+                _dotted(e["loc"], data, e["type"] == "missing")[-1]
+                for e in errors
+                if e["type"] == first["type"]
+                and prefix + _dotted(e["loc"], data, e["type"] == "missing")[:-1] == table
+            }
+        )
+        known = _known_keys(model, first["loc"][:-1])
+        tail = f"; known: {', '.join(known)}" if known and first["type"] != "missing" else ""
+        what = "unknown" if first["type"] == "extra_forbidden" else "missing"
+        if listing is not None:
+            head = f"{where}: {'.'.join(table)}: " if table else f"{where}: "
+            return InputError(f"{head}{what} {listing} {', '.join(keys)}{tail}")
+        names = ", ".join(".".join([*table, k]) for k in keys)
+        word = "key" if len(keys) == 1 else "keys"
+        head = f"{where}: {'.'.join(table)}: " if table else f"{where}: "
+        return InputError(f"{head}unknown {word} {names}{tail}")
+    problem = " ".join(_problem(first).split())  # one line
+    if listing is not None:
+        key = ".".join(loc)
+        return InputError(f"{where}: {key} {problem}" if key else f"{where}: {problem}")
+    met, _end = _walk(model, first["loc"])
+    # the root's own keys need no owner
+    owned = [m for m in met[1:] if issubclass(m, StrictModel) and m.owner]
+    if owned and loc:  # a field's constraint names the field; a validator's says it all
+        subject = f"{loc[-1]} " if first["type"] != "value_error" else ""
+        problem = f"{owned[-1].owner}: {subject}{problem}"
+    key = ".".join(loc)
+    return InputError(f"{where}: {key}: {problem}" if key else f"{where}: {problem}")
+
+
+def validate(
+    model: type[StrictModel],
+    data: Any,
+    where: str,
+    *,
+    listing: str | None = None,
+    at: str = "",
+) -> Any:
+    """``model`` validated from ``data``; an :class:`InputError` (one line) otherwise.
+
+    ``where``, ``listing`` and ``at`` are those of :func:`input_error`.
+    """
+    if not isinstance(data, Mapping):
+        head = f"{where}: {at}: " if at else f"{where}: "
+        raise InputError(f"{head}must be a table, got {data!r}")
+    try:
+        return model.model_validate(data)
+    except ValidationError as exc:
+        raise input_error(exc, where, data, model, listing=listing, at=at) from None
+
+
+__all__ = [
+    "N_JOINTS",
+    "UNIT_SUFFIXES",
+    "Finite",
+    "Flag",
+    "Integer",
+    "KeyedError",
+    "NonNegative",
+    "Positive",
+    "StrictModel",
+    "Text",
+    "input_error",
+    "joints",
+    "validate",
+    "without_unit",
+]
