@@ -1,0 +1,50 @@
+"""``bimanual scenario``: the scenario file's JSON Schema, and checking a file against it."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    """Add ``scenario schema`` and ``scenario check``."""
+    parser = subparsers.add_parser("scenario", help="scenario files: JSON Schema, checking")
+    sub = parser.add_subparsers(dest="scenario_command", metavar="SUBCOMMAND", required=True)
+    schema = sub.add_parser(
+        "schema",
+        help="print (or write) the JSON Schema of a scenario file",
+        description="The JSON Schema (draft 2020-12) of a scenario file with the registered "
+        "controllers' tables, for an editor to complete and check scenario files.",
+    )
+    schema.add_argument("--out", type=Path, help="write it to this file instead of stdout")
+    schema.set_defaults(func=run_schema)
+    check = sub.add_parser(
+        "check",
+        help="validate scenario files: 'ok' or the first problem, one line each",
+    )
+    check.add_argument("files", nargs="+", type=Path, help="TOML scenario files")
+    check.set_defaults(func=run_check)
+
+
+def run_schema(args: argparse.Namespace) -> int:
+    """Print the schema, or write it and print the path."""
+    from bimanual.sim.scenario_model import scenario_schema
+
+    text = json.dumps(scenario_schema(), indent=2) + "\n"
+    if args.out is None:
+        print(text, end="")
+    else:
+        args.out.write_text(text)
+        print(args.out)
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """Check each file; the first invalid one ends the command with its one-line error."""
+    from bimanual.sim.scenario import load_scenario
+
+    for path in args.files:
+        load_scenario(path)  # an InputError is the CLI's one-line message, exit status 2
+        print(f"{path}: ok")
+    return 0

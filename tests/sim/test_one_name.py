@@ -1,0 +1,180 @@
+"""One name per value: a scenario value keeps its file key's name down to the kernel's records.
+
+The records are the compiled tick's parameters (:class:`TickParams`, with its
+:class:`ClikParams` and :class:`Ball`) and the fuzzy scheduler's. A value read from the file
+is named there as in the file without its unit suffix (``follower.torque_limit_nm`` is
+``TickParams.torque_limit``); derived values (the period from the rate, a filter coefficient
+from a cutoff) have their own names.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from collections.abc import Iterator
+from typing import Any, get_args
+
+import numpy as np
+import pytest
+from pydantic import BaseModel
+
+from bimanual.errors import InputError
+from bimanual.fuzzy.scheduler import build_scheduler
+from bimanual.sim.run import Prepared, prepare
+from bimanual.sim.scenario import Scenario
+from bimanual.sim.tick import TickParams
+from bimanual.validation import without_unit
+
+#: TickParams fields that are not one file value: derived, or a record of a whole table.
+DERIVED = {"leader", "follower", "plant", "dt", "accel_alpha", "distance0", "law_params"}
+TABLE_RECORDS = {"ball": "ball", "clik": "leader.clik"}
+
+
+def _leaves(model: BaseModel, prefix: str = "") -> Iterator[tuple[str, Any, Any]]:
+    """Every value of a validated model: dotted key, value, field annotation."""
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        key = f"{prefix}{name}"
+        if isinstance(value, BaseModel):
+            yield from _leaves(value, f"{key}.")
+        elif value is not None:
+            yield key, value, info.annotation
+
+
+def _records(scenario: Scenario) -> dict[str, Any]:
+    """The kernel's records of ``scenario``: path -> value of every (nested) field."""
+    params = prepare(scenario).params
+    out: dict[str, Any] = {}
+
+    def walk(record: Any, path: str) -> None:
+        for name in record._fields:
+            value = getattr(record, name)
+            if hasattr(value, "_fields"):
+                walk(value, f"{path}.{name}")
+            else:
+                out[f"{path}.{name}"] = value
+
+    walk(params, "TickParams")
+    fuzzy = scenario.config.controller.table("fuzzy")
+    if fuzzy is not None:
+        walk(build_scheduler(fuzzy), "Scheduler")
+    return out
+
+
+def _perturbed(value: Any) -> Any:
+    """A valid, distinctive nearby value (the same type)."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, int):
+        return value + 1
+    if isinstance(value, float):
+        return value * (1.0 + 1e-3) + 1e-4
+    return [_perturbed(v) for v in value]
+
+
+def _numeric(value: Any) -> bool:
+    if isinstance(value, bool):
+        return False
+    if isinstance(value, int | float):
+        return True
+    return isinstance(value, tuple) and bool(value) and all(_numeric(v) for v in value)
+
+
+def _equals(field: Any, leaf: Any) -> bool:
+    """Whether a record field holds the leaf's value, as given or converted deg -> rad."""
+    f = np.asarray(field)
+    if f.dtype.kind not in "fiu":
+        return False
+    x = np.asarray(leaf, dtype=np.float64)
+    for candidate in (x, np.deg2rad(x)):
+        if (
+            candidate.shape in (f.shape, ())
+            and f.size
+            and np.array_equal(f, np.broadcast_to(candidate, f.shape))
+        ):
+            return True
+    return False
+
+
+def _names_of(scenario: Scenario) -> list[tuple[str, str, str]]:
+    """For each numeric file value: the record fields it reaches, with the names they have.
+
+    Each value is perturbed alone; a record field that changes and then holds the perturbed
+    value (or its SI conversion) carries it. Returns (file key, record path, field name).
+    """
+    base = _records(scenario)
+    found = []
+    for key, value, _annotation in _leaves(scenario.config):
+        if not _numeric(value):
+            continue
+        new = _perturbed(value)
+        records = _records(scenario.with_overrides({key: new}))
+        for path, field in records.items():
+            changed = not np.array_equal(np.asarray(field), np.asarray(base[path]))
+            if changed and _equals(field, new):
+                found.append((key, path, path.rsplit(".", 1)[-1]))
+    return found
+
+
+def check_one_name(scenario: Scenario) -> list[str]:
+    """Every mismatch between a file key and the record field that carries its value."""
+    found = _names_of(scenario)
+    assert len(found) >= 15, found  # the perturbation does reach the records
+    leaf = {k.rsplit(".", 1)[-1] for k, _p, _n in found}
+    assert {"reference_damping_max", "torque_limit_nm", "plant_substeps"} <= leaf
+    return [
+        f"{key} is {path}"
+        for key, path, name in found
+        if name not in (key.rsplit(".", 1)[-1], without_unit(key.rsplit(".", 1)[-1]))
+    ]
+
+
+def test_every_file_value_keeps_its_name_in_the_kernel_records(paper: Scenario) -> None:
+    assert check_one_name(paper) == []
+
+
+def test_the_file_s_choices_keep_their_names_in_the_tick(paper: Scenario) -> None:
+    """``follower.servo``, ``leader.ik``: each alternative changes the field of that name."""
+    base = prepare(paper).params
+    checked = set()
+    for key, value, annotation in _leaves(paper.config):
+        if not isinstance(value, str) or not get_args(annotation):
+            continue
+        for other in get_args(annotation):
+            if other == value or not isinstance(other, str):
+                continue
+            try:
+                params = prepare(paper.with_overrides({key: other})).params
+            except InputError:  # another arm version: the paper's poses do not hold the ball
+                continue
+            checked.add(key)
+            changed = {
+                name
+                for name in TickParams._fields
+                if isinstance(getattr(base, name), int)
+                and getattr(base, name) != getattr(params, name)
+            }
+            assert changed <= {key.rsplit(".", 1)[-1]}, (key, changed)
+    assert {"follower.servo", "leader.ik"} <= checked
+
+
+def test_every_tick_parameter_is_a_file_key_or_declared_derived(paper: Scenario) -> None:
+    keys = {without_unit(k.rsplit(".", 1)[-1]) for k, _v, _a in _leaves(paper.config)}
+    for name in TickParams._fields:
+        assert name in keys | DERIVED | set(TABLE_RECORDS), name
+
+
+def test_a_wrong_name_is_caught(paper: Scenario, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The check fails when a record names a file value otherwise (here the former name)."""
+    former = {"reference_damping_max": "pinv_damping_max"}
+    old = namedtuple("OldTickParams", [former.get(n, n) for n in TickParams._fields])  # type: ignore[misc]
+
+    original = prepare
+
+    def renamed(scenario: Scenario) -> Prepared:
+        prep = original(scenario)
+        return Prepared(old(*prep.params), prep.state, prep.law)
+
+    monkeypatch.setattr(f"{__name__}.prepare", renamed)
+    assert check_one_name(paper) == [
+        "follower.reference_damping_max is TickParams.pinv_damping_max"
+    ]
