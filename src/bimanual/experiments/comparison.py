@@ -43,9 +43,9 @@ def controller_scenario(base: Scenario, label: str) -> Scenario:
         return base.with_overrides(
             {
                 "controller.name": "pd-ff",
-                "controller.kp0_nm_per_rad": (np.add(gains.kp0_nm_per_rad, fuzzy.dkp_max)).tolist(),
-                "controller.kd0_nm_s_per_rad": (
-                    np.add(gains.kd0_nm_s_per_rad, fuzzy.dkd_max)
+                "controller.kp0_nm_per_rad": np.add(gains.kp0_nm_per_rad, fuzzy.dkp_max).tolist(),
+                "controller.kd0_nm_s_per_rad": np.add(
+                    gains.kd0_nm_s_per_rad, fuzzy.dkd_max
                 ).tolist(),
             }
         )
