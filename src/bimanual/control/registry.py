@@ -92,10 +92,6 @@ class ControllerSpec:
             self.law.compile(LAW_SIGNATURE.args)
         return self.law
 
-    def fresh_memory(self) -> np.ndarray:
-        """The law's memory at the start of a run (zeros; one element at least)."""
-        return np.zeros(max(self.memory_size, 1))
-
 
 _REGISTRY: dict[str, ControllerSpec] = {}
 
