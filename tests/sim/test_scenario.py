@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import pickle
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -37,9 +38,9 @@ _DELETE = object()
 
 
 def test_paper_scenario_loads(paper: Scenario) -> None:
-    assert paper.control_rate_hz == 1000.0
+    assert paper.config.time.control_rate_hz == 1000.0
     assert paper.n_ticks == 20_000
-    assert paper.controller.name == "fuzzy-pd-ff"
+    assert paper.config.controller.name == "fuzzy-pd-ff"
     # the hands start 12 cm apart (SPEC's sanity pose), inside the 13 cm ball
     assert paper.distance0 == pytest.approx(0.12, abs=1e-3)
     assert paper.distance0 < 2 * paper.ball.radius
@@ -108,3 +109,13 @@ def test_malformed_and_missing_files(tmp_path: Path) -> None:
 
 def test_poses_are_read_in_degrees(paper: Scenario) -> None:
     np.testing.assert_allclose(np.rad2deg(paper.q0_leader), [-40, 15, 20, 70, 0, 0, 0])
+
+
+def test_a_scenario_crosses_to_a_worker_process_unchanged() -> None:
+    """Pickling goes through the file's content: the copy is the same validated scenario."""
+    base = load_scenario(PAPER).with_overrides({"ball.stiffness_n_per_m": 800.0})
+    clone = pickle.loads(pickle.dumps(base))
+    assert clone.config.model_dump() == base.config.model_dump()
+    assert clone.distance0 == base.distance0
+    assert clone.ball == base.ball
+    np.testing.assert_array_equal(clone.law_params, base.law_params)
