@@ -1,0 +1,495 @@
+r"""Every metric of a run, defined once, computed from its recording.
+
+A recording is the ``(n, N_COLUMNS)`` array of :mod:`bimanual.sim.tick` (columns
+:func:`~bimanual.sim.tick.signal_slices`): row 0 the initial state at :math:`t = 0`, row
+:math:`k` the state after tick :math:`k`, at :math:`t_k = k\,\Delta t`. Each metric below is a
+small function of one or two signals with its formula and unit; :func:`run_metrics` evaluates
+all of them over three windows and returns one flat ``dict[str, float]`` with stable names
+(:data:`METRIC_NAMES`), the unit last in each name:
+
+``all.<metric>``
+    every row of the recording;
+``startup.<metric>``
+    the start-up window, rows with :math:`t < T_s` (:math:`T_s` = ``startup_s``, default
+    1 s: the follower's transient from rest and, with the paper's step start, the
+    operator's velocity jump at :math:`t = 0` settle within it);
+``steady.<metric>``
+    the steady window, rows with :math:`t \ge T_s`.
+
+plus the paper's Fig. 7 pair under ``fig7.`` (whole run, the definitions
+:class:`bimanual.sim.results.Results` reports, so the paper's numbers stay beside ours).
+
+Conventions
+-----------
+- :math:`d` is the ``distance_error`` column, Fig. 7's :math:`(y^f - y^l) - p` [m].
+- Means and variances are over a window's samples (instants), variances the population
+  variance (:math:`1/n`, as :func:`numpy.var`).
+- The torque in row :math:`k \ge 1` is the one applied over tick :math:`k`; row 0 holds no
+  applied torque (the recorder writes zeros), so torque metrics use rows :math:`k \ge 1` and
+  torque rates the differences of rows :math:`k - 1, k` with :math:`k \ge 2`, each rate
+  counted in the window of its later row.
+- A window with no samples (a run that ended early, before or at :math:`T_s`), or with too
+  few for the metric (a rate needs two torques, a line fit two instants), gives NaN.
+- A metric whose samples in the window hold any non-finite value (a diverged run's last
+  rows) is NaN: no metric silently drops samples.
+
+This module sits above :mod:`bimanual.sim` and below :mod:`bimanual.report`; from the package
+it imports only the recording's layout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bimanual.sim.tick import SIGNALS, signal_slices
+
+Array = NDArray[np.float64]
+
+#: Default end of the start-up window [s] (see the module docstring).
+STARTUP_S = 1.0
+#: The windows, in the order their names appear.
+WINDOWS = ("all", "startup", "steady")
+#: Arm joints in the recording (the width of ``e`` and ``tau``).
+N_JOINTS = dict(SIGNALS)["e"]
+
+_NAN = float("nan")
+
+
+# --------------------------------------------------------------------------- sample statistics
+
+
+def _finite_samples(x: Array) -> bool:
+    """True if ``x`` has at least one sample and every value is finite."""
+    return x.size > 0 and bool(np.all(np.isfinite(x)))
+
+
+def _mean(x: Array) -> float:
+    """:math:`\\frac1n \\sum x_k`; NaN when empty or non-finite."""
+    return float(np.mean(x)) if _finite_samples(x) else _NAN
+
+
+def _var(x: Array) -> float:
+    """:math:`\\frac1n \\sum (x_k - \\bar x)^2`; NaN when empty or non-finite."""
+    return float(np.var(x)) if _finite_samples(x) else _NAN
+
+
+def _rms(x: Array) -> float:
+    """:math:`\\sqrt{\\frac1n \\sum x_k^2}` over every element; NaN when empty or non-finite."""
+    return math.sqrt(float(np.mean(np.square(x)))) if _finite_samples(x) else _NAN
+
+
+def _max_abs(x: Array) -> float:
+    """:math:`\\max_k |x_k|`; NaN when empty or non-finite."""
+    return float(np.max(np.abs(x))) if _finite_samples(x) else _NAN
+
+
+# ------------------------------------------------------------------ distance error (Fig. 7)
+
+
+def mean_distance_error(d: Array) -> float:
+    r"""Mean of the signed distance error [m].
+
+    .. math:: \bar d = \frac{1}{n} \sum_{k} d_k
+
+    Parameters
+    ----------
+    d : ndarray, shape (n,)
+        The distance error :math:`(y^f - y^l) - p` [m] of the window's instants.
+    """
+    return _mean(d)
+
+
+def var_distance_error(d: Array) -> float:
+    r"""Population variance of the signed distance error [m^2].
+
+    .. math:: s^2_d = \frac{1}{n} \sum_{k} (d_k - \bar d)^2
+    """
+    return _var(d)
+
+
+def mean_abs_distance_error(d: Array) -> float:
+    r"""Mean of the distance error's magnitude [m].
+
+    .. math:: \overline{|d|} = \frac{1}{n} \sum_{k} |d_k|
+    """
+    return _mean(np.abs(d))
+
+
+def var_abs_distance_error(d: Array) -> float:
+    r"""Population variance of the distance error's magnitude [m^2].
+
+    .. math:: s^2_{|d|} = \frac{1}{n} \sum_{k} \left(|d_k| - \overline{|d|}\right)^2
+    """
+    return _var(np.abs(d))
+
+
+def rms_distance_error(d: Array) -> float:
+    r"""Root mean square of the distance error [m].
+
+    .. math:: d_{rms} = \sqrt{\frac{1}{n} \sum_{k} d_k^2}
+    """
+    return _rms(d)
+
+
+def max_abs_distance_error(d: Array) -> float:
+    r"""Largest magnitude of the distance error [m].
+
+    .. math:: d_{max} = \max_k |d_k|
+    """
+    return _max_abs(d)
+
+
+def distance_error_drift(t: Array, d: Array) -> float:
+    r"""Drift of the distance error over the window: fitted slope times window length [m].
+
+    With :math:`\hat b` the slope of the least-squares line :math:`d \approx a + b t`,
+
+    .. math:: \hat b = \frac{\sum_k (t_k - \bar t)(d_k - \bar d)}{\sum_k (t_k - \bar t)^2},
+              \qquad \text{drift} = \hat b \,(t_{last} - t_{first})
+
+    the change of :math:`d` the line predicts across the window. A ramping error (the
+    reference's drift) shows as a drift comparable to :math:`\overline{|d|}`; an error that
+    only oscillates has a drift near 0. NaN with fewer than two distinct instants.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Instants [s].
+    d : ndarray, shape (n,)
+        Distance error at those instants [m].
+    """
+    if not (_finite_samples(t) and _finite_samples(d)):
+        return _NAN
+    tc = t - np.mean(t)
+    sxx = float(np.dot(tc, tc))
+    if sxx == 0.0:
+        return _NAN
+    slope = float(np.dot(tc, d - np.mean(d))) / sxx
+    return slope * float(t[-1] - t[0])
+
+
+def distance_error_drift_ratio(t: Array, d: Array) -> float:
+    r"""Drift relative to the mean error magnitude [-].
+
+    .. math:: \rho = \frac{\text{drift}}{\overline{|d|}}
+
+    Issue 12's done-criterion for the default reference form is :math:`|\rho| < 0.01` over the
+    steady window. NaN when :math:`\overline{|d|} = 0` or either is NaN.
+    """
+    mean_abs = mean_abs_distance_error(d)
+    if not mean_abs > 0.0:
+        return _NAN
+    return distance_error_drift(t, d) / mean_abs
+
+
+def fig7_mean_error(d: Array) -> float:
+    r"""The paper's Fig. 7 "mean of error" as this project reports it: :math:`\overline{|d|}` [m].
+
+    .. math:: \overline{|d|} = \frac{1}{n} \sum_k |d_k|
+
+    The paper prints no definition; :class:`bimanual.sim.results.Results` reports the mean
+    magnitude, and so does this name, over the whole run.
+    """
+    return mean_abs_distance_error(d)
+
+
+def fig7_variance(d: Array) -> float:
+    r"""The paper's Fig. 7 "variance" as this project reports it: :math:`s^2_d` [m^2].
+
+    .. math:: s^2_d = \frac{1}{n} \sum_k (d_k - \bar d)^2
+
+    Note this is the variance of the *signed* error while :func:`fig7_mean_error` is the mean
+    of its *magnitude* (two different quantities, kept as reported so the numbers compare);
+    the consistent pairs are ``mean_/var_distance_error`` and ``mean_/var_abs_distance_error``.
+    """
+    return var_distance_error(d)
+
+
+# ------------------------------------------------------------------- hand-to-hand, 3-D
+
+
+def hand_to_hand_error(hand_l: Array, hand_f: Array, relative0: Array) -> Array:
+    r"""Magnitude of the 3-D hand-to-hand error at each instant [m].
+
+    .. math:: \varepsilon_k = \left\| (X^f_k - X^l_k) - (X^f_0 - X^l_0) \right\|_2
+
+    the follower hand's position relative to the leader's against its initial value, in
+    every direction (the Fig. 7 error is this vector's component along the hands' line).
+
+    Parameters
+    ----------
+    hand_l, hand_f : ndarray, shape (n, 3)
+        Leader and follower hand positions [m].
+    relative0 : ndarray, shape (3,)
+        The initial relative position :math:`X^f_0 - X^l_0` [m].
+    """
+    return np.asarray(np.linalg.norm((hand_f - hand_l) - relative0, axis=1), dtype=np.float64)
+
+
+def mean_hand_to_hand_error(eps: Array) -> float:
+    r"""Mean 3-D hand-to-hand error [m]: :math:`\bar\varepsilon = \frac1n \sum_k \varepsilon_k`."""
+    return _mean(eps)
+
+
+def rms_hand_to_hand_error(eps: Array) -> float:
+    r"""RMS 3-D hand-to-hand error [m]: :math:`\sqrt{\frac1n \sum_k \varepsilon_k^2}`."""
+    return _rms(eps)
+
+
+def max_hand_to_hand_error(eps: Array) -> float:
+    r"""Largest 3-D hand-to-hand error [m]: :math:`\max_k \varepsilon_k`."""
+    return _max_abs(eps)
+
+
+# ------------------------------------------------------------------------- squeeze force
+
+
+def force_error(force: Array, force0: float) -> Array:
+    r"""Squeeze-force error at each instant [N].
+
+    .. math:: \phi_k = F_k - F_0
+
+    with :math:`F` the ball's contact force magnitude (``contact_force``) and :math:`F_0` its
+    initial value: positive when the ball is squeezed harder than at the start.
+    """
+    return force - force0
+
+
+def mean_force_error(phi: Array) -> float:
+    r"""Mean signed squeeze-force error [N]: :math:`\bar\phi = \frac1n \sum_k \phi_k`."""
+    return _mean(phi)
+
+
+def rms_force_error(phi: Array) -> float:
+    r"""RMS squeeze-force error [N]: :math:`\sqrt{\frac1n \sum_k \phi_k^2}`."""
+    return _rms(phi)
+
+
+def max_abs_force_error(phi: Array) -> float:
+    r"""Largest squeeze-force error magnitude [N]: :math:`\max_k |\phi_k|`."""
+    return _max_abs(phi)
+
+
+# ------------------------------------------------------------------- joints and torque
+
+
+def joint_rms_error(e: Array) -> Array:
+    r"""RMS joint tracking error of each joint [rad], shape (7,).
+
+    .. math:: e^{(i)}_{rms} = \sqrt{\frac{1}{n} \sum_k \left(e^{(i)}_k\right)^2},
+              \qquad e = q_d - q^f
+
+    NaN for a joint with no samples or a non-finite one.
+    """
+    return np.array([_rms(e[:, i]) for i in range(e.shape[1])])
+
+
+def pooled_rms(x: Array) -> float:
+    r"""RMS over every joint and instant (unit of ``x``).
+
+    .. math:: x_{rms} = \sqrt{\frac{1}{7n} \sum_k \sum_i \left(x^{(i)}_k\right)^2}
+              = \sqrt{\frac17 \sum_i \left(x^{(i)}_{rms}\right)^2}
+    """
+    return _rms(x)
+
+
+def torque_rms(tau: Array) -> Array:
+    r"""RMS applied torque of each joint [N m], shape (7,): the effort.
+
+    .. math:: \tau^{(i)}_{rms} = \sqrt{\frac{1}{n} \sum_k \left(\tau^{(i)}_k\right)^2}
+    """
+    return np.array([_rms(tau[:, i]) for i in range(tau.shape[1])])
+
+
+def torque_rate(tau: Array, dt: float) -> Array:
+    r"""Rate of the applied torque between consecutive ticks [N m/s], shape (n - 1, 7).
+
+    .. math:: \dot\tau_k = \frac{\tau_k - \tau_{k-1}}{\Delta t}
+
+    Parameters
+    ----------
+    tau : ndarray, shape (n, 7)
+        Applied torques of consecutive ticks [N m].
+    dt : float
+        Control period :math:`\Delta t` [s].
+    """
+    return np.diff(tau, axis=0) / dt
+
+
+def torque_rate_rms(rate: Array) -> Array:
+    r"""RMS torque rate of each joint [N m/s], shape (7,): the chatter a real motor pays for.
+
+    .. math:: \dot\tau^{(i)}_{rms} = \sqrt{\frac{1}{m} \sum_k \left(\dot\tau^{(i)}_k\right)^2}
+    """
+    return np.array([_rms(rate[:, i]) for i in range(rate.shape[1])])
+
+
+# --------------------------------------------------------------------------- entry point
+
+
+@dataclass(frozen=True)
+class Initial:
+    """The initial values the error metrics are measured against.
+
+    Attributes
+    ----------
+    relative_position_m : ndarray, shape (3,)
+        :math:`X^f_0 - X^l_0`, the follower hand relative to the leader's at the start [m].
+    contact_force_n : float
+        :math:`F_0`, the ball's contact force at the start [N].
+    """
+
+    relative_position_m: Array
+    contact_force_n: float
+
+    @classmethod
+    def from_recording(cls, data: Array) -> Initial:
+        """Row 0 of a recording (NaN values for an empty one)."""
+        if len(data) == 0:
+            return cls(np.full(3, _NAN), _NAN)
+        sl = signal_slices()
+        row = data[0]
+        rel = row[sl["hand_f"]] - row[sl["hand_l"]]
+        return cls(np.asarray(rel, dtype=np.float64), float(row[sl["contact_force"]][0]))
+
+
+def _columns(data: Array, name: str) -> Array:
+    """Signal ``name`` of ``data``: (n,) for a scalar signal, (n, width) otherwise."""
+    block = data[:, signal_slices()[name]]
+    return block[:, 0] if block.shape[1] == 1 else block
+
+
+def _window_rows(t: Array, dt: float, startup_s: float) -> dict[str, NDArray[np.bool_]]:
+    """Row masks of the windows; the boundary is taken half a tick early against rounding."""
+    early = t < startup_s - 0.5 * dt
+    return {"all": np.ones_like(early), "startup": early, "steady": ~early}
+
+
+def _distance_metrics(t: Array, d: Array) -> dict[str, float]:
+    return {
+        "mean_distance_error_m": mean_distance_error(d),
+        "var_distance_error_m2": var_distance_error(d),
+        "mean_abs_distance_error_m": mean_abs_distance_error(d),
+        "var_abs_distance_error_m2": var_abs_distance_error(d),
+        "rms_distance_error_m": rms_distance_error(d),
+        "max_abs_distance_error_m": max_abs_distance_error(d),
+        "distance_error_drift_m": distance_error_drift(t, d),
+        "distance_error_drift_ratio": distance_error_drift_ratio(t, d),
+    }
+
+
+def _hand_and_force_metrics(eps: Array, phi: Array) -> dict[str, float]:
+    return {
+        "mean_hand_to_hand_error_m": mean_hand_to_hand_error(eps),
+        "rms_hand_to_hand_error_m": rms_hand_to_hand_error(eps),
+        "max_hand_to_hand_error_m": max_hand_to_hand_error(eps),
+        "mean_force_error_n": mean_force_error(phi),
+        "rms_force_error_n": rms_force_error(phi),
+        "max_abs_force_error_n": max_abs_force_error(phi),
+    }
+
+
+def _per_joint(pooled_name: str, name: str, pooled: float, values: Array) -> dict[str, float]:
+    """``pooled_name`` (all joints pooled) and ``joint<i>_<name>`` for each joint."""
+    out = {pooled_name: pooled}
+    out.update({f"joint{i}_{name}": float(v) for i, v in enumerate(values)})
+    return out
+
+
+def _joint_and_torque_metrics(e: Array, tau: Array, rate: Array) -> dict[str, float]:
+    return {
+        **_per_joint("joint_rms_error_rad", "rms_error_rad", pooled_rms(e), joint_rms_error(e)),
+        **_per_joint("torque_rms_nm", "torque_rms_nm", pooled_rms(tau), torque_rms(tau)),
+        **_per_joint(
+            "torque_rate_rms_nm_per_s",
+            "torque_rate_rms_nm_per_s",
+            pooled_rms(rate),
+            torque_rate_rms(rate),
+        ),
+    }
+
+
+def window_metrics(
+    data: Array, dt: float, rows: NDArray[np.bool_], initial: Initial
+) -> dict[str, float]:
+    """Every per-window metric over the rows ``rows`` of ``data`` (names without the prefix).
+
+    Parameters
+    ----------
+    data : ndarray, shape (n, N_COLUMNS)
+        The whole recording (row 0 the initial state).
+    dt : float
+        Control period [s].
+    rows : ndarray of bool, shape (n,)
+        The window's rows.
+    initial : Initial
+        The initial values the hand-to-hand and force errors are measured against.
+    """
+    index = np.arange(len(data))
+    t = _columns(data, "t")[rows]
+    d = _columns(data, "distance_error")[rows]
+    eps = hand_to_hand_error(
+        _columns(data, "hand_l")[rows], _columns(data, "hand_f")[rows], initial.relative_position_m
+    )
+    phi = force_error(_columns(data, "contact_force")[rows], initial.contact_force_n)
+    tau_all = _columns(data, "tau")
+    applied = rows & (index >= 1)
+    # rate j is (tau[j + 2] - tau[j + 1]) / dt: it belongs to row j + 2
+    rate = torque_rate(tau_all[1:], dt)[rows[2:]]
+    return {
+        "n_samples": float(np.count_nonzero(rows)),
+        "duration_s": float(t[-1] - t[0]) if t.size else _NAN,
+        **_distance_metrics(t, d),
+        **_hand_and_force_metrics(eps, phi),
+        **_joint_and_torque_metrics(_columns(data, "e")[rows], tau_all[applied], rate),
+    }
+
+
+def run_metrics(
+    data: Array,
+    dt: float,
+    *,
+    startup_s: float = STARTUP_S,
+    initial: Initial | None = None,
+) -> dict[str, float]:
+    """Every metric of a recording, flat: ``<window>.<metric>`` and ``fig7.<metric>``.
+
+    Parameters
+    ----------
+    data : ndarray, shape (n, N_COLUMNS)
+        A recording (columns :func:`bimanual.sim.tick.signal_slices`, row 0 the initial
+        state), possibly of a run that ended early.
+    dt : float
+        Control period [s] (the torque rate's difference quotient, the window boundary's
+        rounding).
+    startup_s : float, optional
+        End of the start-up window [s], default :data:`STARTUP_S` (1 s). The steady window is
+        the rest of the run.
+    initial : Initial, optional
+        Initial values of the hand-to-hand and force errors; default row 0 of ``data``.
+
+    Returns
+    -------
+    dict of str to float
+        Names :data:`METRIC_NAMES`, in that order; NaN where a window holds no samples, too
+        few, or non-finite ones (see the module docstring).
+    """
+    if not (math.isfinite(dt) and dt > 0.0):
+        raise ValueError(f"metrics: dt must be a finite number > 0 s, got {dt}")
+    if data.ndim != 2 or data.shape[1] != sum(w for _, w in SIGNALS):
+        raise ValueError(f"metrics: expected a (n, {sum(w for _, w in SIGNALS)}) recording")
+    init = Initial.from_recording(data) if initial is None else initial
+    d = _columns(data, "distance_error")
+    out = {"fig7.mean_error_m": fig7_mean_error(d), "fig7.variance_m2": fig7_variance(d)}
+    for window, rows in _window_rows(_columns(data, "t"), dt, startup_s).items():
+        for name, value in window_metrics(data, dt, rows, init).items():
+            out[f"{window}.{name}"] = value
+    return out
+
+
+#: Every name :func:`run_metrics` returns, in order (derived from it, so the two agree).
+METRIC_NAMES: tuple[str, ...] = tuple(run_metrics(np.zeros((1, sum(w for _, w in SIGNALS))), 1.0))
