@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import random_system, skf_centroid, skf_levels, skf_membership
+from fuzzy_reference import random_system, skf_centroid, skf_levels, skf_membership
 
 from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.fuzzy.defuzz import centroid, work_size

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import random_system, skf_levels, skf_membership
+from fuzzy_reference import random_system, skf_levels, skf_membership
 
 from bimanual.fuzzy import FuzzySystem, MembershipFunction, Rule, Variable, read_fis, shipped_fis
 

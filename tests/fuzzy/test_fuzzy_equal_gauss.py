@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import skf_membership
+from fuzzy_reference import skf_membership
 from scipy.integrate import quad
 
 from bimanual.fuzzy import MembershipFunction, Variable, read_fis, shipped_fis

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import random_system
+from fuzzy_reference import random_system
 
 from bimanual.errors import InputError
 from bimanual.fuzzy import read_fis, shipped_fis, write_fis

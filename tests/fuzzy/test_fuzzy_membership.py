@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import skf_membership
+from fuzzy_reference import skf_membership
 
 from bimanual.fuzzy import MembershipFunction, Variable, fuzzify_pair, read_fis, shipped_fis
 from bimanual.fuzzy.system import regular_partition
