@@ -61,3 +61,18 @@ def test_from_mapping() -> None:
         from_mapping({"kind": "back-and-forth", "wobble": 1, "speed": 2})
     with pytest.raises(InputError, match="must be a number"):
         from_mapping({"kind": "back-and-forth", "amplitude": True})
+
+
+def test_start_options_from_spec_strings_and_tables() -> None:
+    """The generic parser reaches the start options: str and float fields, checked."""
+    src = parse_operator_spec("back-and-forth:start=smooth,ramp_s=1.0")
+    assert src == BackAndForth(start="smooth", ramp_s=1.0)
+    assert parse_operator_spec("back-and-forth") == BackAndForth(start="step")
+    human = parse_operator_spec("human:seed=3,start=smooth,ramp_s=0.5")
+    assert human == HumanOperator(seed=3, start="smooth", ramp_s=0.5)
+    table = {"kind": "back-and-forth", "amplitude": 0.04, "start": "smooth", "ramp_s": 2}
+    assert from_mapping(table) == BackAndForth(amplitude=0.04, start="smooth", ramp_s=2.0)
+    with pytest.raises(InputError, match="start must be one of step, smooth"):
+        parse_operator_spec("back-and-forth:start=soft")
+    with pytest.raises(InputError, match="ramp_s must be a finite number > 0"):
+        parse_operator_spec("human:start=smooth,ramp_s=0")

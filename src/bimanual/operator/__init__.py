@@ -17,13 +17,23 @@ from bimanual.operator.sampling import (
 )
 from bimanual.operator.source import Source
 from bimanual.operator.spec import SOURCES, from_mapping, make_source, parse_operator_spec
-from bimanual.operator.synthetic import BackAndForth, HumanOperator, minimum_jerk
+from bimanual.operator.synthetic import (
+    RAMP_S,
+    STARTS,
+    BackAndForth,
+    HumanOperator,
+    minimum_jerk,
+    ramp_in,
+    ramp_in_clock,
+)
 
 __all__ = [
     "FALCON_QUANTUM_M",
     "FALCON_RATE_HZ",
     "FALCON_WORKSPACE_HALF_M",
+    "RAMP_S",
     "SOURCES",
+    "STARTS",
     "BackAndForth",
     "CsvReplay",
     "DeviceMap",
@@ -36,6 +46,8 @@ __all__ = [
     "make_source",
     "minimum_jerk",
     "parse_operator_spec",
+    "ramp_in",
+    "ramp_in_clock",
     "read_csv",
     "record_csv",
     "sample_times",
