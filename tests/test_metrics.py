@@ -104,6 +104,8 @@ def test_non_finite_sample_makes_its_metrics_nan_only() -> None:
 def test_bad_arguments_are_refused() -> None:
     with pytest.raises(ValueError, match="dt"):
         run_metrics(_recording(10), 0.0)
+    with pytest.raises(ValueError, match="startup_s"):
+        run_metrics(_recording(10), DT, startup_s=math.nan)
     with pytest.raises(ValueError, match="recording"):
         run_metrics(np.zeros((10, 5)), DT)
 

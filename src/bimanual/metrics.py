@@ -19,6 +19,15 @@ all of them over three windows and returns one flat ``dict[str, float]`` with st
 plus the paper's Fig. 7 pair under ``fig7.`` (whole run, the definitions
 :class:`bimanual.sim.results.Results` reports, so the paper's numbers stay beside ours).
 
+Names. Per window: ``n_samples`` (rows in the window) and ``duration_s`` (last instant minus
+first); the distance error's ``mean_``/``var_distance_error`` (signed :math:`d`) and
+``mean_``/``var_abs_distance_error`` (:math:`|d|`), ``rms_``, ``max_abs_distance_error_m``,
+``distance_error_drift_m`` and ``_ratio``; the 3-D ``*_hand_to_hand_error_m``; the squeeze
+force's ``*_force_error_n``; ``joint_rms_error_rad`` (pooled) and ``joint<i>_rms_error_rad``;
+``torque_rms_nm`` and ``torque_rate_rms_nm_per_s``, pooled and per joint. Units: ``_m``,
+``_m2``, ``_n`` (newton), ``_rad``, ``_nm`` (newton metre), ``_nm_per_s``, ``_s``;
+``_ratio`` and ``n_samples`` are dimensionless.
+
 Conventions
 -----------
 - :math:`d` is the ``distance_error`` column, Fig. 7's :math:`(y^f - y^l) - p` [m].
@@ -53,8 +62,7 @@ Array = NDArray[np.float64]
 STARTUP_S = 1.0
 #: The windows, in the order their names appear.
 WINDOWS = ("all", "startup", "steady")
-#: Arm joints in the recording (the width of ``e`` and ``tau``).
-N_JOINTS = dict(SIGNALS)["e"]
+_N_COLUMNS = sum(width for _, width in SIGNALS)
 
 _NAN = float("nan")
 
@@ -468,7 +476,8 @@ def run_metrics(
         rounding).
     startup_s : float, optional
         End of the start-up window [s], default :data:`STARTUP_S` (1 s). The steady window is
-        the rest of the run.
+        the rest of the run; 0 (or less) puts every row in it, a value past the run's end
+        every row in the start-up window.
     initial : Initial, optional
         Initial values of the hand-to-hand and force errors; default row 0 of ``data``.
 
@@ -480,8 +489,10 @@ def run_metrics(
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"metrics: dt must be a finite number > 0 s, got {dt}")
-    if data.ndim != 2 or data.shape[1] != sum(w for _, w in SIGNALS):
-        raise ValueError(f"metrics: expected a (n, {sum(w for _, w in SIGNALS)}) recording")
+    if not math.isfinite(startup_s):
+        raise ValueError(f"metrics: startup_s must be finite, got {startup_s}")
+    if data.ndim != 2 or data.shape[1] != _N_COLUMNS:
+        raise ValueError(f"metrics: expected a (n, {_N_COLUMNS}) recording, got {data.shape}")
     init = Initial.from_recording(data) if initial is None else initial
     d = _columns(data, "distance_error")
     out = {"fig7.mean_error_m": fig7_mean_error(d), "fig7.variance_m2": fig7_variance(d)}
@@ -492,4 +503,4 @@ def run_metrics(
 
 
 #: Every name :func:`run_metrics` returns, in order (derived from it, so the two agree).
-METRIC_NAMES: tuple[str, ...] = tuple(run_metrics(np.zeros((1, sum(w for _, w in SIGNALS))), 1.0))
+METRIC_NAMES: tuple[str, ...] = tuple(run_metrics(np.zeros((1, _N_COLUMNS)), 1.0))
