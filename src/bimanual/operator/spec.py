@@ -15,7 +15,13 @@ from pydantic import Field, TypeAdapter, ValidationError, model_validator
 from bimanual.errors import InputError
 from bimanual.operator.replay import CsvReplay
 from bimanual.operator.source import Source, params_from_mapping
-from bimanual.operator.synthetic import BackAndForth, HumanOperator
+from bimanual.operator.synthetic import (
+    RAMP_S,
+    START_SMOOTH,
+    START_STEP,
+    BackAndForth,
+    HumanOperator,
+)
 from bimanual.validation import (
     Integer,
     NonNegative,
@@ -86,6 +92,15 @@ def parse_operator_spec(text: str) -> Source:
     )
 
 
+#: How a synthetic source starts (:mod:`bimanual.operator.synthetic`).
+Start = Literal["step", "smooth"]
+assert get_args(Start) == (START_STEP, START_SMOOTH), "Start must list synthetic's starts"
+_START_DOC = (
+    '[-] "step": the paper\'s start at full speed (a velocity jump at t = 0); '
+    '"smooth": from rest, ramped in over ramp_s'
+)
+
+
 class BackAndForthTable(StrictModel):
     """``[operator]`` of ``kind = "back-and-forth"`` (:class:`BackAndForth`)."""
 
@@ -95,6 +110,8 @@ class BackAndForthTable(StrictModel):
     amplitude: NonNegative = Field(0.03, description="A [m], each way, device frame")
     period: Positive = Field(4.0, description="T [s], one full back-and-forth")
     duration: Positive = Field(10.0, description="t_f [s], length of the motion")
+    start: Start = Field(START_STEP, description=_START_DOC)
+    ramp_s: Positive = Field(RAMP_S, description="[s] ramp-in length of the smooth start")
 
 
 class HumanTable(StrictModel):
@@ -114,6 +131,8 @@ class HumanTable(StrictModel):
     tremor_min_hz: Positive = Field(8.0, description="[Hz] lowest tremor frequency")
     tremor_max_hz: Positive = Field(12.0, description="[Hz] highest tremor frequency")
     tremor_components: Integer = Field(3, ge=1, description="[-] sinusoids per axis")
+    start: Start = Field(START_STEP, description=_START_DOC)
+    ramp_s: Positive = Field(RAMP_S, description="[s] ramp-in length of the tremor's fade-in")
 
     @model_validator(mode="after")
     def _ranges(self) -> HumanTable:

@@ -31,7 +31,7 @@ START_STEP = "step"
 #: Ramp-in start: the motion is faded in over ``ramp_s`` from rest (:func:`ramp_in`).
 START_SMOOTH = "smooth"
 STARTS = (START_STEP, START_SMOOTH)
-#: Default ramp-in length [s]: the start-up window of :mod:`bimanual.metrics` (1 s), so a
+#: Default ramp-in length [s]: the start-up window of :mod:`bimanual.sim.metrics` (1 s), so a
 #: smooth start's ramp is over when the steady window begins; a quarter of the paper
 #: scenario's 4 s period, and ~20 time constants of the follower's 3 Hz servo.
 RAMP_S = 1.0

@@ -1,4 +1,4 @@
-"""bimanual.metrics against values worked by hand on small synthetic recordings, and a real run."""
+"""bimanual.sim.metrics against values worked by hand on small recordings, and a real run."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from bimanual import metrics
-from bimanual.metrics import METRIC_NAMES, WINDOWS, Initial, run_metrics
+from bimanual.sim.metrics import METRIC_NAMES, WINDOWS, Initial, run_metrics
 from bimanual.sim.tick import N_COLUMNS, signal_slices
 
 ROOT = Path(__file__).resolve().parents[1]
