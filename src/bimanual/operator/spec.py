@@ -110,7 +110,7 @@ class BackAndForthTable(StrictModel):
     amplitude: NonNegative = Field(0.03, description="A [m], each way, device frame")
     period: Positive = Field(4.0, description="T [s], one full back-and-forth")
     duration: Positive = Field(10.0, description="t_f [s], length of the motion")
-    start: Start = Field(START_STEP, description=_START_DOC)
+    start: Start = Field("step", description=_START_DOC)
     ramp_s: Positive = Field(RAMP_S, description="[s] ramp-in length of the smooth start")
 
 
@@ -131,7 +131,7 @@ class HumanTable(StrictModel):
     tremor_min_hz: Positive = Field(8.0, description="[Hz] lowest tremor frequency")
     tremor_max_hz: Positive = Field(12.0, description="[Hz] highest tremor frequency")
     tremor_components: Integer = Field(3, ge=1, description="[-] sinusoids per axis")
-    start: Start = Field(START_STEP, description=_START_DOC)
+    start: Start = Field("step", description=_START_DOC)
     ramp_s: Positive = Field(RAMP_S, description="[s] ramp-in length of the tremor's fade-in")
 
     @model_validator(mode="after")
