@@ -29,7 +29,7 @@ import numpy as np
 from bimanual._jit import compiled, kernel
 from bimanual.errors import InputError
 from bimanual.ik.dls import damping_sq, gram_into, solve_sym3_into
-from bimanual.robot.kinematics import jacobian_hand_into
+from bimanual.robot.kinematics import jacobian
 from bimanual.robot.model import ArmModel
 
 
@@ -145,18 +145,18 @@ class ClikScratch(NamedTuple):
 def clik_scratch() -> ClikScratch:
     """Allocate a :class:`ClikScratch`."""
     return ClikScratch(
-        np.empty((3, 4)),
-        np.empty((6, 7)),
-        np.empty((3, 7)),
-        np.empty((3, 3)),
-        np.empty(3),
-        np.empty(3),
-        np.empty(3),
-        np.empty(7),
-        np.empty(7),
-        np.empty(7),
-        np.empty((4, 7)),
-        np.empty(7, dtype=np.bool_),
+        T=np.empty((3, 4)),
+        J=np.empty((6, 7)),
+        Jm=np.empty((3, 7)),
+        G=np.empty((3, 3)),
+        w=np.empty(3),
+        u=np.empty(3),
+        x_ref=np.empty(3),
+        qd0=np.empty(7),
+        qs=np.empty(7),
+        qc=np.empty(7),
+        k=np.empty((4, 7)),
+        locked=np.empty(7, dtype=np.bool_),
     )
 
 
@@ -175,7 +175,7 @@ def _clik_rate(
     The hand and its Jacobian come from one pass over the chain.
     """
     J, Jm, G, w, u, qd0, locked = scr.J, scr.Jm, scr.G, scr.w, scr.u, scr.qd0, scr.locked
-    jacobian_hand_into(model, q, scr.T, J)
+    jacobian(model, q, scr.T, J)
     for i in range(7):
         span = model.q_max[i] - model.q_min[i]
         mid = 0.5 * (model.q_max[i] + model.q_min[i])

@@ -20,7 +20,7 @@ import numpy as np
 
 from bimanual._jit import compiled, inline_kernel, kernel
 from bimanual.ik.dls import dls_into
-from bimanual.robot.kinematics import jacobian_hand_into
+from bimanual.robot.kinematics import jacobian
 from bimanual.robot.model import ArmModel
 
 
@@ -39,19 +39,19 @@ class PinvScratch(NamedTuple):
 def pinv_scratch() -> PinvScratch:
     """Allocate a :class:`PinvScratch`."""
     return PinvScratch(
-        np.empty((3, 4)),
-        np.empty((6, 7)),
-        np.empty((3, 3)),
-        np.empty(3),
-        np.empty((4, 7)),
-        np.empty(7),
+        T=np.empty((3, 4)),
+        J=np.empty((6, 7)),
+        G=np.empty((3, 3)),
+        w=np.empty(3),
+        k=np.empty((4, 7)),
+        qs=np.empty(7),
     )
 
 
 @inline_kernel
 def jacobian_v_into(model: ArmModel, q: np.ndarray, scr: PinvScratch) -> None:
     """``scr.J[:3]`` = :math:`J_v(q)` and ``scr.T[:, 3]`` = the hand origin at ``q``."""
-    jacobian_hand_into(model, q, scr.T, scr.J)
+    jacobian(model, q, scr.T, scr.J)
 
 
 @kernel

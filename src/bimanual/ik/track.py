@@ -12,7 +12,7 @@ import numpy as np
 from bimanual._jit import compiled
 from bimanual.ik.clik import ClikParams, clik_step
 from bimanual.ik.paper import pinv_step
-from bimanual.robot.kinematics import fk_into
+from bimanual.robot.kinematics import fk
 from bimanual.robot.model import ArmModel
 
 
@@ -51,6 +51,6 @@ def hand_positions(model: ArmModel, q: np.ndarray) -> np.ndarray:
     T = np.empty((4, 4))
     out = np.empty((q.shape[0], 3))
     for k in range(q.shape[0]):
-        fk_into(model, q[k], T)
+        fk(model, q[k], T)
         out[k] = T[:3, 3]
     return out

@@ -2,7 +2,8 @@
 
 ``icub_arm(side, version)`` returns a validated :class:`Arm` for Python callers; a compiled
 simulation tick calls the numba kernels in :mod:`bimanual.robot.kinematics` and
-:mod:`bimanual.robot.dynamics` directly with ``arm.model``.
+:mod:`bimanual.robot.dynamics` directly with ``arm.model`` and an :class:`ArmData`
+(:func:`arm_data`).
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bimanual.robot.arm import Arm, icub_arm
-from bimanual.robot.model import ArmModel
+from bimanual.robot.model import ArmData, ArmModel, arm_data
 from bimanual.robot.params import JOINT_NAMES, NAMED_POSES_DEG, SIDES, VERSIONS, named_pose
 
 #: Named arm poses [rad], from :data:`bimanual.robot.params.NAMED_POSES_DEG`.
@@ -26,7 +27,9 @@ __all__ = [
     "SIDES",
     "VERSIONS",
     "Arm",
+    "ArmData",
     "ArmModel",
+    "arm_data",
     "icub_arm",
     "named_pose",
 ]

@@ -1,8 +1,10 @@
 """The iCub arm for Python callers: validated inputs around the compiled kernels.
 
 A compiled tick calls the kernels in :mod:`bimanual.robot.kinematics` and
-:mod:`bimanual.robot.dynamics` directly with :attr:`Arm.model`; this class is the checked
-front door for everything else.
+:mod:`bimanual.robot.dynamics` directly with :attr:`Arm.model` and an
+:class:`~bimanual.robot.model.ArmData` of its own; this class is the checked front door for
+everything else, and the only place where the algorithms have allocating forms (each call
+takes a fresh :func:`~bimanual.robot.model.arm_data` and returns new arrays).
 """
 
 from __future__ import annotations
@@ -14,7 +16,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from bimanual.errors import InputError
 from bimanual.robot import dynamics, kinematics, params
-from bimanual.robot.model import ArmModel, build_model
+from bimanual.robot.coriolis import coriolis_matrix
+from bimanual.robot.model import ArmData, ArmModel, arm_data, build_model
 
 Array = NDArray[np.float64]
 
@@ -64,29 +67,46 @@ class Arm:
     def _q(self, q: ArrayLike, name: str = "q") -> Array:
         return _vector(q, name, self.n_joints)
 
+    def _prepared(self, q: ArrayLike) -> ArmData:
+        """A fresh :class:`ArmData` holding the chain at the checked ``q``."""
+        data = arm_data()
+        dynamics.prepare(self.model, data, self._q(q))
+        return data
+
     def fk(self, q: ArrayLike) -> Array:
         """Hand pose (4, 4), root frame (paper Eqs. 4-5)."""
-        return _array(kinematics.fk(self.model, self._q(q)))
+        out = np.empty((4, 4))
+        kinematics.fk(self.model, self._q(q), out)
+        return out
 
     def jacobian(self, q: ArrayLike) -> Array:
         """Geometric Jacobian (6, 7) of the hand origin, root frame, linear rows first."""
-        return _array(kinematics.jacobian(self.model, self._q(q)))
+        out = np.empty((6, 7))
+        kinematics.jacobian(self.model, self._q(q), np.empty((3, 4)), out)
+        return out
 
     def frame_positions(self, q: ArrayLike) -> Array:
         """Origins (8, 3) of the base frame and DH frames 1..7, root frame [m]."""
-        return _array(kinematics.frame_positions(self.model, self._q(q)))
+        return self._prepared(q).pos
 
     def mass_matrix(self, q: ArrayLike) -> Array:
         """Joint-space inertia :math:`M(q)` (7, 7) [kg m^2]."""
-        return _array(dynamics.mass_matrix(self.model, self._q(q)))
+        out = np.empty((7, 7))
+        dynamics.mass_matrix(self.model, self._prepared(q), out)
+        return out
 
     def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> Array:
         r"""Christoffel-form Coriolis matrix :math:`C(q, \dot q)` (7, 7) [N m s]."""
-        return _array(dynamics.coriolis_matrix(self.model, self._q(q), self._q(dq, "dq")))
+        data = self._prepared(q)
+        return _array(coriolis_matrix(self.model, data, self._q(dq, "dq")))
 
     def gravity(self, q: ArrayLike) -> Array:
         """Gravity torques :math:`G(q)` (7,) [N m]."""
-        return _array(dynamics.gravity(self.model, self._q(q)))
+        data = arm_data()
+        kinematics.link_trig(self.model, data, self._q(q))
+        out = np.empty(7)
+        dynamics.gravity(self.model, data, out)
+        return out
 
     def inverse_dynamics(
         self, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, f_ext: ArrayLike | None = None
@@ -95,29 +115,22 @@ class Arm:
 
         ``f_ext`` (3,) [N] is the force the environment applies at the hand, root frame.
         """
-        return _array(
-            dynamics.inverse_dynamics(
-                self.model,
-                self._q(q),
-                self._q(dq, "dq"),
-                self._q(ddq, "ddq"),
-                _force(f_ext),
-            )
-        )
+        q_, dq_, ddq_, f = self._q(q), self._q(dq, "dq"), self._q(ddq, "ddq"), _force(f_ext)
+        data = arm_data()
+        kinematics.link_trig(self.model, data, q_)
+        out = np.empty(7)
+        dynamics.rnea(self.model, data, dq_, ddq_, f, out)
+        return out
 
     def forward_dynamics(
         self, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, f_ext: ArrayLike | None = None
     ) -> Array:
         r"""Accelerations :math:`M^{-1}(\tau - C \dot q - G + J_v^T f_{ext})` (7,) [rad/s^2]."""
-        return _array(
-            dynamics.forward_dynamics(
-                self.model,
-                self._q(q),
-                self._q(dq, "dq"),
-                self._q(tau, "tau"),
-                _force(f_ext),
-            )
-        )
+        q_, dq_, tau_, f = self._q(q), self._q(dq, "dq"), self._q(tau, "tau"), _force(f_ext)
+        data = self._prepared(q_)
+        out = np.empty(7)
+        dynamics.forward_dynamics(self.model, data, dq_, tau_, f, out)
+        return out
 
 
 def _force(f_ext: ArrayLike | None) -> Array:

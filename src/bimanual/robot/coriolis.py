@@ -15,7 +15,7 @@ with :math:`J_{c,i}` the Jacobian of link i's centre of mass and :math:`J_{\omeg
 angular Jacobian, all in the root frame.
 
 This is not a hot-path kernel (the controller's :math:`C \dot q` comes from Newton-Euler);
-it allocates small arrays.
+it allocates small arrays and returns a new one.
 
 References
 ----------
@@ -28,7 +28,6 @@ from __future__ import annotations
 import numpy as np
 
 from bimanual._jit import compiled
-from bimanual.robot.kinematics import frames_into
 
 
 @compiled
@@ -62,11 +61,13 @@ def _joint_axes_and_rates(rot, pos, dq):
 
 
 @compiled
-def coriolis_matrix(model, q, dq):
-    r"""Christoffel-form Coriolis matrix :math:`C(q, \dot q)` (7, 7) of paper Eq. (1)."""
-    rot = np.empty((8, 3, 3))
-    pos = np.empty((8, 3))
-    frames_into(model, q, rot, pos)
+def coriolis_matrix(model, data, dq):
+    r"""Christoffel-form Coriolis matrix :math:`C(q, \dot q)` (7, 7) of paper Eq. (1), new.
+
+    At the state whose frames ``data.rot``, ``data.pos`` hold
+    (:func:`bimanual.robot.dynamics.prepare`); reads nothing else of ``data``.
+    """
+    rot, pos = data.rot, data.pos
     z, zdot, odot, omega = _joint_axes_and_rates(rot, pos, dq)
     C = np.zeros((7, 7))
     for i in range(7):

@@ -6,13 +6,20 @@ r"""Rigid-body dynamics of a 7-joint DH arm (paper Eq. 1/14), as numba kernels.
 (the paper's :math:`\tau_{ext} = J^T F` with :math:`F = -f_{ext}` the force the hand exerts
 on the object). Gravity is the model's root-frame vector (0, 0, -9.81) m/s^2.
 
-Inverse dynamics is the recursive Newton-Euler algorithm in DH link frames over scalars
-(:func:`inverse_dynamics_into`); the mass matrix is the composite-rigid-body algorithm in the
-root frame (:func:`mass_matrix_into`); forward dynamics solves
-:math:`M \ddot q = \tau - h` by Cholesky (:func:`forward_dynamics_into`). The ``*_into``
-variants take their output and a work array (``work_size()`` floats), so a compiled tick
-calls them without allocating; they are compiled without reference counting
-(:mod:`bimanual._jit`), and so return nothing but scalars: the caller keeps its array.
+Every algorithm has one name and takes the arm's :class:`~bimanual.robot.model.ArmModel`
+and an :class:`~bimanual.robot.model.ArmData` (``arm_data()``), after Pinocchio's model /
+data split: :func:`prepare` evaluates the chain of a state ``q`` (link sines and cosines,
+frames) into ``data``, and the algorithms then run at that state: :func:`rnea` (inverse
+dynamics, the recursive Newton-Euler algorithm in DH link frames over scalars),
+:func:`gravity`, :func:`mass_matrix` (composite rigid bodies in the root frame) and
+:func:`forward_dynamics` (:math:`M \ddot q = \tau - h` by :func:`cholesky_solve`). A state
+that needs the hand, its Jacobian and the dynamics pays for its chain once. Newton-Euler and
+gravity need only the link trig (:func:`~bimanual.robot.kinematics.link_trig`), the mass
+matrix the frames too.
+
+The kernels write into their caller's arrays and are compiled without reference counting
+(:mod:`bimanual._jit`), so they return nothing but scalars; the allocating forms are the
+methods of :class:`bimanual.robot.Arm`.
 
 References
 ----------
@@ -24,28 +31,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from bimanual._jit import compiled, inline_kernel, kernel
-from bimanual.robot.coriolis import coriolis_matrix
-from bimanual.robot.kinematics import frames_from_trig_into, link_trig_into
-
-# Layout of the ``work`` array of the ``*_into`` kernels (floats): link cos/sin; per link
-# omega, domega, a_c (Newton-Euler); frame rotations and origins, a composite inertia and a
-# scratch 3x3 (composite rigid bodies); zeros for ddq; the mass matrix of forward dynamics.
-_TRIG = 0
-_LINK = _TRIG + 14
-_ROT = _LINK + 7 * 9
-_POS = _ROT + 8 * 9
-_IC = _POS + 8 * 3
-_TMP = _IC + 9
-_ZERO = _TMP + 9
-_MASS = _ZERO + 7
-_WORK_SIZE = _MASS + 49
-
-
-@kernel
-def work_size():
-    """Floats a caller allocates once for the ``work`` argument of the ``*_into`` kernels."""
-    return _WORK_SIZE
+from bimanual._jit import inline_kernel, kernel
+from bimanual.robot.kinematics import frames, link_trig
 
 
 @inline_kernel
@@ -76,7 +63,7 @@ def _inertia_times(inertia, i, x, y, z):
 
 
 @inline_kernel
-def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
+def _forward_pass(model, data, dq, ddq, f_ext):
     r"""Newton-Euler outward pass: link velocities and accelerations in link frames.
 
     For link i (frame i, :math:`u_i` = joint axis, :math:`r_i` = origin i from origin i-1,
@@ -90,14 +77,15 @@ def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
         a_i = R_i^T a_{i-1} + \dot\omega_i \times r_i + \omega_i \times (\omega_i \times r_i),
         \quad a_{c,i} = a_i + \dot\omega_i \times c_i + \omega_i \times (\omega_i \times c_i),
 
-    with :math:`a_0 = -g` (gravity as a base acceleration). Takes ``cs`` from
-    :func:`~bimanual.robot.kinematics.link_trig_into`, stores per link ``omega, domega,
-    a_c`` in ``w`` (7, 9) and returns ``f_ext`` in frame 7.
+    with :math:`a_0 = -g` (gravity as a base acceleration). Reads ``data.trig``, writes
+    ``data.omega``, ``data.domega`` and ``data.acc_com`` (:math:`a_{c,i}`), and returns
+    ``f_ext`` in frame 7.
     """
+    trig, omega, domega, acc_com = data.trig, data.omega, data.domega, data.acc_com
     B = model.base
-    gx = -g_scale * model.gravity[0]
-    gy = -g_scale * model.gravity[1]
-    gz = -g_scale * model.gravity[2]
+    gx = -model.gravity[0]
+    gy = -model.gravity[1]
+    gz = -model.gravity[2]
     # Base frame quantities: R_base^T (-g) and R_base^T f_ext.
     ax = B[0, 0] * gx + B[1, 0] * gy + B[2, 0] * gz
     ay = B[0, 1] * gx + B[1, 1] * gy + B[2, 1] * gz
@@ -108,8 +96,8 @@ def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
     wx = wy = wz = 0.0
     dwx = dwy = dwz = 0.0
     for i in range(7):
-        ct = cs[2 * i]
-        st = cs[2 * i + 1]
+        ct = trig[i, 0]
+        st = trig[i, 1]
         ca = model.cos_alpha[i]
         sa = model.sin_alpha[i]
         uy = sa
@@ -135,20 +123,20 @@ def _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w):
         t2 = _cross(wx, wy, wz, cx_, cy_, cz_)
         t3 = _cross(wx, wy, wz, t2[0], t2[1], t2[2])
         fx, fy, fz = _rot_t(ct, st, ca, sa, fx, fy, fz)
-        w[i, 0] = wx
-        w[i, 1] = wy
-        w[i, 2] = wz
-        w[i, 3] = dwx
-        w[i, 4] = dwy
-        w[i, 5] = dwz
-        w[i, 6] = ax + t1[0] + t3[0]
-        w[i, 7] = ay + t1[1] + t3[1]
-        w[i, 8] = az + t1[2] + t3[2]
+        omega[i, 0] = wx
+        omega[i, 1] = wy
+        omega[i, 2] = wz
+        domega[i, 0] = dwx
+        domega[i, 1] = dwy
+        domega[i, 2] = dwz
+        acc_com[i, 0] = ax + t1[0] + t3[0]
+        acc_com[i, 1] = ay + t1[1] + t3[1]
+        acc_com[i, 2] = az + t1[2] + t3[2]
     return fx, fy, fz
 
 
 @inline_kernel
-def _backward_pass(model, cs, w, fx, fy, fz, tau):
+def _backward_pass(model, data, fx, fy, fz, tau):
     r"""Newton-Euler inward pass: joint torques from link forces and moments.
 
     With :math:`f_i, n_i` the force and moment (about origin i-1) that link i-1 exerts on
@@ -160,28 +148,30 @@ def _backward_pass(model, cs, w, fx, fy, fz, tau):
             + I_i \dot\omega_i + \omega_i \times I_i \omega_i,
         \quad \tau_i = u_i \cdot n_i,
 
-    starting from :math:`f_8 = -f_{ext}` (in frame 7) and :math:`n_8 = 0`.
+    starting from :math:`f_8 = -f_{ext}` (in frame 7) and :math:`n_8 = 0`. Reads
+    ``data.trig`` and what :func:`_forward_pass` left in ``data``; writes ``tau``.
     """
+    trig, omega, domega, acc_com = data.trig, data.omega, data.domega, data.acc_com
     fx, fy, fz = -fx, -fy, -fz
     nx = ny = nz = 0.0
     for i in range(6, -1, -1):
         if i < 6:
             # Bring link i+1's force and moment into frame i.
-            ct = cs[2 * i + 2]
-            st = cs[2 * i + 3]
+            ct = trig[i + 1, 0]
+            st = trig[i + 1, 1]
             ca = model.cos_alpha[i + 1]
             sa = model.sin_alpha[i + 1]
             fx, fy, fz = _rot(ct, st, ca, sa, fx, fy, fz)
             nx, ny, nz = _rot(ct, st, ca, sa, nx, ny, nz)
         m = model.mass[i]
         cx_, cy_, cz_ = model.com[i, 0], model.com[i, 1], model.com[i, 2]
-        wx, wy, wz = w[i, 0], w[i, 1], w[i, 2]
-        gx = fx + m * w[i, 6]
-        gy = fy + m * w[i, 7]
-        gz = fz + m * w[i, 8]
+        wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
+        gx = fx + m * acc_com[i, 0]
+        gy = fy + m * acc_com[i, 1]
+        gz = fz + m * acc_com[i, 2]
         t1 = _cross(model.r[i, 0] + cx_, model.r[i, 1] + cy_, model.r[i, 2] + cz_, gx, gy, gz)
         t2 = _cross(cx_, cy_, cz_, fx, fy, fz)
-        t3 = _inertia_times(model.inertia, i, w[i, 3], w[i, 4], w[i, 5])
+        t3 = _inertia_times(model.inertia, i, domega[i, 0], domega[i, 1], domega[i, 2])
         iw = _inertia_times(model.inertia, i, wx, wy, wz)
         t4 = _cross(wx, wy, wz, iw[0], iw[1], iw[2])
         nx += t1[0] - t2[0] + t3[0] + t4[0]
@@ -192,48 +182,44 @@ def _backward_pass(model, cs, w, fx, fy, fz, tau):
 
 
 @inline_kernel
-def _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau):
-    cs = work[_TRIG : _TRIG + 14]
-    w = work[_LINK:_ROT].reshape((7, 9))
-    fx, fy, fz = _forward_pass(model, cs, dq, ddq, g_scale, f_ext, w)
-    _backward_pass(model, cs, w, fx, fy, fz, tau)
+def prepare(model, data, q):
+    """Evaluate the chain at ``q`` into ``data``: link trig, then the frames 0..7.
+
+    Writes ``data.trig`` (:func:`~bimanual.robot.kinematics.link_trig`), ``data.rot`` and
+    ``data.pos`` (:func:`~bimanual.robot.kinematics.frames`): everything :func:`rnea`,
+    :func:`gravity`, :func:`mass_matrix`, :func:`forward_dynamics` and
+    :func:`~bimanual.robot.kinematics.hand_and_jacobian` read.
+    """
+    link_trig(model, data, q)
+    frames(model, data)
 
 
 @inline_kernel
-def rnea_into(model, q, dq, ddq, g_scale, f_ext, work, tau):
-    """Newton-Euler torques with gravity scaled by ``g_scale`` (0 or 1), into ``tau`` (7,)."""
-    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    _rnea_from_trig(model, dq, ddq, g_scale, f_ext, work, tau)
+def rnea(model, data, dq, ddq, f_ext, tau):
+    r"""Inverse dynamics by recursive Newton-Euler (paper Eq. 1), into ``tau`` (7,).
+
+    .. math:: \tau = M(q) \ddot q + C(q, \dot q) \dot q + G(q) - J_v(q)^T f_{ext}
+
+    at the state whose link trig is in ``data.trig`` (:func:`prepare`, or
+    :func:`~bimanual.robot.kinematics.link_trig` alone: no frames needed); the outward pass
+    of :func:`_forward_pass` then the inward pass of :func:`_backward_pass`. Writes
+    ``data.omega``, ``data.domega``, ``data.acc_com`` and ``tau``.
+    """
+    fx, fy, fz = _forward_pass(model, data, dq, ddq, f_ext)
+    _backward_pass(model, data, fx, fy, fz, tau)
 
 
 @kernel
-def inverse_dynamics_into(model, q, dq, ddq, f_ext, work, tau):
-    r""":math:`\tau = M \ddot q + C \dot q + G - J_v^T f_{ext}` (paper Eq. 1) into ``tau``."""
-    rnea_into(model, q, dq, ddq, 1.0, f_ext, work, tau)
+def gravity(model, data, tau):
+    r"""Gravity torques :math:`G(q)` into ``tau`` (7,): :func:`rnea` at rest, no hand force.
 
+    .. math:: G(q) = \tau(q, \dot q = 0, \ddot q = 0, f_{ext} = 0)
 
-@compiled
-def inverse_dynamics(model, q, dq, ddq, f_ext):
-    """Joint torques (7,) for motion ``(q, dq, ddq)`` under hand force ``f_ext`` (Eq. 1)."""
-    tau = np.empty(7)
-    rnea_into(model, q, dq, ddq, 1.0, f_ext, np.empty(_WORK_SIZE), tau)
-    return tau
-
-
-@kernel
-def gravity_into(model, q, work, out):
-    """Gravity torques :math:`G(q)`: Newton-Euler at rest with no hand force, into ``out``."""
-    zero = work[_ZERO : _ZERO + 7]
+    Reads ``data.trig`` (as :func:`rnea`); zeroes and reads ``data.zero``.
+    """
+    zero = data.zero
     zero[:] = 0.0
-    rnea_into(model, q, zero, zero, 1.0, zero[:3], work, out)
-
-
-@compiled
-def gravity(model, q):
-    """Gravity torques :math:`G(q)` (7,)."""
-    out = np.empty(7)
-    gravity_into(model, q, np.empty(_WORK_SIZE), out)
-    return out
+    rnea(model, data, zero, zero, zero[:3], tau)
 
 
 @inline_kernel
@@ -272,7 +258,7 @@ def _add_rotated(out, rot, k, inertia, j, tmp):
 
 
 @inline_kernel
-def _mass_matrix_from_frames(model, work, M):
+def mass_matrix(model, data, M):
     r"""Joint-space inertia :math:`M(q)` (paper Eq. 1) by composite rigid bodies, into ``M``.
 
     Going from the hand inwards, the composite body :math:`j..7` (mass :math:`m^c_j`, centre
@@ -283,12 +269,12 @@ def _mass_matrix_from_frames(model, work, M):
               N_j = I^c_j z_{j-1} + (c^c_j - o_{j-1}) \times F_j,
 
     and :math:`M_{ij} = z_{i-1} \cdot (N_j + (o_{j-1} - o_{i-1}) \times F_j)` for i <= j.
-    Uses the frames already in ``work`` (see :func:`_frames_from_trig`).
+    Reads the frames ``data.rot``, ``data.pos`` (:func:`prepare`), uses
+    ``data.composite`` and ``data.rot_inertia`` as scratch and writes ``M`` (7, 7).
     """
-    rot = work[_ROT:_POS].reshape((8, 3, 3))
-    pos = work[_POS:_IC].reshape((8, 3))
-    Ic = work[_IC:_TMP].reshape((1, 3, 3))  # (1, 3, 3) for _inertia_times
-    tmp = work[_TMP:_ZERO].reshape((3, 3))
+    rot, pos = data.rot, data.pos
+    Ic = data.composite  # (1, 3, 3) for _inertia_times
+    tmp = data.rot_inertia
     Ic[:, :, :] = 0.0
     mc = 0.0
     ccx = ccy = ccz = 0.0
@@ -326,93 +312,34 @@ def _mass_matrix_from_frames(model, work, M):
 
 
 @inline_kernel
-def _frames_from_trig(model, work):
-    """Frames 0..7 into ``work`` from the link trig already there."""
-    rot = work[_ROT:_POS].reshape((8, 3, 3))
-    pos = work[_POS:_IC].reshape((8, 3))
-    frames_from_trig_into(model, work[_TRIG : _TRIG + 14], rot, pos)
+def forward_dynamics(model, data, dq, tau, f_ext, ddq):
+    r"""Joint accelerations :math:`\ddot q = M^{-1}(\tau - h)` into ``ddq`` (7,).
 
+    .. math:: \ddot q = M(q)^{-1} \left(\tau - h\right), \quad
+              h = C(q, \dot q) \dot q + G(q) - J_v(q)^T f_{ext}
 
-@inline_kernel
-def _mass_matrix_from_trig(model, work, M):
-    _frames_from_trig(model, work)
-    _mass_matrix_from_frames(model, work, M)
-
-
-@inline_kernel
-def prepare_state_into(model, q, work):
-    """Link trig and frames of ``q`` into ``work``, shared by the ``*_prepared`` kernels.
-
-    A simulation step that needs the hand, its Jacobian and the dynamics at one state computes
-    the chain once: this, then :func:`hand_from_prepared`, then
-    :func:`forward_dynamics_prepared`.
+    Paper Eq. (1) solved for :math:`\ddot q`, at the state prepared in ``data``
+    (:func:`prepare`): the bias ``h`` from :func:`rnea` at :math:`\ddot q = 0` (``data.zero``),
+    M from :func:`mass_matrix` into ``data.mass``, then :func:`cholesky_solve` (``data.mass``
+    left holding the factor). Returns False (``ddq`` undefined) if M is not positive definite,
+    which a valid model never gives.
     """
-    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    _frames_from_trig(model, work)
-
-
-@inline_kernel
-def hand_from_prepared(work, hand, J_v):
-    r"""Hand origin ``hand`` (3,) and linear Jacobian ``J_v`` (3, 7) from a prepared ``work``.
-
-    Column i is :math:`z_{i-1} \times (o_7 - o_{i-1})` (the linear rows of the geometric
-    Jacobian, paper Eq. 6).
-    """
-    rot = work[_ROT:_POS].reshape((8, 3, 3))
-    pos = work[_POS:_IC].reshape((8, 3))
-    for k in range(3):
-        hand[k] = pos[7, k]
-    for i in range(7):
-        zx, zy, zz = rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2]
-        rx, ry, rz = pos[7, 0] - pos[i, 0], pos[7, 1] - pos[i, 1], pos[7, 2] - pos[i, 2]
-        J_v[0, i] = zy * rz - zz * ry
-        J_v[1, i] = zz * rx - zx * rz
-        J_v[2, i] = zx * ry - zy * rx
-
-
-@kernel
-def inverse_dynamics_prepared(model, dq, ddq, f_ext, work, tau):
-    """Inverse dynamics (as :func:`inverse_dynamics_into`) at the state prepared in ``work``."""
-    _rnea_from_trig(model, dq, ddq, 1.0, f_ext, work, tau)
-
-
-@kernel
-def mass_matrix_prepared(model, work, M):
-    """Joint-space inertia (as :func:`mass_matrix_into`) at the state prepared in ``work``."""
-    _mass_matrix_from_frames(model, work, M)
-
-
-@inline_kernel
-def forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq):
-    """Forward dynamics (as :func:`forward_dynamics_into`) at the state prepared in ``work``."""
-    zero = work[_ZERO : _ZERO + 7]
+    zero = data.zero
     zero[:] = 0.0
-    _rnea_from_trig(model, dq, zero, 1.0, f_ext, work, ddq)
+    rnea(model, data, dq, zero, f_ext, ddq)
     for i in range(7):
         ddq[i] = tau[i] - ddq[i]
-    M = work[_MASS:_WORK_SIZE].reshape((7, 7))
-    _mass_matrix_from_frames(model, work, M)
-    return cholesky_solve_into(M, ddq)
+    M = data.mass
+    mass_matrix(model, data, M)
+    return cholesky_solve(M, ddq)
 
 
 @inline_kernel
-def mass_matrix_into(model, q, work, M):
-    """Joint-space inertia :math:`M(q)` (7, 7) into ``M`` (see :func:`_mass_matrix_from_trig`)."""
-    link_trig_into(model, q, work[_TRIG : _TRIG + 14])
-    _mass_matrix_from_trig(model, work, M)
+def cholesky_solve(A, b):
+    r"""Solve :math:`A x = b` for symmetric positive definite ``A`` in place, by Cholesky.
 
+    .. math:: A = L L^T, \quad L y = b, \quad L^T x = y
 
-@compiled
-def mass_matrix(model, q):
-    """Joint-space inertia matrix :math:`M(q)` (7, 7), symmetric positive definite."""
-    M = np.empty((7, 7))
-    mass_matrix_into(model, q, np.empty(_WORK_SIZE), M)
-    return M
-
-
-@inline_kernel
-def cholesky_solve_into(A, b):
-    """Solve :math:`A x = b` for symmetric positive definite ``A`` in place.
 
     ``A`` is overwritten by its Cholesky factor :math:`L` (lower, :math:`A = L L^T`) and
     ``b`` by :math:`x`. Returns False if ``A`` is not positive definite.
@@ -442,46 +369,3 @@ def cholesky_solve_into(A, b):
             s -= A[k, i] * b[k]
         b[i] = s / A[i, i]
     return True
-
-
-@kernel
-def forward_dynamics_into(model, q, dq, tau, f_ext, work, ddq):
-    r"""Joint accelerations :math:`\ddot q = M^{-1}(\tau - h)` into ``ddq`` (7,).
-
-    Paper Eq. (1) solved for :math:`\ddot q`, with the bias
-    :math:`h = C \dot q + G - J_v^T f_{ext}` from Newton-Euler at :math:`\ddot q = 0` and M
-    from composite rigid bodies, sharing one evaluation of the link sines and cosines.
-    Returns False (``ddq`` undefined) if M is not positive definite, which a valid model
-    never gives.
-    """
-    prepare_state_into(model, q, work)
-    return forward_dynamics_prepared(model, dq, tau, f_ext, work, ddq)
-
-
-@compiled
-def forward_dynamics(model, q, dq, tau, f_ext):
-    """Joint accelerations (7,) under torques ``tau`` and hand force ``f_ext`` (Eq. 1)."""
-    ddq = np.empty(7)
-    forward_dynamics_into(model, q, dq, tau, f_ext, np.empty(_WORK_SIZE), ddq)
-    return ddq
-
-
-__all__ = [
-    "cholesky_solve_into",
-    "coriolis_matrix",
-    "forward_dynamics",
-    "forward_dynamics_into",
-    "forward_dynamics_prepared",
-    "gravity",
-    "gravity_into",
-    "hand_from_prepared",
-    "inverse_dynamics",
-    "inverse_dynamics_into",
-    "inverse_dynamics_prepared",
-    "mass_matrix",
-    "mass_matrix_into",
-    "mass_matrix_prepared",
-    "prepare_state_into",
-    "rnea_into",
-    "work_size",
-]

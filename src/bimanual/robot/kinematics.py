@@ -1,9 +1,13 @@
 r"""Forward kinematics and the geometric Jacobian of a 7-joint DH arm, as numba kernels.
 
 Every function takes an :class:`~bimanual.robot.model.ArmModel` first and works in the iCub
-root frame: the model's ``base`` already folds H0 and the torso links at q = 0. The
-``*_into`` variants write into a caller's array and allocate nothing, for a compiled tick
-(those compiled without reference counting, see :mod:`bimanual._jit`, return nothing).
+root frame: the model's ``base`` already folds H0 and the torso links at q = 0. The chain
+that the dynamics share is computed into an :class:`~bimanual.robot.model.ArmData`
+(:func:`link_trig`, then :func:`frames`; :func:`bimanual.robot.dynamics.prepare` does both);
+:func:`fk` and :func:`jacobian` make their own pass for the IK. Every kernel writes into its
+caller's arrays and allocates nothing (compiled without reference counting, see
+:mod:`bimanual._jit`, so it returns nothing); the allocating forms are the methods of
+:class:`bimanual.robot.Arm`.
 
 The link transform is standard DH (paper Eq. 3, erratum in SPEC section 2):
 
@@ -17,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bimanual._jit import compiled, inline_kernel, kernel
+from bimanual._jit import inline_kernel, kernel
 
 
 @inline_kernel
@@ -38,7 +42,7 @@ def apply_link(T, ct, st, ca, sa, a, d):
 
 
 @kernel
-def fk_into(model, q, out):
+def fk(model, q, out):
     """Hand pose :math:`T_7^{root}(q)` (paper Eqs. 4-5) written into ``out`` (4, 4)."""
     for r in range(4):
         for c in range(4):
@@ -57,30 +61,30 @@ def fk_into(model, q, out):
         )
 
 
-@compiled
-def fk(model, q):
-    """Hand pose :math:`T_7^{root}(q)`, a new (4, 4) array (paper Eqs. 4-5)."""
-    out = np.empty((4, 4))
-    fk_into(model, q, out)
-    return out
-
-
 @inline_kernel
-def link_trig_into(model, q, cs):
-    """``cs[2i], cs[2i+1] = cos(theta_i), sin(theta_i)`` with ``theta_i = offset_i + q_i``.
+def link_trig(model, data, q):
+    """``data.trig[i] = cos(theta_i), sin(theta_i)`` with ``theta_i = offset_i + q_i``.
 
     Computed once per state and shared by the dynamics passes (the 14 libm calls are a
-    good part of a Newton-Euler pass).
+    good part of a Newton-Euler pass). Writes ``data.trig``.
     """
+    trig = data.trig
     for i in range(7):
         theta = model.dh[i, 3] + q[i]
-        cs[2 * i] = np.cos(theta)
-        cs[2 * i + 1] = np.sin(theta)
+        trig[i, 0] = np.cos(theta)
+        trig[i, 1] = np.sin(theta)
 
 
 @inline_kernel
-def frames_from_trig_into(model, cs, rot, pos):
-    """Frames 0..7 (see :func:`frames_into`) from precomputed :func:`link_trig_into` values."""
+def frames(model, data):
+    """Rotations ``data.rot`` (8, 3, 3) and origins ``data.pos`` (8, 3) of DH frames 0..7.
+
+    Root frame; frame 0 is the base (H0 and torso at zero), frame i the frame after link i:
+    :math:`R_i = R_{i-1} R_z(\\theta_i) R_x(\\alpha_i)`,
+    :math:`o_i = o_{i-1} + R_{i-1} (a_i \\cos\\theta_i, a_i \\sin\\theta_i, d_i)`.
+    Reads ``data.trig`` (:func:`link_trig`).
+    """
+    trig, rot, pos = data.trig, data.rot, data.pos
     B = model.base
     for k in range(3):
         pos[0, k] = B[k, 3]
@@ -88,8 +92,8 @@ def frames_from_trig_into(model, cs, rot, pos):
             rot[0, k, c] = B[k, c]
     dh = model.dh
     for i in range(7):
-        ct = cs[2 * i]
-        st = cs[2 * i + 1]
+        ct = trig[i, 0]
+        st = trig[i, 1]
         ca = model.cos_alpha[i]
         sa = model.sin_alpha[i]
         a = dh[i, 0]
@@ -104,28 +108,26 @@ def frames_from_trig_into(model, cs, rot, pos):
             pos[i + 1, row] = pos[i, row] + a * (x0 * ct + x1 * st) + d * x2
 
 
-@compiled
-def frames_into(model, q, rot, pos):
-    """Rotations ``rot`` (8, 3, 3) and origins ``pos`` (8, 3) of DH frames 0..7, root frame.
+@inline_kernel
+def hand_and_jacobian(data, hand, J_v):
+    r"""Hand origin ``hand`` (3,) and linear Jacobian ``J_v`` (3, 7) from ``data``'s frames.
 
-    Frame 0 is the base (H0 and torso at zero); frame i is the frame after link i.
+    Column i is :math:`z_{i-1} \times (o_7 - o_{i-1})` (the linear rows of the geometric
+    Jacobian, paper Eq. 6). Reads ``data.rot`` and ``data.pos`` (:func:`frames`).
     """
-    cs = np.empty(14)
-    link_trig_into(model, q, cs)
-    frames_from_trig_into(model, cs, rot, pos)
-
-
-@compiled
-def frame_positions(model, q):
-    """Origins (8, 3) of the base frame and of DH frames 1..7 in the root frame [m]."""
-    rot = np.empty((8, 3, 3))
-    pos = np.empty((8, 3))
-    frames_into(model, q, rot, pos)
-    return pos
+    rot, pos = data.rot, data.pos
+    for k in range(3):
+        hand[k] = pos[7, k]
+    for i in range(7):
+        zx, zy, zz = rot[i, 0, 2], rot[i, 1, 2], rot[i, 2, 2]
+        rx, ry, rz = pos[7, 0] - pos[i, 0], pos[7, 1] - pos[i, 1], pos[7, 2] - pos[i, 2]
+        J_v[0, i] = zy * rz - zz * ry
+        J_v[1, i] = zz * rx - zx * rz
+        J_v[2, i] = zx * ry - zy * rx
 
 
 @inline_kernel
-def jacobian_hand_into(model, q, T, out):
+def jacobian(model, q, T, out):
     r"""Geometric Jacobian of the hand origin into ``out`` (6, 7), and the hand pose into ``T``.
 
     Column i (joint i rotates about :math:`z_{i-1}` through :math:`o_{i-1}`):
@@ -135,7 +137,7 @@ def jacobian_hand_into(model, q, T, out):
 
     linear rows first, so :math:`J_v = I_{3 \times 6} J` (paper Eq. 6). ``T`` (3, 4) or
     (4, 4) receives the top rows of :math:`T_7^{root}(q)`, the same numbers as
-    :func:`fk_into`: an IK step that needs both pays for one pass over the chain.
+    :func:`fk`: an IK step that needs both pays for one pass over the chain.
     """
     for r in range(3):
         for c in range(4):
@@ -166,19 +168,3 @@ def jacobian_hand_into(model, q, T, out):
         out[0, i] = zy * rz - zz * ry
         out[1, i] = zz * rx - zx * rz
         out[2, i] = zx * ry - zy * rx
-
-
-@compiled
-def jacobian_into(model, q, out):
-    """Geometric Jacobian of the hand origin written into ``out`` (6, 7), root frame.
-
-    See :func:`jacobian_hand_into`, which this calls with a scratch pose.
-    """
-    jacobian_hand_into(model, q, np.empty((3, 4)), out)
-    return out
-
-
-@compiled
-def jacobian(model, q):
-    """Geometric Jacobian (6, 7) of the hand origin, root frame, linear rows first."""
-    return jacobian_into(model, q, np.empty((6, 7)))

@@ -147,3 +147,66 @@ def plant_model(model: ArmModel, mass_scale: float = 1.0, payload_kg: float = 0.
         com=np.ascontiguousarray(com),
         inertia=np.ascontiguousarray(inertia),
     )
+
+
+class ArmData(NamedTuple):
+    """Scratch of the robot algorithms for one arm: what they compute, never the model.
+
+    After Pinocchio's model / data split: an :class:`ArmModel` holds what never changes, an
+    :class:`ArmData` (from :func:`arm_data`) what an evaluation writes, and every algorithm
+    of :mod:`bimanual.robot.kinematics` and :mod:`bimanual.robot.dynamics` takes both,
+    ``algorithm(model, data, ...)``. Each field names who writes it; an algorithm reads
+    only what its docstring says an earlier one (usually :func:`~bimanual.robot.dynamics.
+    prepare`) left there. One record is one arm's state at a time: not to be shared between
+    threads.
+
+    Attributes
+    ----------
+    trig : (7, 2)
+        ``cos(theta_i), sin(theta_i)`` of the link angles (``link_trig``).
+    rot : (8, 3, 3)
+        Rotations of DH frames 0..7 in the root frame (``frames``).
+    pos : (8, 3)
+        Origins of DH frames 0..7 in the root frame [m] (``frames``).
+    omega, domega : (7, 3)
+        Angular velocity and acceleration of link i in frame i (Newton-Euler's outward pass).
+    acc_com : (7, 3)
+        Linear acceleration of link i's centre of mass in frame i (same pass).
+    composite : (1, 3, 3)
+        Inertia of the composite body about its centre, root frame (composite rigid bodies;
+        a stack of one, so that the inertia-times-vector helper indexes it like the model's).
+    rot_inertia : (3, 3)
+        A link rotation times a body inertia (composite rigid bodies).
+    zero : (7,)
+        Zeros: the acceleration and hand force of the gravity and bias passes.
+    mass : (7, 7)
+        The joint-space inertia of forward dynamics, overwritten by its Cholesky factor.
+    """
+
+    trig: Array
+    rot: Array
+    pos: Array
+    omega: Array
+    domega: Array
+    acc_com: Array
+    composite: Array
+    rot_inertia: Array
+    zero: Array
+    mass: Array
+
+
+def arm_data() -> ArmData:
+    """A fresh :class:`ArmData` for one 7-joint arm (``zero`` zeroed, the rest undefined)."""
+    n = params.N_JOINTS
+    return ArmData(
+        trig=np.empty((n, 2)),
+        rot=np.empty((n + 1, 3, 3)),
+        pos=np.empty((n + 1, 3)),
+        omega=np.empty((n, 3)),
+        domega=np.empty((n, 3)),
+        acc_com=np.empty((n, 3)),
+        composite=np.empty((1, 3, 3)),
+        rot_inertia=np.empty((3, 3)),
+        zero=np.zeros(n),
+        mass=np.empty((n, n)),
+    )

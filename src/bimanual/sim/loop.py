@@ -16,9 +16,8 @@ from numba.experimental import structref
 
 from bimanual._jit import compiled
 from bimanual.control.registry import LAW_TYPE
-from bimanual.robot.dynamics import work_size
 from bimanual.sim.plant import plant_buffers
-from bimanual.sim.tick import TickParams, TickState, _scratch
+from bimanual.sim.tick import TickParams, TickState, tick_scratch
 
 
 @structref.register
@@ -50,7 +49,7 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     The law is stored as a typed function pointer (``LAW_TYPE``), so the compiled loop does
     not depend on which controller it is and keeps one on-disk cache entry for all of them.
     """
-    scratch, buffers = _scratch(work_size()), plant_buffers(7)
+    scratch, buffers = tick_scratch(), plant_buffers(7)
     arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
     if arg_types not in _build.overloads:
         _build.compile(arg_types)

@@ -39,16 +39,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bimanual._jit import compiled, inline_kernel, kernel
-from bimanual.robot.dynamics import (
-    cholesky_solve_into,
-    forward_dynamics_prepared,
-    hand_from_prepared,
-    inverse_dynamics_prepared,
-    mass_matrix_prepared,
-    prepare_state_into,
-    work_size,
-)
+from bimanual._jit import inline_kernel, kernel
+from bimanual.robot.dynamics import cholesky_solve, forward_dynamics, mass_matrix, prepare, rnea
+from bimanual.robot.kinematics import hand_and_jacobian
+from bimanual.robot.model import ArmData, arm_data
 from bimanual.task import contact_force
 
 #: Return codes of :func:`implicit_pd_step`.
@@ -58,7 +52,7 @@ STEP_OK, STEP_SINGULAR = 0, 1
 class PlantBuffers(NamedTuple):
     """Scratch arrays of one plant step, allocated once per run, not per step."""
 
-    work: np.ndarray  # robot kernels' work array, ``work_size()`` floats
+    data: ArmData  # the plant arm's chain and the robot algorithms' scratch
     M: np.ndarray  # (7, 7) joint-space inertia
     A: np.ndarray  # (7, 7) the implicit step's matrix, overwritten by its Cholesky factor
     b: np.ndarray  # (7,) bias torques C v + G - J^T f
@@ -74,44 +68,42 @@ class PlantBuffers(NamedTuple):
     force: np.ndarray  # (3,) contact force at a stage
 
 
-@compiled
 def plant_buffers(n: int) -> PlantBuffers:
     """Allocate the scratch arrays for an ``n``-joint arm."""
     return PlantBuffers(
-        np.empty(work_size()),
-        np.empty((n, n)),
-        np.empty((n, n)),
-        np.empty(n),
-        np.empty(n),
-        np.empty(n, dtype=np.bool_),
-        np.zeros(n),
-        np.empty((4, 2, n)),
-        np.empty(n),
-        np.empty(n),
-        np.empty((3, n)),
-        np.empty(3),
-        np.empty(3),
-        np.empty(3),
+        data=arm_data(),
+        M=np.empty((n, n)),
+        A=np.empty((n, n)),
+        b=np.empty(n),
+        x=np.empty(n),
+        implicit=np.empty(n, dtype=np.bool_),
+        zero=np.zeros(n),
+        k=np.empty((4, 2, n)),
+        qs=np.empty(n),
+        vs=np.empty(n),
+        J=np.empty((3, n)),
+        hand=np.empty(3),
+        hand_l=np.empty(3),
+        force=np.empty(3),
     )
 
 
 @kernel
-def implicit_pd_step(
-    model,
-    q,
-    v,
-    h,
-    tau_ff,
-    kp,
-    kd,
-    q_ref,
-    v_ref,
-    f_hand,
-    tau_max,
-    buf,
-    tau_out,
-):
-    """Advance ``q`` and ``v`` in place by one plant step ``h`` [s].
+def implicit_pd_step(model, q, v, h, tau_ff, kp, kd, q_ref, v_ref, f_hand, tau_max, buf, tau_out):
+    r"""Advance ``q`` and ``v`` in place by one plant step ``h`` [s], the PD taken implicitly.
+
+    .. math::
+        (M + h K_d + h^2 K_p)\, v^+ = M v + h\,[\tau_{ff} + K_p (q_r - q) + K_d \dot q_r
+                                      - b(q, v)], \quad q^+ = q + h v^+
+
+    with :math:`b = C v + G - J_v^T f` (the module docstring). A joint whose torque
+    :math:`\tau_{ff} + K_p (q_r - q - h v^+) + K_d (\dot q_r - v^+)` passes its limit is
+    driven at the limit instead and the system solved again.
+
+    ``buf.data`` must hold the chain at ``q`` already (:func:`~bimanual.robot.dynamics.prepare`,
+    as :func:`hand_contact` leaves it). Reads ``buf.data`` and ``buf.zero``; writes ``buf.M``
+    (:math:`M(q)`), ``buf.b``, ``buf.A`` (its Cholesky factor), ``buf.x`` (:math:`v^+`),
+    ``buf.implicit``, the Newton-Euler scratch of ``buf.data``, and ``q``, ``v``, ``tau_out``.
 
     Parameters
     ----------
@@ -140,24 +132,10 @@ def implicit_pd_step(
         ``STEP_OK``, or ``STEP_SINGULAR`` when the step's system was not positive definite
         (a NaN in the state, for example).
     """
-    prepare_state_into(model, q, buf.work)
-    return implicit_pd_step_prepared(
-        model, q, v, h, tau_ff, kp, kd, q_ref, v_ref, f_hand, tau_max, buf, tau_out
-    )
-
-
-@kernel
-def implicit_pd_step_prepared(
-    model, q, v, h, tau_ff, kp, kd, q_ref, v_ref, f_hand, tau_max, buf, tau_out
-):
-    """:func:`implicit_pd_step` with ``buf.work`` already prepared at ``q``.
-
-    (:func:`~bimanual.robot.dynamics.prepare_state_into`, as :func:`hand_contact` leaves it.)
-    """
     n = q.shape[0]
     M, A, b, x, implicit = buf.M, buf.A, buf.b, buf.x, buf.implicit
-    mass_matrix_prepared(model, buf.work, M)
-    inverse_dynamics_prepared(model, v, buf.zero, f_hand, buf.work, b)
+    mass_matrix(model, buf.data, M)
+    rnea(model, buf.data, v, buf.zero, f_hand, b)
     for i in range(n):
         implicit[i] = True
     for _ in range(n + 1):
@@ -172,7 +150,7 @@ def implicit_pd_step_prepared(
             else:
                 s += h * tau_out[i]
             x[i] = s
-        if not cholesky_solve_into(A, x):
+        if not cholesky_solve(A, x):
             return STEP_SINGULAR
         saturated = False
         for i in range(n):
@@ -217,12 +195,12 @@ def contact_from_prepared(ball, v, hand_l, v_l, buf):
 def hand_contact(model, ball, q, v, hand_l, v_l, buf):
     r"""Follower hand, Jacobian and the ball's force on the hand (``buf.force``) at ``(q, v)``.
 
-    Prepares ``buf.work`` at ``q`` (link trig and frames) for the dynamics that follow, and
+    Prepares ``buf.data`` at ``q`` (link trig and frames) for the dynamics that follow, and
     fills ``buf.hand`` and ``buf.J``; then :func:`contact_from_prepared`. Returns the force's
     magnitude.
     """
-    prepare_state_into(model, q, buf.work)
-    hand_from_prepared(buf.work, buf.hand, buf.J)
+    prepare(model, buf.data, q)
+    hand_and_jacobian(buf.data, buf.hand, buf.J)
     return contact_from_prepared(ball, v, hand_l, v_l, buf)
 
 
@@ -240,14 +218,25 @@ def _stage(model, ball, q, v, hand_l0, v_l, t, tau, buf, out_k, prepared):
         hand_contact(model, ball, q, v, buf.hand_l, v_l, buf)
     for i in range(q.shape[0]):
         out_k[0, i] = v[i]
-    return forward_dynamics_prepared(model, v, tau, buf.force, buf.work, out_k[1])
+    return forward_dynamics(model, buf.data, v, tau, buf.force, out_k[1])
 
 
 @kernel
-def rk4_hold_step_prepared(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, prepared):
-    """:func:`rk4_hold_step`; with ``prepared`` true, ``buf`` holds the frames, hand and
-    Jacobian at ``q`` already (from :func:`hand_contact` at this state), and the first
-    stage does not compute them again.
+def rk4_hold_step(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, prepared):
+    r"""Advance ``q, v`` by ``h`` under the held torque ``tau`` and the ball's force (RK4).
+
+    .. math:: M(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_v^T f(q, \dot q, t)
+
+    (paper Eq. 14), with the leader's hand moving at ``v_l`` from ``hand_l0`` (its position
+    at the tick's start; ``t0`` is this step's start time within the tick [s]); classical
+    RK4 on :math:`x = (q, \dot q)`,
+    :math:`x^+ = x + \tfrac{h}{6}(k_1 + 2 k_2 + 2 k_3 + k_4)`.
+
+    With ``prepared`` true, ``buf`` holds the chain, hand and Jacobian at ``q`` already (from
+    :func:`hand_contact` at this state) and the first stage does not compute them again.
+    Writes ``buf.k`` (stage derivatives), ``buf.qs``, ``buf.vs``, ``buf.hand_l``,
+    ``buf.hand``, ``buf.J``, ``buf.force``, ``buf.data`` and ``q``, ``v`` in place. Returns
+    ``STEP_OK`` or ``STEP_SINGULAR`` (a mass matrix not positive definite).
     """
     n = q.shape[0]
     k, qs, vs = buf.k, buf.qs, buf.vs
@@ -268,16 +257,3 @@ def rk4_hold_step_prepared(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, pre
         q[i] += w * (k[0, 0, i] + 2.0 * k[1, 0, i] + 2.0 * k[2, 0, i] + k[3, 0, i])
         v[i] += w * (k[0, 1, i] + 2.0 * k[1, 1, i] + 2.0 * k[2, 1, i] + k[3, 1, i])
     return STEP_OK
-
-
-@kernel
-def rk4_hold_step(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf):
-    r"""Advance ``q, v`` by ``h`` under the held torque ``tau`` and the ball's force (RK4).
-
-    .. math:: M(q)\ddot q + C(q, \dot q)\dot q + G(q) = \tau + J_v^T f(q, \dot q, t)
-
-    (paper Eq. 14), with the leader's hand moving at ``v_l`` from ``hand_l0`` (its position
-    at the tick's start; ``t0`` is this step's start time within the tick [s]).
-    Returns ``STEP_OK`` or ``STEP_SINGULAR``.
-    """
-    return rk4_hold_step_prepared(model, ball, q, v, h, t0, hand_l0, v_l, tau, buf, False)

@@ -40,14 +40,15 @@ from bimanual._jit import compiled, ir_inline_kernel, kernel
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
 from bimanual.ik.dls import pinv_velocity_work_into
 from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
-from bimanual.robot.dynamics import inverse_dynamics_into
-from bimanual.robot.model import ArmModel
+from bimanual.robot.dynamics import rnea
+from bimanual.robot.kinematics import link_trig
+from bimanual.robot.model import ArmData, ArmModel, arm_data
 from bimanual.sim.plant import (
     STEP_OK,
     contact_from_prepared,
     hand_contact,
-    implicit_pd_step_prepared,
-    rk4_hold_step_prepared,
+    implicit_pd_step,
+    rk4_hold_step,
 )
 from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
 
@@ -95,10 +96,15 @@ def signal_slices() -> dict[str, slice]:
     return out
 
 
-# Column offsets used inside the compiled code (literal so that numba's cache stays valid).
-_C_T, _C_X, _C_QL, _C_DQL, _C_QF, _C_DQF, _C_QD, _C_DQD = 0, 1, 4, 11, 18, 25, 32, 39
-_C_E, _C_DE, _C_KP, _C_KD, _C_TAU, _C_HL, _C_HF = 46, 53, 60, 67, 74, 81, 84
-_C_DELTA, _C_FMAG, _C_F, _C_DERR, _C_BALL = 87, 88, 89, 92, 93
+# First column of each signal, for the compiled code: module-level ints, which numba freezes
+# into the compiled tick as constants (and its disk cache is keyed by this file's contents).
+_COLUMN = {name: sl.start for name, sl in signal_slices().items()}
+_C_T, _C_X, _C_QL, _C_DQL = _COLUMN["t"], _COLUMN["x_cmd"], _COLUMN["q_l"], _COLUMN["dq_l"]
+_C_QF, _C_DQF, _C_QD, _C_DQD = _COLUMN["q_f"], _COLUMN["dq_f"], _COLUMN["q_d"], _COLUMN["dq_d"]
+_C_E, _C_DE, _C_KP, _C_KD = _COLUMN["e"], _COLUMN["de"], _COLUMN["kp"], _COLUMN["kd"]
+_C_TAU, _C_HL, _C_HF = _COLUMN["tau"], _COLUMN["hand_l"], _COLUMN["hand_f"]
+_C_DELTA, _C_FMAG, _C_F = _COLUMN["compression"], _COLUMN["contact_force"], _COLUMN["force"]
+_C_DERR, _C_BALL = _COLUMN["distance_error"], _COLUMN["ball_state"]
 
 
 class TickParams(NamedTuple):
@@ -138,8 +144,8 @@ class TickState(NamedTuple):
     status: np.ndarray  # int64 (2,): run status, ticks done
 
 
-class _Scratch(NamedTuple):
-    """Scratch arrays of the tick, allocated once per loop."""
+class TickScratch(NamedTuple):
+    """Scratch arrays of the tick, allocated once per loop by :func:`tick_scratch`."""
 
     J_l: np.ndarray  # (3, 7) leader linear Jacobian at st.q_l (the next IK step's first)
     pinv: PinvScratch  # the leader's paper IK
@@ -162,17 +168,35 @@ class _Scratch(NamedTuple):
     hand_sub: np.ndarray  # (3,) leader hand at a substep's start
     hand_l0: np.ndarray  # (3,) leader hand at the tick's start
     zero3: np.ndarray  # (3,) zeros
-    work: np.ndarray  # robot kernels' work array
+    data: ArmData  # the follower model's chain and scratch, for the feed-forward
 
 
-@compiled
-def _scratch(work_n: int) -> _Scratch:
-    v7 = [np.zeros(7) for _ in range(12)]
-    return _Scratch(
-        np.zeros((3, 7)), pinv_scratch(), clik_scratch(), np.zeros((3, 3)), np.zeros(3),
-        v7[0], v7[1], np.zeros(3), v7[2], v7[3], v7[4], v7[5], v7[6], v7[7], v7[8], v7[9],
-        v7[10], v7[11], np.zeros(3), np.zeros(3), np.zeros(3), np.empty(work_n),
-    )  # fmt: skip
+def tick_scratch() -> TickScratch:
+    """A fresh :class:`TickScratch` (zeroed; built by keyword, so no field can be misplaced)."""
+    return TickScratch(
+        J_l=np.zeros((3, 7)),
+        pinv=pinv_scratch(),
+        clik=clik_scratch(),
+        G=np.zeros((3, 3)),
+        w=np.zeros(3),
+        q_prev=np.zeros(7),
+        dq_l=np.zeros(7),
+        v_l=np.zeros(3),
+        dq_new=np.zeros(7),
+        e=np.zeros(7),
+        de=np.zeros(7),
+        kp=np.zeros(7),
+        kd=np.zeros(7),
+        tau_x=np.zeros(7),
+        tau_ff=np.zeros(7),
+        tau=np.zeros(7),
+        q_ref=np.zeros(7),
+        q_sub=np.zeros(7),
+        hand_sub=np.zeros(3),
+        hand_l0=np.zeros(3),
+        zero3=np.zeros(3),
+        data=arm_data(),
+    )
 
 
 @ir_inline_kernel
@@ -286,7 +310,8 @@ def _control(p, law, st, s, buf):
         s.e[i] = s.q_ref[i] - st.q_f[i]
         s.de[i] = st.dq_d[i] - st.dq_f[i]
     law(p.law_params, st.memory, s.e, s.de, p.dt, s.kp, s.kd, s.tau_x)
-    inverse_dynamics_into(p.follower, s.q_ref, st.dq_d, st.ddq_d, s.zero3, s.work, s.tau_ff)
+    link_trig(p.follower, s.data, s.q_ref)
+    rnea(p.follower, s.data, st.dq_d, st.ddq_d, s.zero3, s.tau_ff)
     for j in range(7):
         comp = 0.0
         for i in range(3):
@@ -305,7 +330,7 @@ def _digital_plant(p, st, s, buf, h):
         tau = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
         s.tau[i] = min(max(tau, -p.tau_max[i]), p.tau_max[i])
     for m in range(p.substeps):
-        code = rk4_hold_step_prepared(
+        code = rk4_hold_step(
             p.plant, p.ball, st.q_f, st.dq_f, h, m * h, s.hand_l0, st.v_l, s.tau, buf, m == 0
         )
         if code != STEP_OK:
@@ -330,7 +355,7 @@ def _implicit_plant(p, st, s, buf, h):
             contact_from_prepared(p.ball, st.dq_f, s.hand_sub, st.v_l, buf)
         else:
             hand_contact(p.follower, p.ball, st.q_f, st.dq_f, s.hand_sub, st.v_l, buf)
-        code = implicit_pd_step_prepared(
+        code = implicit_pd_step(
             p.plant, st.q_f, st.dq_f, h, s.tau_ff, s.kp, s.kd, s.q_sub, st.dq_d,
             buf.force, p.tau_max, buf, s.tau,
         )  # fmt: skip
@@ -421,8 +446,10 @@ __all__ = [
     "RUNNING",
     "SIGNALS",
     "TickParams",
+    "TickScratch",
     "TickState",
     "record_start",
     "run_ticks",
     "signal_slices",
+    "tick_scratch",
 ]
