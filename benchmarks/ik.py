@@ -29,7 +29,6 @@ from numba import njit
 
 from bimanual.ik import ClikParams, clik_step, pinv_step, pinv_velocity
 from bimanual.robot import NAMED_POSES, icub_arm
-from bimanual.robot.kinematics import fk, jacobian
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
 from robot_reference import pinocchio_from_tables  # the tests' Pinocchio model of our tables
@@ -102,12 +101,13 @@ def _pinocchio_rk4(pm: pin.Model, pd: pin.Data, hand: int, q: np.ndarray, xdot: 
 
 
 def main() -> int:
-    model = icub_arm("left", "1").model
+    arm = icub_arm("left", "1")
+    model = arm.model
     rng = np.random.default_rng(0)
     Q = np.array(NAMED_POSES["facing"]) + rng.normal(0.0, 0.1, size=(N_STATES, 7))
     X = rng.normal(0.0, 0.05, size=(N_STATES, 3))
-    XD = np.array([fk(model, q)[:3, 3] for q in Q]) + rng.normal(0.0, 1e-4, size=(N_STATES, 3))
-    J = np.ascontiguousarray(np.array([jacobian(model, q)[:3] for q in Q]))
+    XD = np.array([arm.fk(q)[:3, 3] for q in Q]) + rng.normal(0.0, 1e-4, size=(N_STATES, 3))
+    J = np.ascontiguousarray(np.array([arm.jacobian(q)[:3] for q in Q]))
     prm = ClikParams.from_mapping({})
     pm, hand = pinocchio_from_tables(model)
     pd = pm.createData()

@@ -6,9 +6,10 @@ table and writes ``benchmarks/results/robot.json``. Each number is the median ov
 64 seeded random states within the joint limits.
 
 Columns: ``wrapper`` is :class:`bimanual.robot.Arm` (input checks, from Python), ``kernel`` the
-njit kernel called from Python, ``in loop`` the allocation-free ``*_into`` kernel called from
-inside an njit loop (what a compiled simulation tick pays), ``pinocchio`` the equivalent
-Pinocchio call from Python on a 7-joint model built from the same tables.
+njit kernels called from Python with one :class:`~bimanual.robot.ArmData` (``prepare`` or
+``link_trig``, then the algorithm), ``in loop`` the same kernels called from inside an njit
+loop (what a compiled simulation tick pays), ``pinocchio`` the equivalent Pinocchio call from
+Python on a 7-joint model built from the same tables.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from bimanual.robot import arm_data, icub_arm
 from bimanual.robot import dynamics as dyn
-from bimanual.robot import icub_arm
 from bimanual.robot import kinematics as kin
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
@@ -45,63 +46,64 @@ def _loop_fk(model, Q, n):
     out = np.empty((4, 4))
     acc = 0.0
     for k in range(n):
-        kin.fk_into(model, Q[k % Q.shape[0]], out)
+        kin.fk(model, Q[k % Q.shape[0]], out)
         acc += out[0, 3]
     return acc
 
 
 @njit(cache=True)
 def _loop_jacobian(model, Q, n):
+    T = np.empty((3, 4))
     out = np.empty((6, 7))
     acc = 0.0
     for k in range(n):
-        kin.jacobian_into(model, Q[k % Q.shape[0]], out)
+        kin.jacobian(model, Q[k % Q.shape[0]], T, out)
         acc += out[0, 0]
     return acc
 
 
 @njit(cache=True)
-def _loop_mass_matrix(model, Q, n):
-    work = np.empty(dyn.work_size())
+def _loop_mass_matrix(model, data, Q, n):
     out = np.empty((7, 7))
     acc = 0.0
     for k in range(n):
-        dyn.mass_matrix_into(model, Q[k % Q.shape[0]], work, out)
+        dyn.prepare(model, data, Q[k % Q.shape[0]])
+        dyn.mass_matrix(model, data, out)
         acc += out[0, 0]
     return acc
 
 
 @njit(cache=True)
-def _loop_gravity(model, Q, n):
-    work = np.empty(dyn.work_size())
+def _loop_gravity(model, data, Q, n):
     out = np.empty(7)
     acc = 0.0
     for k in range(n):
-        dyn.gravity_into(model, Q[k % Q.shape[0]], work, out)
+        kin.link_trig(model, data, Q[k % Q.shape[0]])
+        dyn.gravity(model, data, out)
         acc += out[0]
     return acc
 
 
 @njit(cache=True)
-def _loop_inverse_dynamics(model, Q, DQ, DDQ, F, n):
-    work = np.empty(dyn.work_size())
+def _loop_inverse_dynamics(model, data, Q, DQ, DDQ, F, n):
     out = np.empty(7)
     acc = 0.0
     for k in range(n):
         i = k % Q.shape[0]
-        dyn.inverse_dynamics_into(model, Q[i], DQ[i], DDQ[i], F[i], work, out)
+        kin.link_trig(model, data, Q[i])
+        dyn.rnea(model, data, DQ[i], DDQ[i], F[i], out)
         acc += out[0]
     return acc
 
 
 @njit(cache=True)
-def _loop_forward_dynamics(model, Q, DQ, TAU, F, n):
-    work = np.empty(dyn.work_size())
+def _loop_forward_dynamics(model, data, Q, DQ, TAU, F, n):
     out = np.empty(7)
     acc = 0.0
     for k in range(n):
         i = k % Q.shape[0]
-        dyn.forward_dynamics_into(model, Q[i], DQ[i], TAU[i], F[i], work, out)
+        dyn.prepare(model, data, Q[i])
+        dyn.forward_dynamics(model, data, DQ[i], TAU[i], F[i], out)
         acc += out[0]
     return acc
 
@@ -141,6 +143,14 @@ def main() -> int:
         rng.normal(size=(N_STATES, 3)),
     )
     TAU = np.array([arm.inverse_dynamics(*s) for s in zip(Q, DQ, DDQ, F, strict=True)])
+    d = arm_data()
+    pose, T34, J, M, v7 = (
+        np.empty((4, 4)),
+        np.empty((3, 4)),
+        np.empty((6, 7)),
+        np.empty((7, 7)),
+        np.empty(7),
+    )
     pm, hand = pinocchio_from_tables(m)
     pd = pm.createData()
     fext = [pin.Force.Zero() for _ in range(pm.njoints)]
@@ -148,38 +158,41 @@ def main() -> int:
     rows = {
         "fk": (
             lambda i: arm.fk(Q[i]),
-            lambda i: kin.fk(m, Q[i]),
+            lambda i: kin.fk(m, Q[i], pose),
             lambda n: _loop_fk(m, Q, n),
             lambda i: pin.framesForwardKinematics(pm, pd, Q[i]),
         ),
         "jacobian": (
             lambda i: arm.jacobian(Q[i]),
-            lambda i: kin.jacobian(m, Q[i]),
+            lambda i: kin.jacobian(m, Q[i], T34, J),
             lambda n: _loop_jacobian(m, Q, n),
             lambda i: pin.computeFrameJacobian(pm, pd, Q[i], hand, pin.LOCAL_WORLD_ALIGNED),
         ),
         "mass_matrix": (
             lambda i: arm.mass_matrix(Q[i]),
-            lambda i: dyn.mass_matrix(m, Q[i]),
-            lambda n: _loop_mass_matrix(m, Q, n),
+            lambda i: (dyn.prepare(m, d, Q[i]), dyn.mass_matrix(m, d, M)),
+            lambda n: _loop_mass_matrix(m, d, Q, n),
             lambda i: pin.crba(pm, pd, Q[i]),
         ),
         "gravity": (
             lambda i: arm.gravity(Q[i]),
-            lambda i: dyn.gravity(m, Q[i]),
-            lambda n: _loop_gravity(m, Q, n),
+            lambda i: (kin.link_trig(m, d, Q[i]), dyn.gravity(m, d, v7)),
+            lambda n: _loop_gravity(m, d, Q, n),
             lambda i: pin.computeGeneralizedGravity(pm, pd, Q[i]),
         ),
         "inverse_dynamics": (
             lambda i: arm.inverse_dynamics(Q[i], DQ[i], DDQ[i], F[i]),
-            lambda i: dyn.inverse_dynamics(m, Q[i], DQ[i], DDQ[i], F[i]),
-            lambda n: _loop_inverse_dynamics(m, Q, DQ, DDQ, F, n),
+            lambda i: (kin.link_trig(m, d, Q[i]), dyn.rnea(m, d, DQ[i], DDQ[i], F[i], v7)),
+            lambda n: _loop_inverse_dynamics(m, d, Q, DQ, DDQ, F, n),
             lambda i: pin.rnea(pm, pd, Q[i], DQ[i], DDQ[i], fext),
         ),
         "forward_dynamics": (
             lambda i: arm.forward_dynamics(Q[i], DQ[i], TAU[i], F[i]),
-            lambda i: dyn.forward_dynamics(m, Q[i], DQ[i], TAU[i], F[i]),
-            lambda n: _loop_forward_dynamics(m, Q, DQ, TAU, F, n),
+            lambda i: (
+                dyn.prepare(m, d, Q[i]),
+                dyn.forward_dynamics(m, d, DQ[i], TAU[i], F[i], v7),
+            ),
+            lambda n: _loop_forward_dynamics(m, d, Q, DQ, TAU, F, n),
             lambda i: pin.aba(pm, pd, Q[i], DQ[i], TAU[i], fext),
         ),
     }

@@ -7,7 +7,7 @@ import pytest
 from conftest import random_system, skf_centroid, skf_levels, skf_membership
 
 from bimanual.fuzzy import read_fis, shipped_fis
-from bimanual.fuzzy.defuzz import centroid, work_size
+from bimanual.fuzzy.defuzz import centroid, centroid_scratch
 
 N_INPUTS = 1000
 TOL_SKFUZZY = 1e-5
@@ -63,8 +63,7 @@ def test_centroid_matches_fine_integral(kinds: list[str]) -> None:
     y = np.linspace(*var.range, FINE_POINTS)
     sets = np.stack([skf_membership(mf, y) for mf in var.sets])
     rng = np.random.default_rng(6)
-    buf, own = np.zeros(work_size(m)), np.zeros(work_size(m), dtype=np.int64)
-    logh, half, act = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.int64)
+    scr = centroid_scratch(m)
     worst = 0.0
     for _ in range(40):
         h = rng.random(m) ** 2
@@ -72,7 +71,7 @@ def test_centroid_matches_fine_integral(kinds: list[str]) -> None:
         h[rng.random(m) < 0.1] = 1.0
         if not h.any():
             continue
-        ours = centroid(f.out_kind[:m], f.out_par[:m], h, *var.range, buf, own, logh, half, act)
+        ours = centroid(f.out_kind[:m], f.out_par[:m], h, *var.range, scr)
         worst = max(worst, abs(ours - _reference_centroid(sets, y, h)))
     assert worst < 1e-9, worst
 
@@ -81,18 +80,13 @@ def test_empty_output_gives_mid_range() -> None:
     system = random_system(seed=3, kinds=["trimf"] * 3)
     f = system.compile()
     m = len(system.outputs[0].sets)
-    buf, own = np.zeros(work_size(m)), np.zeros(work_size(m), dtype=np.int64)
     y = centroid(
         f.out_kind[:m],
         f.out_par[:m],
         np.zeros(m),
         -1.0,
         2.0,
-        buf,
-        own,
-        np.zeros(m),
-        np.zeros(m),
-        np.zeros(m, dtype=np.int64),
+        centroid_scratch(m),
     )
     assert y == 0.5
 

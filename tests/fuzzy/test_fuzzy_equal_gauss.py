@@ -18,12 +18,12 @@ from scipy.integrate import quad
 
 from bimanual.fuzzy import MembershipFunction, Variable, read_fis, shipped_fis
 from bimanual.fuzzy.defuzz import (
-    _active,
     _equal_gaussians,
+    active_sets,
     centroid,
+    centroid_scratch,
     equal_gauss_centroid,
     general_centroid,
-    work_size,
 )
 from bimanual.fuzzy.membership import GAUSS
 
@@ -51,13 +51,12 @@ def _both(
 ) -> tuple[float, float]:
     """(sweep, general) centroids of one level vector; the sweep must close (not NaN)."""
     m = kinds.shape[0]
-    buf, own = np.zeros(work_size(m)), np.zeros(work_size(m), dtype=np.int64)
-    logh, half, act = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.int64)
-    ref = general_centroid(kinds, pars, h, lo, hi, buf, own, logh, half, act)
-    n_act = _active(kinds, pars, h, logh, half, act)
+    scr = centroid_scratch(m)
+    ref = general_centroid(kinds, pars, h, lo, hi, scr)
+    n_act = active_sets(kinds, pars, h, scr)
     if n_act == 0:
         return ref, ref
-    fast = equal_gauss_centroid(pars, h, lo, hi, logh, half, act, n_act)
+    fast = equal_gauss_centroid(pars, h, lo, hi, scr, n_act)
     assert not math.isnan(fast), h
     return fast, ref
 
@@ -133,10 +132,9 @@ def test_sweep_matches_fine_integral() -> None:
 def test_dispatch_returns_the_sweep() -> None:
     kinds, pars, var = _paper_output()
     m = kinds.shape[0]
-    buf, own = np.zeros(work_size(m)), np.zeros(work_size(m), dtype=np.int64)
-    logh, half, act = np.zeros(m), np.zeros(m), np.zeros(m, dtype=np.int64)
+    scr = centroid_scratch(m)
     for h in _levels(np.random.default_rng(23), 200, m):
-        got = centroid(kinds, pars, h, *var.range, buf, own, logh, half, act)
+        got = centroid(kinds, pars, h, *var.range, scr)
         fast, _ = _both(kinds, pars, h, *var.range)
         assert got == fast
 

@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from kinematics_helpers import fk, frame_positions, jacobian
 
 from bimanual.errors import InputError
 from bimanual.ik import ClikParams, clik_step, hand_positions, track_clik, track_paper
 from bimanual.robot import ArmModel
-from bimanual.robot.kinematics import fk, frame_positions, jacobian
 
 DT = 1e-3  # s, the 1 kHz control rate
 

@@ -1,12 +1,12 @@
 """The IK steps with caller-owned scratch agree bit for bit with the allocating forms."""
 
 import numpy as np
+from kinematics_helpers import fk, jacobian
 
 from bimanual.ik import ClikParams, clik_step, pinv_step
 from bimanual.ik.clik import clik_scratch, clik_step_into
 from bimanual.ik.paper import pinv_scratch, pinv_step_into
 from bimanual.robot import ArmModel
-from bimanual.robot.kinematics import fk, jacobian
 
 XDOT = np.array([0.02, 0.08, -0.05])  # m/s
 

@@ -4,11 +4,11 @@ import itertools
 
 import numpy as np
 import pytest
+from kinematics_helpers import fk, jacobian
 from scipy.integrate import solve_ivp
 
 from bimanual.ik import hand_positions, pinv_step, track_paper
 from bimanual.robot import ArmModel
-from bimanual.robot.kinematics import fk, jacobian
 
 XDOT = np.array([0.02, 0.08, -0.05])  # m/s, a brisk hand motion
 

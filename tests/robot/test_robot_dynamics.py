@@ -15,7 +15,7 @@ from robot_reference import hand_force, pinocchio_from_tables, relative_error
 
 from bimanual.robot import Arm, icub_arm
 from bimanual.robot import dynamics as dyn
-from bimanual.robot.kinematics import frames_into
+from bimanual.robot.model import arm_data
 
 REL_TOL = 1e-9  # the issue's criterion against Pinocchio
 N_STATES = 10
@@ -121,20 +121,24 @@ def test_forward_dynamics_inverts_inverse_dynamics(
 def test_into_kernels_match_the_allocating_ones(arms: dict[str, Arm], random_state: State) -> None:
     arm = arms["right"]
     q, dq, ddq, f = random_state(arm, 42)
-    work = np.full(dyn.work_size(), np.nan)  # the kernels must not read stale work values
+    data = arm_data()
+    for field in data:  # the kernels must not read stale scratch values
+        field.fill(0.0 if field is data.zero else np.nan)
     tau, ddq_out, M = np.empty(7), np.empty(7), np.empty((7, 7))
-    dyn.inverse_dynamics_into(arm.model, q, dq, ddq, f, work, tau)
+    dyn.prepare(arm.model, data, q)
+    dyn.rnea(arm.model, data, dq, ddq, f, tau)
     np.testing.assert_array_equal(tau, arm.inverse_dynamics(q, dq, ddq, f))
-    dyn.mass_matrix_into(arm.model, q, work, M)
+    dyn.mass_matrix(arm.model, data, M)
     np.testing.assert_array_equal(M, arm.mass_matrix(q))
-    assert dyn.forward_dynamics_into(arm.model, q, dq, tau, f, work, ddq_out)
+    assert dyn.forward_dynamics(arm.model, data, dq, tau, f, ddq_out)
     np.testing.assert_allclose(ddq_out, ddq, rtol=1e-9, atol=1e-9)
 
 
 def _potential_energy(arm: Arm, q: np.ndarray) -> float:
     """U(q) = -sum_i m_i g . p_i, with p_i link i's centre of mass in the root frame."""
-    rot, pos = np.empty((8, 3, 3)), np.empty((8, 3))
-    frames_into(arm.model, q, rot, pos)
+    data = arm_data()
+    dyn.prepare(arm.model, data, q)
+    rot, pos = data.rot, data.pos
     centres = pos[1:] + np.einsum("ijk,ik->ij", rot[1:], arm.model.com)
     return float(-arm.model.mass @ centres @ arm.model.gravity)
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from bimanual.robot import NAMED_POSES, icub_arm
-from bimanual.robot.kinematics import fk_into, jacobian_into
+from bimanual.robot.kinematics import fk, jacobian
 
 FD_STEP = 1e-6  # rad, central differences: truncation ~1e-12, round-off ~1e-10
 JACOBIAN_TOL = 1e-6
@@ -64,8 +64,8 @@ def test_into_variants_write_the_same_values(side: str) -> None:
     arm = icub_arm(side)
     q = np.random.default_rng(5).uniform(arm.q_min, arm.q_max)
     pose, J = np.full((4, 4), np.nan), np.full((6, 7), np.nan)
-    fk_into(arm.model, q, pose)
-    jacobian_into(arm.model, q, J)
+    fk(arm.model, q, pose)
+    jacobian(arm.model, q, np.empty((3, 4)), J)
     np.testing.assert_array_equal(pose, arm.fk(q))
     np.testing.assert_array_equal(J, arm.jacobian(q))
 

@@ -12,7 +12,7 @@ Layout: ``params[base]`` is the number of arrays ``n``; then ``n`` header record
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -47,8 +47,47 @@ def pack_arrays(arrays: Sequence[np.ndarray]) -> np.ndarray:
 
 
 def layout(arrays: Sequence[np.ndarray]) -> list[tuple[str, int]]:
-    """``(kind, ndim)`` of each array, to check against the unpacker a law hard-codes."""
+    """``(kind, ndim)`` of each array, to check against the unpacker a law compiles."""
     return [("int" if a.dtype == np.int64 else "float", a.ndim) for a in arrays]
+
+
+def check_record(record: tuple[Any, ...], kinds: Mapping[str, tuple[str, int]]) -> None:
+    """Raise TypeError unless every field of the NamedTuple ``record`` is stored as ``kinds``
+    says (the layout a :func:`record_unpacker` compiled for)."""
+    for name, got in zip(record._fields, layout(list(record)), strict=True):  # type: ignore[attr-defined]
+        if kinds.get(name) != got:
+            raise TypeError(
+                f"{type(record).__name__}.{name}: packed as {got}, unpacker expects "
+                f"{kinds.get(name)}"
+            )
+
+
+def record_unpacker(record_type: Any, kinds: Mapping[str, tuple[str, int]], module: str) -> Any:
+    """A compiled ``unpack(p, base, k0)``: the ``record_type`` (a NamedTuple of arrays) whose
+    fields are packed arrays ``k0, k0 + 1, ...`` in ``record_type._fields`` order (views).
+
+    Its source is generated from ``record_type._fields`` and ``kinds`` (field name ->
+    ``(kind, ndim)``), building the record by keyword, and compiled once per process: no
+    hand-kept list of positions to fall out of step with the record. It returns views, so it
+    is inlined at numba's IR level into its caller (see :mod:`bimanual._jit`), whose disk cache
+    holds the inlined code; the generated function has no file, so it is not cached itself.
+    """
+    views = {("float", 1): "float1", ("float", 2): "float2", ("int", 1): "int1", ("int", 2): "int2"}
+    name = record_type.__name__
+    lines = ["def unpack(p, base, k0):", f"    return {name}("]
+    for i, field in enumerate(record_type._fields):
+        lines.append(f"        {field}={views[kinds[field]]}(p, base, k0 + {i}),")
+    lines.append("    )")
+    namespace: dict[str, Any] = {
+        "__name__": module,
+        name: record_type,
+        "float1": float1,
+        "float2": float2,
+        "int1": int1,
+        "int2": int2,
+    }
+    exec(compile("\n".join(lines) + "\n", f"<unpack {name}>", "exec"), namespace)
+    return njit(**{**_VIEW_FLAGS, "cache": False})(namespace["unpack"])
 
 
 @njit(**_VIEW_FLAGS)

@@ -35,6 +35,7 @@ evaluations in a compiled loop from 9.1 us to 3.3-3.4 us; :func:`centroid` picks
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -63,6 +64,45 @@ def work_size(n_sets: int) -> int:
     """Length of the candidate buffer the centroid needs for an output with ``n_sets`` sets."""
     pairs = n_sets * (n_sets - 1) // 2
     return 2 + 6 * n_sets + pairs * (4 + 2 * _BRACKET_STEPS + 4) + 2
+
+
+class CentroidScratch(NamedTuple):
+    """Scratch of :func:`centroid` for outputs of up to ``n`` sets (:func:`centroid_scratch`).
+
+    Attributes
+    ----------
+    buf : (work_size(n),) float64
+        Candidate kinks of the envelope, then the kept ones, sorted.
+    own : (work_size(n),) int64
+        The Gaussian set each candidate belongs to, or ``_UNFILTERED``.
+    logh : (n,) float64
+        :math:`\\log h_j` of the active sets.
+    half : (n,) float64
+        Plateau half-widths :math:`w_j` of the active Gaussian sets.
+    act : (n,) int64
+        Indices of the active sets (level > 0), in order.
+    """
+
+    buf: NDArray[np.float64]
+    own: NDArray[np.int64]
+    logh: NDArray[np.float64]
+    half: NDArray[np.float64]
+    act: NDArray[np.int64]
+
+
+def centroid_scratch(n_sets: int, n_work: int | None = None) -> CentroidScratch:
+    """A zeroed :class:`CentroidScratch` for outputs of up to ``n_sets`` sets.
+
+    ``n_work`` (default ``work_size(n_sets)``) is the candidate buffer's length.
+    """
+    n_work = work_size(n_sets) if n_work is None else n_work
+    return CentroidScratch(
+        buf=np.zeros(n_work),
+        own=np.zeros(n_work, dtype=np.int64),
+        logh=np.zeros(n_sets),
+        half=np.zeros(n_sets),
+        act=np.zeros(n_sets, dtype=np.int64),
+    )
 
 
 @inline_kernel
@@ -370,6 +410,20 @@ def _active(
     return n_act
 
 
+@inline_kernel
+def active_sets(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    scr: CentroidScratch,
+) -> int:
+    """The sets with a positive level into ``scr.act``, their ``scr.logh`` and ``scr.half``.
+
+    Returns how many there are (see :func:`_active`); what :func:`equal_gauss_centroid` reads.
+    """
+    return _active(kinds, pars, h, scr.logh, scr.half, scr.act)
+
+
 @kernel
 def general_centroid(
     kinds: NDArray[np.int64],
@@ -377,17 +431,14 @@ def general_centroid(
     h: NDArray[np.float64],
     lo: float,
     hi: float,
-    buf: NDArray[np.float64],
-    own: NDArray[np.int64],
-    logh: NDArray[np.float64],
-    half: NDArray[np.float64],
-    act: NDArray[np.int64],
+    scr: CentroidScratch,
 ) -> float:
     """:func:`centroid` by the candidate-kink method of the module docstring, for any sets.
 
     Same arguments and result as :func:`centroid`, which calls it unless the faster
-    :func:`equal_gauss_centroid` applies.
+    :func:`equal_gauss_centroid` applies. Writes every field of ``scr``.
     """
+    buf, own, logh, half, act = scr.buf, scr.own, scr.logh, scr.half, scr.act
     n_act = _active(kinds, pars, h, logh, half, act)
     if n_act == 0:
         return 0.5 * (lo + hi)
@@ -437,13 +488,12 @@ def equal_gauss_centroid(
     h: NDArray[np.float64],
     lo: float,
     hi: float,
-    logh: NDArray[np.float64],
-    half: NDArray[np.float64],
-    act: NDArray[np.int64],
+    scr: CentroidScratch,
     n_act: int,
 ) -> float:
-    """:func:`centroid` when every set is a Gaussian of one sigma (``logh``, ``half``, ``act``
-    filled by :func:`_active`, ``n_act > 0``); NaN if the sweep fails to close (never seen).
+    """:func:`centroid` when every set is a Gaussian of one sigma (``scr.logh``, ``scr.half``,
+    ``scr.act`` filled by :func:`active_sets`, ``n_act > 0``); NaN if the sweep fails to close
+    (never seen). Reads ``scr`` only.
 
     With one :math:`K = 1/(2\\sigma^2)`, :math:`\\min(h_j, \\mu_j(y)) = \\exp(-K F_j(y)^2)`
     with :math:`F_j(y) = \\max(w_j, |y - c_j|)`, :math:`w_j` the plateau half-width, so the
@@ -455,6 +505,7 @@ def equal_gauss_centroid(
     pieces that meet there (:math:`|y - c|` is continuous across it), and a plateau edge needs
     no ``exp`` (the Gaussian equals :math:`h_k` there).
     """
+    half, act = scr.half, scr.act
     sigma, r = pars[act[0], 1], pars[act[0], 3]
     # Crossings up to this far behind the sweep are rounding, not history: taken at once.
     eps = _SWEEP_BACK * (hi - lo)
@@ -549,16 +600,13 @@ def centroid(
     h: NDArray[np.float64],
     lo: float,
     hi: float,
-    buf: NDArray[np.float64],
-    own: NDArray[np.int64],
-    logh: NDArray[np.float64],
-    half: NDArray[np.float64],
-    act: NDArray[np.int64],
+    scr: CentroidScratch,
 ) -> float:
     """Exact continuous centroid of :math:`\\max_j \\min(h_j, \\mu_j)` over ``[lo, hi]``.
 
-    ``buf`` and ``own`` (length :func:`work_size`), ``logh``, ``half`` and ``act`` (one entry
-    per set) are scratch.
+    .. math:: y^* = \\int_{lo}^{hi} y \\mu(y)\\,dy \\Big/ \\int_{lo}^{hi} \\mu(y)\\,dy
+
+    ``scr`` (a :class:`CentroidScratch` for at least as many sets) is written.
     An empty output set (every level zero) gives the middle of the range, as MATLAB does.
     Gaussians of one sigma (the paper's outputs) take :func:`equal_gauss_centroid`, measured
     2.7x faster than :func:`general_centroid` in the scheduler; levels above 1 (never
@@ -570,13 +618,13 @@ def centroid(
         for j in range(h.shape[0]):
             top = max(top, h[j])
         if top <= 1.0:
-            n_act = _active(kinds, pars, h, logh, half, act)
+            n_act = active_sets(kinds, pars, h, scr)
             if n_act == 0:
                 return 0.5 * (lo + hi)
-            y = equal_gauss_centroid(pars, h, lo, hi, logh, half, act, n_act)
+            y = equal_gauss_centroid(pars, h, lo, hi, scr, n_act)
             if not math.isnan(y):
                 return y
-    return general_centroid(kinds, pars, h, lo, hi, buf, own, logh, half, act)
+    return general_centroid(kinds, pars, h, lo, hi, scr)
 
 
 @inline_kernel

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bimanual._jit import inline_kernel, kernel
-from bimanual.fuzzy.defuzz import centre_of_sets, centroid, sampled_centroid
+from bimanual.fuzzy.defuzz import CentroidScratch, centre_of_sets, centroid, sampled_centroid
 from bimanual.fuzzy.membership import mf_value
 
 # CompiledFIS.options = [and, or, defuzz, n_samples, all-AND flag, all-weights-1 flag].
@@ -75,6 +75,38 @@ class CompiledFIS(NamedTuple):
     own: NDArray[np.int64]
     in_regular: NDArray[np.float64]
     in_ratio: NDArray[np.float64]
+
+
+#: How each :class:`CompiledFIS` field is stored, by name: ``(dtype kind, ndim)``. A packer
+#: generates its unpacker from this and ``CompiledFIS._fields``, and checks the real arrays
+#: against it (:mod:`bimanual.control.fuzzy_pd_ff`).
+FIELD_KINDS: dict[str, tuple[str, int]] = {
+    "in_kind": ("int", 1),
+    "in_par": ("float", 2),
+    "in_start": ("int", 1),
+    "in_range": ("float", 2),
+    "out_kind": ("int", 1),
+    "out_par": ("float", 2),
+    "out_start": ("int", 1),
+    "out_range": ("float", 2),
+    "out_centre": ("float", 1),
+    "ante_idx": ("int", 2),
+    "cons_idx": ("int", 2),
+    "weight": ("float", 1),
+    "connect": ("int", 1),
+    "options": ("int", 1),
+    "mu_in": ("float", 1),
+    "level": ("float", 1),
+    "logh": ("float", 1),
+    "half": ("float", 1),
+    "act": ("int", 1),
+    "buf": ("float", 1),
+    "own": ("int", 1),
+    "in_regular": ("float", 2),
+    "in_ratio": ("float", 1),
+}
+if set(FIELD_KINDS) != set(CompiledFIS._fields):
+    raise TypeError("FIELD_KINDS must name every CompiledFIS field once")
 
 
 @inline_kernel
@@ -157,7 +189,8 @@ def _defuzz(f: CompiledFIS, o: int) -> float:
     kind, par = f.out_kind[s0:s1], f.out_par[s0:s1]
     if method == SAMPLED_CENTROID:
         return sampled_centroid(kind, par, level, lo, hi, f.options[3])
-    return centroid(kind, par, level, lo, hi, f.buf, f.own, f.logh, f.half, f.act)
+    scr = CentroidScratch(buf=f.buf, own=f.own, logh=f.logh, half=f.half, act=f.act)
+    return centroid(kind, par, level, lo, hi, scr)
 
 
 @inline_kernel
