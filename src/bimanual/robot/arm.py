@@ -67,7 +67,7 @@ class Arm:
     def _q(self, q: ArrayLike, name: str = "q") -> Array:
         return _vector(q, name, self.n_joints)
 
-    def _prepared(self, q: ArrayLike) -> ArmData:
+    def _data_at(self, q: ArrayLike) -> ArmData:
         """A fresh :class:`ArmData` holding the chain at the checked ``q``."""
         data = arm_data()
         dynamics.prepare(self.model, data, self._q(q))
@@ -87,17 +87,17 @@ class Arm:
 
     def frame_positions(self, q: ArrayLike) -> Array:
         """Origins (8, 3) of the base frame and DH frames 1..7, root frame [m]."""
-        return self._prepared(q).pos
+        return self._data_at(q).pos
 
     def mass_matrix(self, q: ArrayLike) -> Array:
         """Joint-space inertia :math:`M(q)` (7, 7) [kg m^2]."""
         out = np.empty((7, 7))
-        dynamics.mass_matrix(self.model, self._prepared(q), out)
+        dynamics.mass_matrix(self.model, self._data_at(q), out)
         return out
 
     def coriolis_matrix(self, q: ArrayLike, dq: ArrayLike) -> Array:
         r"""Christoffel-form Coriolis matrix :math:`C(q, \dot q)` (7, 7) [N m s]."""
-        data = self._prepared(q)
+        data = self._data_at(q)
         return _array(coriolis_matrix(self.model, data, self._q(dq, "dq")))
 
     def gravity(self, q: ArrayLike) -> Array:
@@ -127,7 +127,7 @@ class Arm:
     ) -> Array:
         r"""Accelerations :math:`M^{-1}(\tau - C \dot q - G + J_v^T f_{ext})` (7,) [rad/s^2]."""
         q_, dq_, tau_, f = self._q(q), self._q(dq, "dq"), self._q(tau, "tau"), _force(f_ext)
-        data = self._prepared(q_)
+        data = self._data_at(q_)
         out = np.empty(7)
         dynamics.forward_dynamics(self.model, data, dq_, tau_, f, out)
         return out
