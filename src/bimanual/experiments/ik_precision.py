@@ -29,7 +29,6 @@ from bimanual.operator import (
     estimate_velocity,
 )
 from bimanual.robot import NAMED_POSES, icub_arm
-from bimanual.robot.kinematics import fk
 
 MODES = ("paper", "clik")
 
@@ -138,7 +137,7 @@ def run_trial(config: IkPrecisionConfig, amplitude: float, period: float, noise_
     """Run one trial of the experiment (module docstring)."""
     arm = icub_arm("left", config.version)
     q0 = np.array(NAMED_POSES[config.pose])
-    x0 = fk(arm.model, q0)[:3, 3]
+    x0 = arm.fk(q0)[:3, 3]
     source = BackAndForth(amplitude=amplitude, period=period, duration=config.duration_s)
     sampler = DeviceSampler(config.rate_hz, config.noise_std_m, config.quantum_m, noise_seed)
     t, p_dev = sampler.sample(source)
