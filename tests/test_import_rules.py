@@ -14,10 +14,7 @@ from pathlib import Path
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "bimanual"
 
 #: Known uses, each with its reason; an entry that no longer matches must be removed.
-ALLOWED = {
-    # The compiled loop's scratch layout; the kernels' rework gives it a public home.
-    ("bimanual.sim.loop", "bimanual.sim.tick._scratch"),
-}
+ALLOWED: set[tuple[str, str]] = set()  # no private name crosses a module today
 
 
 def _module_name(path: Path, root: Path) -> str:
