@@ -42,8 +42,8 @@ Conventions
 - A metric whose samples in the window hold any non-finite value (a diverged run's last
   rows) is NaN: no metric silently drops samples.
 
-This module sits above :mod:`bimanual.sim` and below :mod:`bimanual.report`; from the package
-it imports only the recording's layout.
+This module is part of :mod:`bimanual.sim` (``Results.metrics()`` writes it into every
+``summary.json``); from the package it imports only the recording's layout.
 """
 
 from __future__ import annotations
