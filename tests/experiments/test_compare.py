@@ -114,3 +114,66 @@ def test_bad_input_exits_2_with_one_line(
     assert main(["compare", *args]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_run_summary_carries_the_headline_metrics_of_the_run() -> None:
+    from dataclasses import fields
+
+    from bimanual.experiments import comparison as cmp
+    from bimanual.sim.run import simulate
+
+    names = [f.name for f in fields(cmp.RunSummary)]
+    assert names[-len(cmp.HEADLINE_FIELDS) :] == list(cmp.HEADLINE_FIELDS)  # appended
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 1.5, "operator.duration": 1.5})
+    results = simulate(base)
+    summary = cmp.RunSummary.of("paper", "fuzzy", results)
+    flat = results.metrics()["metrics"]
+    for metric, name in zip(cmp.HEADLINE_METRICS, cmp.HEADLINE_FIELDS, strict=True):
+        assert getattr(summary, name) == flat[metric] and flat[metric] is not None
+    # the original fields keep their values
+    d = results.metrics()["distance_error"]
+    assert (summary.mean_abs_m, summary.var_m2, summary.max_abs_m) == (
+        d["mean_abs_m"],
+        d["var_m2"],
+        d["max_abs_m"],
+    )
+
+
+def test_compare_pairs_every_headline_metric(tmp_path: Path) -> None:
+    from bimanual.experiments import comparison as cmp
+    from bimanual.experiments.variants import METRICS, write
+
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 1.5, "operator.duration": 1.5})
+    variants = (parse_variant("fuzzy-pd-ff"), parse_variant("pd-ff"))
+    result = compare(CompareConfig(base, variants, n_humans=3, processes=1))
+    assert set(cmp.HEADLINE_FIELDS) < set(METRICS) <= set(result["statistics"])
+    write(result, tmp_path)
+    with open(tmp_path / "runs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert set(cmp.HEADLINE_FIELDS) <= set(rows[0])
+    report = (tmp_path / "report.md").read_text()
+    for metric in cmp.HEADLINE_FIELDS:
+        value = {(r["operator"], r["variant"]): float(r[metric]) for r in rows}
+        if metric == "steady_distance_error_drift_m":  # signed: compared by magnitude
+            value = {k: abs(v) for k, v in value.items()}
+            assert result["statistics"][metric]["magnitude"] and f"**abs({metric})**" in report
+        else:
+            assert f"**{metric}**" in report
+        ops = sorted({r["operator"] for r in rows})
+        d = np.array([value[(o, "fuzzy-pd-ff")] - value[(o, "pd-ff")] for o in ops])
+        got = result["statistics"][metric]["versus"]["pd-ff"]
+        np.testing.assert_allclose(got["difference"]["mean"], d.mean(), rtol=1e-12)
+        assert got["wins"] == int(np.sum(d < 0)) and got["losses"] == int(np.sum(d > 0))
+
+
+def test_a_metric_with_no_finite_values_has_no_statistics() -> None:
+    """Runs of 0.5 s end inside the 1 s start-up window: the steady metrics are None."""
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.5, "operator.duration": 0.5})
+    variants = (parse_variant("fuzzy-pd-ff"), parse_variant("pd-ff"))
+    result = compare(CompareConfig(base, variants, n_humans=2, processes=1))
+    assert all(r["steady_torque_rms_nm"] is None for r in result["rows"])
+    table = result["statistics"]["steady_torque_rms_nm"]
+    assert table["per_variant"]["pd-ff"] == {"n": 0}
+    assert table["versus"]["pd-ff"]["difference"] is None
+    startup = result["statistics"]["startup_max_abs_distance_error_m"]["versus"]["pd-ff"]
+    assert len(startup["operators"]) == 3 and startup["difference"] is not None

@@ -349,3 +349,36 @@ def test_real_run_metrics_are_finite_and_keep_the_papers_names(paper_run: object
     assert m["startup.max_abs_distance_error_m"] > m["steady.max_abs_distance_error_m"]
     assert m["startup.torque_rate_rms_nm_per_s"] > m["steady.torque_rate_rms_nm_per_s"]
     assert m["all.n_samples"] == len(paper_run.data)
+
+
+def test_summary_json_holds_every_metric_beside_the_papers_names(
+    paper_run: object, tmp_path: Path
+) -> None:
+    """``summary.json``: the original keys as they were, and ``metrics`` with run_metrics."""
+    import json
+
+    from bimanual.sim.results import Results
+
+    assert isinstance(paper_run, Results)
+    summary = json.loads((paper_run.save(tmp_path) / "summary.json").read_text())
+    for key in ("distance_error", "joint_error", "compression", "contact_force", "torque"):
+        assert summary[key] == paper_run.metrics()[key]
+    assert summary["distance_error"]["mean_abs_m"] == pytest.approx(
+        float(np.mean(np.abs(paper_run["distance_error"]))), abs=0, rel=0
+    )
+    flat = summary["metrics"]
+    assert tuple(flat) == METRIC_NAMES
+    assert flat == run_metrics(paper_run.data, paper_run.scenario.dt)
+
+
+def test_a_non_finite_metric_is_written_as_null(paper_run: object) -> None:
+    """A run that ended inside its start-up window has no steady window: null, not NaN."""
+    from dataclasses import replace
+
+    from bimanual.sim.results import Results
+
+    assert isinstance(paper_run, Results)
+    early = replace(paper_run, data=paper_run.data[:500])
+    flat = early.metrics()["metrics"]
+    assert flat["steady.mean_abs_distance_error_m"] is None
+    assert flat["startup.mean_abs_distance_error_m"] is not None

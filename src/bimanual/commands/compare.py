@@ -50,7 +50,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the comparison with a progress bar, print the main table, write the files."""
+    """Run the comparison with a progress bar, print the main tables, write the files."""
     from tqdm import tqdm
 
     from bimanual.errors import InputError
@@ -58,6 +58,7 @@ def run(args: argparse.Namespace) -> int:
         CompareConfig,
         compare,
         markdown,
+        paired_overview,
         parse_variant,
         write,
     )
@@ -79,5 +80,6 @@ def run(args: argparse.Namespace) -> int:
         result = compare(config, lambda _run: bar.update(1))
     write(result, args.out)
     print(markdown(result, metrics=("mean_abs_m",)), end="")
+    print("\n" + paired_overview(result), end="")
     print(f"\nwrote {args.out / 'report.md'}, runs.csv and summary.json")
     return 0

@@ -65,6 +65,33 @@ def operator_labels(n_humans: int) -> list[str]:
     return [PAPER_OPERATOR, *(f"human-{s}" for s in range(1, n_humans + 1))]
 
 
+#: The headline metrics of a run (names of :func:`bimanual.sim.metrics.run_metrics`, formulas
+#: there) that a :class:`RunSummary` carries, each as a field named by :func:`field_name`:
+#: the steady window's distance error (mean magnitude, variance of the signed error, drift),
+#: 3-D hand-to-hand error, squeeze-force error, joint error and effort (torque and its rate),
+#: and the start-up window's largest distance error (the transient from rest).
+HEADLINE_METRICS = (
+    "steady.mean_abs_distance_error_m",
+    "steady.var_distance_error_m2",
+    "steady.distance_error_drift_m",
+    "steady.rms_hand_to_hand_error_m",
+    "steady.rms_force_error_n",
+    "steady.joint_rms_error_rad",
+    "steady.torque_rms_nm",
+    "steady.torque_rate_rms_nm_per_s",
+    "startup.max_abs_distance_error_m",
+)
+
+
+def field_name(metric: str) -> str:
+    """The :class:`RunSummary` field of a headline metric: ``steady.x_m`` is ``steady_x_m``."""
+    return metric.replace(".", "_")
+
+
+#: The :class:`RunSummary` fields of :data:`HEADLINE_METRICS`, in that order.
+HEADLINE_FIELDS = tuple(field_name(m) for m in HEADLINE_METRICS)
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """One (operator, variant) run: its outcome and the metrics the comparison tables show.
@@ -85,6 +112,26 @@ class RunSummary:
         RMS over the follower's joints of each joint's RMS tracking error [rad] (Fig. 8).
     wall_time_s : float
         Wall time of the simulation loop [s].
+    steady_mean_abs_distance_error_m, steady_var_distance_error_m2 : float or None
+        Over the steady window (:math:`t \\ge` 1 s): mean of :math:`|d|` [m] and
+        population variance of the signed :math:`d` [m^2].
+    steady_distance_error_drift_m : float or None
+        Drift of :math:`d` over the steady window: fitted slope times its length [m], signed.
+    steady_rms_hand_to_hand_error_m : float or None
+        RMS of the 3-D hand-to-hand error :math:`\\lVert (X^f - X^l) - (X^f_0 - X^l_0)
+        \\rVert` over the steady window [m].
+    steady_rms_force_error_n : float or None
+        RMS of the squeeze-force error :math:`F - F_0` over the steady window [N].
+    steady_joint_rms_error_rad : float or None
+        RMS of the follower's joint errors, pooled over joints, over the steady window [rad].
+    steady_torque_rms_nm, steady_torque_rate_rms_nm_per_s : float or None
+        Effort over the steady window: RMS of the applied torques [N m] and of their rate
+        [N m/s], pooled over joints.
+    startup_max_abs_distance_error_m : float or None
+        Largest :math:`|d|` in the start-up window (:math:`t <` 1 s) [m].
+
+    The last nine are :data:`HEADLINE_METRICS` (formulas in :mod:`bimanual.sim.metrics`),
+    None where not finite, e.g. the steady window of a run that ended within its first second.
     """
 
     operator: str
@@ -96,6 +143,15 @@ class RunSummary:
     rms_m: float | None
     joint_rms_rad: float
     wall_time_s: float
+    steady_mean_abs_distance_error_m: float | None
+    steady_var_distance_error_m2: float | None
+    steady_distance_error_drift_m: float | None
+    steady_rms_hand_to_hand_error_m: float | None
+    steady_rms_force_error_n: float | None
+    steady_joint_rms_error_rad: float | None
+    steady_torque_rms_nm: float | None
+    steady_torque_rate_rms_nm_per_s: float | None
+    startup_max_abs_distance_error_m: float | None
 
     @classmethod
     def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
@@ -113,6 +169,7 @@ class RunSummary:
             d["rms_m"],
             joint_rms,
             results.wall_time_s,
+            **{field_name(m): metrics["metrics"][m] for m in HEADLINE_METRICS},
         )
 
     def row(self, label: str = "variant") -> dict[str, Any]:

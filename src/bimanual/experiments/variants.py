@@ -34,8 +34,12 @@ from bimanual.sim.overrides import parse_overrides
 from bimanual.sim.scenario import Scenario
 from bimanual.versions import software_versions
 
-#: The metrics of each run (columns of ``runs.csv``) that the statistics compare.
-METRICS = ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad")
+#: The metrics of each run (columns of ``runs.csv``) that the statistics compare: the
+#: whole run's distance error and joint error (the paper's Fig. 7 and 8 measures), then the
+#: headline metrics of :data:`bimanual.experiments.comparison.HEADLINE_FIELDS`.
+METRICS = ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad", *cmp.HEADLINE_FIELDS)
+#: Signed metrics compared by magnitude: a drift of -1 mm is not better than one of +0.1 mm.
+MAGNITUDE_METRICS = frozenset({"steady_distance_error_drift_m"})
 #: Label of a variant's own scenario operator in the tables.
 SCENARIO_OPERATOR = cmp.PAPER_OPERATOR
 #: Overrides a variant may not make: they would unpair the runs or change what is measured.
@@ -150,26 +154,45 @@ def _completed(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> list[cm
     return [r for r in runs if r.operator in keep and r.variant in labels]
 
 
+def _metric_values(
+    runs: Sequence[cmp.RunSummary], labels: Sequence[str], metric: str
+) -> dict[str, dict[str, float]]:
+    """``values[variant][operator]`` of ``metric`` (its magnitude for
+    :data:`MAGNITUDE_METRICS`); a run whose value is None (not finite) has no entry."""
+    values = cmp.metric_values(runs, labels, metric)
+    magnitude = metric in MAGNITUDE_METRICS
+    return {
+        label: {o: abs(v) if magnitude else v for o, v in by_op.items() if v is not None}
+        for label, by_op in values.items()
+    }
+
+
 def _statistics(
     runs: Sequence[cmp.RunSummary], labels: Sequence[str], metric: str
 ) -> dict[str, Any]:
     """Per variant over its completed runs; each variant against the reference, paired over
-    the operators both completed (fewer than two such operators: no interval)."""
+    the operators both completed (fewer than two such operators: no interval).
+
+    A run whose value of ``metric`` is not finite (None, e.g. the steady window of a run
+    shorter than its start-up window) is left out of that metric's statistics; a metric of
+    :data:`MAGNITUDE_METRICS` is compared by its absolute value (``"magnitude": true``).
+    """
     ref = labels[0]
     per_variant = {}
     for label in labels:
-        values = [getattr(r, metric) for r in _completed(runs, [label])]
-        per_variant[label] = {**mean_sd(values), "n": len(values)} if values else {"n": 0}
+        own = list(_metric_values(_completed(runs, [label]), [label], metric)[label].values())
+        per_variant[label] = {**mean_sd(own), "n": len(own)} if own else {"n": 0}
     versus = {}
     for label in labels[1:]:
-        paired = _completed(runs, [ref, label])
-        if len({r.operator for r in paired}) < 2:
-            ops = sorted({r.operator for r in paired})
+        values = _metric_values(_completed(runs, [ref, label]), [ref, label], metric)
+        ops = sorted(set(values[ref]) & set(values[label]))
+        if len(ops) < 2:
             versus[label] = {"operators": ops, "difference": None, "wins": 0, "losses": 0}
             continue
-        table = comparison_table(cmp.metric_values(paired, [ref, label], metric), metric)
+        table = comparison_table(values, metric)
         versus[label] = {"operators": table["operators"], **table["versus"][label]}
-    return {"metric": metric, "per_variant": per_variant, "versus": versus}
+    magnitude = metric in MAGNITUDE_METRICS
+    return {"metric": metric, "magnitude": magnitude, "per_variant": per_variant, "versus": versus}
 
 
 def write(result: Mapping[str, Any], out: Path) -> None:
@@ -211,11 +234,49 @@ def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str
     return "\n".join(lines) + "\n"
 
 
+def paired_overview(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str:
+    """One Markdown row per (metric, variant): the reference minus the variant, paired.
+
+    The short form of :func:`markdown`'s per-metric tables, for the terminal.
+    """
+    labels = list(result["variants"])
+    ref = labels[0]
+    lines = [
+        f"**Every metric**: {ref} minus the variant, paired over the operators both "
+        f"completed (negative favours {ref}; abs(x) compares magnitudes)",
+        "",
+        f"| metric | variant | pairs | {ref} - this | 95% CI | {ref} lower on |",
+        "|---|---|---|---|---|---|",
+    ]
+    for metric in metrics:
+        table = result["statistics"][metric]
+        name = _shown(metric, table)
+        for label in labels[1:]:
+            lines.append(f"| {name} | {label} |" + _versus_cells(table["versus"][label]))
+    return "\n".join(lines) + "\n"
+
+
+def _shown(metric: str, table: Mapping[str, Any]) -> str:
+    """The metric's name as the tables show it: ``abs(name)`` when compared by magnitude."""
+    return f"abs({metric})" if table.get("magnitude") else metric
+
+
+def _versus_cells(vs: Mapping[str, Any]) -> str:
+    """`` pairs | difference | 95% CI | wins |`` of one variant against the reference."""
+    n = len(vs["operators"])
+    if n < 2:
+        return f" {n} | - | - | - |"
+    d = vs["difference"]
+    same = math.isnan(d["ci_low"])  # every difference equal (identical runs): no interval
+    ci = "-" if same else f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
+    return f" {n} | {d['mean']:+.3e} | {ci} | {vs['wins']} / {n} |"
+
+
 def _metric_table(metric: str, table: Mapping[str, Any], labels: Sequence[str]) -> list[str]:
     ref = labels[0]
     lines = [
-        f"**{metric}**: mean and sd over each variant's completed runs; {ref} minus the "
-        f"variant, paired over the operators both completed (negative favours {ref})",
+        f"**{_shown(metric, table)}**: mean and sd over each variant's completed runs; {ref} "
+        f"minus the variant, paired over the operators both completed (negative favours {ref})",
         "",
         f"| variant | runs | mean | sd | pairs | {ref} - this | 95% CI | {ref} lower on |",
         "|---|---|---|---|---|---|---|---|",
@@ -227,13 +288,5 @@ def _metric_table(metric: str, table: Mapping[str, Any], labels: Sequence[str]) 
         if label == ref:
             lines.append(row + " - | - | - | - |")
             continue
-        vs = table["versus"][label]
-        n = len(vs["operators"])
-        if n < 2:
-            lines.append(row + f" {n} | - | - | - |")
-            continue
-        d = vs["difference"]
-        same = math.isnan(d["ci_low"])  # every difference equal (identical runs): no interval
-        ci = "-" if same else f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
-        lines.append(row + f" {n} | {d['mean']:+.3e} | {ci} | {vs['wins']} / {n} |")
+        lines.append(row + _versus_cells(table["versus"][label]))
     return lines

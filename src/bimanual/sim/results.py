@@ -19,6 +19,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from bimanual.sim.metrics import run_metrics
 from bimanual.sim.tick import (
     BALL_DAMAGED,
     BALL_DROPPED,
@@ -117,11 +118,25 @@ class Results:
         return self.to_table().to_pandas()
 
     def metrics(self) -> dict[str, Any]:
-        """Distance-error and joint-error statistics (the paper's Fig. 7 and Fig. 8 measures).
+        """Every statistic of the run, as ``summary.json`` holds it.
 
-        The distance error is :math:`(y^f - y^l) - p` along the line joining the hands;
-        ``var_m2`` is the population variance over the run's instants.
+        The first keys are the paper's Fig. 7 and Fig. 8 measures under the names they always
+        had: ``distance_error`` (the error :math:`d = (y^f - y^l) - p` along the line joining
+        the hands; ``var_m2`` its population variance over the run's instants),
+        ``joint_error``, ``compression``, ``contact_force`` and ``torque``. ``metrics`` then
+        holds :func:`bimanual.sim.metrics.run_metrics`, flat (``fig7.*``, and ``all.*``,
+        ``startup.*``, ``steady.*`` over the whole run, its first second and the rest), each
+        metric's formula in that module; a non-finite value is written as null.
         """
+        return {**self._paper_metrics(), "metrics": self.flat_metrics()}
+
+    def flat_metrics(self) -> dict[str, float | None]:
+        """:func:`~bimanual.sim.metrics.run_metrics` of the recording, null where not finite."""
+        flat = run_metrics(self.data, self.scenario.dt)
+        return {name: _finite(value) for name, value in flat.items()}
+
+    def _paper_metrics(self) -> dict[str, Any]:
+        """The Fig. 7 and Fig. 8 statistics under their original names (see :meth:`metrics`)."""
         d = self["distance_error"]
         e = self["e"]
         return {
