@@ -66,3 +66,61 @@ def test_open_loop_error_is_the_low_pass_lag() -> None:
     expected = amplitude * w * tau / np.sqrt(1 + (w * tau) ** 2)
     steady = tr.t > 1.0
     assert np.max(tr.error[steady]) == pytest.approx(expected, rel=0.05)
+
+
+def test_the_lag_formulas() -> None:
+    from bimanual.experiments.ik_precision import (
+        lowpass_group_delay_s,
+        lowpass_time_constant_s,
+        measured_lag_s,
+    )
+
+    dt, cutoff = 1e-3, 20.0
+    tau = lowpass_time_constant_s(cutoff)
+    assert tau == pytest.approx(1 / (2 * np.pi * 20.0), rel=1e-15)
+    assert lowpass_group_delay_s(cutoff, dt, 0.0) == pytest.approx(tau, rel=1e-12)
+    w = 2 * np.pi * 2.0  # 2 Hz: near the continuous filter's tau / (1 + (w tau)^2) (0.2 % off)
+    assert lowpass_group_delay_s(cutoff, dt, w) == pytest.approx(tau / (1 + (w * tau) ** 2), 5e-3)
+    assert lowpass_time_constant_s(0.0) == lowpass_group_delay_s(0.0, dt, w) == 0.0
+    # a sinusoid delayed by 7.3 ticks: the cross-correlation finds the lag to a fraction of one
+    t = np.arange(5000) * dt
+    ref, late = np.sin(w * t), np.sin(w * (t - 7.3 * dt))
+    assert measured_lag_s(ref, late, dt, 0.03) == pytest.approx(7.3 * dt, abs=0.02 * dt)
+    assert measured_lag_s(ref, ref, dt, 0.03) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_fig5_decomposed_open_loop() -> None:
+    """Paper form, device noise and counts on: the hand is the filtered command to rounding,
+    and the error against the raw command is the filter's lag times the peak speed, within
+    one encoder count (a sample's quantisation error, up to half a count, adds to it)."""
+    from bimanual.experiments.ik_precision import run
+
+    cfg = IkPrecisionConfig(trials=4, mode="paper", seed=3, duration_s=4.0)
+    summary, _ = run(cfg)
+    d = summary["decomposition"]
+    assert d["max_error_vs_filtered_m"] < 1e-6  # RK4's integration error (about 1e-14 here)
+    tau = 1 / (2 * np.pi * cfg.velocity_cutoff_hz)
+    assert d["lag_time_constant_s"] == pytest.approx(tau)
+    for trial in summary["trials"]:
+        assert trial["max_error_vs_filtered_m"] < 1e-6
+        assert abs(trial["max_error_m"] - trial["lag_predicted_max_error_m"]) <= cfg.quantum_m
+        assert trial["lag_filter_measured_s"] == pytest.approx(tau, rel=0.02)
+        assert trial["lag_hand_measured_s"] == pytest.approx(trial["lag_filter_measured_s"])
+    assert d["max_abs_error_minus_prediction_m"] <= cfg.quantum_m
+    assert summary["max_error_m"] == pytest.approx(d["predicted_max_error_m"], rel=0.1)
+
+
+def test_fig5_decomposed_without_noise_matches_the_prediction_closely() -> None:
+    """No noise, no counts: the raw-command error is A w tau_g within 1 %."""
+    cfg = IkPrecisionConfig(mode="paper", duration_s=4.0, noise_std_m=0.0, quantum_m=0.0)
+    tr = run_trial(cfg, 0.04, 2.0, noise_seed=0)
+    assert np.max(tr.error) == pytest.approx(tr.lag.predicted_max_error_m, rel=0.01)
+    assert np.max(tr.error_filtered) < 1e-9
+
+
+def test_fig5_decomposed_clik_follows_the_raw_command() -> None:
+    """CLIK feeds the raw command back: no lag in the hand, the filter's lag in the other error."""
+    cfg = IkPrecisionConfig(mode="clik", duration_s=4.0, noise_std_m=0.0, quantum_m=0.0)
+    tr = run_trial(cfg, 0.04, 2.0, noise_seed=0)
+    assert abs(tr.lag.hand_measured_s) < 1e-5 and np.max(tr.error) < 1e-6
+    assert np.max(tr.error_filtered) == pytest.approx(tr.lag.predicted_max_error_m, rel=0.01)

@@ -61,6 +61,33 @@ def run_command(args: argparse.Namespace) -> int:
         f"mean error {summary['mean_error_m']:.3e} m, joints within limits: "
         f"{summary['all_joints_within_limits']}, clipped samples: {summary['n_clipped']}"
     )
+    print(decomposition_lines(summary))
     for path in paths:
         print(f"wrote {path}")
     return 0
+
+
+def decomposition_lines(summary: dict[str, Any]) -> str:
+    """The Fig. 5 decomposition: filtered-command error, the filter's lag, predicted error."""
+    d, lag = summary["decomposition"], summary["decomposition"]["lag_filter_measured_s"]
+    open_loop = summary["mode"] == "paper"
+    own = (
+        "(the IK's own integration error)"
+        if open_loop
+        else "(CLIK feeds the raw command back: this is the filter's lag)"
+    )
+    predicted = f"predicted max error A w tau_g {d['predicted_max_error_m']:.3e} m"
+    verdict = (
+        f"against {summary['max_error_m']:.3e} m measured (worst trial off by "
+        f"{d['max_abs_error_minus_prediction_m']:.1e} m)"
+        if open_loop
+        else "for the open loop; CLIK's raw-command error does not carry the lag"
+    )
+    return (
+        f"  error against the filtered command {own}: max {d['max_error_vs_filtered_m']:.3e} m\n"
+        f"  velocity filter lag measured {1e3 * lag['mean']:.3f} ms "
+        f"({1e3 * lag['min']:.3f}-{1e3 * lag['max']:.3f} over trials), 1/(2 pi f_c) = "
+        f"{1e3 * d['lag_time_constant_s']:.3f} ms; hand behind the raw command "
+        f"{1e3 * d['lag_hand_measured_s']['mean']:.3f} ms\n"
+        f"  {predicted} {verdict}"
+    )

@@ -7,6 +7,20 @@ translation that satisfies :math:`X_d(0) = fkine(q(0))` (Eq. 8), and differentia
 into :math:`\\dot X_d` (:func:`~bimanual.operator.estimate_velocity`). The IK (the paper's
 open-loop Eq. 9 or CLIK) runs at the device rate; the error of tick ``k`` is
 :math:`\\lVert x_k - fk(q_k) \\rVert` between the command and the achieved hand position.
+
+Decomposed (why the open loop's error is the paper's ~1e-3 m). The IK integrates the
+*filtered* velocity :math:`v_k`, so the position it can reach is the filtered command
+
+.. math:: x^{f}_k = x_0 + \\Delta t \\sum_{j=1}^{k} v_j ,
+
+and each trial reports the error against the raw command :math:`x_k` (the paper's number)
+and against :math:`x^f_k` (the IK's own integration error: RK4's for Eq. 9, tiny), and the
+filter's lag. With :math:`\\alpha = \\Delta t / (\\Delta t + \\tau)`,
+:math:`\\tau = 1 / (2 \\pi f_c)`, the filter's update gives exactly
+:math:`x_k - x^f_k = \\tau v_k`: the filtered command trails the raw one by :math:`\\tau`
+(the low-pass's group delay at low frequency), so on :math:`A \\sin \\omega t` the largest
+raw-command error is the lag times the peak speed, :math:`A \\omega \\tau_g` (see
+:func:`predicted_max_error_m`).
 """
 
 from __future__ import annotations
@@ -105,9 +119,158 @@ class IkPrecisionConfig:
             raise InputError("ik-check: duration_s and rate_hz must be > 0")
 
 
+# ------------------------------------------------------------------- the filter's lag
+
+
+def filtered_command(x0: np.ndarray, xdot: np.ndarray, dt: float) -> np.ndarray:
+    r"""The position whose velocity the IK integrates (n, 3) [m].
+
+    .. math:: x^f_0 = x_0, \qquad x^f_k = x^f_{k-1} + \Delta t\, v_k
+
+    Parameters
+    ----------
+    x0 : ndarray, shape (3,)
+        The first commanded position [m] (the IK starts there, Eq. 8).
+    xdot : ndarray, shape (n, 3)
+        The velocity estimate :math:`v_k` the IK is given at tick ``k`` [m/s] (row 0 unused).
+    dt : float
+        Tick :math:`\Delta t` [s].
+    """
+    steps = np.vstack([np.zeros((1, 3)), xdot[1:] * dt])
+    return np.asarray(x0 + np.cumsum(steps, axis=0), dtype=np.float64)
+
+
+def lowpass_time_constant_s(cutoff_hz: float) -> float:
+    r"""Time constant of the velocity low-pass [s], 0 when it is off.
+
+    .. math:: \tau = \frac{1}{2 \pi f_c}
+
+    Also its group delay at low frequency, for the discrete filter too
+    (:func:`lowpass_group_delay_s` at :math:`\omega = 0`).
+    """
+    return 1.0 / (2.0 * np.pi * cutoff_hz) if cutoff_hz > 0.0 else 0.0
+
+
+def lowpass_group_delay_s(cutoff_hz: float, dt: float, omega_rad_s: float) -> float:
+    r"""Group delay [s] of the discrete first-order low-pass at frequency :math:`\omega`.
+
+    The filter :math:`y_k = y_{k-1} + \alpha (u_k - y_{k-1})` is
+    :math:`H(z) = \alpha / (1 - \beta z^{-1})`, :math:`\beta = 1 - \alpha`,
+    :math:`\alpha = \Delta t / (\Delta t + \tau)`; with :math:`\theta = \omega \Delta t`,
+
+    .. math:: \tau_g(\omega) = -\frac{d \arg H}{d \omega}
+              = \Delta t\, \frac{\beta \cos\theta - \beta^2}{1 - 2 \beta \cos\theta + \beta^2}
+
+    which is :math:`\Delta t\, \beta / \alpha = \tau` at :math:`\omega = 0` and, for
+    :math:`\omega \tau \ll 1` and :math:`\omega \Delta t \ll 1`, about
+    :math:`\tau / (1 + (\omega \tau)^2)`.
+    """
+    tau = lowpass_time_constant_s(cutoff_hz)
+    beta = tau / (dt + tau)
+    c = np.cos(omega_rad_s * dt)
+    return float(dt * (beta * c - beta**2) / (1.0 - 2.0 * beta * c + beta**2))
+
+
+def predicted_max_error_m(amplitude_m: float, omega_rad_s: float, lag_s: float) -> float:
+    r"""Largest raw-command error a lag gives on a sinusoid [m].
+
+    .. math:: e_{max} \approx A\, \omega\, \tau_g
+
+    the distance the command covers at its peak speed :math:`A \omega` during the lag
+    :math:`\tau_g` (the exact high-pass gain :math:`A \omega \tau / \sqrt{1 + (\omega
+    \tau)^2}` differs by :math:`(\omega \tau)^2 / 2`, under 0.1 % here).
+    """
+    return amplitude_m * omega_rad_s * lag_s
+
+
+def measured_lag_s(
+    reference: np.ndarray, delayed: np.ndarray, dt: float, max_lag_s: float
+) -> float:
+    r"""Lag of ``delayed`` behind ``reference`` (n,) [s]: the cross-correlation's peak.
+
+    .. math:: \hat\ell = \arg\max_{\ell} \rho(\ell), \qquad
+              \rho(\ell) = \operatorname{corr}(r_k, s_{k+\ell})
+
+    over integer lags :math:`|\ell| \le` ``max_lag_s`` (each :math:`\rho` the Pearson
+    coefficient of the overlapping samples, so that the shrinking overlap does not bias
+    it), refined to a fraction of a tick by the parabola through the peak and its neighbours.
+    """
+    n_lag = max(int(np.ceil(max_lag_s / dt)), 1)
+    lags = np.arange(-n_lag, n_lag + 1)
+    rho = np.array([_overlap_correlation(reference, delayed, int(lag)) for lag in lags])
+    i = int(np.clip(np.argmax(rho), 1, len(lags) - 2))
+    left, mid, right = rho[i - 1], rho[i], rho[i + 1]
+    curvature = left - 2.0 * mid + right
+    offset = 0.5 * (left - right) / curvature if curvature < 0.0 else 0.0
+    return float((lags[i] + offset) * dt)
+
+
+def _overlap_correlation(r: np.ndarray, s: np.ndarray, lag: int) -> float:
+    """Pearson coefficient of ``r[k]`` and ``s[k + lag]`` over the ``k`` both have."""
+    a, b = (r[: len(r) - lag], s[lag:]) if lag >= 0 else (r[-lag:], s[: len(s) + lag])
+    return float(np.corrcoef(a, b)[0, 1])
+
+
+@dataclass(frozen=True)
+class Lag:
+    r"""The velocity filter's lag in one trial, and the raw-command error it predicts.
+
+    Attributes
+    ----------
+    time_constant_s : float
+        :math:`\tau = 1 / (2 \pi f_c)`, the group delay at low frequency [s].
+    group_delay_s : float
+        :func:`lowpass_group_delay_s` at the motion's :math:`\omega = 2 \pi / T` [s].
+    filter_measured_s : float
+        :func:`measured_lag_s` of the filtered command behind the raw one (Y) [s].
+    hand_measured_s : float
+        :func:`measured_lag_s` of the achieved hand behind the raw command (Y) [s]: the
+        filter's lag for the open loop, about 0 for CLIK, which feeds the raw command back.
+    predicted_max_error_m : float
+        :func:`predicted_max_error_m` with :math:`\tau_g` and the root-frame amplitude [m].
+    """
+
+    time_constant_s: float
+    group_delay_s: float
+    filter_measured_s: float
+    hand_measured_s: float
+    predicted_max_error_m: float
+
+
+#: Time constants of the filter's start-up transient left out of the lag's measurement.
+LAG_SETTLE_TAUS = 10.0
+
+
+def trial_lag(
+    config: IkPrecisionConfig, amplitude_m: float, period_s: float, signals: np.ndarray
+) -> Lag:
+    """The :class:`Lag` of a trial; ``signals`` (3, n) is raw, filtered and achieved Y [m].
+
+    The first :data:`LAG_SETTLE_TAUS` time constants (the filter's start from rest) are left
+    out of the cross-correlations.
+    """
+    dt = 1.0 / config.rate_hz
+    tau = lowpass_time_constant_s(config.velocity_cutoff_hz)
+    omega = 2.0 * np.pi / period_s
+    tau_g = lowpass_group_delay_s(config.velocity_cutoff_hz, dt, omega)
+    raw, filtered, achieved = signals[:, int(np.ceil(LAG_SETTLE_TAUS * tau / dt)) :]
+    max_lag = 3.0 * tau + 3.0 * dt
+    return Lag(
+        tau,
+        tau_g,
+        measured_lag_s(raw, filtered, dt, max_lag),
+        measured_lag_s(raw, achieved, dt, max_lag),
+        predicted_max_error_m(config.scale * amplitude_m, omega, tau_g),
+    )
+
+
 @dataclass
 class Trial:
-    """One trial's command, result and errors (arrays per tick)."""
+    """One trial's command, result and errors (arrays per tick).
+
+    ``error`` is against the raw command (the paper's Fig. 5), ``error_filtered`` against
+    the filtered command :func:`filtered_command` (the IK's own integration error).
+    """
 
     amplitude_m: float
     period_s: float
@@ -117,6 +280,9 @@ class Trial:
     q: np.ndarray
     error: np.ndarray
     n_clipped: int
+    filtered: np.ndarray
+    error_filtered: np.ndarray
+    lag: Lag
 
     def summary(self, q_min: np.ndarray, q_max: np.ndarray, rate_hz: float) -> dict[str, Any]:
         """Per-trial numbers for ``summary.json``."""
@@ -131,6 +297,9 @@ class Trial:
             "finite": finite,
             "joints_within_limits": finite and bool(np.all((self.q >= q_min) & (self.q <= q_max))),
             "max_joint_speed_rad_s": float(np.max(qd)) if finite else float("nan"),
+            "max_error_vs_filtered_m": float(np.max(self.error_filtered)),
+            "mean_error_vs_filtered_m": float(np.mean(self.error_filtered)),
+            **{f"lag_{k}": v for k, v in asdict(self.lag).items()},
         }
 
 
@@ -152,7 +321,12 @@ def run_trial(config: IkPrecisionConfig, amplitude: float, period: float, noise_
         q = track_clik(arm.model, q0, x, xdot, dt, ClikParams.from_mapping(config.clik))
     achieved = hand_positions(arm.model, q)
     error = np.linalg.norm(achieved - x, axis=1)
-    return Trial(amplitude, period, t, x, achieved, q, error, n_clipped)
+    filtered = filtered_command(x[0], xdot, dt)
+    error_filtered = np.linalg.norm(achieved - filtered, axis=1)
+    lag = trial_lag(config, amplitude, period, np.stack([x[:, 1], filtered[:, 1], achieved[:, 1]]))
+    return Trial(
+        amplitude, period, t, x, achieved, q, error, n_clipped, filtered, error_filtered, lag
+    )
 
 
 def draw_trials(config: IkPrecisionConfig) -> list[tuple[float, float, int]]:
@@ -179,10 +353,44 @@ def run(config: IkPrecisionConfig) -> tuple[dict[str, Any], list[Trial]]:
         "all_joints_within_limits": all(s["joints_within_limits"] for s in per_trial),
         "n_clipped": sum(s["n_clipped"] for s in per_trial),
         "paper_reported": {"max_error": 1.02e-3, "mean_error_at_most": 1.1e-3, "runs": 50},
+        "decomposition": decomposition(per_trial),
         "config": asdict(config),
         "trials": per_trial,
     }
     return summary, trials
+
+
+def decomposition(per_trial: list[dict[str, Any]]) -> dict[str, Any]:
+    """Over every trial: the error against the filtered command and the filter's lag.
+
+    ``max_error_vs_filtered_m`` and ``mean_error_vs_filtered_m`` are the IK's own
+    integration error; ``predicted_max_error_m`` (the largest :math:`A \\omega \\tau_g` of
+    any trial) stands beside the measured ``max_error_m`` of the summary, and
+    ``max_abs_error_minus_prediction_m`` is the worst trial's
+    :math:`|e_{max} - A \\omega \\tau_g|`. Lags [s]: the time constant, and the
+    cross-correlation lags' mean and range.
+    """
+
+    def column(key: str) -> np.ndarray:
+        return np.array([s[key] for s in per_trial])
+
+    miss = np.abs(column("max_error_m") - column("lag_predicted_max_error_m"))
+    return {
+        "max_error_vs_filtered_m": float(np.max(column("max_error_vs_filtered_m"))),
+        "mean_error_vs_filtered_m": float(np.mean(column("mean_error_vs_filtered_m"))),
+        "predicted_max_error_m": float(np.max(column("lag_predicted_max_error_m"))),
+        "max_abs_error_minus_prediction_m": float(np.max(miss)),
+        "lag_time_constant_s": per_trial[0]["lag_time_constant_s"],
+        **{f"lag_{name}_s": _spread(column(f"lag_{name}_s")) for name in _LAGS},
+    }
+
+
+_LAGS = ("group_delay", "filter_measured", "hand_measured")
+
+
+def _spread(x: np.ndarray) -> dict[str, float]:
+    """Mean, smallest and largest of ``x``."""
+    return {"mean": float(np.mean(x)), "min": float(np.min(x)), "max": float(np.max(x))}
 
 
 def write_results(summary: dict[str, Any], trials: list[Trial], out_dir: Path) -> list[Path]:
@@ -196,7 +404,11 @@ def write_results(summary: dict[str, Any], trials: list[Trial], out_dir: Path) -
 
 
 def plot_trials(summary: dict[str, Any], trials: list[Trial], path: Path) -> None:
-    """Fig. 5 of the paper for the worst trial (commanded vs achieved Y, error), plus all trials."""
+    """Fig. 5 of the paper for the worst trial (commanded vs achieved Y, error), plus all trials.
+
+    The error panels show it against the raw command (the paper's) and against the filtered
+    command (the IK's own), with the lag's prediction :math:`A \\omega \\tau_g`.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -209,12 +421,28 @@ def plot_trials(summary: dict[str, Any], trials: list[Trial], path: Path) -> Non
     axes[0].plot(tr.t, tr.achieved[:, 1], "--", label="achieved (IK then FK)", lw=1.0)
     axes[0].set(ylabel="hand Y [m]", title=f"{summary['mode']} IK, worst trial {worst}")
     axes[0].legend(loc="upper right")
-    axes[1].plot(tr.t, tr.error, lw=0.8)
+    floor = np.finfo(float).eps  # an exact zero has no place on a log axis
+    axes[1].semilogy(tr.t, np.maximum(tr.error, floor), lw=0.8, label="against the raw command")
+    axes[1].semilogy(
+        tr.t, np.maximum(tr.error_filtered, floor), lw=0.8, label="against the filtered command"
+    )
+    axes[1].axhline(tr.lag.predicted_max_error_m, color="k", ls=":", label="A w tau_g")
     axes[1].set(xlabel="t [s]", ylabel="|x_d - fk(q)| [m]")
+    axes[1].legend(loc="lower right")
     index = np.arange(len(trials))
     axes[2].semilogy(index, [np.max(t.error) for t in trials], "o", label="max")
     axes[2].semilogy(index, [np.mean(t.error) for t in trials], ".", label="mean")
+    axes[2].semilogy(
+        index, [t.lag.predicted_max_error_m for t in trials], "kx", label="predicted A w tau_g"
+    )
+    axes[2].semilogy(
+        index,
+        [max(np.max(t.error_filtered), floor) for t in trials],
+        "s",
+        mfc="none",
+        label="max against the filtered command",
+    )
     axes[2].set(xlabel="trial", ylabel="error [m]")
-    axes[2].legend(loc="upper right")
+    axes[2].legend(loc="center right", fontsize="small")
     fig.savefig(path, dpi=120)
     plt.close(fig)
