@@ -1,9 +1,11 @@
-"""``bimanual fuzzy``: control surfaces and evaluation of ``.fis`` rule bases."""
+"""``bimanual fuzzy``: control surfaces and evaluation of ``.fis`` rule bases, and the
+calibration of the scheduler's input scales (``fuzzy calibrate``)."""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -11,10 +13,16 @@ from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.surface import save_surface
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem
+from bimanual.sim.overrides import DEFAULT_SCENARIO
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from bimanual.experiments.calibration import Calibration
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add ``fuzzy surface`` and ``fuzzy eval``."""
+    """Add ``fuzzy surface``, ``fuzzy eval`` and ``fuzzy calibrate``."""
     parser = subparsers.add_parser("fuzzy", help="fuzzy rule bases: surfaces, evaluation")
     sub = parser.add_subparsers(dest="fuzzy_command", metavar="SUBCOMMAND", required=True)
     surf = sub.add_parser("surface", help="save the control surface of a .fis as a PNG")
@@ -29,6 +37,27 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     ev.add_argument("inputs", nargs="+", help="input vectors, comma-separated, e.g. 0.2,0.5")
     ev.add_argument("--defuzz", choices=DEFUZZ_METHODS, help="override the file's method")
     ev.set_defaults(func=run_eval)
+    _register_calibrate(sub)
+
+
+def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
+    cal = sub.add_parser(
+        "calibrate",
+        help="set e_scale/de_scale per joint from a baseline run's errors; write a scenario",
+        description="Run pd-ff at Kp0/Kd0 on seeded human-like training operators and set "
+        "controller.fuzzy.e_scale and de_scale per joint at a percentile of |e| and |de|.",
+    )
+    cal.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
+    cal.add_argument(
+        "--training-seeds",
+        default="1000-1019",
+        help="training operators' seeds, N-M or a comma list, disjoint from the evaluation "
+        "operators' 1..999 (default 1000-1019)",
+    )
+    cal.add_argument("--percentile", type=float, default=90.0, help="in (0, 100] (default 90)")
+    cal.add_argument("--duration", type=float, help="seconds per training run (default: scenario)")
+    cal.add_argument("--out", type=Path, help="scenario to write (default: <scenario>-calibrated)")
+    cal.set_defaults(func=run_calibrate)
 
 
 def _load(name: str, defuzz: str | None) -> FuzzySystem:
@@ -54,3 +83,71 @@ def run_eval(args: argparse.Namespace) -> int:
     for row, y in zip(x, system.evaluate(x), strict=True):
         print(" ".join(f"{v:g}" for v in row), "->", " ".join(f"{v:.10g}" for v in y))
     return 0
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """Calibrate, print the per-joint scales and ZO shares, write the calibrated scenario."""
+    from bimanual.experiments import calibration as cal
+    from bimanual.sim.scenario import load_scenario
+
+    seeds = cal.parse_seeds(args.training_seeds)
+    cal.check_seeds(seeds)
+    cal.check_percentile(args.percentile)
+    if args.duration is not None and not args.duration > 0.0:
+        raise InputError(f"--duration must be > 0, got {args.duration:g}")
+    scenario = load_scenario(args.scenario)
+    if args.duration is not None:
+        scenario = scenario.with_overrides({"time.duration_s": args.duration})
+    out = args.out or args.scenario.with_name(f"{args.scenario.stem}-calibrated.toml")
+    result = cal.calibrate(scenario, seeds, args.percentile)
+    _print_calibration(result, scenario.follower.joint_names)
+    header = _header(args, seeds, out, result)
+    out.write_text(cal.calibrated_toml(args.scenario.read_text(), result, header))
+    load_scenario(out)  # what was written must load
+    print(f"wrote {out}")
+    return 0
+
+
+def _command(args: argparse.Namespace, seeds: tuple[int, ...], out: Path) -> str:
+    """The command line that writes ``out`` again."""
+    from bimanual.experiments.calibration import format_seeds
+
+    duration = f" --duration {args.duration:g}" if args.duration is not None else ""
+    return (
+        f"bimanual fuzzy calibrate --scenario {args.scenario} --training-seeds "
+        f"{format_seeds(seeds)} --percentile {args.percentile:g}{duration} --out {out}"
+    )
+
+
+def _header(
+    args: argparse.Namespace, seeds: tuple[int, ...], out: Path, result: Calibration
+) -> list[str]:
+    e, de = float(np.mean(result.e_leaves_zero)), float(np.mean(result.de_leaves_zero))
+    return [
+        f"{args.scenario.name} with the fuzzy inputs' scales calibrated (issue 12), written by",
+        f"  {_command(args, seeds, out)}",
+        "Only name, controller.fuzzy.e_scale and controller.fuzzy.de_scale differ from it.",
+        f"Training ticks outside ZO (joint mean): |e| {e:.0%}, |de| {de:.0%}.",
+        "",
+    ]
+
+
+def _print_calibration(result: Calibration, names: Sequence[str]) -> None:
+    """One line per joint: scales, and the share of training ticks outside ZO."""
+    print(
+        f"{result.how()}; {result.n_ticks} ticks; outcomes: "
+        + ", ".join(sorted(set(result.outcomes)))
+    )
+    print(f"{'joint':<18}{'e_scale [rad]':>14}{'de_scale [rad/s]':>18}{'|e| out of ZO':>15}"
+          f"{'|de| out of ZO':>16}")  # fmt: skip
+    e, de = result.rounded()
+    for j, name in enumerate(names):
+        floor = " (floor)" if result.e_floored[j] or result.de_floored[j] else ""
+        print(
+            f"{name:<18}{e[j]:>14.3g}{de[j]:>18.3g}{result.e_leaves_zero[j]:>15.1%}"
+            f"{result.de_leaves_zero[j]:>16.1%}{floor}"
+        )
+    print(
+        f"{'mean':<18}{'':>14}{'':>18}{np.mean(result.e_leaves_zero):>15.1%}"
+        f"{np.mean(result.de_leaves_zero):>16.1%}"
+    )

@@ -1,0 +1,298 @@
+r"""Calibrate the fuzzy inputs' scales to the errors the controller actually sees (issue 12).
+
+The scheduler maps a joint's :math:`|e_i|` onto the rule bases' input universe ``[0, 1]`` as
+:math:`x = \min(|e_i| / s_i, 1)` (likewise :math:`|\dot e_i|` with :math:`s^{de}_i`), where
+the four sets ZO, S, M, L are Gaussians centred at 0, 1/3, 2/3 and 1. The scale is the
+:math:`|e_i|` that *is* "large". With the paper scenario's scales (0.02 rad, 0.2 rad/s) the
+steady errors, ~1e-5 rad, map below :math:`x = 0.001`, so the inputs never leave ZO and the
+rules act as a constant gain offset.
+
+:func:`calibrate` runs a baseline controller (``pd-ff`` at :math:`K_{p0}, K_{d0}` by default)
+on seeded human-like *training* operators and sets, per joint,
+
+.. math:: s_i = \max\big(P_p(|e_i|), s_{min}\big), \qquad
+          s^{de}_i = \max\big(P_p(|\dot e_i|), s^{de}_{min}\big)
+
+with :math:`P_p` the ``p``-th percentile over the pooled ticks of all training runs (numpy's
+linear interpolation) of the inputs the law saw (:func:`bimanual.sim.fuzzy_activity.
+scheduler_inputs`). So a tick's input sits at L's centre (:math:`x = 1`) when its error is
+the ``p``-th percentile, and :math:`100 - p` per cent of the training ticks saturate there; it
+leaves ZO (:math:`x > 1/6`, where ZO and S cross) when its error exceeds :math:`P_p / 6`; S and
+M cross at :math:`x = 1/2`, M and L at :math:`x = 5/6`.
+
+Default percentile: **90** (:data:`DEFAULT_PERCENTILE`). On the paper scenario with 20
+training operators (seeds 1000-1019, 20 s, ``pd-ff``), the share of ticks whose largest
+membership is ZO / S / M / L was, for |e| and |de|:
+
+========  =======================  =======================  ==========
+p         |e|                      |de|                     saturated
+========  =======================  =======================  ==========
+75        16 / 29 / 22 / 33 %      15 / 28 / 23 / 34 %      25 %
+90        25 / 39 / 21 / 15 %      21 / 37 / 25 / 17 %      10 %
+95        32 / 43 / 16 /  8 %      25 / 42 / 23 / 10 %       5 %
+99        51 / 41 /  7 /  2 %      32 / 47 / 17 /  3 %       1 %
+100       90 / 10 /  0 /  0 %      79 / 20 /  1 /  0 %       0 %
+========  =======================  =======================  ==========
+
+At 90 every set is the dominant one in at least 15 % of the ticks (the inputs use the whole
+universe) while only 10 % of the ticks saturate (lose their resolution at the top); 95 and 99
+leave L to 2-10 % of the ticks, 75 saturates a quarter of them, and the maximum (100) is set
+by the start transient, ~10x the typical error, and puts the inputs back in ZO: the issue's
+problem again.
+
+Training seeds. The project's evaluation operators are ``human-1`` .. ``human-N`` (seeds
+1..N: ``bimanual reproduce`` and ``bimanual compare`` use N = 10 by default), so training
+operators must use other seeds: :data:`EVALUATION_SEEDS` reserves 1..999, and
+:func:`calibrate` refuses any overlap; 1000 onwards is the training range.
+
+Runs are serial: one 20 s run takes ~0.1 s once the loop is compiled (20 runs in 2.7 s,
+measured), less than a process pool costs to start.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import tomlkit
+from numpy.typing import NDArray
+
+from bimanual.errors import InputError
+from bimanual.fuzzy.activity import leaves_zero, universe_inputs
+from bimanual.fuzzy.system import Variable
+from bimanual.operator import HumanOperator
+from bimanual.sim.fuzzy_activity import scheduler_inputs, scheduler_systems
+from bimanual.sim.run import simulate
+from bimanual.sim.scenario import Scenario
+
+#: The percentile of |e| and |de| that becomes the scale (module docstring: why 90).
+DEFAULT_PERCENTILE = 90.0
+#: Seeds of the evaluation operators ``human-1`` ... (reserved: never used for training).
+EVALUATION_SEEDS = range(1, 1000)
+#: Default training operators: 20 seeds outside :data:`EVALUATION_SEEDS`.
+DEFAULT_TRAINING_SEEDS = range(1000, 1020)
+#: The baseline controller the training runs use (fixed gains Kp0, Kd0).
+BASELINE = "pd-ff"
+#: Floors of the scales [rad], [rad/s]: 1/100 of the smallest scales the human operators give
+#: on the paper scenario (~1e-4 rad, ~4e-3 rad/s; the ratio of the paper's own scales, 10/s,
+#: for the rate). They bind only for a joint that barely moves: the scale stays > 0 (the
+#: scheduler refuses 0) and sub-micro-radian residue is judged ZO.
+E_FLOOR_RAD = 1e-6
+DE_FLOOR_RAD_S = 1e-5
+#: Significant digits of the scales written into a scenario file.
+DIGITS = 3
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Calibrated scales and how they were obtained.
+
+    Attributes
+    ----------
+    percentile : float
+        The percentile ``p`` in (0, 100].
+    training_seeds : tuple of int
+        The training operators' seeds (``human-<seed>``).
+    baseline : str
+        The controller of the training runs.
+    duration_s : float
+        Length of each training run [s].
+    e_scale_rad, de_scale_rad_s : ndarray (7,)
+        The scales (module docstring), floors applied.
+    e_floored, de_floored : ndarray of bool (7,)
+        Joints whose percentile fell below the floor.
+    n_ticks : int
+        Pooled training ticks.
+    e_leaves_zero, de_leaves_zero : ndarray (7,)
+        Share of the training ticks in which |e|, |de| leave ZO under these scales.
+    outcomes : tuple of str
+        Each training run's outcome.
+    """
+
+    percentile: float
+    training_seeds: tuple[int, ...]
+    baseline: str
+    duration_s: float
+    e_scale_rad: NDArray[np.float64]
+    de_scale_rad_s: NDArray[np.float64]
+    e_floored: NDArray[np.bool_]
+    de_floored: NDArray[np.bool_]
+    n_ticks: int
+    e_leaves_zero: NDArray[np.float64]
+    de_leaves_zero: NDArray[np.float64]
+    outcomes: tuple[str, ...]
+
+    def rounded(self) -> tuple[list[float], list[float]]:
+        """The scales rounded to :data:`DIGITS` significant digits (what a file holds)."""
+        return _round(self.e_scale_rad), _round(self.de_scale_rad_s)
+
+    def overrides(self) -> dict[str, Any]:
+        """The rounded scales as ``Scenario.with_overrides`` keys."""
+        e, de = self.rounded()
+        return {"controller.fuzzy.e_scale": e, "controller.fuzzy.de_scale": de}
+
+    def how(self, signal: str = "|e| and |de|") -> str:
+        """How the scales of ``signal`` were calibrated, in one line (the file's comments)."""
+        return (
+            f"calibrated: {self.percentile:g}th percentile of {signal} per joint, "
+            f"{self.baseline} at Kp0/Kd0, human operators seeds "
+            f"{format_seeds(self.training_seeds)}, {self.duration_s:g} s each"
+        )
+
+
+def _round(values: NDArray[np.float64]) -> list[float]:
+    return [float(f"{v:.{DIGITS}g}") for v in values]
+
+
+def check_seeds(training: Iterable[int], evaluation: Iterable[int] = EVALUATION_SEEDS) -> None:
+    """Refuse an empty training set or one that shares a seed with the evaluation operators."""
+    seeds = set(training)
+    if not seeds:
+        raise InputError("calibration needs at least one training seed")
+    shared = sorted(seeds & set(evaluation))
+    if shared:
+        raise InputError(
+            f"training seeds {format_seeds(shared)} are evaluation operators' seeds: "
+            "use seeds disjoint from them (1000 onwards)"
+        )
+
+
+def check_percentile(percentile: float) -> None:
+    """Refuse a percentile outside (0, 100]."""
+    if not 0.0 < percentile <= 100.0:
+        raise InputError(f"percentile must be in (0, 100], got {percentile:g}")
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``"1000-1019"``, ``"1000,1003"`` or a mix (``"1000-1004,1010"``) as sorted seeds."""
+    seeds: set[int] = set()
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        try:
+            first, last = int(lo), int(hi) if sep else int(lo)
+        except ValueError:
+            raise InputError(f"seeds: expected N, N-M or a comma list, got {text!r}") from None
+        if last < first:
+            raise InputError(f"seeds: range {part.strip()!r} runs backwards")
+        seeds.update(range(first, last + 1))
+    return tuple(sorted(seeds))
+
+
+def format_seeds(seeds: Iterable[int]) -> str:
+    """Seeds as compact ranges: ``(1000, 1001, 1002, 1005)`` -> ``"1000-1002,1005"``."""
+    runs: list[list[int]] = []
+    for s in sorted(set(seeds)):
+        if runs and s == runs[-1][1] + 1:
+            runs[-1][1] = s
+        else:
+            runs.append([s, s])
+    return ",".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def training_inputs(
+    scenario: Scenario, seeds: Sequence[int], baseline: str = BASELINE
+) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
+    """Pooled |e| [rad] and |de| [rad/s] the law saw, (n_ticks, 7), and the runs' outcomes."""
+    base = scenario.with_controller(baseline)
+    duration = base.config.time.duration_s
+    e_all, de_all, outcomes = [], [], []
+    for seed in seeds:
+        results = simulate(base, HumanOperator(seed=seed, duration=duration))
+        e, de = scheduler_inputs(results)
+        e_all.append(np.abs(e))
+        de_all.append(np.abs(de))
+        outcomes.append(results.outcome)
+    return np.concatenate(e_all), np.concatenate(de_all), tuple(outcomes)
+
+
+def calibrate(
+    scenario: Scenario,
+    training_seeds: Iterable[int] = DEFAULT_TRAINING_SEEDS,
+    percentile: float = DEFAULT_PERCENTILE,
+    *,
+    baseline: str = BASELINE,
+    evaluation_seeds: Iterable[int] = EVALUATION_SEEDS,
+    e_floor_rad: float = E_FLOOR_RAD,
+    de_floor_rad_s: float = DE_FLOOR_RAD_S,
+) -> Calibration:
+    """Per-joint ``e_scale``, ``de_scale`` at ``percentile`` of the training runs' inputs.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to calibrate (its duration is each training run's; its
+        ``[controller.fuzzy]`` table gives the rule bases whose ZO the shares test).
+    training_seeds : iterable of int
+        Seeds of the training operators ``human-<seed>``, disjoint from ``evaluation_seeds``.
+    percentile : float
+        ``p`` in (0, 100] (module docstring).
+    baseline : str
+        The registered controller of the training runs.
+    evaluation_seeds : iterable of int
+        Seeds reserved for evaluation.
+    e_floor_rad, de_floor_rad_s : float
+        Smallest scales (> 0).
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    InputError
+        For overlapping or no seeds, or a percentile outside (0, 100].
+    """
+    seeds = tuple(sorted(set(training_seeds)))
+    check_seeds(seeds, evaluation_seeds)
+    check_percentile(percentile)
+    abs_e, abs_de, outcomes = training_inputs(scenario, seeds, baseline)
+    e_p = np.percentile(abs_e, percentile, axis=0)
+    de_p = np.percentile(abs_de, percentile, axis=0)
+    e_scale, de_scale = np.maximum(e_p, e_floor_rad), np.maximum(de_p, de_floor_rad_s)
+    fuzzy = scenario.config.controller.table("fuzzy")
+    inputs = scheduler_systems(fuzzy)["dkp"].inputs
+    return Calibration(
+        percentile=float(percentile),
+        training_seeds=seeds,
+        baseline=baseline,
+        duration_s=scenario.config.time.duration_s,
+        e_scale_rad=e_scale,
+        de_scale_rad_s=de_scale,
+        e_floored=e_p < e_floor_rad,
+        de_floored=de_p < de_floor_rad_s,
+        n_ticks=int(abs_e.shape[0]),
+        e_leaves_zero=_share_out(inputs[0], abs_e, e_scale),
+        de_leaves_zero=_share_out(inputs[1], abs_de, de_scale),
+        outcomes=outcomes,
+    )
+
+
+def _share_out(
+    variable: Variable, values: NDArray[np.float64], scale: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Per joint, the share of ticks in which ``values`` leave ZO under ``scale``."""
+    out = leaves_zero(variable, universe_inputs(values, scale, variable.range))
+    share: NDArray[np.float64] = np.mean(out, axis=0)
+    return share
+
+
+def calibrated_toml(text: str, calibration: Calibration, header: Sequence[str] = ()) -> str:
+    """The scenario file ``text`` with the calibrated scales, its comments and order kept.
+
+    ``controller.fuzzy.e_scale`` and ``de_scale`` are replaced (rounded to :data:`DIGITS`
+    significant digits), each with a comment saying how it was calibrated; ``name`` gets a
+    ``-calibrated`` suffix; ``header`` lines are put on top as comments.
+    """
+    doc = tomlkit.parse(text)
+    fuzzy = doc["controller"]["fuzzy"]
+    e, de = calibration.rounded()
+    fuzzy["e_scale"] = tomlkit.item(e).comment(f"[rad] {calibration.how('|e|')}")
+    fuzzy["de_scale"] = tomlkit.item(de).comment(f"[rad/s] {calibration.how('|de|')}")
+    name = str(doc.get("name", "scenario"))
+    doc["name"] = tomlkit.item(f"{name}-calibrated").comment(
+        f"{name} with calibrated fuzzy input scales"
+    )
+    top = "".join(f"# {line}\n" if line else "#\n" for line in header)
+    return top + tomlkit.dumps(doc)
