@@ -190,3 +190,49 @@ def paired(values: Mapping[str, Mapping[str, float]], path: Path, ylabel: str) -
     fig.tight_layout()
     save_data(path.with_suffix(".csv"), {v: table[:, i] for i, v in enumerate(variants)})
     return _save(fig, path)
+
+
+def rule_activity(run: Results, path: Path) -> Path:
+    r"""Rule activity of one run's gain scheduler: Tables III and IV as heat maps.
+
+    Cell (row :math:`a`, column :math:`b`) of each panel is the mean firing strength per tick
+    and joint of the rule ``IF |e| is A_a AND |de| is B_b`` (labelled with the set it
+    concludes), :func:`bimanual.sim.fuzzy_activity.fuzzy_activity` under the run's own scales;
+    the title gives the joint-mean share of ticks in which each input leaves ZO. The CSV
+    holds one row per (output, |e| set, |de| set), as 0-based indices (output 0 = dkp,
+    1 = dkd; sets in the ``.fis`` order ZO, S, M, L).
+    """
+    from bimanual.sim.fuzzy_activity import fuzzy_activity
+
+    act = fuzzy_activity(run)
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, len(act.firing), figsize=(4.2 * len(act.firing), 4.0))
+    rows_e, cols_de = act.set_labels
+    data: dict[str, list[float]] = {"output": [], "e_set": [], "de_set": [], "mean_firing": []}
+    for k, (ax, (name, total)) in enumerate(zip(np.atleast_1d(axes), act.firing.items(),
+                                                strict=True)):  # fmt: skip
+        mean = total.sum(axis=0) / (act.n_ticks * total.shape[0])
+        image = ax.imshow(mean, cmap="viridis", vmin=0.0, origin="upper")
+        for a in range(mean.shape[0]):
+            for b in range(mean.shape[1]):
+                ax.text(b, a, f"{act.consequents[name][a][b]}\n{mean[a, b]:.2f}", ha="center",
+                        va="center", fontsize=8, color="w" if mean[a, b] < 0.6 * mean.max()
+                        else "k")  # fmt: skip
+                data["output"].append(float(k))
+                data["e_set"].append(float(a))
+                data["de_set"].append(float(b))
+                data["mean_firing"].append(float(mean[a, b]))
+        ax.set_xticks(range(len(cols_de)), cols_de)
+        ax.set_yticks(range(len(rows_e)), rows_e)
+        ax.set(xlabel="|de| set", ylabel="|e| set", title=f"{name}: mean firing per tick")
+        fig.colorbar(image, ax=ax, shrink=0.8)
+    fig.suptitle(
+        f"{run.scenario.config.name}: inputs out of ZO in "
+        f"{np.mean(act.e_leaves_zero):.0%} (|e|), {np.mean(act.de_leaves_zero):.0%} (|de|) "
+        "of ticks",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    save_data(path.with_suffix(".csv"), {k: np.array(v) for k, v in data.items()})
+    return _save(fig, path)
