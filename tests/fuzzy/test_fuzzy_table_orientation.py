@@ -27,7 +27,7 @@ import numpy as np
 import pytest
 
 from bimanual.control import get_controller
-from bimanual.control.registry import ControllerConfig
+from bimanual.control.registry import controller_model
 from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.fuzzy.scheduler import SchedulerConfig, build_scheduler, fuzzy_gains
 
@@ -152,11 +152,13 @@ def test_control_law_passes_e_then_de() -> None:
     would give joint 0 the large value.
     """
     spec = get_controller("fuzzy-pd-ff")
-    config = ControllerConfig(
-        name="fuzzy-pd-ff",
-        kp0=np.full(7, KP0),
-        kd0=np.full(7, KD0),
-        extra={"fuzzy": _fuzzy_table()},
+    config = controller_model().model_validate(
+        {
+            "name": "fuzzy-pd-ff",
+            "kp0_nm_per_rad": [KP0] * 7,
+            "kd0_nm_s_per_rad": [KD0] * 7,
+            "fuzzy": _fuzzy_table(),
+        }
     )
     law = spec.compiled_law()
     e, de = np.zeros(7), np.zeros(7)

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bimanual import metrics
+from bimanual.sim import metrics
 from bimanual.sim.metrics import METRIC_NAMES, WINDOWS, Initial, run_metrics
 from bimanual.sim.tick import N_COLUMNS, signal_slices
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DT = 1e-3
 SL = signal_slices()
 
