@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
         config = replace(config, n_humans=args.humans)
     if args.processes is not None:
         config = replace(config, processes=args.processes)
-    total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 2
+    total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 3  # + calibration, the IK pair
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)
     print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")

@@ -60,9 +60,9 @@ import tomlkit
 from numpy.typing import NDArray
 
 from bimanual.errors import InputError
+from bimanual.experiments.comparison import human_operator
 from bimanual.fuzzy.activity import leaves_zero, universe_inputs
 from bimanual.fuzzy.system import Variable
-from bimanual.operator import HumanOperator
 from bimanual.sim.fuzzy_activity import scheduler_inputs, scheduler_systems
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
@@ -196,10 +196,9 @@ def training_inputs(
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
     """Pooled |e| [rad] and |de| [rad/s] the law saw, (n_ticks, 7), and the runs' outcomes."""
     base = scenario.with_controller(baseline)
-    duration = base.config.time.duration_s
     e_all, de_all, outcomes = [], [], []
     for seed in seeds:
-        results = simulate(base, HumanOperator(seed=seed, duration=duration))
+        results = simulate(base, human_operator(base, seed))
         e, de = scheduler_inputs(results)
         e_all.append(np.abs(e))
         de_all.append(np.abs(de))

@@ -21,7 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from bimanual.control import get_controller
 from bimanual.operator import HumanOperator, Source
+from bimanual.operator.synthetic import RAMP_S, START_STEP
+from bimanual.sim.fuzzy_activity import zero_shares
 from bimanual.sim.results import Results
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
@@ -52,12 +55,26 @@ def controller_scenario(base: Scenario, label: str) -> Scenario:
     raise ValueError(f"unknown compared controller {label!r}")
 
 
+def human_operator(base: Scenario, seed: int) -> HumanOperator:
+    """The seeded human-like operator ``human-<seed>`` for a run of ``base``.
+
+    It lasts the scenario's duration and starts as the scenario's own operator does
+    (``operator.start``, ``operator.ramp_s``): with the smooth start every operator of a
+    comparison starts at rest, with the paper's step start every one starts at full speed.
+    """
+    table = base.config.operator
+    start = getattr(table, "start", START_STEP)
+    ramp_s = getattr(table, "ramp_s", RAMP_S)
+    return HumanOperator(
+        seed=seed, duration=base.config.time.duration_s, start=start, ramp_s=ramp_s
+    )
+
+
 def operator_source(base: Scenario, label: str) -> Source:
     """The operator called ``label``: the scenario's own, or ``human-<seed>``."""
     if label == PAPER_OPERATOR:
         return base.operator
-    seed = int(label.removeprefix("human-"))
-    return HumanOperator(seed=seed, duration=base.config.time.duration_s)
+    return human_operator(base, int(label.removeprefix("human-")))
 
 
 def operator_labels(n_humans: int) -> list[str]:
@@ -129,6 +146,11 @@ class RunSummary:
         [N m/s], pooled over joints.
     startup_max_abs_distance_error_m : float or None
         Largest :math:`|d|` in the start-up window (:math:`t <` 1 s) [m].
+    e_leaves_zero, de_leaves_zero : float or None
+        For a controller whose gains a fuzzy scheduler sets (one that reads
+        ``[controller.fuzzy]``): the share of ticks in which its input |e|, |de| left the
+        ZO set, averaged over the joints (:func:`bimanual.sim.fuzzy_activity.fuzzy_activity`);
+        None for other controllers.
 
     The last nine are :data:`HEADLINE_METRICS` (formulas in :mod:`bimanual.sim.metrics`),
     None where not finite, e.g. the steady window of a run that ended within its first second.
@@ -152,6 +174,8 @@ class RunSummary:
     steady_torque_rms_nm: float | None
     steady_torque_rate_rms_nm_per_s: float | None
     startup_max_abs_distance_error_m: float | None
+    e_leaves_zero: float | None = None
+    de_leaves_zero: float | None = None
 
     @classmethod
     def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
@@ -170,6 +194,7 @@ class RunSummary:
             joint_rms,
             results.wall_time_s,
             **{field_name(m): metrics["metrics"][m] for m in HEADLINE_METRICS},
+            **_zero_shares(results),
         )
 
     def row(self, label: str = "variant") -> dict[str, Any]:
@@ -178,6 +203,15 @@ class RunSummary:
         The paper's reproduction names its variants ``controller``: they are its controllers.
         """
         return {(label if k == "variant" else k): v for k, v in asdict(self).items()}
+
+
+def _zero_shares(results: Results) -> dict[str, float | None]:
+    """The joint-mean shares of ticks outside ZO of a fuzzy-scheduled run's inputs."""
+    spec = get_controller(results.scenario.config.controller.name)
+    if "fuzzy" not in spec.tables or results.data.shape[0] < 2:
+        return {}
+    e_share, de_share = zero_shares(results)
+    return {"e_leaves_zero": float(np.mean(e_share)), "de_leaves_zero": float(np.mean(de_share))}
 
 
 @dataclass

@@ -1,13 +1,20 @@
 """``bimanual reproduce``: the paper's experiments, figures, statistics and report in one run.
 
-1. The IK precision experiment of Fig. 5, in the paper's open-loop form and with CLIK.
-2. The controller comparison of Figs. 7-8 on the paper's operator and on seeded human-like
+1. The IK precision experiment of Fig. 5, in the paper's open-loop form and with CLIK, with
+   its error decomposed (the velocity filter's lag against the IK's own integration error).
+2. The fuzzy inputs calibrated to the errors they judge: ``e_scale``, ``de_scale`` at a
+   percentile of the baseline controller's errors on *training* operators (seeds disjoint
+   from the evaluation operators', :mod:`bimanual.experiments.calibration`).
+3. The controller comparison of Figs. 7-8 on the paper's operator and on seeded human-like
    operators, with the fixed-gain fairness check (:mod:`bimanual.experiments.comparison`).
-3. Figures (PNG, with the data behind each as CSV), statistics, ``report.html`` (self-contained)
+4. What the paper's own choices do: the paper's operator with its step start, its input
+   scales and its reference integration, one at a time and all together.
+5. Figures (PNG, with the data behind each as CSV), statistics, ``report.html`` (self-contained)
    and ``report.md``, and ``summary.json`` with every number.
 
-Nothing is tuned here: every parameter comes from the scenario file, and the report says
-plainly when the fuzzy controller does not beat fixed gains.
+Nothing is tuned to the paper's numbers: every parameter comes from the scenario file or from
+the calibration on training operators, and the report says plainly when the fuzzy controller
+does not beat fixed gains.
 """
 
 from __future__ import annotations
@@ -16,13 +23,19 @@ import json
 import multiprocessing as mp
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, astuple, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bimanual.experiments import comparison as cmp
+from bimanual.experiments.calibration import (
+    DEFAULT_PERCENTILE,
+    DEFAULT_TRAINING_SEEDS,
+    Calibration,
+    calibrate,
+)
 from bimanual.experiments.comparison import RunSummary
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
 from bimanual.report import figures
@@ -31,6 +44,9 @@ from bimanual.report.stats import PAPER, comparison_table
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario, load_scenario
 from bimanual.versions import software_versions
+
+#: The follower reference as the paper prints it (``follower.reference``).
+PAPER_REFERENCE = "paper-euler"
 
 
 @dataclass(frozen=True)
@@ -45,11 +61,22 @@ class ReproduceConfig:
     duration_s: float | None = None  # None: the scenario's
     processes: int | None = None
     payload_kg: float = 0.1  # robustness check: an unmodelled mass at the follower's hand
+    #: Training operators of the fuzzy inputs' calibration, disjoint from ``human-1..n``.
+    training_seeds: tuple[int, ...] = tuple(DEFAULT_TRAINING_SEEDS)
+    percentile: float = DEFAULT_PERCENTILE  # of |e|, |de| that the inputs' L set stands for
 
     @classmethod
     def quick(cls, scenario: Path, out: Path) -> ReproduceConfig:
-        """A smoke-test size: 2 human operators, 4 s runs, 4 short IK trials per mode."""
-        return cls(scenario, out, n_humans=2, ik_trials=4, ik_duration_s=3.0, duration_s=4.0)
+        """A smoke-test size: 2 human and 2 training operators, 4 s runs, 4 short IK trials."""
+        return cls(
+            scenario,
+            out,
+            n_humans=2,
+            ik_trials=4,
+            ik_duration_s=3.0,
+            duration_s=4.0,
+            training_seeds=(1000, 1001),
+        )
 
 
 def _ik_job(args: tuple[str, int, float, Path]) -> dict[str, Any]:
@@ -136,39 +163,58 @@ def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, An
     return [_ik_job(job) for job in jobs]
 
 
+#: The comparison's statistics across operators: the paper's Fig. 7 quantity over the whole
+#: run, then the headline metrics (steady window t >= 1 s unless named start-up).
+STATISTICS = (
+    "steady_mean_abs_distance_error_m",
+    "steady_var_distance_error_m2",
+    "steady_rms_hand_to_hand_error_m",
+    "steady_rms_force_error_n",
+    "steady_joint_rms_error_rad",
+    "steady_torque_rate_rms_nm_per_s",
+    "startup_max_abs_distance_error_m",
+    "mean_abs_m",
+)
+
+
 def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     """Run everything, write the report; return the report's numbers (``summary.json``)."""
     start = time.perf_counter()
     out = config.out
     out.mkdir(parents=True, exist_ok=True)
-    base = load_scenario(config.scenario)
+    base_file = load_scenario(config.scenario)
     if config.duration_s is not None:
         d = config.duration_s
-        base = base.with_overrides({"time.duration_s": d, "operator.duration": d})
+        base_file = base_file.with_overrides({"time.duration_s": d, "operator.duration": d})
     tick = progress.update if progress is not None else (lambda n=1: None)
     ik_jobs = [(m, config.ik_trials, config.ik_duration_s, out) for m in ("paper", "clik")]
     with mp.get_context("fork").Pool(2) as pool:
-        loop = pool.apply_async(_compile_loop, (base,))
+        loop = pool.apply_async(_compile_loop, (base_file,))
         ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
+        calibration = calibrate(base_file, config.training_seeds, config.percentile)
+        base = base_file.with_overrides(calibration.overrides())
+        tick(1)
         paired = cmp.run_comparison(
             base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
             progress=lambda _r: tick(1),
         )  # fmt: skip
         ik = {s["mode"]: s for s in ik_async.get()}
         tick(2)
+    choices = _paper_choices(base_file, base, config.processes)
     runs = paired.summaries
     robustness = _robustness(base, config.payload_kg)
     figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
     stats = {
-        m: comparison_table(cmp.metric_values(humans, cmp.CONTROLLERS, m), m)
-        for m in ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad")
+        m: comparison_table(cmp.metric_values(humans, cmp.CONTROLLERS, m), m) for m in STATISTICS
     }
     wall = time.perf_counter() - start
     parameters = _parameters(base, config)
     summary = {
         "rows": [r.row("controller") for r in runs],  # the variants here are the controllers
+        "calibration": _calibration_summary(calibration),
+        "paper_choices": [asdict(c) for c in choices],
         "robustness": [asdict(r) for r in robustness],
         "statistics": stats,
         "ik": ik,
@@ -177,10 +223,98 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         "parameters": parameters,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    report = _report(parameters, figs, runs, robustness, stats, ik, wall)
+    inputs = _Inputs(
+        base_file.config.controller.table("fuzzy"), calibration, base.follower.joint_names
+    )
+    report = _report(parameters, figs, runs, inputs, choices, robustness, stats, ik, wall)
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
     return summary
+
+
+def _calibration_summary(calibration: Calibration) -> dict[str, Any]:
+    """The calibration as JSON values."""
+    return {
+        k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in asdict(calibration).items()
+    }
+
+
+@dataclass(frozen=True)
+class PaperChoice:
+    """The paper's operator under one setting of the paper's own choices, fixed and fuzzy.
+
+    Attributes
+    ----------
+    setting : str
+        Which of the paper's choices the run restores (``"this reproduction"``: none).
+    fixed_mean_abs_m, fuzzy_mean_abs_m : float or None
+        The paper's Fig. 7 mean |d| over the whole run [m], fixed gains (Kp0, Kd0) and fuzzy.
+    ratio : float
+        fixed / fuzzy, the paper's 2.86.
+    fuzzy_drift_m : float or None
+        The fuzzy run's drift of d over the steady window [m] (fitted slope times length).
+    fuzzy_startup_max_abs_m : float or None
+        The fuzzy run's largest |d| in the start-up window [m].
+    e_leaves_zero, de_leaves_zero : float or None
+        The fuzzy run's joint-mean share of ticks in which |e|, |de| left ZO.
+    """
+
+    setting: str
+    fixed_mean_abs_m: float | None
+    fuzzy_mean_abs_m: float | None
+    ratio: float
+    fuzzy_drift_m: float | None
+    fuzzy_startup_max_abs_m: float | None
+    e_leaves_zero: float | None
+    de_leaves_zero: float | None
+
+
+def _choice_overrides(base_file: Scenario, base: Scenario) -> dict[str, dict[str, Any]]:
+    """Overrides of ``base`` that restore each of the paper's choices the file departs from.
+
+    ``base_file`` is the scenario as written (its input scales the paper's), ``base`` the one
+    this reproduction runs (calibrated scales).
+    """
+    fuzzy = base_file.config.controller.table("fuzzy")
+    settings: dict[str, dict[str, Any]] = {}
+    if base.config.operator.kind != "csv" and base.config.operator.start != "step":
+        settings["step start (the paper's)"] = {"operator.start": "step"}
+    settings["paper's input scales"] = {
+        "controller.fuzzy.e_scale": list(fuzzy.e_scale),
+        "controller.fuzzy.de_scale": list(fuzzy.de_scale),
+    }
+    reference = getattr(base.config.follower, "reference", None)
+    if reference is not None and reference != PAPER_REFERENCE:
+        settings["reference as printed (Euler, J at q^f)"] = {"follower.reference": PAPER_REFERENCE}
+    if len(settings) > 1:
+        settings["all of these: as the paper ran it"] = {
+            k: v for over in settings.values() for k, v in over.items()
+        }
+    return settings
+
+
+def _paper_choices(base_file: Scenario, base: Scenario, processes: int | None) -> list[PaperChoice]:
+    """The paper's operator with each of its choices restored, fixed gains and fuzzy."""
+    settings = {"this reproduction": {}, **_choice_overrides(base_file, base)}
+    variants = {}
+    for label, over in settings.items():
+        scenario = base.with_overrides(over)
+        variants[f"{label}|fuzzy"] = cmp.controller_scenario(scenario, cmp.FUZZY)
+        variants[f"{label}|fixed"] = cmp.controller_scenario(scenario, cmp.FIXED)
+    paired = cmp.run_paired(variants, [cmp.PAPER_OPERATOR], processes=processes)
+    by = {r.variant: r for r in paired.summaries}
+    out = []
+    for label in settings:
+        fz, fx = by[f"{label}|fuzzy"], by[f"{label}|fixed"]
+        a, b = fx.mean_abs_m, fz.mean_abs_m
+        out.append(
+            PaperChoice(
+                label, a, b, _ratio(a or float("nan"), b or float("nan")),
+                fz.steady_distance_error_drift_m, fz.startup_max_abs_distance_error_m,
+                fz.e_leaves_zero, fz.de_leaves_zero,
+            )
+        )  # fmt: skip
+    return out
 
 
 def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, Path]:
@@ -199,6 +333,7 @@ def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, P
         "fig8": figures.fig8(pair, fig / "fig8_joint_errors.png"),
         "gains": figures.gains(kept[cmp.FUZZY], fig / "fuzzy_gains.png"),
         "contact": figures.contact(kept, fig / "contact.png"),
+        "rules": figures.rule_activity(kept[cmp.FUZZY], fig / "rule_activity.png"),
     }
     for name in ("dkp", "dkd"):
         system = load_rule_base(getattr(fuzzy, f"{name}_fis"), fuzzy.defuzz)
@@ -224,6 +359,11 @@ def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
         "reproduce_config": {k: str(v) for k, v in asdict(config).items()},
         "software": software_versions(),
     }
+
+
+def _share(x: float | None) -> str:
+    """A share of ticks as a percentage ("-" when there is none)."""
+    return "-" if x is None else f"{100.0 * x:.1f}%"
 
 
 def _ratio(a: float, b: float) -> float:
@@ -259,17 +399,73 @@ def _paper_table(runs: Sequence[RunSummary]) -> Table:
 
 
 def _ik_table(ik: dict[str, Any]) -> Table:
-    """IK precision per form, with the paper's figure."""
+    """IK precision per form, with the paper's figure and the error's decomposition."""
+    body = []
+    for m, s in ik.items():
+        dec = s["decomposition"]
+        body.append(
+            [m, s["config"]["trials"], s["max_error_m"], s["mean_error_m"],
+             PAPER["ik_max_error"] if m == "paper" else "-", dec["max_error_vs_filtered_m"],
+             dec["predicted_max_error_m"], dec["lag_time_constant_s"],
+             s["all_joints_within_limits"]]
+        )  # fmt: skip
+    return Table(
+        ["form", "trials", "max [m]", "mean [m]", "paper max", "max vs filtered [m]",
+         "lag prediction A w tau [m]", "filter tau [s]", "joints in limits"],
+        body,
+        "IK precision (Fig. 5): error between commanded and achieved hand position; against "
+        "the filtered command (the position whose velocity the IK integrates) the open-loop "
+        "error is the IK's own, and the rest is the velocity filter's lag",
+    )  # fmt: skip
+
+
+def _calibration_table(joint_names: Sequence[str], paper: Any, calibration: Calibration) -> Table:
+    """Per joint: the paper's and the calibrated input scales, how often training left ZO."""
     body = [
-        [m, s["config"]["trials"], s["max_error_m"], s["mean_error_m"],
-         PAPER["ik_max_error"] if m == "paper" else "-", s["all_joints_within_limits"]]
-        for m, s in ik.items()
+        [name, paper.e_scale[j], calibration.e_scale_rad[j], paper.de_scale[j],
+         calibration.de_scale_rad_s[j], _share(calibration.e_leaves_zero[j]),
+         _share(calibration.de_leaves_zero[j])]
+        for j, name in enumerate(joint_names)
     ]  # fmt: skip
     return Table(
-        ["form", "trials", "max [m]", "mean [m]", "paper max", "joints in limits"],
+        ["joint", "paper e_scale [rad]", "calibrated e_scale [rad]", "paper de_scale [rad/s]",
+         "calibrated de_scale [rad/s]", "training |e| out of ZO", "training |de| out of ZO"],
         body,
-        "IK precision (Fig. 5): error between commanded and achieved hand position",
+        f"Fuzzy input scales, {calibration.how()}",
+    )  # fmt: skip
+
+
+def _zero_table(runs: Sequence[RunSummary]) -> Table:
+    """How often the fuzzy controller's inputs left ZO: the paper's operator and the humans."""
+    fuzzy = [r for r in runs if r.variant == cmp.FUZZY]
+    paper = [r for r in fuzzy if r.operator == cmp.PAPER_OPERATOR]
+    humans = [r for r in fuzzy if r.operator != cmp.PAPER_OPERATOR]
+    body = []
+    for label, group in (("paper's operator", paper), (f"{len(humans)} human operators", humans)):
+        e = [r.e_leaves_zero for r in group if r.e_leaves_zero is not None]
+        de = [r.de_leaves_zero for r in group if r.de_leaves_zero is not None]
+        if e:
+            body.append([label, _share(float(np.mean(e))), _share(float(np.mean(de)))])
+    return Table(
+        ["operator", "|e| out of ZO", "|de| out of ZO"],
+        body,
+        "Share of ticks in which the fuzzy controller's inputs left ZO (mean over joints and "
+        "operators; an input leaves ZO when another set's membership exceeds ZO's)",
     )
+
+
+def _choices_table(choices: Sequence[PaperChoice]) -> Table:
+    """The paper's operator under each of the paper's choices."""
+    keys = [f.name for f in fields(PaperChoice)]
+    return Table(
+        ["setting", "fixed mean |d| [m]", "fuzzy mean |d| [m]", "fixed/fuzzy",
+         "fuzzy drift [m]", "fuzzy start-up max |d| [m]", "fuzzy |e| out of ZO",
+         "fuzzy |de| out of ZO"],
+        [[_share(v) if k.endswith("leaves_zero") else v
+          for k, v in zip(keys, astuple(c), strict=True)] for c in choices],
+        "The paper's operator with each of the paper's choices restored (the paper's ratio "
+        "fixed/fuzzy is 2.86)",
+    )  # fmt: skip
 
 
 def _robustness_table(runs: Sequence[RobustnessRun]) -> Table:
@@ -288,10 +484,34 @@ def _run_table(runs: Sequence[RunSummary]) -> Table:
     )
 
 
+@dataclass(frozen=True)
+class _Inputs:
+    """What the report shows of the fuzzy inputs: the file's scales and the calibration."""
+
+    paper: Any  # the file's [controller.fuzzy] (SchedulerConfig)
+    calibration: Calibration
+    joint_names: Sequence[str]
+
+
+#: Each statistic's caption in the report.
+_STAT_CAPTIONS = {
+    "steady_mean_abs_distance_error_m": "mean |d| over the steady window [m]",
+    "steady_var_distance_error_m2": "variance of d over the steady window [m^2]",
+    "steady_rms_hand_to_hand_error_m": "3-D hand-to-hand error, RMS, steady window [m]",
+    "steady_rms_force_error_n": "squeeze-force error F - F0, RMS, steady window [N]",
+    "steady_joint_rms_error_rad": "joint tracking error, RMS, steady window [rad]",
+    "steady_torque_rate_rms_nm_per_s": "torque rate, RMS, steady window [N m/s] (effort)",
+    "startup_max_abs_distance_error_m": "largest |d| in the start-up window [m]",
+    "mean_abs_m": "the paper's Fig. 7 mean |d| over the whole run [m]",
+}
+
+
 def _report(
     parameters: dict[str, Any],
     figs: dict[str, Path],
     runs: Sequence[RunSummary],
+    inputs: _Inputs,
+    choices: Sequence[PaperChoice],
     robustness: Sequence[RobustnessRun],
     stats: dict[str, Any],
     ik: dict[str, Any],
@@ -305,7 +525,8 @@ def _report(
         "fig7": "Fig. 7: y^f - p against y^l, fixed and fuzzy gains",
         "fig7_error": "Fig. 7's error (y^f - y^l) - p for every controller",
         "fig8": "Fig. 8: follower joint errors",
-        "gains": "Fuzzy gains over time (relative to Kp0, Kd0)",
+        "gains": "Fuzzy gains over time (relative to Kp0, Kd0), calibrated inputs",
+        "rules": "Rule activity of the fuzzy scheduler (Tables III and IV), paper's operator",
         "contact": "Ball compression and contact force",
         "surface_dkp": "dKp control surface (Table III)",
         "surface_dkd": "dKd control surface (Table IV)",
@@ -314,20 +535,46 @@ def _report(
         title="bimanual: reproduction of the fuzzy-tuned bimanual iCub experiment",
         intro="A virtual iCub carries a ball between its hands; the leading (left) arm "
         "follows the operator through velocity-Jacobian IK, and the following (right) arm keeps "
-        "the ball under PD + feed-forward control with fixed or fuzzy-tuned gains. Every number "
-        "below comes from this run; the parameters are listed at the end.",
-        verdict=_verdict(stats["mean_abs_m"], n),
+        "the ball under PD + feed-forward control with fixed or fuzzy-tuned gains. The fuzzy "
+        "inputs are calibrated on training operators that are never evaluated; every operator "
+        "starts at rest. Every number below comes from this run; the parameters are listed at "
+        "the end.",
+        verdict=_verdict(stats, n),
         sections=[
             Section("Against the paper", tables=[_paper_table(runs), _ik_table(ik)]),
+            Section(
+                "What the paper's own choices do",
+                text=[
+                    "The paper's operator, fixed gains (Kp0, Kd0) against the fuzzy controller, "
+                    "with each choice of the paper that this reproduction departs from put back: "
+                    "the sine's start at full speed, the paper's input scales (errors of this "
+                    "size never leave ZO), the reference integrated as printed."
+                ],
+                tables=[_choices_table(choices)],
+            ),
+            Section(
+                "The fuzzy inputs",
+                text=[
+                    "Each joint's |e| and |de| are normalised by a scale before Tables III and "
+                    "IV judge them; the scales here are a percentile of the fixed-gain "
+                    "controller's errors on training operators whose seeds the evaluation "
+                    "never uses."
+                ],
+                tables=[
+                    _calibration_table(inputs.joint_names, inputs.paper, inputs.calibration),
+                    _zero_table(runs),
+                ],
+            ),
             Section(
                 f"Across {n} seeded human-like operators",
                 text=[
                     "Paired over operators (same input, same initial state for every "
                     "controller). Differences are fuzzy minus the other controller with a 95% t "
                     "interval; negative favours the fuzzy controller. 'Fuzzy wins' counts the "
-                    "operators on which the fuzzy controller had the lower value."
+                    "operators on which the fuzzy controller had the lower value. The steady "
+                    "window is t >= 1 s, the start-up window the first second."
                 ],
-                tables=[_stat_table(stats[m], m) for m in stats],
+                tables=[_stat_table(stats[m], _STAT_CAPTIONS[m]) for m in stats],
             ),
             Section("Figures", figures=[Figure(figs[k], c) for k, c in captions.items()]),
             Section(
@@ -346,7 +593,7 @@ def _report(
     )
 
 
-def _stat_table(table: dict[str, Any], metric: str) -> Table:
+def _stat_table(table: dict[str, Any], caption: str) -> Table:
     rows = []
     for c, ms in table["per_controller"].items():
         vs = table["versus"].get(c)
@@ -356,20 +603,40 @@ def _stat_table(table: dict[str, Any], metric: str) -> Table:
             d = vs["difference"]
             interval = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
             rows.append([c, ms["mean"], ms["sd"], d["mean"], interval, f"{vs['wins']} / {d['n']}"])
-    return Table(["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"], rows, metric)
+    return Table(
+        ["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"], rows, caption
+    )
 
 
-def _verdict(mean_stats: dict[str, Any], n: int) -> str:
+def _compared(stat: dict[str, Any], label: str) -> tuple[str, dict[str, Any], int]:
+    """How the fuzzy controller compares with ``label`` on one statistic: word, difference."""
+    vs = stat["versus"][label]
+    d = vs["difference"]
+    if d["ci_high"] < 0:
+        word = "beats"
+    elif d["ci_low"] > 0:
+        word = "loses to"
+    else:
+        word = "is not distinguishable from"
+    return word, d, vs["wins"]
+
+
+def _verdict(stats: dict[str, Any], n: int) -> str:
+    """One sentence per comparator: tracking (steady mean |d|) and the effort it costs."""
+    track, effort = (
+        stats["steady_mean_abs_distance_error_m"],
+        stats["steady_torque_rate_rms_nm_per_s"],
+    )
     parts = []
     for label in (cmp.FIXED, cmp.FIXED_TOP):
-        vs = mean_stats["versus"][label]
-        d = vs["difference"]
-        better = d["ci_high"] < 0
-        worse = d["ci_low"] > 0
-        word = "beats" if better else "loses to" if worse else "is not distinguishable from"
+        word, d, wins = _compared(track, label)
+        ratio = (
+            effort["per_controller"][cmp.FUZZY]["mean"] / effort["per_controller"][label]["mean"]
+        )
         parts.append(
-            f"the fuzzy controller {word} {label} on the mean distance error "
-            f"(fuzzy lower on {vs['wins']} of {n} operators; mean difference {d['mean']:.2e} m, "
-            f"95% CI [{d['ci_low']:.2e}, {d['ci_high']:.2e}])"
+            f"the fuzzy controller {word} {label} on the steady mean distance error "
+            f"(fuzzy lower on {wins} of {d['n']} operators; mean difference {d['mean']:.2e} m, "
+            f"95% CI [{d['ci_low']:.2e}, {d['ci_high']:.2e}]) at {ratio:.2f}x its torque-rate "
+            "effort"
         )
     return "Across the seeded operators, " + "; ".join(parts) + "."

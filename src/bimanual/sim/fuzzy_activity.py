@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from bimanual.fuzzy.activity import Activity, activity
+from bimanual.fuzzy.activity import Activity, activity, leaves_zero, universe_inputs
 from bimanual.fuzzy.scheduler import SchedulerConfig, load_rule_base
 from bimanual.fuzzy.system import FuzzySystem
 from bimanual.sim.results import Results
@@ -48,3 +48,19 @@ def fuzzy_activity(results: Results, config: SchedulerConfig | None = None) -> A
     fuzzy = results.scenario.config.controller.table("fuzzy") if config is None else config
     e, de = scheduler_inputs(results)
     return activity(scheduler_systems(fuzzy), e, de, fuzzy.e_scale, fuzzy.de_scale)
+
+
+def zero_shares(
+    results: Results, config: SchedulerConfig | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Per joint, the share of ticks in which |e| and |de| left ZO (the cheap part of
+    :func:`fuzzy_activity`: no rule firing), under ``config``'s scales (default: the run's).
+    """
+    fuzzy = results.scenario.config.controller.table("fuzzy") if config is None else config
+    e, de = scheduler_inputs(results)
+    inputs = load_rule_base(fuzzy.dkp_fis, fuzzy.defuzz).inputs
+    shares = []
+    for variable, values, scale in ((inputs[0], e, fuzzy.e_scale), (inputs[1], de, fuzzy.de_scale)):
+        x = universe_inputs(values, scale, variable.range)
+        shares.append(np.mean(leaves_zero(variable, x), axis=0))
+    return shares[0], shares[1]
