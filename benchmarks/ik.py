@@ -6,7 +6,8 @@ a timed batch of steps of the left arm (hardware v1) from 64 seeded poses near `
 
 Rows: ``pinv_velocity`` (DLS joint velocity for a given 3x7 ``J_v``), ``paper pinv_step``
 (one RK4 step of Eq. 9: four Jacobians), ``clik_step`` (defaults: 5 RK4 substeps, 20 FK +
-Jacobian evaluations). Columns: ``kernel`` the njit kernel called from Python, ``in loop``
+Jacobian evaluations). Each kernel takes its scratch record, allocated once per batch.
+Columns: ``kernel`` the njit kernel called from Python, ``in loop``
 called from inside an njit loop (what a compiled tick pays). Peers, from Python: NumPy's
 ``pinv`` of the same ``J_v`` times ``xdot``, and the paper's RK4 step written over Pinocchio
 (``computeFrameJacobian`` + ``numpy.linalg.pinv``, four stages), which is what a user would
@@ -27,7 +28,16 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
-from bimanual.ik import ClikParams, clik_step, pinv_step, pinv_velocity
+from bimanual.ik import (
+    ClikParams,
+    clik_scratch,
+    clik_step,
+    dls_scratch,
+    pinv_scratch,
+    pinv_start,
+    pinv_step,
+    pinv_velocity,
+)
 from bimanual.robot import NAMED_POSES, icub_arm
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
@@ -43,29 +53,36 @@ RESULTS = Path(__file__).resolve().parent / "results" / "ik.json"
 
 @njit(cache=True)
 def _loop_pinv_velocity(J, X, n):
+    scr = dls_scratch()
+    out = np.empty(7)
     acc = 0.0
     for k in range(n):
-        acc += pinv_velocity(J[k % J.shape[0]], X[k % X.shape[0]], 0.01, 0.02)[0]
+        pinv_velocity(J[k % J.shape[0]], X[k % X.shape[0]], 0.01, 0.02, scr, out)
+        acc += out[0]
     return acc
 
 
 @njit(cache=True)
 def _loop_pinv_step(model, Q, X, n):
+    scr = pinv_scratch()
     out = np.empty(7)
     acc = 0.0
     for k in range(n):
-        pinv_step(model, Q[k % Q.shape[0]], X[k % X.shape[0]], 1e-3, out)
+        q = Q[k % Q.shape[0]]
+        pinv_start(model, q, scr)
+        pinv_step(model, q, X[k % X.shape[0]], 1e-3, scr, out)
         acc += out[0]
     return acc
 
 
 @njit(cache=True)
 def _loop_clik_step(model, Q, XD, X, prm, n):
+    scr = clik_scratch()
     out = np.empty(7)
     acc = 0.0
     for k in range(n):
         i = k % Q.shape[0]
-        clik_step(model, Q[i], XD[i], X[i], 1e-3, prm, out)
+        clik_step(model, Q[i], XD[i], X[i], 1e-3, prm, scr, out)
         acc += out[0]
     return acc
 
@@ -112,10 +129,16 @@ def main() -> int:
     pm, hand = pinocchio_from_tables(model)
     pd = pm.createData()
     out = np.empty(7)
+    dls, pinv, clik = dls_scratch(), pinv_scratch(), clik_scratch()
+
+    def paper_step(i: int) -> None:
+        pinv_start(model, Q[i], pinv)
+        pinv_step(model, Q[i], X[i], DT, pinv, out)
+
     rows = {
         "pinv_velocity": {
             "kernel_us": _median_us(
-                _python_batch(lambda i: pinv_velocity(J[i], X[i], 0.01, 0.02)), PY_CALLS
+                _python_batch(lambda i: pinv_velocity(J[i], X[i], 0.01, 0.02, dls, out)), PY_CALLS
             ),
             "in_loop_us": _median_us(lambda n: _loop_pinv_velocity(J, X, n), LOOP_CALLS),
             "numpy_pinv_us": _median_us(
@@ -123,9 +146,7 @@ def main() -> int:
             ),
         },
         "paper pinv_step": {
-            "kernel_us": _median_us(
-                _python_batch(lambda i: pinv_step(model, Q[i], X[i], DT, out)), PY_CALLS
-            ),
+            "kernel_us": _median_us(_python_batch(paper_step), PY_CALLS),
             "in_loop_us": _median_us(lambda n: _loop_pinv_step(model, Q, X, n), LOOP_CALLS),
             "pinocchio_rk4_us": _median_us(
                 _python_batch(lambda i: _pinocchio_rk4(pm, pd, hand, Q[i], X[i])), PY_CALLS
@@ -133,7 +154,7 @@ def main() -> int:
         },
         "clik_step": {
             "kernel_us": _median_us(
-                _python_batch(lambda i: clik_step(model, Q[i], XD[i], X[i], DT, prm, out)),
+                _python_batch(lambda i: clik_step(model, Q[i], XD[i], X[i], DT, prm, clik, out)),
                 PY_CALLS,
             ),
             "in_loop_us": _median_us(

@@ -5,7 +5,14 @@ import pytest
 from kinematics_helpers import fk, frame_positions, jacobian
 
 from bimanual.errors import InputError
-from bimanual.ik import ClikParams, clik_step, hand_positions, track_clik, track_paper
+from bimanual.ik import (
+    ClikParams,
+    clik_scratch,
+    clik_step,
+    hand_positions,
+    track_clik,
+    track_paper,
+)
 from bimanual.robot import ArmModel
 
 DT = 1e-3  # s, the 1 kHz control rate
@@ -31,7 +38,7 @@ def test_one_step_shrinks_the_error_by_the_rk4_factor(model: ArmModel, q0: np.nd
     prm = ClikParams.from_mapping({})
     x_d = fk(model, q0)[:3, 3] + np.array([0.0, 2e-5, -1e-5])
     out = np.empty(7)
-    clik_step(model, q0, x_d, np.zeros(3), DT, prm, out)
+    clik_step(model, q0, x_d, np.zeros(3), DT, prm, clik_scratch(), out)
     e0 = np.linalg.norm(x_d - fk(model, q0)[:3, 3])
     e1 = np.linalg.norm(x_d - fk(model, out)[:3, 3])
     expected = _rk4_factor(-prm.gain * DT / prm.substeps) ** prm.substeps
@@ -53,7 +60,7 @@ def test_joint_speed_limit_holds_on_a_jump(model: ArmModel, q0: np.ndarray) -> N
     q = q0.copy()
     out = np.empty(7)
     for _ in range(1500):
-        clik_step(model, q, x_d, np.zeros(3), DT, prm, out)
+        clik_step(model, q, x_d, np.zeros(3), DT, prm, clik_scratch(), out)
         assert np.all(np.abs(out - q) <= prm.qd_max * DT * (1 + 1e-9))
         q[:] = out
     assert np.linalg.norm(fk(model, q)[:3, 3] - x_d) < 1e-9  # and it gets there

@@ -3,9 +3,16 @@
 import numpy as np
 import pytest
 
-from bimanual.ik import damping_sq, min_eig_sym3, pinv_velocity, pinv_velocity_into
+from bimanual.ik import damping_sq, dls_scratch, min_eig_sym3, pinv_velocity
 
 RNG_SEED = 20240611
+
+
+def _qd(J: np.ndarray, xdot: np.ndarray, damping_max: float, sigma_threshold: float) -> np.ndarray:
+    """:func:`pinv_velocity` with its scratch and result allocated here."""
+    out = np.empty(J.shape[1])
+    pinv_velocity(J, xdot, damping_max, sigma_threshold, dls_scratch(), out)
+    return out
 
 
 def test_min_eig_sym3_matches_eigvalsh() -> None:
@@ -36,7 +43,7 @@ def test_undamped_solution_is_the_moore_penrose_pseudo_inverse() -> None:
         xdot = rng.normal(size=3)
         if np.linalg.svd(J, compute_uv=False)[-1] < 0.05:
             continue  # keep the damping off
-        qd = pinv_velocity(J, xdot, 0.01, 0.02)
+        qd = _qd(J, xdot, 0.01, 0.02)
         assert qd == pytest.approx(np.linalg.pinv(J) @ xdot, abs=1e-12)
 
 
@@ -50,9 +57,11 @@ def test_damped_solution_matches_the_svd_formula() -> None:
     lam_sq = (1 - (s[-1] / eps) ** 2) * lam_max**2
     ref = Vt[:3].T @ ((s / (s**2 + lam_sq)) * (U.T @ xdot))  # sum sigma/(sigma^2+l^2) v u^T
     out = np.empty(7)
-    assert pinv_velocity_into(J, xdot, lam_max, eps, out) == pytest.approx(lam_sq, rel=1e-9)
+    assert pinv_velocity(J, xdot, lam_max, eps, dls_scratch(), out) == pytest.approx(
+        lam_sq, rel=1e-9
+    )
     assert out == pytest.approx(ref, rel=1e-9, abs=1e-12)
     # and it stays bounded at an exact singularity: |qd| <= |xdot| / (2 lambda_max)
     J[:, :] = U @ np.diag([0.3, 0.1, 0.0]) @ Vt[:3]
-    qd = pinv_velocity(J, xdot, lam_max, eps)
+    qd = _qd(J, xdot, lam_max, eps)
     assert np.all(np.isfinite(qd)) and np.linalg.norm(qd) <= np.linalg.norm(xdot) / (2 * lam_max)

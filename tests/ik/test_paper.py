@@ -7,7 +7,7 @@ import pytest
 from kinematics_helpers import fk, jacobian
 from scipy.integrate import solve_ivp
 
-from bimanual.ik import hand_positions, pinv_step, track_paper
+from bimanual.ik import hand_positions, pinv_scratch, pinv_start, pinv_step, track_paper
 from bimanual.robot import ArmModel
 
 XDOT = np.array([0.02, 0.08, -0.05])  # m/s, a brisk hand motion
@@ -25,8 +25,10 @@ def _reference(model: ArmModel, q0: np.ndarray, t_end: float) -> np.ndarray:
 
 def _rk4(model: ArmModel, q0: np.ndarray, t_end: float, n: int) -> np.ndarray:
     q = q0.copy()
+    scr = pinv_scratch()
     for _ in range(n):
-        pinv_step(model, q, XDOT, t_end / n, q)
+        pinv_start(model, q, scr)
+        pinv_step(model, q, XDOT, t_end / n, scr, q)
     return q
 
 

@@ -119,7 +119,7 @@ CLIK_DEFAULTS: dict[str, tuple[Any, str]] = {
 
 
 class ClikScratch(NamedTuple):
-    """Scratch arrays of :func:`clik_step_into`, allocated once by :func:`clik_scratch`."""
+    """Scratch arrays of :func:`clik_step`, allocated once by :func:`clik_scratch`."""
 
     T: np.ndarray  # (3, 4) hand pose at a stage
     J: np.ndarray  # (6, 7) geometric Jacobian at a stage
@@ -211,7 +211,7 @@ def _clik_rate(
 
 
 @kernel
-def clik_step_into(
+def clik_step(
     model: ArmModel,
     q: np.ndarray,
     x_d: np.ndarray,
@@ -221,7 +221,36 @@ def clik_step_into(
     scr: ClikScratch,
     out: np.ndarray,
 ) -> float:
-    """:func:`clik_step` with the caller's scratch ``scr``, without allocating."""
+    """Advance ``q`` (7,) over one control step ``dt`` [s] by CLIK; result in ``out`` (7,).
+
+    ``prm.substeps`` classical RK4 substeps of the module's rate, the reference moving
+    with ``xdot_d`` within the step and reaching ``x_d`` at its end; the joints are clamped
+    to their limits after each substep. Allocates nothing.
+
+    Parameters
+    ----------
+    model : ArmModel
+        The arm (``bimanual.robot``).
+    q : ndarray (7,)
+        Joint angles at the start of the step [rad].
+    x_d : ndarray (3,)
+        Commanded hand position at the end of the step [m], root frame.
+    xdot_d : ndarray (3,)
+        Commanded hand velocity over the step [m/s] (feed-forward).
+    dt : float
+        Control step [s].
+    prm : ClikParams
+        Gains, damping, limits, substeps.
+    scr : ClikScratch
+        The caller's scratch (:func:`clik_scratch`); every field is written before it is read.
+    out : ndarray (7,)
+        Joint angles at the end of the step [rad], inside the joint limits; may be ``q``.
+
+    Returns
+    -------
+    float
+        The largest :math:`\\lambda^2` used in the step (0 when no damping was needed) [m^2].
+    """
     qs, qc, x_ref, k = scr.qs, scr.qc, scr.x_ref, scr.k
     h = dt / prm.substeps
     for i in range(7):
@@ -245,40 +274,3 @@ def clik_step_into(
     for i in range(7):
         out[i] = qc[i]
     return lam_max
-
-
-@compiled
-def clik_step(
-    model: ArmModel,
-    q: np.ndarray,
-    x_d: np.ndarray,
-    xdot_d: np.ndarray,
-    dt: float,
-    prm: ClikParams,
-    out: np.ndarray,
-) -> float:
-    """Advance ``q`` (7,) over one control step ``dt`` [s] by CLIK; result in ``out`` (7,).
-
-    Parameters
-    ----------
-    model : ArmModel
-        The arm (``bimanual.robot``).
-    q : ndarray (7,)
-        Joint angles at the start of the step [rad].
-    x_d : ndarray (3,)
-        Commanded hand position at the end of the step [m], root frame.
-    xdot_d : ndarray (3,)
-        Commanded hand velocity over the step [m/s] (feed-forward).
-    dt : float
-        Control step [s].
-    prm : ClikParams
-        Gains, damping, limits, substeps.
-    out : ndarray (7,)
-        Joint angles at the end of the step [rad], inside the joint limits; may be ``q``.
-
-    Returns
-    -------
-    float
-        The largest :math:`\\lambda^2` used in the step (0 when no damping was needed) [m^2].
-    """
-    return clik_step_into(model, q, x_d, xdot_d, dt, prm, clik_scratch(), out)

@@ -10,12 +10,14 @@ value :math:`\\sigma_{min}` of :math:`J_v` is above a threshold :math:`\\varepsi
 
 below it, so the solution is the exact pseudo-inverse (paper Eq. 6) away from singularities
 and its joint speed stays bounded (by about :math:`|\\dot X| / (2 \\lambda_{max})`) at them.
-The 3x3 system is small enough to solve by its adjugate; everything writes into caller arrays.
+The 3x3 system is small enough to solve by its adjugate; everything writes into caller arrays
+(:func:`pinv_velocity` takes a :class:`DlsScratch` from :func:`dls_scratch`).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -105,50 +107,55 @@ def dls_into(
     return ok
 
 
+class DlsScratch(NamedTuple):
+    """Scratch arrays of :func:`pinv_velocity`, allocated once by :func:`dls_scratch`."""
+
+    G: np.ndarray  # (3, 3) J_v J_v^T (+ lambda^2 I)
+    w: np.ndarray  # (3,) (J_v J_v^T + lambda^2 I)^-1 xdot
+
+
+@compiled
+def dls_scratch() -> DlsScratch:
+    """Allocate a :class:`DlsScratch`."""
+    return DlsScratch(G=np.empty((3, 3)), w=np.empty(3))
+
+
 @kernel
-def pinv_velocity_work_into(
-    J_v: np.ndarray,
-    xdot: np.ndarray,
-    damping_max: float,
-    sigma_threshold: float,
-    G: np.ndarray,
-    w: np.ndarray,
-    out: np.ndarray,
-) -> float:
-    """:func:`pinv_velocity_into` with the caller's scratch ``G`` (3, 3) and ``w`` (3,)."""
-    gram_into(J_v, G)
-    lam_sq = damping_sq(G, damping_max, sigma_threshold)
-    dls_into(J_v, xdot, lam_sq, G, w, out)
-    return lam_sq
-
-
-@compiled
-def pinv_velocity_into(
-    J_v: np.ndarray,
-    xdot: np.ndarray,
-    damping_max: float,
-    sigma_threshold: float,
-    out: np.ndarray,
-) -> float:
-    """Joint velocity ``out`` (7,) for the Cartesian velocity ``xdot`` (3,); returns lambda^2.
-
-    ``J_v`` (3, 7) is the linear Jacobian (paper Eq. 6); the damping rule is the module's.
-    Allocates its 3x3 scratch; a compiled tick calls :func:`pinv_velocity_work_into`.
-    """
-    return pinv_velocity_work_into(
-        J_v, xdot, damping_max, sigma_threshold, np.empty((3, 3)), np.empty(3), out
-    )
-
-
-@compiled
 def pinv_velocity(
-    J_v: np.ndarray, xdot: np.ndarray, damping_max: float, sigma_threshold: float
-) -> np.ndarray:
-    """Damped least-squares joint velocity (7,) for ``xdot`` (3,): paper Eq. (6), damped.
+    J_v: np.ndarray,
+    xdot: np.ndarray,
+    damping_max: float,
+    sigma_threshold: float,
+    scr: DlsScratch,
+    out: np.ndarray,
+) -> float:
+    """Damped least-squares joint velocity for ``xdot``: paper Eq. (6), damped.
 
-    For the follower reference (paper Eqs. 16-17) as for the leader. With
-    ``damping_max = 0`` it is the exact Moore-Penrose solution :math:`J_v^T (J_v J_v^T)^{-1}`.
+    .. math:: \\dot q = J_v^T (J_v J_v^T + \\lambda^2 I_3)^{-1} \\dot X
+
+    with the module's damping rule. For the follower reference (paper Eqs. 16-17) as for the
+    leader. With ``damping_max = 0`` it is the exact Moore-Penrose solution
+    :math:`J_v^T (J_v J_v^T)^{-1}`. Allocates nothing.
+
+    Parameters
+    ----------
+    J_v : ndarray (3, 7)
+        Linear Jacobian [m/rad].
+    xdot : ndarray (3,)
+        Cartesian velocity [m/s].
+    damping_max, sigma_threshold : float
+        :math:`\\lambda_{max}` and :math:`\\varepsilon` [m] of the damping rule.
+    scr : DlsScratch
+        The caller's scratch (:func:`dls_scratch`).
+    out : ndarray (7,)
+        The joint velocity [rad/s]; NaN if the damped system is singular.
+
+    Returns
+    -------
+    float
+        The :math:`\\lambda^2` used [m^2].
     """
-    out = np.empty(J_v.shape[1])
-    pinv_velocity_into(J_v, xdot, damping_max, sigma_threshold, out)
-    return out
+    gram_into(J_v, scr.G)
+    lam_sq = damping_sq(scr.G, damping_max, sigma_threshold)
+    dls_into(J_v, xdot, lam_sq, scr.G, scr.w, out)
+    return lam_sq

@@ -3,6 +3,7 @@
 Sampled-data convention: sample ``k`` (time ``k dt``) is consumed by tick ``k``, which
 advances the joints from ``q[k-1]`` to ``q[k]``; ``q[0] = q0`` is the start (paper Eq. 8).
 The achieved hand position of tick ``k`` is ``fk(q[k])``, compared with the command ``x[k]``.
+These are the IK's allocating, user-facing forms; each allocates its kernel's scratch once.
 """
 
 from __future__ import annotations
@@ -10,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from bimanual._jit import compiled
-from bimanual.ik.clik import ClikParams, clik_step
-from bimanual.ik.paper import pinv_step
+from bimanual.ik.clik import ClikParams, clik_scratch, clik_step
+from bimanual.ik.paper import pinv_scratch, pinv_start, pinv_step
 from bimanual.robot.kinematics import fk
 from bimanual.robot.model import ArmModel
 
@@ -22,8 +23,10 @@ def track_paper(model: ArmModel, q0: np.ndarray, xdot: np.ndarray, dt: float) ->
     n = xdot.shape[0]
     q = np.empty((n, 7))
     q[0] = q0
+    scr = pinv_scratch()
     for k in range(1, n):
-        pinv_step(model, q[k - 1], xdot[k], dt, q[k])
+        pinv_start(model, q[k - 1], scr)
+        pinv_step(model, q[k - 1], xdot[k], dt, scr, q[k])
     return q
 
 
@@ -40,8 +43,9 @@ def track_clik(
     n = x.shape[0]
     q = np.empty((n, 7))
     q[0] = q0
+    scr = clik_scratch()
     for k in range(1, n):
-        clik_step(model, q[k - 1], x[k], xdot[k], dt, prm, q[k])
+        clik_step(model, q[k - 1], x[k], xdot[k], dt, prm, scr, q[k])
     return q
 
 

@@ -37,9 +37,9 @@ from typing import NamedTuple
 import numpy as np
 
 from bimanual._jit import compiled, ir_inline_kernel, kernel
-from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
-from bimanual.ik.dls import pinv_velocity_work_into
-from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
+from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step
+from bimanual.ik.dls import DlsScratch, dls_scratch, pinv_velocity
+from bimanual.ik.paper import PinvScratch, pinv_scratch, pinv_start, pinv_step
 from bimanual.robot.dynamics import rnea
 from bimanual.robot.kinematics import link_trig
 from bimanual.robot.model import ArmData, ArmModel, arm_data
@@ -151,11 +151,9 @@ class TickState(NamedTuple):
 class TickScratch(NamedTuple):
     """Scratch arrays of the tick, allocated once per loop by :func:`tick_scratch`."""
 
-    J_l: np.ndarray  # (3, 7) leader linear Jacobian at st.q_l (the next IK step's first)
-    pinv: PinvScratch  # the leader's paper IK
+    pinv: PinvScratch  # the leader's paper IK (pinv.J0: J_v^l at st.q_l, the next step's first)
     clik: ClikScratch  # the leader's CLIK
-    G: np.ndarray  # (3, 3) follower reference: J J^T
-    w: np.ndarray  # (3,) follower reference: (J J^T)^-1 v
+    dls: DlsScratch  # follower reference: J J^T and (J J^T)^-1 v
     q_prev: np.ndarray  # (7,) leader joints at the tick's start
     dq_l: np.ndarray  # (7,) leader joint velocity over the tick
     v_l: np.ndarray  # (3,) leader hand velocity over the tick
@@ -178,11 +176,9 @@ class TickScratch(NamedTuple):
 def tick_scratch() -> TickScratch:
     """A fresh :class:`TickScratch` (zeroed; built by keyword, so no field can be misplaced)."""
     return TickScratch(
-        J_l=np.zeros((3, 7)),
         pinv=pinv_scratch(),
         clik=clik_scratch(),
-        G=np.zeros((3, 3)),
-        w=np.zeros(3),
+        dls=dls_scratch(),
         q_prev=np.zeros(7),
         dq_l=np.zeros(7),
         v_l=np.zeros(3),
@@ -258,9 +254,9 @@ def _leader_step(p, st, x_prev, x_next, s):
     for i in range(7):
         s.q_prev[i] = st.q_l[i]
     if p.ik == IK_CLIK:
-        clik_step_into(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
+        clik_step(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
     else:
-        pinv_step_into(p.leader, st.q_l, s.J_l, st.v_l, p.dt, s.pinv, st.q_l)
+        pinv_step(p.leader, st.q_l, st.v_l, p.dt, s.pinv, st.q_l)
     for i in range(7):
         s.dq_l[i] = (st.q_l[i] - s.q_prev[i]) / p.dt
     # One pass over the chain gives the new hand and the next step's first Jacobian.
@@ -273,11 +269,8 @@ def _leader_step(p, st, x_prev, x_next, s):
 
 @ir_inline_kernel
 def _leader_frames(p, st, s):
-    """``s.J_l`` = :math:`J_v^l(q^l)` and ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
-    jacobian_v_into(p.leader, st.q_l, s.pinv)
-    for i in range(3):
-        for j in range(7):
-            s.J_l[i, j] = s.pinv.J[i, j]
+    """``s.pinv.J0`` = :math:`J_v^l(q^l)`, ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
+    pinv_start(p.leader, st.q_l, s.pinv)
 
 
 @ir_inline_kernel
@@ -288,8 +281,8 @@ def _reference_step(p, st, s, buf):
     :func:`_measure`). The reference acceleration for the feed-forward is the difference of
     the reference velocity, low-passed.
     """
-    pinv_velocity_work_into(
-        buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.G, s.w, s.dq_new
+    pinv_velocity(
+        buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
     )
     a = p.accel_alpha
     for i in range(7):
