@@ -25,8 +25,17 @@ from bimanual.sim.tick import TickParams
 from bimanual.validation import without_unit
 
 #: TickParams fields that are not one file value: derived, or a record of a whole table.
-DERIVED = {"leader", "follower", "plant", "dt", "accel_alpha", "distance0", "law_params"}
-TABLE_RECORDS = {"ball": "ball", "clik": "leader.clik"}
+DERIVED = {
+    "leader",
+    "follower",
+    "plant",
+    "dt",
+    "accel_alpha",
+    "distance0",
+    "reference_offset",
+    "law_params",
+}
+TABLE_RECORDS = {"ball": "ball", "clik": "leader.clik", "reference_clik": "follower.reference_clik"}
 
 
 def _leaves(model: BaseModel, prefix: str = "") -> Iterator[tuple[str, Any, Any]]:

@@ -71,6 +71,12 @@ def test_overrides_are_checked_again(paper: Scenario) -> None:
         ("robot.version", "3", r"robot\.version: must be one of"),
         ("leader.ik", "jacobian-transpose", r"leader\.ik: must be one of"),
         ("follower.servo", "analog", r"follower\.servo: must be one of"),
+        ("follower.reference", "euler", r"follower\.reference: must be one of"),
+        (
+            "follower.reference_clik.gain_per_s",
+            -1.0,
+            r"follower\.reference_clik\.gain_per_s: must be > 0",
+        ),
         ("ball.radius", 0.065, r"unknown key ball\.radius"),
         ("colour", "blue", r"unknown key colour"),
         ("time.duration_s", _DELETE, r"time\.duration_s: missing"),

@@ -22,11 +22,13 @@ plus the paper's Fig. 7 pair under ``fig7.`` (whole run, the definitions
 Names. Per window: ``n_samples`` (rows in the window) and ``duration_s`` (last instant minus
 first); the distance error's ``mean_``/``var_distance_error`` (signed :math:`d`) and
 ``mean_``/``var_abs_distance_error`` (:math:`|d|`), ``rms_``, ``max_abs_distance_error_m``,
-``distance_error_drift_m`` and ``_ratio``; the 3-D ``*_hand_to_hand_error_m``; the squeeze
-force's ``*_force_error_n``; ``joint_rms_error_rad`` (pooled) and ``joint<i>_rms_error_rad``;
-``torque_rms_nm`` and ``torque_rate_rms_nm_per_s``, pooled and per joint. Units: ``_m``,
-``_m2``, ``_n`` (newton), ``_rad``, ``_nm`` (newton metre), ``_nm_per_s``, ``_s``;
-``_ratio`` and ``n_samples`` are dimensionless.
+``distance_error_drift_m`` and ``_ratio`` (a least-squares line; with the operator's period
+``period_s`` also ``distance_error_ramp_m`` and ``_ratio``, the line fitted jointly with the
+operator's harmonics, which an oscillation at that period does not bias); the 3-D
+``*_hand_to_hand_error_m``; the squeeze force's ``*_force_error_n``; ``joint_rms_error_rad``
+(pooled) and ``joint<i>_rms_error_rad``; ``torque_rms_nm`` and ``torque_rate_rms_nm_per_s``,
+pooled and per joint. Units: ``_m``, ``_m2``, ``_n`` (newton), ``_rad``, ``_nm`` (newton
+metre), ``_nm_per_s``, ``_s``; ``_ratio`` and ``n_samples`` are dimensionless.
 
 Conventions
 -----------
@@ -60,6 +62,8 @@ Array = NDArray[np.float64]
 
 #: Default end of the start-up window [s] (see the module docstring).
 STARTUP_S = 1.0
+#: Harmonics of the operator's frequency fitted with the ramp (:func:`distance_error_ramp`).
+RAMP_HARMONICS = 2
 #: The windows, in the order their names appear.
 WINDOWS = ("all", "startup", "steady")
 _N_COLUMNS = sum(width for _, width in SIGNALS)
@@ -192,6 +196,62 @@ def distance_error_drift_ratio(t: Array, d: Array) -> float:
     if not mean_abs > 0.0:
         return _NAN
     return distance_error_drift(t, d) / mean_abs
+
+
+def distance_error_ramp(
+    t: Array, d: Array, period_s: float, harmonics: int = RAMP_HARMONICS
+) -> float:
+    r"""Ramp of the distance error over the window, separated from the operator's oscillation [m].
+
+    :func:`distance_error_drift` fits a line alone, and the least-squares slope of an
+    oscillation over a window is not zero: for :math:`A \sin(\omega t)` over :math:`M`
+    periods it is about :math:`-6A/(\pi M)` across the window, whole periods or not. The
+    ramp fits the line jointly with the operator's harmonics,
+
+    .. math:: d \approx a + b\,(t - t_{first}) + \sum_{h=1}^{H}
+              \left(c_h \cos h\omega t + s_h \sin h\omega t\right), \qquad
+              \omega = 2\pi / T_{op},
+              \qquad \text{ramp} = \hat b\,(t_{last} - t_{first})
+
+    (:math:`T_{op}` = ``period_s``, :math:`H` = ``harmonics``), so that a periodic error at
+    the operator's period has a ramp near 0 and a secular drift keeps its size. NaN when the
+    window is shorter than one period or has too few samples.
+
+    Parameters
+    ----------
+    t : ndarray, shape (n,)
+        Instants [s].
+    d : ndarray, shape (n,)
+        Distance error at those instants [m].
+    period_s : float
+        The operator's period :math:`T_{op}` [s] (``operator.period`` of a back-and-forth).
+    harmonics : int, optional
+        Harmonics :math:`H` of the operator's frequency fitted with the line (default 2).
+    """
+    if not (_finite_samples(t) and _finite_samples(d)) or not period_s > 0.0:
+        return _NAN
+    span = float(t[-1] - t[0])
+    if span < period_s or t.size < 2 + 2 * harmonics + 1:
+        return _NAN
+    w = 2.0 * math.pi / period_s
+    cols = [np.ones_like(t), t - t[0]]
+    for h in range(1, harmonics + 1):
+        cols += [np.cos(h * w * t), np.sin(h * w * t)]
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), d, rcond=None)
+    return float(coef[1]) * span
+
+
+def distance_error_ramp_ratio(
+    t: Array, d: Array, period_s: float, harmonics: int = RAMP_HARMONICS
+) -> float:
+    r"""Ramp relative to the mean error magnitude [-]: :math:`\text{ramp} / \overline{|d|}`.
+
+    Issue 12's done-criterion for the default reference form: :math:`< 0.01` in magnitude.
+    """
+    mean_abs = mean_abs_distance_error(d)
+    if not mean_abs > 0.0:
+        return _NAN
+    return distance_error_ramp(t, d, period_s, harmonics) / mean_abs
 
 
 def fig7_mean_error(d: Array) -> float:
@@ -422,7 +482,11 @@ def _joint_and_torque_metrics(e: Array, tau: Array, rate: Array) -> dict[str, fl
 
 
 def window_metrics(
-    data: Array, dt: float, rows: NDArray[np.bool_], initial: Initial
+    data: Array,
+    dt: float,
+    rows: NDArray[np.bool_],
+    initial: Initial,
+    period_s: float | None = None,
 ) -> dict[str, float]:
     """Every per-window metric over the rows ``rows`` of ``data`` (names without the prefix).
 
@@ -436,6 +500,8 @@ def window_metrics(
         The window's rows.
     initial : Initial
         The initial values the hand-to-hand and force errors are measured against.
+    period_s : float, optional
+        The operator's period [s]: adds the :data:`RAMP_NAMES` (none without it).
     """
     index = np.arange(len(data))
     t = _columns(data, "t")[rows]
@@ -454,6 +520,14 @@ def window_metrics(
         **_distance_metrics(t, d),
         **_hand_and_force_metrics(eps, phi),
         **_joint_and_torque_metrics(_columns(data, "e")[rows], tau_all[applied], rate),
+        **(
+            {}
+            if period_s is None
+            else {
+                "distance_error_ramp_m": distance_error_ramp(t, d, period_s),
+                "distance_error_ramp_ratio": distance_error_ramp_ratio(t, d, period_s),
+            }
+        ),
     }
 
 
@@ -463,6 +537,7 @@ def run_metrics(
     *,
     startup_s: float = STARTUP_S,
     initial: Initial | None = None,
+    period_s: float | None = None,
 ) -> dict[str, float]:
     """Every metric of a recording, flat: ``<window>.<metric>`` and ``fig7.<metric>``.
 
@@ -480,12 +555,16 @@ def run_metrics(
         every row in the start-up window.
     initial : Initial, optional
         Initial values of the hand-to-hand and force errors; default row 0 of ``data``.
+    period_s : float, optional
+        The operator's period [s], when it has one: each window then adds the ramp of the
+        distance error, :data:`RAMP_NAMES` (:func:`distance_error_ramp`), after the others.
 
     Returns
     -------
     dict of str to float
-        Names :data:`METRIC_NAMES`, in that order; NaN where a window holds no samples, too
-        few, or non-finite ones (see the module docstring).
+        Names :data:`METRIC_NAMES` (plus the ramp's with ``period_s``), in that order; NaN
+        where a window holds no samples, too few, or non-finite ones (see the module
+        docstring).
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"metrics: dt must be a finite number > 0 s, got {dt}")
@@ -497,10 +576,12 @@ def run_metrics(
     d = _columns(data, "distance_error")
     out = {"fig7.mean_error_m": fig7_mean_error(d), "fig7.variance_m2": fig7_variance(d)}
     for window, rows in _window_rows(_columns(data, "t"), dt, startup_s).items():
-        for name, value in window_metrics(data, dt, rows, init).items():
+        for name, value in window_metrics(data, dt, rows, init, period_s).items():
             out[f"{window}.{name}"] = value
     return out
 
 
-#: Every name :func:`run_metrics` returns, in order (derived from it, so the two agree).
+#: Every name :func:`run_metrics` returns without a period, in order (derived from it).
 METRIC_NAMES: tuple[str, ...] = tuple(run_metrics(np.zeros((1, _N_COLUMNS)), 1.0))
+#: The per-window names :func:`run_metrics` adds with the operator's period ``period_s``.
+RAMP_NAMES = ("distance_error_ramp_m", "distance_error_ramp_ratio")

@@ -25,6 +25,9 @@ from bimanual.sim.tick import (
     IK_CLIK,
     IK_PAPER,
     N_COLUMNS,
+    REFERENCE_CLIK,
+    REFERENCE_PAPER_EULER,
+    REFERENCE_PAPER_RK4,
     RUNNING,
     SERVO_DIGITAL,
     SERVO_IMPLICIT,
@@ -35,6 +38,13 @@ from bimanual.sim.tick import (
     signal_slices,
 )
 from bimanual.task import ball_state
+
+#: Tick codes of the scenario's ``follower.reference`` forms.
+REFERENCE_CODES = {
+    "paper-euler": REFERENCE_PAPER_EULER,
+    "paper-rk4": REFERENCE_PAPER_RK4,
+    "clik": REFERENCE_CLIK,
+}
 
 
 @dataclass
@@ -63,8 +73,11 @@ def prepare(scenario: Scenario) -> Prepared:
         servo=SERVO_IMPLICIT if follower.servo == "implicit" else SERVO_DIGITAL,
         ik=IK_CLIK if config.leader.ik == "clik" else IK_PAPER,
         clik=scenario.clik,
+        reference=REFERENCE_CODES[follower.reference],
         reference_damping_max=follower.reference_damping_max,
         reference_sigma_threshold=follower.reference_sigma_threshold_m,
+        reference_clik=scenario.reference_clik,
+        reference_offset=reference_offset(scenario),
         accel_alpha=lowpass_alpha(follower.accel_filter_hz, scenario.dt),
         max_joint_speed=follower.max_joint_speed_rad_s,
         distance0=scenario.distance0,
@@ -72,6 +85,18 @@ def prepare(scenario: Scenario) -> Prepared:
         law_params=scenario.law_params,
     )
     return Prepared(params, initial_state(scenario, spec.memory_size), spec.compiled_law())
+
+
+def reference_offset(scenario: Scenario) -> np.ndarray:
+    """:math:`p\\,n = X^f(0) - X^l(0)` [m]: the follower's target is :math:`X^l(t) + p\\,n`.
+
+    :math:`n` is the unit vector from the leader's to the follower's hand at :math:`t = 0`
+    and :math:`p` their distance (the scenario's ``distance0``), so the reference starts at
+    the follower's hand.
+    """
+    hand_l = scenario.leader.fk(scenario.q0_leader)[:3, 3]
+    hand_f = scenario.follower.fk(scenario.q0_follower)[:3, 3]
+    return np.ascontiguousarray(hand_f - hand_l, dtype=np.float64)
 
 
 def initial_state(scenario: Scenario, memory_size: int) -> TickState:

@@ -9,7 +9,7 @@ of :mod:`bimanual.sim.scenario_model`; :meth:`Scenario.with_overrides` makes var
 A :class:`Scenario` is that validated model, :attr:`Scenario.config`, whose fields are the
 file's keys (``scenario.config.follower.reference_damping_max``), plus the objects the run
 derives from it once: the arms, the initial poses in radians, the ball, the device map and
-sampler, the operator, the CLIK parameters and the controller's packed parameters.
+sampler, the operator, the two CLIK parameter records and the controller's packed parameters.
 """
 
 from __future__ import annotations
@@ -74,6 +74,8 @@ class Scenario:
         The ``[operator]`` motion.
     clik : ClikParams
         The ``[leader.clik]`` table in SI (the tick's record).
+    reference_clik : ClikParams
+        The ``[follower.reference_clik]`` table in SI (the tick's record).
     law_params : ndarray
         The controller's packed parameters, built once, by its ``build_params``.
     """
@@ -91,6 +93,7 @@ class Scenario:
     sampler: DeviceSampler
     operator: Source
     clik: ClikParams
+    reference_clik: ClikParams
     law_params: np.ndarray
 
     @property
@@ -199,6 +202,7 @@ def scenario_from_mapping(
         ),
         operator=_operator(config, where),
         clik=ClikParams.from_config(config.leader.clik),
+        reference_clik=ClikParams.from_config(config.follower.reference_clik),
         law_params=law_params,
     )
 

@@ -48,6 +48,11 @@ IkMode = Literal["paper", "clik"]
 #: Follower servo forms (see :mod:`bimanual.sim.plant`).
 ServoMode = Literal["digital", "implicit"]
 
+#: Follower reference forms, Eqs. (16)-(17) (see :func:`bimanual.sim.tick._reference_step`):
+#: the paper as printed (J at the measured joints, explicit Euler), the paper's integral
+#: taken as the leader's Eq. (9) (RK4, J at the reference joints), CLIK of X^l + p n.
+ReferenceMode = Literal["paper-euler", "paper-rk4", "clik"]
+
 #: A joint configuration [deg], one angle per joint.
 Pose = joints(Finite)
 
@@ -98,11 +103,22 @@ class FollowerTable(StrictModel):
     servo: ServoMode = Field(
         description='[-] torque held over each tick ("digital") or PD taken implicitly ("implicit")'
     )
+    reference: ReferenceMode = Field(
+        description='[-] the reference of Eqs. (16)-(17): the paper as printed ("paper-euler": '
+        "J_v at the measured joints, explicit Euler), its integral taken as the leader's Eq. (9) "
+        '("paper-rk4": RK4, J_v at the reference joints) or closed loop ("clik": CLIK of the '
+        "leader's hand plus the initial offset p n)"
+    )
     reference_damping_max: NonNegative = Field(
-        description="[m] reference IK: DLS damping cap (0 = the exact pseudo-inverse)"
+        description='[m] reference IK ("paper-euler"): DLS damping cap (0 = the exact '
+        "pseudo-inverse)"
     )
     reference_sigma_threshold_m: Positive = Field(
-        description="[m] reference IK: singular value of J_v where damping starts"
+        description='[m] reference IK ("paper-euler"): singular value of J_v where damping starts'
+    )
+    reference_clik: ClikConfig = Field(
+        ClikConfig.model_validate({}),
+        description='CLIK\'s gains and limits for the reference (reference = "clik")',
     )
     accel_filter_hz: NonNegative = Field(
         description="[Hz] low-pass cutoff of the differenced reference velocity"
@@ -284,6 +300,7 @@ __all__ = [
     "Grasp",
     "LeaderTable",
     "PlantTable",
+    "ReferenceMode",
     "RobotTable",
     "SamplingTable",
     "ScenarioTables",

@@ -5,9 +5,12 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
 1. **Leader** (left arm): the operator's next target :math:`X_d(t+\Delta t)` (already through
    the device map) drives the leader's IK, the paper's open-loop RK4 form of Eqs. (6)-(9) or the
    closed-loop form; its hand moves from :math:`X^l(t)` to :math:`X^l(t+\Delta t)`.
-2. **Follower reference**, Eqs. (16)-(17): :math:`\dot q_d = J_v^f(q^f)^+ \dot X^l` with the
-   Jacobian at the *measured* follower joints, integrated from :math:`q^f(0)`; the reference
-   acceleration is the low-passed difference of :math:`\dot q_d`.
+2. **Follower reference**, Eqs. (16)-(17), in one of three forms (``follower.reference``,
+   :func:`_reference_step`): the paper as printed, :math:`\dot q_d = J_v^f(q^f)^+ \dot X^l`
+   with the Jacobian at the *measured* joints, explicit Euler; the same integral taken as the
+   leader's Eq. (9), RK4 with the Jacobian at the reference joints; or CLIK of the
+   follower's target :math:`X^l + p\,n`. The reference acceleration is the low-passed
+   difference of :math:`\dot q_d`.
 3. **Ball**, Eqs. (10)-(12): compression and contact force at the tick's start (the measured
    force, as a wrist force/torque sensor would give it).
 4. **Controller**, Eq. (15): the registered law sets :math:`K_p, K_d` (fixed, or from the
@@ -60,6 +63,9 @@ IK_PAPER, IK_CLIK = 0, 1
 
 #: Follower servo modes (see :mod:`bimanual.sim.plant`).
 SERVO_DIGITAL, SERVO_IMPLICIT = 0, 1
+
+#: Follower reference forms (``follower.reference``, see :func:`_reference_step`).
+REFERENCE_PAPER_EULER, REFERENCE_PAPER_RK4, REFERENCE_CLIK = 0, 1, 2
 
 #: Recorded signals: (name, width). One row per instant, row 0 the initial state.
 SIGNALS: tuple[tuple[str, int], ...] = (
@@ -123,8 +129,11 @@ class TickParams(NamedTuple):
     servo: int  # follower.servo: SERVO_DIGITAL or SERVO_IMPLICIT
     ik: int  # leader.ik: IK_PAPER or IK_CLIK
     clik: ClikParams  # leader.clik: CLIK gains, damping and limits (IK_CLIK only)
-    reference_damping_max: float  # follower reference: DLS damping cap (0 = exact pseudo-inverse)
-    reference_sigma_threshold: float  # follower reference: where damping starts [m]
+    reference: int  # follower.reference: REFERENCE_PAPER_EULER, _PAPER_RK4 or REFERENCE_CLIK
+    reference_damping_max: float  # paper-euler: DLS damping cap (0 = exact pseudo-inverse)
+    reference_sigma_threshold: float  # paper-euler: where damping starts [m]
+    reference_clik: ClikParams  # follower.reference_clik: CLIK of the reference (REFERENCE_CLIK)
+    reference_offset: np.ndarray  # (3,) p n = X^f(0) - X^l(0): the follower's target offset [m]
     accel_alpha: float  # reference-acceleration low-pass coefficient, in (0, 1]
     max_joint_speed: float  # |dq| beyond this is a runaway [rad/s]
     distance0: float  # initial hand distance p [m]
@@ -153,7 +162,10 @@ class TickScratch(NamedTuple):
 
     pinv: PinvScratch  # the leader's paper IK (pinv.J0: J_v^l at st.q_l, the next step's first)
     clik: ClikScratch  # the leader's CLIK
-    dls: DlsScratch  # follower reference: J J^T and (J J^T)^-1 v
+    dls: DlsScratch  # follower reference (paper-euler): J J^T and (J J^T)^-1 v
+    pinv_f: PinvScratch  # follower reference (paper-rk4): RK4 of Eq. (9) at q_d
+    clik_f: ClikScratch  # follower reference (clik)
+    x_f: np.ndarray  # (3,) follower reference (clik): target X^l + p n at the tick's end
     q_prev: np.ndarray  # (7,) leader joints at the tick's start
     dq_l: np.ndarray  # (7,) leader joint velocity over the tick
     v_l: np.ndarray  # (3,) leader hand velocity over the tick
@@ -179,6 +191,9 @@ def tick_scratch() -> TickScratch:
         pinv=pinv_scratch(),
         clik=clik_scratch(),
         dls=dls_scratch(),
+        pinv_f=pinv_scratch(),
+        clik_f=clik_scratch(),
+        x_f=np.zeros(3),
         q_prev=np.zeros(7),
         dq_l=np.zeros(7),
         v_l=np.zeros(3),
@@ -275,22 +290,63 @@ def _leader_frames(p, st, s):
 
 @ir_inline_kernel
 def _reference_step(p, st, s, buf):
-    """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
+    r"""The follower's reference over the tick, Eqs. (16)-(17), in the form ``p.reference``.
 
-    The Jacobian is the one measured at the follower's joints (``buf.J``, from
-    :func:`_measure`). The reference acceleration for the feed-forward is the difference of
-    the reference velocity, low-passed.
+    With :math:`\dot X^l` = ``st.v_l``, the leader hand's velocity over the tick (held
+    constant over it, as the leader's own IK holds its command), and :math:`q_d(0) = q^f(0)`:
+
+    ``REFERENCE_PAPER_EULER`` (``"paper-euler"``), the paper as printed:
+
+    .. math:: \dot q_d = J_v^f(q^f)^+ \dot X^l, \qquad q_d \mathrel{+}= \Delta t\,\dot q_d
+
+    the Jacobian measured at the follower's joints ``buf.J`` (from :func:`_measure`), damped
+    by ``reference_damping_max``. Its error is first order in :math:`\Delta t` and, the
+    Jacobian being the measured one, depends on the tracking error: the reference drifts.
+
+    ``REFERENCE_PAPER_RK4`` (``"paper-rk4"``), the paper's integral of Eq. (17) taken as the
+    leader's Eq. (9): one classical RK4 step of :math:`\dot q_d = J_v^f(q_d)^+ \dot X^l` with
+    the Jacobian at the *reference* joints (:func:`bimanual.ik.paper.pinv_step` on the
+    follower model), so that :math:`fk(q_d)` moves with the leader's hand to RK4 accuracy.
+
+    ``REFERENCE_CLIK`` (``"clik"``), closed loop: CLIK (:func:`bimanual.ik.clik.clik_step`,
+    the leader's kernel, gains ``reference_clik``) of the follower's target
+
+    .. math:: X^f_d(t) = X^l(t) + p\,n, \qquad p\,n = X^f(0) - X^l(0)
+
+    (``reference_offset``; :math:`n` the unit vector from the leader's to the follower's hand
+    at :math:`t = 0`, :math:`p` their distance), which removes any integration error.
+
+    For the last two, :math:`\dot q_d` is the reference's mean rate over the tick,
+    :math:`(q_d(t + \Delta t) - q_d(t)) / \Delta t`, so that :math:`q_d`, :math:`\dot q_d`
+    and the low-passed difference :math:`\ddot q_d` of the feed-forward stay consistent,
+    exactly as the Euler form's are. ``s.q_ref`` keeps the reference at the tick's start.
     """
-    pinv_velocity(
-        buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
-    )
     a = p.accel_alpha
+    if p.reference == REFERENCE_PAPER_EULER:
+        pinv_velocity(
+            buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
+        )
+        for i in range(7):
+            raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
+            st.ddq_d[i] += a * (raw - st.ddq_d[i])
+            s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
+            st.dq_d[i] = s.dq_new[i]
+            st.q_d[i] += p.dt * s.dq_new[i]
+        return
     for i in range(7):
-        raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
+        s.q_ref[i] = st.q_d[i]
+    if p.reference == REFERENCE_PAPER_RK4:
+        pinv_start(p.follower, st.q_d, s.pinv_f)
+        pinv_step(p.follower, st.q_d, st.v_l, p.dt, s.pinv_f, st.q_d)
+    else:
+        for r in range(3):
+            s.x_f[r] = st.hand_l[r] + p.reference_offset[r]
+        clik_step(p.follower, st.q_d, s.x_f, st.v_l, p.dt, p.reference_clik, s.clik_f, st.q_d)
+    for i in range(7):
+        dq = (st.q_d[i] - s.q_ref[i]) / p.dt
+        raw = (dq - st.dq_d[i]) / p.dt
         st.ddq_d[i] += a * (raw - st.ddq_d[i])
-        s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
-        st.dq_d[i] = s.dq_new[i]
-        st.q_d[i] += p.dt * s.dq_new[i]
+        st.dq_d[i] = dq
 
 
 @ir_inline_kernel
@@ -440,6 +496,9 @@ __all__ = [
     "IK_CLIK",
     "IK_PAPER",
     "N_COLUMNS",
+    "REFERENCE_CLIK",
+    "REFERENCE_PAPER_EULER",
+    "REFERENCE_PAPER_RK4",
     "RUNNING",
     "SIGNALS",
     "TickParams",
