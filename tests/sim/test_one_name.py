@@ -33,6 +33,8 @@ DERIVED = {
     "accel_alpha",
     "distance0",
     "reference_offset",
+    "palm_sign_l",
+    "palm_sign_f",
     "law_params",
 }
 TABLE_RECORDS = {"ball": "ball", "clik": "leader.clik", "reference_clik": "follower.reference_clik"}

@@ -18,7 +18,7 @@ import numpy as np
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
 from bimanual.sim.loop import make_loop
-from bimanual.sim.results import OUTCOME_OF_STATUS, Results
+from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.sim.run import initial_state, prepare
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
@@ -150,7 +150,10 @@ class LiveSimulation:
         self._target = target.copy()
         if not self.running:
             status = int(self._state.status[0])
-            self._events.append({"t": self.t, "event": OUTCOME_OF_STATUS[status]})
+            event = outcome_event(
+                status, self._last_row(), lambda delta: ball_state(self.scenario.ball, delta)
+            )
+            self._events.append({**event, "t": self.t})
 
     def _rows_for(self, n: int) -> np.ndarray:
         """A scratch block whose rows 1..n receive the next ticks (row 0 is unused)."""

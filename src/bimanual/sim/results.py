@@ -23,6 +23,7 @@ from bimanual.sim.tick import (
     BALL_DAMAGED,
     BALL_DROPPED,
     DIVERGED,
+    PALM_TILTED,
     RUNNING,
     SIGNALS,
     signal_slices,
@@ -41,7 +42,11 @@ OUTCOME_OF_STATUS = {
     BALL_DROPPED: "ball_dropped",
     BALL_DAMAGED: "ball_damaged",
     DIVERGED: "diverged",
+    PALM_TILTED: "ball_dropped",
 }
+#: Why the ball was lost, by status code: the hands parted (no compression left), or a palm
+#: tilted beyond ``ball.max_palm_tilt_deg`` and the ball slipped off it.
+CAUSE_OF_STATUS = {BALL_DROPPED: "hands_apart", PALM_TILTED: "palm_tilt"}
 
 _AXES = ("x", "y", "z")
 #: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
@@ -60,6 +65,28 @@ def column_names() -> list[str]:
         else:
             names.extend(f"{name}_{i}" for i in range(width))
     return names
+
+
+def outcome_event(status: int, row: np.ndarray, ball_state_of: Any) -> dict[str, Any]:
+    """The timed event of a run's end with status ``status``, read from its last ``row``.
+
+    ``ball_state_of(compression)`` gives the ball's state code (the scenario's ball). A lost
+    ball gives its ``cause`` (:data:`CAUSE_OF_STATUS`); a tilt, the palm and its angle [deg].
+    """
+    cols = signal_slices()
+    event: dict[str, Any] = {"t": float(row[0]), "event": OUTCOME_OF_STATUS[status]}
+    if status in (BALL_DROPPED, BALL_DAMAGED, PALM_TILTED):
+        delta = float(row[cols["compression"]][0])
+        event["compression_m"] = delta
+        event["ball_state"] = int(ball_state_of(delta))
+    if status in CAUSE_OF_STATUS:
+        event["cause"] = CAUSE_OF_STATUS[status]
+    if status == PALM_TILTED:
+        tilt_l = float(row[cols["palm_tilt_l"]][0])
+        tilt_f = float(row[cols["palm_tilt_f"]][0])
+        event["palm"] = "leader" if tilt_l >= tilt_f else "follower"
+        event["palm_tilt_deg"] = math.degrees(max(tilt_l, tilt_f))
+    return event
 
 
 def _finite(x: float) -> float | None:
@@ -119,6 +146,8 @@ class Results:
     def metrics(self) -> dict[str, Any]:
         """Distance-error and joint-error statistics (the paper's Fig. 7 and Fig. 8 measures).
 
+        Also the largest tilt of each palm off the hands' line over the run [deg].
+
         The distance error is :math:`(y^f - y^l) - p` along the line joining the hands;
         ``var_m2`` is the population variance over the run's instants.
         """
@@ -141,6 +170,10 @@ class Results:
                 "max_m": _finite(float(np.max(self["compression"]))),
             },
             "contact_force": {"max_n": _finite(float(np.max(self["contact_force"])))},
+            "palm_tilt": {
+                "max_leader_deg": _finite(math.degrees(float(np.max(self["palm_tilt_l"])))),
+                "max_follower_deg": _finite(math.degrees(float(np.max(self["palm_tilt_f"])))),
+            },
             "torque": {"max_abs_nm": [_finite(float(x)) for x in np.max(np.abs(self["tau"]), 0)]},
         }
 

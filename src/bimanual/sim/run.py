@@ -17,11 +17,9 @@ from bimanual.control import get_controller
 from bimanual.operator import Source, lowpass_alpha
 from bimanual.robot.model import plant_model
 from bimanual.sim.loop import make_loop
-from bimanual.sim.results import OUTCOME_OF_STATUS, Results
-from bimanual.sim.scenario import Scenario
+from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
+from bimanual.sim.scenario import PALM_NORMAL_SIGN, Scenario
 from bimanual.sim.tick import (
-    BALL_DAMAGED,
-    BALL_DROPPED,
     IK_CLIK,
     IK_PAPER,
     N_COLUMNS,
@@ -35,7 +33,6 @@ from bimanual.sim.tick import (
     TickState,
     record_start,
     run_ticks,
-    signal_slices,
 )
 from bimanual.task import ball_state
 
@@ -81,6 +78,10 @@ def prepare(scenario: Scenario) -> Prepared:
         accel_alpha=lowpass_alpha(follower.accel_filter_hz, scenario.dt),
         max_joint_speed=follower.max_joint_speed_rad_s,
         distance0=scenario.distance0,
+        max_palm_tilt=float(np.deg2rad(config.ball.max_palm_tilt_deg)),
+        drop_on_palm_tilt=config.ball.drop_on_palm_tilt,
+        palm_sign_l=PALM_NORMAL_SIGN[scenario.leader.side],
+        palm_sign_f=PALM_NORMAL_SIGN[scenario.follower.side],
         torque_limit=np.ascontiguousarray(follower.torque_limit_nm, dtype=np.float64),
         law_params=scenario.law_params,
     )
@@ -163,12 +164,6 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
 
 def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
     """The run's timed events, read back from the recording."""
-    t_end = float(rec[-1, 0])
     if status == RUNNING:
-        return [{"t": t_end, "event": "completed"}]
-    event: dict[str, Any] = {"t": t_end, "event": OUTCOME_OF_STATUS[status]}
-    if status in (BALL_DROPPED, BALL_DAMAGED):
-        delta = float(rec[-1, signal_slices()["compression"]][0])
-        event["compression_m"] = delta
-        event["ball_state"] = int(ball_state(scenario.ball, delta))
-    return [event]
+        return [{"t": float(rec[-1, 0]), "event": "completed"}]
+    return [outcome_event(status, rec[-1], lambda delta: ball_state(scenario.ball, delta))]

@@ -139,6 +139,10 @@ class BallTable(StrictModel):
     max_palm_tilt_deg: Annotated[Positive, Field(lt=90.0)] = Field(
         description="[deg] largest angle of a palm off the line to the other hand"
     )
+    drop_on_palm_tilt: bool = Field(
+        description="[-] true: a palm tilted beyond max_palm_tilt_deg at any tick loses the ball "
+        "(ball_dropped, cause palm_tilt); false: the tilt is checked at t = 0 only"
+    )
 
     @model_validator(mode="after")
     def _damage_below_diameter(self) -> BallTable:

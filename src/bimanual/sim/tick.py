@@ -19,7 +19,9 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
    :math:`J^T F^f` with :math:`F^f = -f` the force the hand exerts on the ball.
 5. **Plant**: ``substeps`` implicit steps of the follower's dynamics, Eq. (14), with the
    contact force recomputed each step (:mod:`bimanual.sim.plant`).
-6. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, or the state diverges; each
+6. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, slips off a palm tilted more
+   than ``max_palm_tilt`` off the hands' line (with ``drop_on_palm_tilt``; the tilts are
+   recorded every tick, ``palm_tilt_l`` and ``palm_tilt_f``), or the state diverges; each
    ends the run with its time recorded.
 
 Everything runs inside :func:`run_ticks` with no Python per tick, for offline batches and for
@@ -56,7 +58,7 @@ from bimanual.sim.plant import (
 from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
 
 #: Run status codes, kept in ``TickState.status[0]``.
-RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED = 0, 1, 2, 3
+RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED, PALM_TILTED = 0, 1, 2, 3, 4
 
 #: Leader IK modes.
 IK_PAPER, IK_CLIK = 0, 1
@@ -89,6 +91,8 @@ SIGNALS: tuple[tuple[str, int], ...] = (
     ("force", 3),
     ("distance_error", 1),
     ("ball_state", 1),
+    ("palm_tilt_l", 1),  # [rad] leader palm normal off the line to the follower's hand
+    ("palm_tilt_f", 1),  # [rad] follower palm normal off the line to the leader's hand
 )
 N_COLUMNS = sum(w for _, w in SIGNALS)
 
@@ -111,6 +115,7 @@ _C_E, _C_DE, _C_KP, _C_KD = _COLUMN["e"], _COLUMN["de"], _COLUMN["kp"], _COLUMN[
 _C_TAU, _C_HL, _C_HF = _COLUMN["tau"], _COLUMN["hand_l"], _COLUMN["hand_f"]
 _C_DELTA, _C_FMAG, _C_F = _COLUMN["compression"], _COLUMN["contact_force"], _COLUMN["force"]
 _C_DERR, _C_BALL = _COLUMN["distance_error"], _COLUMN["ball_state"]
+_C_TILT_L, _C_TILT_F = _COLUMN["palm_tilt_l"], _COLUMN["palm_tilt_f"]
 
 
 class TickParams(NamedTuple):
@@ -137,6 +142,10 @@ class TickParams(NamedTuple):
     accel_alpha: float  # reference-acceleration low-pass coefficient, in (0, 1]
     max_joint_speed: float  # |dq| beyond this is a runaway [rad/s]
     distance0: float  # initial hand distance p [m]
+    max_palm_tilt: float  # ball.max_palm_tilt_deg: a palm tilted beyond loses the ball [rad]
+    drop_on_palm_tilt: bool  # ball.drop_on_palm_tilt: check the tilt every tick (else t = 0)
+    palm_sign_l: float  # sign of the leader hand's z axis out of its palm (PALM_NORMAL_SIGN)
+    palm_sign_f: float  # the same for the follower's hand
     torque_limit: np.ndarray  # follower torque limits [N m]
     law_params: np.ndarray  # the controller's packed parameters
 
@@ -182,6 +191,7 @@ class TickScratch(NamedTuple):
     hand_sub: np.ndarray  # (3,) leader hand at a substep's start
     hand_l0: np.ndarray  # (3,) leader hand at the tick's start
     zero3: np.ndarray  # (3,) zeros
+    tilt: np.ndarray  # (2,) palm tilts of the leader and the follower [rad]
     data: ArmData  # the follower model's chain and scratch, for the feed-forward
 
 
@@ -210,6 +220,7 @@ def tick_scratch() -> TickScratch:
         hand_sub=np.zeros(3),
         hand_l0=np.zeros(3),
         zero3=np.zeros(3),
+        tilt=np.zeros(2),
         data=arm_data(),
     )
 
@@ -254,6 +265,43 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     row[_C_FMAG] = f_mag
     row[_C_DERR] = (2.0 * p.ball.radius - delta) - p.distance0
     row[_C_BALL] = ball_state(p.ball, delta)
+    row[_C_TILT_L] = s.tilt[0]
+    row[_C_TILT_F] = s.tilt[1]
+
+
+@ir_inline_kernel
+def _angle_off(sign, R, col, n0, n1, n2):
+    """Angle [rad] between ``sign`` times column ``col`` of ``R`` and the unit vector ``n``."""
+    c = sign * (R[0, col] * n0 + R[1, col] * n1 + R[2, col] * n2)
+    return np.arccos(min(1.0, max(-1.0, c)))
+
+
+@ir_inline_kernel
+def _palm_tilt(p, st, s, buf):
+    r"""The tilt of each palm off the hands' line, into ``s.tilt`` [rad].
+
+    .. math:: \theta^l = \arccos(\sigma^l z^l \cdot n), \quad
+              \theta^f = \arccos(-\sigma^f z^f \cdot n), \quad
+              n = \frac{X^f - X^l}{\lVert X^f - X^l \rVert}
+
+    with :math:`z` the hand frame's z axis and :math:`\sigma` its sign out of the palm
+    (``palm_sign_l``, ``palm_sign_f``). The frames are the ones the tick has already: the
+    leader's hand pose ``s.pinv.T`` (from :func:`_leader_frames`) and the follower's hand
+    rotation ``buf.data.rot[7]`` (from :func:`_measure`). Coincident hands give tilts of 0.
+    """
+    n0 = st.hand_f[0] - st.hand_l[0]
+    n1 = st.hand_f[1] - st.hand_l[1]
+    n2 = st.hand_f[2] - st.hand_l[2]
+    norm = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    if not norm > 0.0:
+        s.tilt[0] = 0.0
+        s.tilt[1] = 0.0
+        return
+    n0 /= norm
+    n1 /= norm
+    n2 /= norm
+    s.tilt[0] = _angle_off(p.palm_sign_l, s.pinv.T, 2, n0, n1, n2)
+    s.tilt[1] = _angle_off(-p.palm_sign_f, buf.data.rot[7], 2, n0, n1, n2)
 
 
 @ir_inline_kernel
@@ -428,8 +476,13 @@ def _diverged(p, st):
 
 
 @ir_inline_kernel
-def _outcome(p, st, code):
-    """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
+def _outcome(p, st, s, code):
+    """The run's status after a tick: diverged, ball dropped or damaged, or still running.
+
+    With ``drop_on_palm_tilt``, a palm tilted beyond ``max_palm_tilt`` (``s.tilt``, from
+    :func:`_palm_tilt`) drops the ball too (``PALM_TILTED``, the outcome ``ball_dropped``),
+    checked after the squeeze.
+    """
     if code != STEP_OK or _diverged(p, st):
         return DIVERGED
     state = ball_state(p.ball, compression(p.ball, st.hand_l, st.hand_f))
@@ -437,6 +490,8 @@ def _outcome(p, st, code):
         return BALL_DROPPED
     if state == DAMAGED:
         return BALL_DAMAGED
+    if p.drop_on_palm_tilt and (s.tilt[0] > p.max_palm_tilt or s.tilt[1] > p.max_palm_tilt):
+        return PALM_TILTED
     return RUNNING
 
 
@@ -476,9 +531,10 @@ def _run(p, law, st, s, buf, targets, rec, n):
         else:
             code = _implicit_plant(p, st, s, buf, h)
         f_mag = _measure(p, st, buf)
+        _palm_tilt(p, st, s, buf)
         st.status[1] += 1
         _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], p, st, s, buf, f_mag)
-        st.status[0] = _outcome(p, st, code)
+        st.status[0] = _outcome(p, st, s, code)
     return n
 
 
@@ -486,6 +542,8 @@ def _run(p, law, st, s, buf, targets, rec, n):
 def record_start(loop, x0, rec):
     """Measure the initial state and write it as row 0 of ``rec``."""
     f_mag = _measure(loop.params, loop.state, loop.buffers)
+    _leader_frames(loop.params, loop.state, loop.scratch)
+    _palm_tilt(loop.params, loop.state, loop.scratch, loop.buffers)
     _record(rec, 0, 0.0, x0, loop.params, loop.state, loop.scratch, loop.buffers, f_mag)
 
 
@@ -496,6 +554,7 @@ __all__ = [
     "IK_CLIK",
     "IK_PAPER",
     "N_COLUMNS",
+    "PALM_TILTED",
     "REFERENCE_CLIK",
     "REFERENCE_PAPER_EULER",
     "REFERENCE_PAPER_RK4",
