@@ -151,9 +151,15 @@ class RunSummary:
         ``[controller.fuzzy]``): the share of ticks in which its input |e|, |de| left the
         ZO set, averaged over the joints (:func:`bimanual.sim.fuzzy_activity.fuzzy_activity`);
         None for other controllers.
+    steady_distance_error_ramp_m : float or None
+        For a periodic operator (the paper's): the ramp of :math:`d` over the steady window
+        with its oscillation at the operator's period fitted out [m]
+        (:func:`bimanual.sim.metrics.distance_error_ramp`); None otherwise.
 
-    The last nine are :data:`HEADLINE_METRICS` (formulas in :mod:`bimanual.sim.metrics`),
-    None where not finite, e.g. the steady window of a run that ended within its first second.
+    The nine fields from ``steady_mean_abs_distance_error_m`` to
+    ``startup_max_abs_distance_error_m`` are :data:`HEADLINE_METRICS` (formulas in
+    :mod:`bimanual.sim.metrics`); every metric is None where not finite, e.g. the steady
+    window of a run that ended within its first second.
     """
 
     operator: str
@@ -176,6 +182,7 @@ class RunSummary:
     startup_max_abs_distance_error_m: float | None
     e_leaves_zero: float | None = None
     de_leaves_zero: float | None = None
+    steady_distance_error_ramp_m: float | None = None
 
     @classmethod
     def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
@@ -195,6 +202,7 @@ class RunSummary:
             results.wall_time_s,
             **{field_name(m): metrics["metrics"][m] for m in HEADLINE_METRICS},
             **_zero_shares(results),
+            steady_distance_error_ramp_m=metrics["metrics"].get("steady.distance_error_ramp_m"),
         )
 
     def row(self, label: str = "variant") -> dict[str, Any]:

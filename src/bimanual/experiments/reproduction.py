@@ -251,8 +251,10 @@ class PaperChoice:
         The paper's Fig. 7 mean |d| over the whole run [m], fixed gains (Kp0, Kd0) and fuzzy.
     ratio : float
         fixed / fuzzy, the paper's 2.86.
-    fuzzy_drift_m : float or None
-        The fuzzy run's drift of d over the steady window [m] (fitted slope times length).
+    fuzzy_ramp_m, fuzzy_ramp_ratio : float or None
+        The fuzzy run's ramp of d over the steady window [m], its oscillation at the
+        operator's period fitted out (:func:`bimanual.sim.metrics.distance_error_ramp`), and
+        that ramp over the run's steady mean |d|.
     fuzzy_startup_max_abs_m : float or None
         The fuzzy run's largest |d| in the start-up window [m].
     e_leaves_zero, de_leaves_zero : float or None
@@ -263,7 +265,8 @@ class PaperChoice:
     fixed_mean_abs_m: float | None
     fuzzy_mean_abs_m: float | None
     ratio: float
-    fuzzy_drift_m: float | None
+    fuzzy_ramp_m: float | None
+    fuzzy_ramp_ratio: float | None
     fuzzy_startup_max_abs_m: float | None
     e_leaves_zero: float | None
     de_leaves_zero: float | None
@@ -310,7 +313,11 @@ def _paper_choices(base_file: Scenario, base: Scenario, processes: int | None) -
         out.append(
             PaperChoice(
                 label, a, b, _ratio(a or float("nan"), b or float("nan")),
-                fz.steady_distance_error_drift_m, fz.startup_max_abs_distance_error_m,
+                fz.steady_distance_error_ramp_m,
+                _ratio_or_none(
+                    fz.steady_distance_error_ramp_m, fz.steady_mean_abs_distance_error_m
+                ),
+                fz.startup_max_abs_distance_error_m,
                 fz.e_leaves_zero, fz.de_leaves_zero,
             )
         )  # fmt: skip
@@ -359,6 +366,10 @@ def _parameters(base: Scenario, config: ReproduceConfig) -> dict[str, Any]:
         "reproduce_config": {k: str(v) for k, v in asdict(config).items()},
         "software": software_versions(),
     }
+
+
+def _ratio_or_none(a: float | None, b: float | None) -> float | None:
+    return None if a is None or not b else a / b
 
 
 def _share(x: float | None) -> str:
@@ -459,8 +470,8 @@ def _choices_table(choices: Sequence[PaperChoice]) -> Table:
     keys = [f.name for f in fields(PaperChoice)]
     return Table(
         ["setting", "fixed mean |d| [m]", "fuzzy mean |d| [m]", "fixed/fuzzy",
-         "fuzzy drift [m]", "fuzzy start-up max |d| [m]", "fuzzy |e| out of ZO",
-         "fuzzy |de| out of ZO"],
+         "fuzzy ramp [m]", "ramp / steady mean |d|", "fuzzy start-up max |d| [m]",
+         "fuzzy |e| out of ZO", "fuzzy |de| out of ZO"],
         [[_share(v) if k.endswith("leaves_zero") else v
           for k, v in zip(keys, astuple(c), strict=True)] for c in choices],
         "The paper's operator with each of the paper's choices restored (the paper's ratio "

@@ -24,6 +24,7 @@ from bimanual.sim.tick import (
     BALL_DAMAGED,
     BALL_DROPPED,
     DIVERGED,
+    PALM_TILTED,
     RUNNING,
     SIGNALS,
     signal_slices,
@@ -42,7 +43,11 @@ OUTCOME_OF_STATUS = {
     BALL_DROPPED: "ball_dropped",
     BALL_DAMAGED: "ball_damaged",
     DIVERGED: "diverged",
+    PALM_TILTED: "ball_dropped",
 }
+#: Why the ball was lost, by status code: the hands parted (no compression left), or a palm
+#: tilted beyond ``ball.max_palm_tilt_deg`` and the ball slipped off it.
+CAUSE_OF_STATUS = {BALL_DROPPED: "hands_apart", PALM_TILTED: "palm_tilt"}
 
 _AXES = ("x", "y", "z")
 #: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
@@ -61,6 +66,28 @@ def column_names() -> list[str]:
         else:
             names.extend(f"{name}_{i}" for i in range(width))
     return names
+
+
+def outcome_event(status: int, row: np.ndarray, ball_state_of: Any) -> dict[str, Any]:
+    """The timed event of a run's end with status ``status``, read from its last ``row``.
+
+    ``ball_state_of(compression)`` gives the ball's state code (the scenario's ball). A lost
+    ball gives its ``cause`` (:data:`CAUSE_OF_STATUS`); a tilt, the palm and its angle [deg].
+    """
+    cols = signal_slices()
+    event: dict[str, Any] = {"t": float(row[0]), "event": OUTCOME_OF_STATUS[status]}
+    if status in (BALL_DROPPED, BALL_DAMAGED, PALM_TILTED):
+        delta = float(row[cols["compression"]][0])
+        event["compression_m"] = delta
+        event["ball_state"] = int(ball_state_of(delta))
+    if status in CAUSE_OF_STATUS:
+        event["cause"] = CAUSE_OF_STATUS[status]
+    if status == PALM_TILTED:
+        tilt_l = float(row[cols["palm_tilt_l"]][0])
+        tilt_f = float(row[cols["palm_tilt_f"]][0])
+        event["palm"] = "leader" if tilt_l >= tilt_f else "follower"
+        event["palm_tilt_deg"] = math.degrees(max(tilt_l, tilt_f))
+    return event
 
 
 def _finite(x: float) -> float | None:
@@ -84,6 +111,10 @@ class Results:
         Timed events (``{"t": ..., "event": ..., ...}``).
     wall_time_s : float
         Wall time of the simulation loop, compilation excluded.
+    operator_period_s : float or None
+        The period of a periodic operator motion (the paper's back-and-forth) [s]; with it
+        the metrics separate a ramp of the error from its oscillation at that period
+        (``distance_error_ramp_m``, :func:`bimanual.sim.metrics.distance_error_ramp`).
     """
 
     scenario: Scenario
@@ -91,6 +122,7 @@ class Results:
     outcome: str
     events: list[dict[str, Any]] = field(default_factory=list)
     wall_time_s: float = 0.0
+    operator_period_s: float | None = None
 
     @property
     def controller(self) -> str:
@@ -123,7 +155,8 @@ class Results:
         The first keys are the paper's Fig. 7 and Fig. 8 measures under the names they always
         had: ``distance_error`` (the error :math:`d = (y^f - y^l) - p` along the line joining
         the hands; ``var_m2`` its population variance over the run's instants),
-        ``joint_error``, ``compression``, ``contact_force`` and ``torque``. ``metrics`` then
+        ``joint_error``, ``compression``, ``contact_force`` and ``torque``, and ``palm_tilt``
+        (the largest tilt of each palm off the hands' line over the run [deg]). ``metrics`` then
         holds :func:`bimanual.sim.metrics.run_metrics`, flat (``fig7.*``, and ``all.*``,
         ``startup.*``, ``steady.*`` over the whole run, its first second and the rest), each
         metric's formula in that module; a non-finite value is written as null.
@@ -132,7 +165,7 @@ class Results:
 
     def flat_metrics(self) -> dict[str, float | None]:
         """:func:`~bimanual.sim.metrics.run_metrics` of the recording, null where not finite."""
-        flat = run_metrics(self.data, self.scenario.dt)
+        flat = run_metrics(self.data, self.scenario.dt, period_s=self.operator_period_s)
         return {name: _finite(value) for name, value in flat.items()}
 
     def _paper_metrics(self) -> dict[str, Any]:
@@ -156,6 +189,10 @@ class Results:
                 "max_m": _finite(float(np.max(self["compression"]))),
             },
             "contact_force": {"max_n": _finite(float(np.max(self["contact_force"])))},
+            "palm_tilt": {
+                "max_leader_deg": _finite(math.degrees(float(np.max(self["palm_tilt_l"])))),
+                "max_follower_deg": _finite(math.degrees(float(np.max(self["palm_tilt_f"])))),
+            },
             "torque": {"max_abs_nm": [_finite(float(x)) for x in np.max(np.abs(self["tau"]), 0)]},
         }
 

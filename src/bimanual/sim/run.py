@@ -14,17 +14,18 @@ from typing import Any
 import numpy as np
 
 from bimanual.control import get_controller
-from bimanual.operator import Source, lowpass_alpha
+from bimanual.operator import BackAndForth, Source, lowpass_alpha
 from bimanual.robot.model import plant_model
 from bimanual.sim.loop import make_loop
-from bimanual.sim.results import OUTCOME_OF_STATUS, Results
-from bimanual.sim.scenario import Scenario
+from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
+from bimanual.sim.scenario import PALM_NORMAL_SIGN, Scenario
 from bimanual.sim.tick import (
-    BALL_DAMAGED,
-    BALL_DROPPED,
     IK_CLIK,
     IK_PAPER,
     N_COLUMNS,
+    REFERENCE_CLIK,
+    REFERENCE_PAPER_EULER,
+    REFERENCE_PAPER_RK4,
     RUNNING,
     SERVO_DIGITAL,
     SERVO_IMPLICIT,
@@ -32,9 +33,15 @@ from bimanual.sim.tick import (
     TickState,
     record_start,
     run_ticks,
-    signal_slices,
 )
 from bimanual.task import ball_state
+
+#: Tick codes of the scenario's ``follower.reference`` forms.
+REFERENCE_CODES = {
+    "paper-euler": REFERENCE_PAPER_EULER,
+    "paper-rk4": REFERENCE_PAPER_RK4,
+    "clik": REFERENCE_CLIK,
+}
 
 
 @dataclass
@@ -63,15 +70,34 @@ def prepare(scenario: Scenario) -> Prepared:
         servo=SERVO_IMPLICIT if follower.servo == "implicit" else SERVO_DIGITAL,
         ik=IK_CLIK if config.leader.ik == "clik" else IK_PAPER,
         clik=scenario.clik,
+        reference=REFERENCE_CODES[follower.reference],
         reference_damping_max=follower.reference_damping_max,
         reference_sigma_threshold=follower.reference_sigma_threshold_m,
+        reference_clik=scenario.reference_clik,
+        reference_offset=reference_offset(scenario),
         accel_alpha=lowpass_alpha(follower.accel_filter_hz, scenario.dt),
         max_joint_speed=follower.max_joint_speed_rad_s,
         distance0=scenario.distance0,
+        max_palm_tilt=float(np.deg2rad(config.ball.max_palm_tilt_deg)),
+        drop_on_palm_tilt=config.ball.drop_on_palm_tilt,
+        palm_sign_l=PALM_NORMAL_SIGN[scenario.leader.side],
+        palm_sign_f=PALM_NORMAL_SIGN[scenario.follower.side],
         torque_limit=np.ascontiguousarray(follower.torque_limit_nm, dtype=np.float64),
         law_params=scenario.law_params,
     )
     return Prepared(params, initial_state(scenario, spec.memory_size), spec.compiled_law())
+
+
+def reference_offset(scenario: Scenario) -> np.ndarray:
+    """:math:`p\\,n = X^f(0) - X^l(0)` [m]: the follower's target is :math:`X^l(t) + p\\,n`.
+
+    :math:`n` is the unit vector from the leader's to the follower's hand at :math:`t = 0`
+    and :math:`p` their distance (the scenario's ``distance0``), so the reference starts at
+    the follower's hand.
+    """
+    hand_l = scenario.leader.fk(scenario.q0_leader)[:3, 3]
+    hand_f = scenario.follower.fk(scenario.q0_follower)[:3, 3]
+    return np.ascontiguousarray(hand_f - hand_l, dtype=np.float64)
 
 
 def initial_state(scenario: Scenario, memory_size: int) -> TickState:
@@ -133,17 +159,12 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
     # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
     data = rec if done == n else rec[: done + 1].copy()
-    return Results(scenario, data, OUTCOME_OF_STATUS[status], events, wall)
+    period = source.period if isinstance(source, BackAndForth) else None
+    return Results(scenario, data, OUTCOME_OF_STATUS[status], events, wall, period)
 
 
 def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
     """The run's timed events, read back from the recording."""
-    t_end = float(rec[-1, 0])
     if status == RUNNING:
-        return [{"t": t_end, "event": "completed"}]
-    event: dict[str, Any] = {"t": t_end, "event": OUTCOME_OF_STATUS[status]}
-    if status in (BALL_DROPPED, BALL_DAMAGED):
-        delta = float(rec[-1, signal_slices()["compression"]][0])
-        event["compression_m"] = delta
-        event["ball_state"] = int(ball_state(scenario.ball, delta))
-    return [event]
+        return [{"t": float(rec[-1, 0]), "event": "completed"}]
+    return [outcome_event(status, rec[-1], lambda delta: ball_state(scenario.ball, delta))]

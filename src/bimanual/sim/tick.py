@@ -5,9 +5,12 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
 1. **Leader** (left arm): the operator's next target :math:`X_d(t+\Delta t)` (already through
    the device map) drives the leader's IK, the paper's open-loop RK4 form of Eqs. (6)-(9) or the
    closed-loop form; its hand moves from :math:`X^l(t)` to :math:`X^l(t+\Delta t)`.
-2. **Follower reference**, Eqs. (16)-(17): :math:`\dot q_d = J_v^f(q^f)^+ \dot X^l` with the
-   Jacobian at the *measured* follower joints, integrated from :math:`q^f(0)`; the reference
-   acceleration is the low-passed difference of :math:`\dot q_d`.
+2. **Follower reference**, Eqs. (16)-(17), in one of three forms (``follower.reference``,
+   :func:`_reference_step`): the paper as printed, :math:`\dot q_d = J_v^f(q^f)^+ \dot X^l`
+   with the Jacobian at the *measured* joints, explicit Euler; the same integral taken as the
+   leader's Eq. (9), RK4 with the Jacobian at the reference joints; or CLIK of the
+   follower's target :math:`X^l + p\,n`. The reference acceleration is the low-passed
+   difference of :math:`\dot q_d`.
 3. **Ball**, Eqs. (10)-(12): compression and contact force at the tick's start (the measured
    force, as a wrist force/torque sensor would give it).
 4. **Controller**, Eq. (15): the registered law sets :math:`K_p, K_d` (fixed, or from the
@@ -16,7 +19,9 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
    :math:`J^T F^f` with :math:`F^f = -f` the force the hand exerts on the ball.
 5. **Plant**: ``substeps`` implicit steps of the follower's dynamics, Eq. (14), with the
    contact force recomputed each step (:mod:`bimanual.sim.plant`).
-6. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, or the state diverges; each
+6. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, slips off a palm tilted more
+   than ``max_palm_tilt`` off the hands' line (with ``drop_on_palm_tilt``; the tilts are
+   recorded every tick, ``palm_tilt_l`` and ``palm_tilt_f``), or the state diverges; each
    ends the run with its time recorded.
 
 Everything runs inside :func:`run_ticks` with no Python per tick, for offline batches and for
@@ -37,9 +42,9 @@ from typing import NamedTuple
 import numpy as np
 
 from bimanual._jit import compiled, ir_inline_kernel, kernel
-from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step_into
-from bimanual.ik.dls import pinv_velocity_work_into
-from bimanual.ik.paper import PinvScratch, jacobian_v_into, pinv_scratch, pinv_step_into
+from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step
+from bimanual.ik.dls import DlsScratch, dls_scratch, pinv_velocity
+from bimanual.ik.paper import PinvScratch, pinv_scratch, pinv_start, pinv_step
 from bimanual.robot.dynamics import rnea
 from bimanual.robot.kinematics import link_trig
 from bimanual.robot.model import ArmData, ArmModel, arm_data
@@ -53,13 +58,16 @@ from bimanual.sim.plant import (
 from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
 
 #: Run status codes, kept in ``TickState.status[0]``.
-RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED = 0, 1, 2, 3
+RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED, PALM_TILTED = 0, 1, 2, 3, 4
 
 #: Leader IK modes.
 IK_PAPER, IK_CLIK = 0, 1
 
 #: Follower servo modes (see :mod:`bimanual.sim.plant`).
 SERVO_DIGITAL, SERVO_IMPLICIT = 0, 1
+
+#: Follower reference forms (``follower.reference``, see :func:`_reference_step`).
+REFERENCE_PAPER_EULER, REFERENCE_PAPER_RK4, REFERENCE_CLIK = 0, 1, 2
 
 #: Recorded signals: (name, width). One row per instant, row 0 the initial state.
 SIGNALS: tuple[tuple[str, int], ...] = (
@@ -83,6 +91,8 @@ SIGNALS: tuple[tuple[str, int], ...] = (
     ("force", 3),
     ("distance_error", 1),
     ("ball_state", 1),
+    ("palm_tilt_l", 1),  # [rad] leader palm normal off the line to the follower's hand
+    ("palm_tilt_f", 1),  # [rad] follower palm normal off the line to the leader's hand
 )
 N_COLUMNS = sum(w for _, w in SIGNALS)
 
@@ -105,6 +115,7 @@ _C_E, _C_DE, _C_KP, _C_KD = _COLUMN["e"], _COLUMN["de"], _COLUMN["kp"], _COLUMN[
 _C_TAU, _C_HL, _C_HF = _COLUMN["tau"], _COLUMN["hand_l"], _COLUMN["hand_f"]
 _C_DELTA, _C_FMAG, _C_F = _COLUMN["compression"], _COLUMN["contact_force"], _COLUMN["force"]
 _C_DERR, _C_BALL = _COLUMN["distance_error"], _COLUMN["ball_state"]
+_C_TILT_L, _C_TILT_F = _COLUMN["palm_tilt_l"], _COLUMN["palm_tilt_f"]
 
 
 class TickParams(NamedTuple):
@@ -123,11 +134,18 @@ class TickParams(NamedTuple):
     servo: int  # follower.servo: SERVO_DIGITAL or SERVO_IMPLICIT
     ik: int  # leader.ik: IK_PAPER or IK_CLIK
     clik: ClikParams  # leader.clik: CLIK gains, damping and limits (IK_CLIK only)
-    reference_damping_max: float  # follower reference: DLS damping cap (0 = exact pseudo-inverse)
-    reference_sigma_threshold: float  # follower reference: where damping starts [m]
+    reference: int  # follower.reference: REFERENCE_PAPER_EULER, _PAPER_RK4 or REFERENCE_CLIK
+    reference_damping_max: float  # paper-euler: DLS damping cap (0 = exact pseudo-inverse)
+    reference_sigma_threshold: float  # paper-euler: where damping starts [m]
+    reference_clik: ClikParams  # follower.reference_clik: CLIK of the reference (REFERENCE_CLIK)
+    reference_offset: np.ndarray  # (3,) p n = X^f(0) - X^l(0): the follower's target offset [m]
     accel_alpha: float  # reference-acceleration low-pass coefficient, in (0, 1]
     max_joint_speed: float  # |dq| beyond this is a runaway [rad/s]
     distance0: float  # initial hand distance p [m]
+    max_palm_tilt: float  # ball.max_palm_tilt_deg: a palm tilted beyond loses the ball [rad]
+    drop_on_palm_tilt: bool  # ball.drop_on_palm_tilt: check the tilt every tick (else t = 0)
+    palm_sign_l: float  # sign of the leader hand's z axis out of its palm (PALM_NORMAL_SIGN)
+    palm_sign_f: float  # the same for the follower's hand
     torque_limit: np.ndarray  # follower torque limits [N m]
     law_params: np.ndarray  # the controller's packed parameters
 
@@ -151,11 +169,12 @@ class TickState(NamedTuple):
 class TickScratch(NamedTuple):
     """Scratch arrays of the tick, allocated once per loop by :func:`tick_scratch`."""
 
-    J_l: np.ndarray  # (3, 7) leader linear Jacobian at st.q_l (the next IK step's first)
-    pinv: PinvScratch  # the leader's paper IK
+    pinv: PinvScratch  # the leader's paper IK (pinv.J0: J_v^l at st.q_l, the next step's first)
     clik: ClikScratch  # the leader's CLIK
-    G: np.ndarray  # (3, 3) follower reference: J J^T
-    w: np.ndarray  # (3,) follower reference: (J J^T)^-1 v
+    dls: DlsScratch  # follower reference (paper-euler): J J^T and (J J^T)^-1 v
+    pinv_f: PinvScratch  # follower reference (paper-rk4): RK4 of Eq. (9) at q_d
+    clik_f: ClikScratch  # follower reference (clik)
+    x_f: np.ndarray  # (3,) follower reference (clik): target X^l + p n at the tick's end
     q_prev: np.ndarray  # (7,) leader joints at the tick's start
     dq_l: np.ndarray  # (7,) leader joint velocity over the tick
     v_l: np.ndarray  # (3,) leader hand velocity over the tick
@@ -172,17 +191,19 @@ class TickScratch(NamedTuple):
     hand_sub: np.ndarray  # (3,) leader hand at a substep's start
     hand_l0: np.ndarray  # (3,) leader hand at the tick's start
     zero3: np.ndarray  # (3,) zeros
+    tilt: np.ndarray  # (2,) palm tilts of the leader and the follower [rad]
     data: ArmData  # the follower model's chain and scratch, for the feed-forward
 
 
 def tick_scratch() -> TickScratch:
     """A fresh :class:`TickScratch` (zeroed; built by keyword, so no field can be misplaced)."""
     return TickScratch(
-        J_l=np.zeros((3, 7)),
         pinv=pinv_scratch(),
         clik=clik_scratch(),
-        G=np.zeros((3, 3)),
-        w=np.zeros(3),
+        dls=dls_scratch(),
+        pinv_f=pinv_scratch(),
+        clik_f=clik_scratch(),
+        x_f=np.zeros(3),
         q_prev=np.zeros(7),
         dq_l=np.zeros(7),
         v_l=np.zeros(3),
@@ -199,6 +220,7 @@ def tick_scratch() -> TickScratch:
         hand_sub=np.zeros(3),
         hand_l0=np.zeros(3),
         zero3=np.zeros(3),
+        tilt=np.zeros(2),
         data=arm_data(),
     )
 
@@ -243,6 +265,43 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
     row[_C_FMAG] = f_mag
     row[_C_DERR] = (2.0 * p.ball.radius - delta) - p.distance0
     row[_C_BALL] = ball_state(p.ball, delta)
+    row[_C_TILT_L] = s.tilt[0]
+    row[_C_TILT_F] = s.tilt[1]
+
+
+@ir_inline_kernel
+def _angle_off(sign, R, col, n0, n1, n2):
+    """Angle [rad] between ``sign`` times column ``col`` of ``R`` and the unit vector ``n``."""
+    c = sign * (R[0, col] * n0 + R[1, col] * n1 + R[2, col] * n2)
+    return np.arccos(min(1.0, max(-1.0, c)))
+
+
+@ir_inline_kernel
+def _palm_tilt(p, st, s, buf):
+    r"""The tilt of each palm off the hands' line, into ``s.tilt`` [rad].
+
+    .. math:: \theta^l = \arccos(\sigma^l z^l \cdot n), \quad
+              \theta^f = \arccos(-\sigma^f z^f \cdot n), \quad
+              n = \frac{X^f - X^l}{\lVert X^f - X^l \rVert}
+
+    with :math:`z` the hand frame's z axis and :math:`\sigma` its sign out of the palm
+    (``palm_sign_l``, ``palm_sign_f``). The frames are the ones the tick has already: the
+    leader's hand pose ``s.pinv.T`` (from :func:`_leader_frames`) and the follower's hand
+    rotation ``buf.data.rot[7]`` (from :func:`_measure`). Coincident hands give tilts of 0.
+    """
+    n0 = st.hand_f[0] - st.hand_l[0]
+    n1 = st.hand_f[1] - st.hand_l[1]
+    n2 = st.hand_f[2] - st.hand_l[2]
+    norm = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    if not norm > 0.0:
+        s.tilt[0] = 0.0
+        s.tilt[1] = 0.0
+        return
+    n0 /= norm
+    n1 /= norm
+    n2 /= norm
+    s.tilt[0] = _angle_off(p.palm_sign_l, s.pinv.T, 2, n0, n1, n2)
+    s.tilt[1] = _angle_off(-p.palm_sign_f, buf.data.rot[7], 2, n0, n1, n2)
 
 
 @ir_inline_kernel
@@ -258,9 +317,9 @@ def _leader_step(p, st, x_prev, x_next, s):
     for i in range(7):
         s.q_prev[i] = st.q_l[i]
     if p.ik == IK_CLIK:
-        clik_step_into(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
+        clik_step(p.leader, st.q_l, x_next, st.v_l, p.dt, p.clik, s.clik, st.q_l)
     else:
-        pinv_step_into(p.leader, st.q_l, s.J_l, st.v_l, p.dt, s.pinv, st.q_l)
+        pinv_step(p.leader, st.q_l, st.v_l, p.dt, s.pinv, st.q_l)
     for i in range(7):
         s.dq_l[i] = (st.q_l[i] - s.q_prev[i]) / p.dt
     # One pass over the chain gives the new hand and the next step's first Jacobian.
@@ -273,31 +332,69 @@ def _leader_step(p, st, x_prev, x_next, s):
 
 @ir_inline_kernel
 def _leader_frames(p, st, s):
-    """``s.J_l`` = :math:`J_v^l(q^l)` and ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
-    jacobian_v_into(p.leader, st.q_l, s.pinv)
-    for i in range(3):
-        for j in range(7):
-            s.J_l[i, j] = s.pinv.J[i, j]
+    """``s.pinv.J0`` = :math:`J_v^l(q^l)`, ``s.pinv.T[:, 3]`` = the leader's hand at ``st.q_l``."""
+    pinv_start(p.leader, st.q_l, s.pinv)
 
 
 @ir_inline_kernel
 def _reference_step(p, st, s, buf):
-    """Eqs. (16)-(17): :math:`q_d \\mathrel{+}= \\Delta t\\, J_v(q^f)^+ \\dot X^l`.
+    r"""The follower's reference over the tick, Eqs. (16)-(17), in the form ``p.reference``.
 
-    The Jacobian is the one measured at the follower's joints (``buf.J``, from
-    :func:`_measure`). The reference acceleration for the feed-forward is the difference of
-    the reference velocity, low-passed.
+    With :math:`\dot X^l` = ``st.v_l``, the leader hand's velocity over the tick (held
+    constant over it, as the leader's own IK holds its command), and :math:`q_d(0) = q^f(0)`:
+
+    ``REFERENCE_PAPER_EULER`` (``"paper-euler"``), the paper as printed:
+
+    .. math:: \dot q_d = J_v^f(q^f)^+ \dot X^l, \qquad q_d \mathrel{+}= \Delta t\,\dot q_d
+
+    the Jacobian measured at the follower's joints ``buf.J`` (from :func:`_measure`), damped
+    by ``reference_damping_max``. Its error is first order in :math:`\Delta t` and, the
+    Jacobian being the measured one, depends on the tracking error: the reference drifts.
+
+    ``REFERENCE_PAPER_RK4`` (``"paper-rk4"``), the paper's integral of Eq. (17) taken as the
+    leader's Eq. (9): one classical RK4 step of :math:`\dot q_d = J_v^f(q_d)^+ \dot X^l` with
+    the Jacobian at the *reference* joints (:func:`bimanual.ik.paper.pinv_step` on the
+    follower model), so that :math:`fk(q_d)` moves with the leader's hand to RK4 accuracy.
+
+    ``REFERENCE_CLIK`` (``"clik"``), closed loop: CLIK (:func:`bimanual.ik.clik.clik_step`,
+    the leader's kernel, gains ``reference_clik``) of the follower's target
+
+    .. math:: X^f_d(t) = X^l(t) + p\,n, \qquad p\,n = X^f(0) - X^l(0)
+
+    (``reference_offset``; :math:`n` the unit vector from the leader's to the follower's hand
+    at :math:`t = 0`, :math:`p` their distance), which removes any integration error.
+
+    For the last two, :math:`\dot q_d` is the reference's mean rate over the tick,
+    :math:`(q_d(t + \Delta t) - q_d(t)) / \Delta t`, so that :math:`q_d`, :math:`\dot q_d`
+    and the low-passed difference :math:`\ddot q_d` of the feed-forward stay consistent,
+    exactly as the Euler form's are. ``s.q_ref`` keeps the reference at the tick's start.
     """
-    pinv_velocity_work_into(
-        buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.G, s.w, s.dq_new
-    )
     a = p.accel_alpha
+    if p.reference == REFERENCE_PAPER_EULER:
+        pinv_velocity(
+            buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
+        )
+        for i in range(7):
+            raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
+            st.ddq_d[i] += a * (raw - st.ddq_d[i])
+            s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
+            st.dq_d[i] = s.dq_new[i]
+            st.q_d[i] += p.dt * s.dq_new[i]
+        return
     for i in range(7):
-        raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
+        s.q_ref[i] = st.q_d[i]
+    if p.reference == REFERENCE_PAPER_RK4:
+        pinv_start(p.follower, st.q_d, s.pinv_f)
+        pinv_step(p.follower, st.q_d, st.v_l, p.dt, s.pinv_f, st.q_d)
+    else:
+        for r in range(3):
+            s.x_f[r] = st.hand_l[r] + p.reference_offset[r]
+        clik_step(p.follower, st.q_d, s.x_f, st.v_l, p.dt, p.reference_clik, s.clik_f, st.q_d)
+    for i in range(7):
+        dq = (st.q_d[i] - s.q_ref[i]) / p.dt
+        raw = (dq - st.dq_d[i]) / p.dt
         st.ddq_d[i] += a * (raw - st.ddq_d[i])
-        s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
-        st.dq_d[i] = s.dq_new[i]
-        st.q_d[i] += p.dt * s.dq_new[i]
+        st.dq_d[i] = dq
 
 
 @ir_inline_kernel
@@ -379,8 +476,13 @@ def _diverged(p, st):
 
 
 @ir_inline_kernel
-def _outcome(p, st, code):
-    """The run's status after a tick: diverged, ball dropped or damaged, or still running."""
+def _outcome(p, st, s, code):
+    """The run's status after a tick: diverged, ball dropped or damaged, or still running.
+
+    With ``drop_on_palm_tilt``, a palm tilted beyond ``max_palm_tilt`` (``s.tilt``, from
+    :func:`_palm_tilt`) drops the ball too (``PALM_TILTED``, the outcome ``ball_dropped``),
+    checked after the squeeze.
+    """
     if code != STEP_OK or _diverged(p, st):
         return DIVERGED
     state = ball_state(p.ball, compression(p.ball, st.hand_l, st.hand_f))
@@ -388,6 +490,8 @@ def _outcome(p, st, code):
         return BALL_DROPPED
     if state == DAMAGED:
         return BALL_DAMAGED
+    if p.drop_on_palm_tilt and (s.tilt[0] > p.max_palm_tilt or s.tilt[1] > p.max_palm_tilt):
+        return PALM_TILTED
     return RUNNING
 
 
@@ -427,9 +531,10 @@ def _run(p, law, st, s, buf, targets, rec, n):
         else:
             code = _implicit_plant(p, st, s, buf, h)
         f_mag = _measure(p, st, buf)
+        _palm_tilt(p, st, s, buf)
         st.status[1] += 1
         _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], p, st, s, buf, f_mag)
-        st.status[0] = _outcome(p, st, code)
+        st.status[0] = _outcome(p, st, s, code)
     return n
 
 
@@ -437,6 +542,8 @@ def _run(p, law, st, s, buf, targets, rec, n):
 def record_start(loop, x0, rec):
     """Measure the initial state and write it as row 0 of ``rec``."""
     f_mag = _measure(loop.params, loop.state, loop.buffers)
+    _leader_frames(loop.params, loop.state, loop.scratch)
+    _palm_tilt(loop.params, loop.state, loop.scratch, loop.buffers)
     _record(rec, 0, 0.0, x0, loop.params, loop.state, loop.scratch, loop.buffers, f_mag)
 
 
@@ -447,6 +554,10 @@ __all__ = [
     "IK_CLIK",
     "IK_PAPER",
     "N_COLUMNS",
+    "PALM_TILTED",
+    "REFERENCE_CLIK",
+    "REFERENCE_PAPER_EULER",
+    "REFERENCE_PAPER_RK4",
     "RUNNING",
     "SIGNALS",
     "TickParams",
