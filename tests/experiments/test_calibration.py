@@ -41,7 +41,10 @@ def test_scales_are_the_stated_percentile(short: Scenario, calibrated: Calibrati
     # The same runs by hand: the law's inputs, e_k and dq_d[k+1] - dq_f[k], pooled.
     e_hand, de_hand = [], []
     for seed in SEEDS:
-        run = simulate(short.with_controller("pd-ff"), HumanOperator(seed=seed, duration=2.0))
+        # the training operators start as the scenario's own operator does
+        table = short.config.operator
+        human = HumanOperator(seed=seed, duration=2.0, start=table.start, ramp_s=table.ramp_s)
+        run = simulate(short.with_controller("pd-ff"), human)
         e_hand.append(np.abs(run["e"][:-1]))
         de_hand.append(np.abs(run["dq_d"][1:] - run["dq_f"][:-1]))
     assert np.array_equal(abs_e, np.concatenate(e_hand))

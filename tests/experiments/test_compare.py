@@ -123,7 +123,8 @@ def test_run_summary_carries_the_headline_metrics_of_the_run() -> None:
     from bimanual.sim.run import simulate
 
     names = [f.name for f in fields(cmp.RunSummary)]
-    assert names[-len(cmp.HEADLINE_FIELDS) :] == list(cmp.HEADLINE_FIELDS)  # appended
+    first = names.index(cmp.HEADLINE_FIELDS[0])
+    assert names[first : first + len(cmp.HEADLINE_FIELDS)] == list(cmp.HEADLINE_FIELDS)
     base = load_scenario(PAPER).with_overrides({"time.duration_s": 1.5, "operator.duration": 1.5})
     results = simulate(base)
     summary = cmp.RunSummary.of("paper", "fuzzy", results)

@@ -36,10 +36,13 @@ def quick_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 def test_report_and_figures_exist(quick_run: Path) -> None:
     html = (quick_run / "report.html").read_text()
-    assert html.count("data:image/png;base64,") == 9  # every figure embedded: opens offline
+    assert html.count("data:image/png;base64,") == 10  # every figure embedded: opens offline
     assert "http://" not in html and "https://" not in html
     md = (quick_run / "report.md").read_text()
     assert "| Fig. 7 mean |" in md and "Wall time of the whole reproduction" in md
+    assert "## What the paper's own choices do" in md and "| step start (the paper's) |" in md
+    assert "## The fuzzy inputs" in md and "calibrated: 90th percentile" in md
+    assert (quick_run / "figures" / "rule_activity.png").stat().st_size > 10_000
     for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):
         assert (quick_run / "figures" / f"{name}.png").stat().st_size > 10_000
     for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):

@@ -367,8 +367,15 @@ def test_summary_json_holds_every_metric_beside_the_papers_names(
         float(np.mean(np.abs(paper_run["distance_error"]))), abs=0, rel=0
     )
     flat = summary["metrics"]
-    assert tuple(flat) == METRIC_NAMES
-    assert flat == run_metrics(paper_run.data, paper_run.scenario.dt)
+    # the paper's operator is periodic: the ramp's names come on top of METRIC_NAMES
+    assert paper_run.operator_period_s == paper_run.scenario.config.operator.period
+    assert set(METRIC_NAMES) < set(flat)
+    assert {k for k in set(flat) - set(METRIC_NAMES)} == {
+        f"{w}.distance_error_ramp{x}" for w in WINDOWS for x in ("_m", "_ratio")
+    }
+    period = paper_run.operator_period_s
+    expected = run_metrics(paper_run.data, paper_run.scenario.dt, period_s=period)
+    assert flat == {k: v if math.isfinite(v) else None for k, v in expected.items()}
 
 
 def test_a_non_finite_metric_is_written_as_null(paper_run: object) -> None:

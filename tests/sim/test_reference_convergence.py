@@ -46,6 +46,9 @@ def _errors(short: Scenario, form: str) -> list[float]:
             short.with_overrides(
                 {
                     "follower.reference": form,
+                    # the paper's step start: the motion is at full speed from the first tick,
+                    # so the Euler form's error grows from there, first order in the period
+                    "operator.start": "step",
                     "time.control_rate_hz": rate,
                     "time.duration_s": DURATION_S,
                 }

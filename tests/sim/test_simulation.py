@@ -190,6 +190,9 @@ def test_a_lost_input_is_an_episode_of_the_live_session(short: Scenario, tmp_pat
 
 
 def test_an_unmodelled_payload_degrades_tracking_but_not_the_task(short: Scenario) -> None:
+    # The hands' distance only: the palm's tilt is checked at t = 0 alone (the next test
+    # checks it every tick, where the payload turns the palm away and loses the ball).
+    short = short.with_overrides({"ball.drop_on_palm_tilt": False})
     exact = simulate(short).summary()["distance_error"]
     heavy = simulate(short.with_overrides({"follower.plant.payload_kg": 0.1}))
     assert heavy.outcome == "completed"
@@ -197,3 +200,15 @@ def test_an_unmodelled_payload_degrades_tracking_but_not_the_task(short: Scenari
     assert heavy.summary()["distance_error"]["mean_abs_m"] > 10 * exact["mean_abs_m"]
     with pytest.raises(InputError, match=r"follower\.plant\.mass_scale: must be > 0"):
         short.with_overrides({"follower.plant.mass_scale": 0.0})
+
+
+def test_an_unmodelled_payload_turns_the_palm_away_and_drops_the_ball(short: Scenario) -> None:
+    """0.1 kg the feed-forward lacks sags the follower's wrist: its palm passes 30 deg."""
+    heavy = simulate(short.with_overrides({"follower.plant.payload_kg": 0.1}))
+    assert heavy.outcome == "ball_dropped"
+    event = heavy.events[-1]
+    assert event["cause"] == "palm_tilt" and event["palm"] == "follower"
+    limit = short.config.ball.max_palm_tilt_deg
+    tilt = np.degrees(heavy["palm_tilt_f"])
+    assert tilt[-1] > limit and np.all(tilt[:-1] <= limit)  # ends on the first tick past it
+    assert event["t"] == pytest.approx(heavy["t"][-1])

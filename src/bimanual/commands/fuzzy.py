@@ -124,7 +124,7 @@ def _header(
 ) -> list[str]:
     e, de = float(np.mean(result.e_leaves_zero)), float(np.mean(result.de_leaves_zero))
     return [
-        f"{args.scenario.name} with the fuzzy inputs' scales calibrated (issue 12), written by",
+        f"{args.scenario.name} with the fuzzy inputs' scales calibrated, written by",
         f"  {_command(args, seeds, out)}",
         "Only name, controller.fuzzy.e_scale and controller.fuzzy.de_scale differ from it.",
         f"Training ticks outside ZO (joint mean): |e| {e:.0%}, |de| {de:.0%}.",

@@ -1,4 +1,4 @@
-r"""Calibrate the fuzzy inputs' scales to the errors the controller actually sees (issue 12).
+r"""Calibrate the fuzzy inputs' scales to the errors the controller actually sees.
 
 The scheduler maps a joint's :math:`|e_i|` onto the rule bases' input universe ``[0, 1]`` as
 :math:`x = \min(|e_i| / s_i, 1)` (likewise :math:`|\dot e_i|` with :math:`s^{de}_i`), where
