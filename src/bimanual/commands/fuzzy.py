@@ -50,9 +50,9 @@ def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]
     cal.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     cal.add_argument(
         "--training-seeds",
-        default="1000-1019",
+        default="1000-1009",
         help="training operators' seeds, N-M or a comma list, disjoint from the evaluation "
-        "operators' 1..999 (default 1000-1019)",
+        "operators' 1..999 (default 1000-1009)",
     )
     cal.add_argument("--percentile", type=float, default=90.0, help="in (0, 100] (default 90)")
     cal.add_argument("--duration", type=float, help="seconds per training run (default: scenario)")

@@ -71,8 +71,9 @@ from bimanual.sim.scenario import Scenario
 DEFAULT_PERCENTILE = 90.0
 #: Seeds of the evaluation operators ``human-1`` ... (reserved: never used for training).
 EVALUATION_SEEDS = range(1, 1000)
-#: Default training operators: 20 seeds outside :data:`EVALUATION_SEEDS`.
-DEFAULT_TRAINING_SEEDS = range(1000, 1020)
+#: Default training operators: 10 seeds outside :data:`EVALUATION_SEEDS` (200,000 ticks of
+#: 20 s runs; with 20 seeds the scales moved by 1-8% per joint, their ZO shares by < 1%).
+DEFAULT_TRAINING_SEEDS = range(1000, 1010)
 #: The baseline controller the training runs use (fixed gains Kp0, Kd0).
 BASELINE = "pd-ff"
 #: Floors of the scales [rad], [rad/s]: 1/100 of the smallest scales the human operators give

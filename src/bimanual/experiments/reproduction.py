@@ -201,7 +201,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         )  # fmt: skip
         ik = {s["mode"]: s for s in ik_async.get()}
         tick(2)
-    choices = _paper_choices(base_file, base, config.processes)
+    choices = _paper_choices(base_file, base, paired, config.processes)
     runs = paired.summaries
     robustness = _robustness(base, config.payload_kg)
     figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
@@ -296,32 +296,38 @@ def _choice_overrides(base_file: Scenario, base: Scenario) -> dict[str, dict[str
     return settings
 
 
-def _paper_choices(base_file: Scenario, base: Scenario, processes: int | None) -> list[PaperChoice]:
-    """The paper's operator with each of its choices restored, fixed gains and fuzzy."""
-    settings = {"this reproduction": {}, **_choice_overrides(base_file, base)}
+def _paper_choices(
+    base_file: Scenario, base: Scenario, paired: cmp.PairedRuns, processes: int | None
+) -> list[PaperChoice]:
+    """The paper's operator with each of its choices restored, fixed gains and fuzzy.
+
+    "this reproduction" is the comparison's own pair of runs on the paper's operator; a
+    setting that changes only the fuzzy inputs' scales shares its fixed-gain run.
+    """
+    ours = {r.variant: r for r in paired.summaries if r.operator == cmp.PAPER_OPERATOR}
+    settings = _choice_overrides(base_file, base)
     variants = {}
     for label, over in settings.items():
         scenario = base.with_overrides(over)
         variants[f"{label}|fuzzy"] = cmp.controller_scenario(scenario, cmp.FUZZY)
-        variants[f"{label}|fixed"] = cmp.controller_scenario(scenario, cmp.FIXED)
-    paired = cmp.run_paired(variants, [cmp.PAPER_OPERATOR], processes=processes)
-    by = {r.variant: r for r in paired.summaries}
-    out = []
-    for label in settings:
-        fz, fx = by[f"{label}|fuzzy"], by[f"{label}|fixed"]
-        a, b = fx.mean_abs_m, fz.mean_abs_m
-        out.append(
-            PaperChoice(
-                label, a, b, _ratio(a or float("nan"), b or float("nan")),
-                fz.steady_distance_error_ramp_m,
-                _ratio_or_none(
-                    fz.steady_distance_error_ramp_m, fz.steady_mean_abs_distance_error_m
-                ),
-                fz.startup_max_abs_distance_error_m,
-                fz.e_leaves_zero, fz.de_leaves_zero,
-            )
-        )  # fmt: skip
-    return out
+        if not all(k.startswith("controller.fuzzy.") for k in over):
+            variants[f"{label}|fixed"] = cmp.controller_scenario(scenario, cmp.FIXED)
+    runs = cmp.run_paired(variants, [cmp.PAPER_OPERATOR], processes=processes).summaries
+    by = {r.variant: r for r in runs}
+    rows = [("this reproduction", ours[cmp.FUZZY], ours[cmp.FIXED])]
+    rows += [(k, by[f"{k}|fuzzy"], by.get(f"{k}|fixed", ours[cmp.FIXED])) for k in settings]
+    return [_choice(label, fz, fx) for label, fz, fx in rows]
+
+
+def _choice(label: str, fz: RunSummary, fx: RunSummary) -> PaperChoice:
+    """One row of the paper's choices: the fuzzy run ``fz`` against the fixed run ``fx``."""
+    a, b = fx.mean_abs_m, fz.mean_abs_m
+    return PaperChoice(
+        label, a, b, _ratio(a or float("nan"), b or float("nan")),
+        fz.steady_distance_error_ramp_m,
+        _ratio_or_none(fz.steady_distance_error_ramp_m, fz.steady_mean_abs_distance_error_m),
+        fz.startup_max_abs_distance_error_m, fz.e_leaves_zero, fz.de_leaves_zero,
+    )  # fmt: skip
 
 
 def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, Path]:

@@ -106,10 +106,15 @@ def estimate_velocity(x: np.ndarray, rate_hz: float, cutoff_hz: float = 0.0) -> 
     :func:`velocity_step`); the first sample's velocity is 0 (no earlier sample).
     """
     dt = 1.0 / rate_hz
-    alpha = lowpass_alpha(cutoff_hz, dt)
     out = np.zeros_like(x, dtype=np.float64)
+    _estimate_into(np.ascontiguousarray(x, dtype=np.float64), dt, lowpass_alpha(cutoff_hz, dt), out)
+    return out
+
+
+@compiled
+def _estimate_into(x: np.ndarray, dt: float, alpha: float, out: np.ndarray) -> None:
+    """:func:`estimate_velocity`'s loop over the samples (compiled: ~1 us a sample in Python)."""
     v = np.zeros(3)
     for k in range(1, x.shape[0]):
         velocity_step(v, x[k], x[k - 1], dt, alpha)
         out[k] = v
-    return out

@@ -31,10 +31,12 @@ START_STEP = "step"
 #: Ramp-in start: the motion is faded in over ``ramp_s`` from rest (:func:`ramp_in`).
 START_SMOOTH = "smooth"
 STARTS = (START_STEP, START_SMOOTH)
-#: Default ramp-in length [s]: the start-up window of :mod:`bimanual.sim.metrics` (1 s), so a
-#: smooth start's ramp is over when the steady window begins; a quarter of the paper
-#: scenario's 4 s period, and ~20 time constants of the follower's 3 Hz servo.
-RAMP_S = 1.0
+#: Default ramp-in length [s]: half the start-up window of :mod:`bimanual.sim.metrics` (1 s),
+#: so that the ramp *and* the follower's settling after it (its 3 Hz servo's time constant is
+#: 53 ms) are over when the steady window begins. Measured on the paper scenario: with a 1 s
+#: ramp the steady window still holds the end of that transient (a fitted ramp of the Fig. 7
+#: error of 2-6% of its mean, 0.03% from t = 2 s on); with 0.5 s it is 0.2-0.5% from t = 1 s.
+RAMP_S = 0.5
 
 
 def _check_start(where: str, start: str, ramp_s: float) -> None:
