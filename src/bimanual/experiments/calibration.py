@@ -51,8 +51,10 @@ measured), less than a process pool costs to start.
 
 from __future__ import annotations
 
+import multiprocessing as mp
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -193,18 +195,33 @@ def format_seeds(seeds: Iterable[int]) -> str:
 
 
 def training_inputs(
-    scenario: Scenario, seeds: Sequence[int], baseline: str = BASELINE
+    scenario: Scenario, seeds: Sequence[int], baseline: str = BASELINE, processes: int = 1
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, ...]]:
-    """Pooled |e| [rad] and |de| [rad/s] the law saw, (n_ticks, 7), and the runs' outcomes."""
+    """Pooled |e| [rad] and |de| [rad/s] the law saw, (n_ticks, 7), and the runs' outcomes.
+
+    With ``processes`` > 1 the training runs are spread over forked worker processes (the
+    compiled loop is loaded first, so no worker compiles); the result is the same, in the
+    seeds' order.
+    """
     base = scenario.with_controller(baseline)
-    e_all, de_all, outcomes = [], [], []
-    for seed in seeds:
-        results = simulate(base, human_operator(base, seed))
-        e, de = scheduler_inputs(results)
-        e_all.append(np.abs(e))
-        de_all.append(np.abs(de))
-        outcomes.append(results.outcome)
+    run = partial(_training_run, base)
+    if processes > 1 and len(seeds) > 1:
+        run(seeds[0])  # load (or compile) the loop before forking
+        with mp.get_context("fork").Pool(processes) as pool:
+            done = pool.map(run, seeds)
+    else:
+        done = [run(seed) for seed in seeds]
+    e_all, de_all, outcomes = zip(*done, strict=True)
     return np.concatenate(e_all), np.concatenate(de_all), tuple(outcomes)
+
+
+def _training_run(
+    base: Scenario, seed: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+    """|e|, |de| the law saw on the training operator ``human-<seed>``, and the outcome."""
+    results = simulate(base, human_operator(base, seed))
+    e, de = scheduler_inputs(results)
+    return np.abs(e), np.abs(de), results.outcome
 
 
 def calibrate(
@@ -216,6 +233,7 @@ def calibrate(
     evaluation_seeds: Iterable[int] = EVALUATION_SEEDS,
     e_floor_rad: float = E_FLOOR_RAD,
     de_floor_rad_s: float = DE_FLOOR_RAD_S,
+    processes: int = 1,
 ) -> Calibration:
     """Per-joint ``e_scale``, ``de_scale`` at ``percentile`` of the training runs' inputs.
 
@@ -234,6 +252,8 @@ def calibrate(
         Seeds reserved for evaluation.
     e_floor_rad, de_floor_rad_s : float
         Smallest scales (> 0).
+    processes : int
+        Worker processes for the training runs (1: in this process).
 
     Returns
     -------
@@ -247,7 +267,7 @@ def calibrate(
     seeds = tuple(sorted(set(training_seeds)))
     check_seeds(seeds, evaluation_seeds)
     check_percentile(percentile)
-    abs_e, abs_de, outcomes = training_inputs(scenario, seeds, baseline)
+    abs_e, abs_de, outcomes = training_inputs(scenario, seeds, baseline, processes)
     e_p = np.percentile(abs_e, percentile, axis=0)
     de_p = np.percentile(abs_de, percentile, axis=0)
     e_scale, de_scale = np.maximum(e_p, e_floor_rad), np.maximum(de_p, de_floor_rad_s)

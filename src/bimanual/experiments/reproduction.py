@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing as mp
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, astuple, dataclass, fields
@@ -192,7 +193,9 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         loop = pool.apply_async(_compile_loop, (base_file,))
         ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
-        calibration = calibrate(base_file, config.training_seeds, config.percentile)
+        calibration = calibrate(
+            base_file, config.training_seeds, config.percentile, processes=_processes(config)
+        )
         base = base_file.with_overrides(calibration.overrides())
         tick(1)
         paired = cmp.run_comparison(
@@ -230,6 +233,11 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
     return summary
+
+
+def _processes(config: ReproduceConfig) -> int:
+    """Worker processes of the runs (``config.processes``, default the CPU count)."""
+    return config.processes or os.cpu_count() or 1
 
 
 def _calibration_summary(calibration: Calibration) -> dict[str, Any]:
