@@ -338,32 +338,73 @@ def _choice(label: str, fz: RunSummary, fx: RunSummary) -> PaperChoice:
     )  # fmt: skip
 
 
-def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, Path]:
-    from bimanual.fuzzy.scheduler import load_rule_base
-    from bimanual.fuzzy.surface import control_surface, save_surface
+@dataclass(frozen=True)
+class _FigureJobs:
+    """The figures of the paper's operator's runs, in two halves drawn side by side."""
 
-    fig = out / "figures"
-    fig.mkdir(exist_ok=True)
-    pair = {k: kept[k] for k in (cmp.FIXED, cmp.FUZZY)}
-    fuzzy = base.config.controller.table("fuzzy")
+    base: Scenario
+    kept: dict[str, Results]
+    folder: Path
+
+    def runs(self) -> dict[str, Path]:
+        """Figs. 7 and 8, the gains and the contact: the time series of the kept runs."""
+        pair = {k: self.kept[k] for k in (cmp.FIXED, cmp.FUZZY)}
+        fig, kept = self.folder, self.kept
+        return {
+            "fig7": figures.fig7(pair, fig / "fig7_tracking.png"),
+            "fig7_error": figures.fig7_error(kept, fig / "fig7_error.png"),
+            "fig8": figures.fig8(pair, fig / "fig8_joint_errors.png"),
+            "gains": figures.gains(kept[cmp.FUZZY], fig / "fuzzy_gains.png"),
+            "contact": figures.contact(kept, fig / "contact.png"),
+        }
+
+    def rules(self) -> dict[str, Path]:
+        """The rule activity and the control surfaces of Tables III and IV (with their data)."""
+        from bimanual.fuzzy.scheduler import load_rule_base
+        from bimanual.fuzzy.surface import control_surface, save_surface
+
+        fig = self.folder
+        paths = {"rules": figures.rule_activity(self.kept[cmp.FUZZY], fig / "rule_activity.png")}
+        fuzzy = self.base.config.controller.table("fuzzy")
+        for name in ("dkp", "dkd"):
+            system = load_rule_base(getattr(fuzzy, f"{name}_fis"), fuzzy.defuzz)
+            paths[f"surface_{name}"] = save_surface(system, fig / f"surface_{name}.png")
+            x0, x1, y = control_surface(system)
+            figures.save_data(
+                fig / f"surface_{name}.csv",
+                {"abs_e": x0.ravel(), "abs_de": x1.ravel(), f"{name}_normalised": y.ravel()},
+            )
+        return paths
+
+
+#: A figure worker's jobs, set once by the pool's initializer (:func:`_start_figures`).
+_figure_jobs: _FigureJobs | None = None
+
+
+def _start_figures(jobs: _FigureJobs) -> None:
+    """The pool's initializer: hand the (forked, so not pickled) runs to this worker."""
+    global _figure_jobs
+    _figure_jobs = jobs
+
+
+def _draw(half: str) -> dict[str, Path]:
+    assert _figure_jobs is not None, "run by a pool started with _start_figures"
+    paths: dict[str, Path] = getattr(_figure_jobs, half)()
+    return paths
+
+
+def _figures(base: Scenario, kept: dict[str, Results], out: Path) -> dict[str, Path]:
+    """Every figure of the report; the two halves are drawn by two forked processes."""
+    folder = out / "figures"
+    folder.mkdir(exist_ok=True)
+    jobs = _FigureJobs(base, kept, folder)
     paths = {
         "fig5_paper": out / "ik-paper" / "ik_precision.png",
         "fig5_clik": out / "ik-clik" / "ik_precision.png",
-        "fig7": figures.fig7(pair, fig / "fig7_tracking.png"),
-        "fig7_error": figures.fig7_error(kept, fig / "fig7_error.png"),
-        "fig8": figures.fig8(pair, fig / "fig8_joint_errors.png"),
-        "gains": figures.gains(kept[cmp.FUZZY], fig / "fuzzy_gains.png"),
-        "contact": figures.contact(kept, fig / "contact.png"),
-        "rules": figures.rule_activity(kept[cmp.FUZZY], fig / "rule_activity.png"),
     }
-    for name in ("dkp", "dkd"):
-        system = load_rule_base(getattr(fuzzy, f"{name}_fis"), fuzzy.defuzz)
-        paths[f"surface_{name}"] = save_surface(system, fig / f"surface_{name}.png")
-        x0, x1, y = control_surface(system)
-        figures.save_data(
-            fig / f"surface_{name}.csv",
-            {"abs_e": x0.ravel(), "abs_de": x1.ravel(), f"{name}_normalised": y.ravel()},
-        )
+    with mp.get_context("fork").Pool(2, initializer=_start_figures, initargs=(jobs,)) as pool:
+        for drawn in pool.map(_draw, ("runs", "rules")):
+            paths.update(drawn)
     return paths
 
 
