@@ -108,6 +108,8 @@ class RobustnessRun:
         The unmodelled point mass at the follower's hand [kg].
     outcome : str
         How the run ended.
+    cause : str
+        Why the ball was dropped (``hands_apart``, ``palm_tilt``), "" otherwise.
     duration_s : float
         Simulated time run [s].
     mean_abs_m, max_abs_m : float or None
@@ -117,6 +119,7 @@ class RobustnessRun:
     controller: str
     payload_kg: float
     outcome: str
+    cause: str
     duration_s: float
     mean_abs_m: float | None
     max_abs_m: float | None
@@ -137,7 +140,13 @@ def _robustness(base: Scenario, payload_kg: float) -> list[RobustnessRun]:
         d = r.metrics()["distance_error"]
         out.append(
             RobustnessRun(
-                label, payload_kg, r.outcome, r.duration_s, d["mean_abs_m"], d["max_abs_m"]
+                label,
+                payload_kg,
+                r.outcome,
+                next((e.get("cause", "") for e in r.events if e["event"] == r.outcome), ""),
+                r.duration_s,
+                d["mean_abs_m"],
+                d["max_abs_m"],
             )
         )
     return out
@@ -536,7 +545,7 @@ def _choices_table(choices: Sequence[PaperChoice]) -> Table:
 
 def _robustness_table(runs: Sequence[RobustnessRun]) -> Table:
     """The robustness runs."""
-    keys = ("controller", "payload_kg", "outcome", "duration_s", "mean_abs_m", "max_abs_m")
+    keys = ("controller", "payload_kg", "outcome", "cause", "duration_s", "mean_abs_m", "max_abs_m")
     return Table(list(keys), [[getattr(r, k) for k in keys] for r in runs])
 
 
