@@ -70,7 +70,12 @@ CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ),
     ("pd-ff, implicit", "pd-ff", {"follower.servo": "implicit"}),
     ("fuzzy-pd-ff (centroid), implicit", "fuzzy-pd-ff", {"follower.servo": "implicit"}),
+    # The reference as the paper prints it (Euler, J at the measured joints): the peer's form,
+    # and the cost of the default's faithful RK4 reference (four Jacobians a tick) against it.
+    ("pd-ff, digital, reference as printed", "pd-ff", {"follower.reference": "paper-euler"}),
 )
+#: The case whose trace the peer's must match (the peer integrates the reference as printed).
+PEER_CASE = "pd-ff, digital, reference as printed"
 
 #: The issue's targets for the fuzzy controller over 20 s of the paper scenario.
 TARGETS = {"fuzzy_20s_wall_s": 0.2, "real_time_factor": 100.0, "vs_peer": 20.0, "memory_mb": 300.0}
@@ -267,7 +272,7 @@ def main() -> None:
         row = {"case": label, **ours}
         row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
         row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
-        if label == "pd-ff, digital":  # the peer's tick: the traces must agree
+        if label == PEER_CASE:  # the peer's tick: the traces must agree
             diff = np.abs(trace[1:] - peer["distance_error"])
             row["peer_max_abs_diff_m"] = float(np.max(diff))
         rows.append(row)
@@ -289,7 +294,7 @@ def main() -> None:
     )
     print(
         f"peer vs ours (pd-ff), distance error over {PEER_TICKS} ticks: max |diff| "
-        f"{rows[0]['peer_max_abs_diff_m']:.2e} m"
+        f"{next(r for r in rows if r['case'] == PEER_CASE)['peer_max_abs_diff_m']:.2e} m"
     )
     print(
         f"60 s run, full recording: peak RSS {memory['peak_rss_mb']:.0f} MB "
