@@ -178,3 +178,16 @@ def test_a_metric_with_no_finite_values_has_no_statistics() -> None:
     assert table["versus"]["pd-ff"]["difference"] is None
     startup = result["statistics"]["startup_max_abs_distance_error_m"]["versus"]["pd-ff"]
     assert len(startup["operators"]) == 3 and startup["difference"] is not None
+
+
+def test_a_comparison_where_every_run_drops_the_ball_still_writes_its_report(
+    tmp_path: Path,
+) -> None:
+    """No completed run: the counts, an empty figure that says so, and exit 0."""
+    heavy = "--set", "follower.plant.payload_kg=0.3"  # every controller drops the ball
+    args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", *heavy]
+    assert main([*args, *SHORT, "--humans", "2", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["outcomes"] == {v: {"ball_dropped": 3} for v in ("fuzzy-pd-ff", "pd-ff")}
+    assert (tmp_path / "paired_mean_abs_m.png").stat().st_size > 5_000
+    assert (tmp_path / "paired_mean_abs_m.csv").read_text().count("\n") == 1  # the header

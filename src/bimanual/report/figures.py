@@ -177,7 +177,10 @@ def paired(values: Mapping[str, Mapping[str, float]], path: Path, ylabel: str) -
     plt = _pyplot()
     variants = list(values)
     operators = sorted({o for v in values.values() for o in v})
-    table = np.array([[values[v].get(o, np.nan) for v in variants] for o in operators])
+    # operators x variants, also when no run completed (no operator: an empty figure, said so)
+    table = np.array(
+        [[values[v].get(o, np.nan) for v in variants] for o in operators], dtype=float
+    ).reshape(len(operators), len(variants))
     x = np.arange(len(variants))
     fig, ax = plt.subplots(figsize=(1.6 + 1.5 * len(variants), 4.0))
     for row in table:
@@ -185,7 +188,8 @@ def paired(values: Mapping[str, Mapping[str, float]], path: Path, ylabel: str) -
     means = np.array([np.nanmean(c) if np.any(np.isfinite(c)) else np.nan for c in table.T])
     ax.plot(x, means, "D", color="tab:red", ms=8, label="mean over operators")
     ax.set_xticks(x, variants, rotation=15, ha="right")
-    ax.set(ylabel=ylabel, title=f"{len(operators)} operators, paired")
+    title = f"{len(operators)} operators, paired" if operators else "no run completed"
+    ax.set(ylabel=ylabel, title=title)
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     save_data(path.with_suffix(".csv"), {v: table[:, i] for i, v in enumerate(variants)})
