@@ -71,7 +71,7 @@ CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
     ("pd-ff, implicit", "pd-ff", {"follower.servo": "implicit"}),
     ("fuzzy-pd-ff (centroid), implicit", "fuzzy-pd-ff", {"follower.servo": "implicit"}),
     # The reference as the paper prints it (Euler, J at the measured joints): the peer's form,
-    # and the cost of the default's faithful RK4 reference (four Jacobians a tick) against it.
+    # and the cost of the default's closed-loop reference (one Jacobian a tick) against it.
     ("pd-ff, digital, reference as printed", "pd-ff", {"follower.reference": "paper-euler"}),
 )
 #: The case whose trace the peer's must match (the peer integrates the reference as printed).

@@ -70,3 +70,18 @@ def test_the_faithful_forms_do_not_drift(short: Scenario, form: str) -> None:
     err = _errors(short, form)
     assert max(err) < FAITHFUL_BOUND_M, err
     assert err[2] <= err[0] + 1e-12  # and a shorter control period does not make it worse
+
+
+def test_the_closed_euler_form_is_bounded_and_first_order(short: Scenario) -> None:
+    """One Euler step closed on X^l + p n: an error first order in dt that does not grow."""
+    err = _errors(short, "closed-euler")
+    assert max(err) < 5e-8, err  # tens of nanometres: under 1% of the Fig. 7 error
+    for coarse, fine in itertools.pairwise(err):
+        assert 1.7 < coarse / fine < 2.3  # the feedback's offset, K_r dt times Euler's step
+    four_times_longer = _reference_error(
+        short.with_overrides(
+            {"follower.reference": "closed-euler", "time.duration_s": 4 * DURATION_S,
+             "operator.start": "step"}
+        )
+    )  # fmt: skip
+    assert four_times_longer < 1.05 * err[0]  # bounded: the feedback leaves no drift

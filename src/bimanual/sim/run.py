@@ -24,6 +24,7 @@ from bimanual.sim.tick import (
     IK_PAPER,
     N_COLUMNS,
     REFERENCE_CLIK,
+    REFERENCE_CLOSED_EULER,
     REFERENCE_PAPER_EULER,
     REFERENCE_PAPER_RK4,
     RUNNING,
@@ -41,6 +42,7 @@ REFERENCE_CODES = {
     "paper-euler": REFERENCE_PAPER_EULER,
     "paper-rk4": REFERENCE_PAPER_RK4,
     "clik": REFERENCE_CLIK,
+    "closed-euler": REFERENCE_CLOSED_EULER,
 }
 
 
@@ -71,6 +73,7 @@ def prepare(scenario: Scenario) -> Prepared:
         ik=IK_CLIK if config.leader.ik == "clik" else IK_PAPER,
         clik=scenario.clik,
         reference=REFERENCE_CODES[follower.reference],
+        reference_gain=follower.reference_gain_per_s,
         reference_damping_max=follower.reference_damping_max,
         reference_sigma_threshold=follower.reference_sigma_threshold_m,
         reference_clik=scenario.reference_clik,

@@ -50,8 +50,9 @@ ServoMode = Literal["digital", "implicit"]
 
 #: Follower reference forms, Eqs. (16)-(17) (see :func:`bimanual.sim.tick._reference_step`):
 #: the paper as printed (J at the measured joints, explicit Euler), the paper's integral
-#: taken as the leader's Eq. (9) (RK4, J at the reference joints), CLIK of X^l + p n.
-ReferenceMode = Literal["paper-euler", "paper-rk4", "clik"]
+#: taken as the leader's Eq. (9) (RK4, J at the reference joints), CLIK of X^l + p n, and one
+#: Euler step closed on X^l + p n (J at the reference joints).
+ReferenceMode = Literal["paper-euler", "paper-rk4", "clik", "closed-euler"]
 
 #: A joint configuration [deg], one angle per joint.
 Pose = joints(Finite)
@@ -106,15 +107,21 @@ class FollowerTable(StrictModel):
     reference: ReferenceMode = Field(
         description='[-] the reference of Eqs. (16)-(17): the paper as printed ("paper-euler": '
         "J_v at the measured joints, explicit Euler), its integral taken as the leader's Eq. (9) "
-        '("paper-rk4": RK4, J_v at the reference joints) or closed loop ("clik": CLIK of the '
-        "leader's hand plus the initial offset p n)"
+        '("paper-rk4": RK4, J_v at the reference joints) or closed loop on the leader\'s hand '
+        'plus the initial offset p n ("clik": the leader\'s CLIK; "closed-euler": one Euler step '
+        "with J_v at the reference joints)"
+    )
+    reference_gain_per_s: Positive = Field(
+        description='[1/s] "closed-euler": gain K_r of the feedback on X^l + p n (stable for '
+        "K_r < 2 x the control rate)"
     )
     reference_damping_max: NonNegative = Field(
-        description='[m] reference IK ("paper-euler"): DLS damping cap (0 = the exact '
-        "pseudo-inverse)"
+        description='[m] reference IK ("paper-euler", "closed-euler"): DLS damping cap (0 = the '
+        "exact pseudo-inverse)"
     )
     reference_sigma_threshold_m: Positive = Field(
-        description='[m] reference IK ("paper-euler"): singular value of J_v where damping starts'
+        description='[m] reference IK ("paper-euler", "closed-euler"): singular value of J_v where '
+        "damping starts"
     )
     reference_clik: ClikConfig = Field(
         ClikConfig.model_validate({}),
@@ -217,6 +224,13 @@ class ScenarioTables(StrictModel):
         q0_l = _pose("leader.q0_deg", self.leader.q0_deg, leader)
         q0_f = _pose("follower.q0_deg", self.follower.q0_deg, follower)
         distance = _check_grasp(self.ball, leader, follower, q0_l, q0_f)
+        gain_dt = self.follower.reference_gain_per_s / self.time.control_rate_hz
+        if gain_dt >= 2.0:
+            raise KeyedError(
+                "follower.reference_gain_per_s",
+                f"must be < 2 x time.control_rate_hz = {2 * self.time.control_rate_hz:g} "
+                f"(the Euler step's stability), got {self.follower.reference_gain_per_s:g}",
+            )
         self._grasp = Grasp(leader, follower, q0_l, q0_f, distance)
         return self
 

@@ -67,7 +67,7 @@ IK_PAPER, IK_CLIK = 0, 1
 SERVO_DIGITAL, SERVO_IMPLICIT = 0, 1
 
 #: Follower reference forms (``follower.reference``, see :func:`_reference_step`).
-REFERENCE_PAPER_EULER, REFERENCE_PAPER_RK4, REFERENCE_CLIK = 0, 1, 2
+REFERENCE_PAPER_EULER, REFERENCE_PAPER_RK4, REFERENCE_CLIK, REFERENCE_CLOSED_EULER = 0, 1, 2, 3
 
 #: Recorded signals: (name, width). One row per instant, row 0 the initial state.
 SIGNALS: tuple[tuple[str, int], ...] = (
@@ -134,7 +134,8 @@ class TickParams(NamedTuple):
     servo: int  # follower.servo: SERVO_DIGITAL or SERVO_IMPLICIT
     ik: int  # leader.ik: IK_PAPER or IK_CLIK
     clik: ClikParams  # leader.clik: CLIK gains, damping and limits (IK_CLIK only)
-    reference: int  # follower.reference: REFERENCE_PAPER_EULER, _PAPER_RK4 or REFERENCE_CLIK
+    reference: int  # follower.reference: REFERENCE_PAPER_EULER, _PAPER_RK4, _CLIK, _CLOSED_EULER
+    reference_gain: float  # follower.reference_gain_per_s: closed-loop Euler's gain K_r [1/s]
     reference_damping_max: float  # paper-euler: DLS damping cap (0 = exact pseudo-inverse)
     reference_sigma_threshold: float  # paper-euler: where damping starts [m]
     reference_clik: ClikParams  # follower.reference_clik: CLIK of the reference (REFERENCE_CLIK)
@@ -172,9 +173,9 @@ class TickScratch(NamedTuple):
     pinv: PinvScratch  # the leader's paper IK (pinv.J0: J_v^l at st.q_l, the next step's first)
     clik: ClikScratch  # the leader's CLIK
     dls: DlsScratch  # follower reference (paper-euler): J J^T and (J J^T)^-1 v
-    pinv_f: PinvScratch  # follower reference (paper-rk4): RK4 of Eq. (9) at q_d
+    pinv_f: PinvScratch  # follower reference (paper-rk4, closed-euler): J_v and hand at q_d
     clik_f: ClikScratch  # follower reference (clik)
-    x_f: np.ndarray  # (3,) follower reference (clik): target X^l + p n at the tick's end
+    x_f: np.ndarray  # (3,) follower reference: clik's target X^l + p n; closed-euler's velocity
     q_prev: np.ndarray  # (7,) leader joints at the tick's start
     dq_l: np.ndarray  # (7,) leader joint velocity over the tick
     v_l: np.ndarray  # (3,) leader hand velocity over the tick
@@ -356,6 +357,16 @@ def _reference_step(p, st, s, buf):
     the Jacobian at the *reference* joints (:func:`bimanual.ik.paper.pinv_step` on the
     follower model), so that :math:`fk(q_d)` moves with the leader's hand to RK4 accuracy.
 
+    ``REFERENCE_CLOSED_EULER`` (``"closed-euler"``), one explicit Euler step closed on the
+    follower's target :math:`X^f_d = X^l + p\,n` (below) with gain :math:`K_r`
+    (``reference_gain``), the Jacobian and the hand at the reference joints:
+
+    .. math:: \dot q_d = J_v^f(q_d)^+ \left(\dot X^l + K_r\,(X^l(t) + p\,n - x^f(q_d))\right),
+              \qquad q_d \mathrel{+}= \Delta t\,\dot q_d
+
+    The feedback removes what Euler's truncation adds each tick, so the reference cannot drift;
+    it costs one Jacobian a tick (RK4's four; the Euler form's measured one is free).
+
     ``REFERENCE_CLIK`` (``"clik"``), closed loop: CLIK (:func:`bimanual.ik.clik.clik_step`,
     the leader's kernel, gains ``reference_clik``) of the follower's target
 
@@ -370,10 +381,14 @@ def _reference_step(p, st, s, buf):
     exactly as the Euler form's are. ``s.q_ref`` keeps the reference at the tick's start.
     """
     a = p.accel_alpha
-    if p.reference == REFERENCE_PAPER_EULER:
-        pinv_velocity(
-            buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
-        )
+    if p.reference == REFERENCE_PAPER_EULER or p.reference == REFERENCE_CLOSED_EULER:
+        if p.reference == REFERENCE_PAPER_EULER:
+            pinv_velocity(
+                buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls,
+                s.dq_new,
+            )  # fmt: skip
+        else:
+            _closed_euler_rate(p, st, s)
         for i in range(7):
             raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
             st.ddq_d[i] += a * (raw - st.ddq_d[i])
@@ -395,6 +410,22 @@ def _reference_step(p, st, s, buf):
         raw = (dq - st.dq_d[i]) / p.dt
         st.ddq_d[i] += a * (raw - st.ddq_d[i])
         st.dq_d[i] = dq
+
+
+@ir_inline_kernel
+def _closed_euler_rate(p, st, s):
+    r"""``s.dq_new`` = :math:`J_v^f(q_d)^+ (\dot X^l + K_r (X^l(t) + p n - x^f(q_d)))`.
+
+    :math:`X^l(t)` is the leader's hand at the tick's start (``s.hand_l0``), where
+    :math:`q_d` is; the pseudo-inverse is damped as the Euler form's (``reference_damping_max``).
+    """
+    pinv_start(p.follower, st.q_d, s.pinv_f)
+    for r in range(3):
+        target = s.hand_l0[r] + p.reference_offset[r]
+        s.x_f[r] = st.v_l[r] + p.reference_gain * (target - s.pinv_f.T[r, 3])
+    pinv_velocity(
+        s.pinv_f.J0, s.x_f, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
+    )
 
 
 @ir_inline_kernel
@@ -556,6 +587,7 @@ __all__ = [
     "N_COLUMNS",
     "PALM_TILTED",
     "REFERENCE_CLIK",
+    "REFERENCE_CLOSED_EULER",
     "REFERENCE_PAPER_EULER",
     "REFERENCE_PAPER_RK4",
     "RUNNING",
