@@ -206,7 +206,7 @@ def training_inputs(
     base = scenario.with_controller(baseline)
     run = partial(_training_run, base)
     if processes > 1 and len(seeds) > 1:
-        run(seeds[0])  # load (or compile) the loop before forking
+        simulate(base.with_overrides({"time.duration_s": 0.002}))  # load the loop, then fork
         with mp.get_context("fork").Pool(processes) as pool:
             done = pool.map(run, seeds)
     else:
