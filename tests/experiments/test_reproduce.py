@@ -42,6 +42,7 @@ def test_report_and_figures_exist(quick_run: Path) -> None:
     assert "| Fig. 7 mean |" in md and "Wall time of the whole reproduction" in md
     assert "## What the paper's own choices do" in md and "| step start (the paper's) |" in md
     assert "## The fuzzy inputs" in md and "calibrated: 90th percentile" in md
+    assert "| max palm tilt [deg] |" in md  # the largest tilt of every run
     assert (quick_run / "figures" / "rule_activity.png").stat().st_size > 10_000
     for name in ("fig7_tracking", "fig7_error", "fig8_joint_errors", "fuzzy_gains", "contact"):
         assert (quick_run / "figures" / f"{name}.png").stat().st_size > 10_000

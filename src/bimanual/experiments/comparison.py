@@ -155,6 +155,8 @@ class RunSummary:
         For a periodic operator (the paper's): the ramp of :math:`d` over the steady window
         with its oscillation at the operator's period fitted out [m]
         (:func:`bimanual.sim.metrics.distance_error_ramp`); None otherwise.
+    max_palm_tilt_deg : float or None
+        The largest tilt of either palm off the line to the other hand over the run [deg].
 
     The nine fields from ``steady_mean_abs_distance_error_m`` to
     ``startup_max_abs_distance_error_m`` are :data:`HEADLINE_METRICS` (formulas in
@@ -183,6 +185,7 @@ class RunSummary:
     e_leaves_zero: float | None = None
     de_leaves_zero: float | None = None
     steady_distance_error_ramp_m: float | None = None
+    max_palm_tilt_deg: float | None = None
 
     @classmethod
     def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
@@ -203,6 +206,7 @@ class RunSummary:
             **{field_name(m): metrics["metrics"][m] for m in HEADLINE_METRICS},
             **_zero_shares(results),
             steady_distance_error_ramp_m=metrics["metrics"].get("steady.distance_error_ramp_m"),
+            max_palm_tilt_deg=_largest(metrics["palm_tilt"].values()),
         )
 
     def row(self, label: str = "variant") -> dict[str, Any]:
@@ -211,6 +215,12 @@ class RunSummary:
         The paper's reproduction names its variants ``controller``: they are its controllers.
         """
         return {(label if k == "variant" else k): v for k, v in asdict(self).items()}
+
+
+def _largest(values: Iterable[float | None]) -> float | None:
+    """The largest of the finite values (None when there is none)."""
+    finite = [v for v in values if v is not None]
+    return max(finite) if finite else None
 
 
 def _zero_shares(results: Results) -> dict[str, float | None]:

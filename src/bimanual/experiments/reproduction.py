@@ -553,10 +553,12 @@ def _run_table(runs: Sequence[RunSummary]) -> Table:
     """Every run's outcome and errors."""
     keys = ("operator", "controller", "outcome", "mean_abs_m", "var_m2", "max_abs_m")
     return Table(
-        [*keys, "joint_rms_rad"],
-        [[*(r.row("controller")[k] for k in keys), r.joint_rms_rad] for r in runs],
-        "Every run (distance error (y^f - y^l) - p along the hands' line)",
-    )
+        [*keys, "joint_rms_rad", "max palm tilt [deg]"],
+        [[*(r.row("controller")[k] for k in keys), r.joint_rms_rad, r.max_palm_tilt_deg]
+         for r in runs],
+        "Every run (distance error (y^f - y^l) - p along the hands' line; the largest tilt of "
+        "either palm off the line to the other hand)",
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
