@@ -125,3 +125,9 @@ def test_a_scenario_crosses_to_a_worker_process_unchanged() -> None:
     assert clone.distance0 == base.distance0
     assert clone.ball == base.ball
     np.testing.assert_array_equal(clone.law_params, base.law_params)
+
+
+def test_a_flag_is_true_or_false_not_a_number() -> None:
+    """``ball.drop_on_palm_tilt = 1`` is refused: a TOML boolean is spelt true or false."""
+    with pytest.raises(InputError, match=r"ball\.drop_on_palm_tilt: must be true or false"):
+        load_scenario(PAPER).with_overrides({"ball.drop_on_palm_tilt": 1})

@@ -28,6 +28,7 @@ from bimanual.operator.spec import OperatorTable
 from bimanual.robot import VERSIONS, Arm, icub_arm
 from bimanual.validation import (
     Finite,
+    Flag,
     Integer,
     KeyedError,
     NonNegative,
@@ -146,7 +147,7 @@ class BallTable(StrictModel):
     max_palm_tilt_deg: Annotated[Positive, Field(lt=90.0)] = Field(
         description="[deg] largest angle of a palm off the line to the other hand"
     )
-    drop_on_palm_tilt: bool = Field(
+    drop_on_palm_tilt: Flag = Field(
         description="[-] true: a palm tilted beyond max_palm_tilt_deg at any tick loses the ball "
         "(ball_dropped, cause palm_tilt); false: the tilt is checked at t = 0 only"
     )
