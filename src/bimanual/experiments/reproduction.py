@@ -303,8 +303,7 @@ def _choice_overrides(base_file: Scenario, base: Scenario) -> dict[str, dict[str
         "controller.fuzzy.e_scale": list(fuzzy.e_scale),
         "controller.fuzzy.de_scale": list(fuzzy.de_scale),
     }
-    reference = getattr(base.config.follower, "reference", None)
-    if reference is not None and reference != PAPER_REFERENCE:
+    if base.config.follower.reference != PAPER_REFERENCE:
         settings["reference as printed (Euler, J at q^f)"] = {"follower.reference": PAPER_REFERENCE}
     if len(settings) > 1:
         settings["all of these: as the paper ran it"] = {

@@ -5,11 +5,12 @@ A tick of period :math:`\Delta t` (1 ms in the paper scenario) does, in order:
 1. **Leader** (left arm): the operator's next target :math:`X_d(t+\Delta t)` (already through
    the device map) drives the leader's IK, the paper's open-loop RK4 form of Eqs. (6)-(9) or the
    closed-loop form; its hand moves from :math:`X^l(t)` to :math:`X^l(t+\Delta t)`.
-2. **Follower reference**, Eqs. (16)-(17), in one of three forms (``follower.reference``,
+2. **Follower reference**, Eqs. (16)-(17), in one of four forms (``follower.reference``,
    :func:`_reference_step`): the paper as printed, :math:`\dot q_d = J_v^f(q^f)^+ \dot X^l`
    with the Jacobian at the *measured* joints, explicit Euler; the same integral taken as the
-   leader's Eq. (9), RK4 with the Jacobian at the reference joints; or CLIK of the
-   follower's target :math:`X^l + p\,n`. The reference acceleration is the low-passed
+   leader's Eq. (9), RK4 with the Jacobian at the reference joints; CLIK of the follower's
+   target :math:`X^l + p\,n`; or one Euler step closed on that target, the Jacobian at the
+   reference joints (the default). The reference acceleration is the low-passed
    difference of :math:`\dot q_d`.
 3. **Ball**, Eqs. (10)-(12): compression and contact force at the tick's start (the measured
    force, as a wrist force/torque sensor would give it).
@@ -380,31 +381,50 @@ def _reference_step(p, st, s, buf):
     and the low-passed difference :math:`\ddot q_d` of the feed-forward stay consistent,
     exactly as the Euler form's are. ``s.q_ref`` keeps the reference at the tick's start.
     """
-    a = p.accel_alpha
-    if p.reference == REFERENCE_PAPER_EULER or p.reference == REFERENCE_CLOSED_EULER:
-        if p.reference == REFERENCE_PAPER_EULER:
-            pinv_velocity(
-                buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls,
-                s.dq_new,
-            )  # fmt: skip
-        else:
-            _closed_euler_rate(p, st, s)
-        for i in range(7):
-            raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
-            st.ddq_d[i] += a * (raw - st.ddq_d[i])
-            s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
-            st.dq_d[i] = s.dq_new[i]
-            st.q_d[i] += p.dt * s.dq_new[i]
-        return
-    for i in range(7):
-        s.q_ref[i] = st.q_d[i]
-    if p.reference == REFERENCE_PAPER_RK4:
-        pinv_start(p.follower, st.q_d, s.pinv_f)
-        pinv_step(p.follower, st.q_d, st.v_l, p.dt, s.pinv_f, st.q_d)
+    if p.reference == REFERENCE_PAPER_EULER:
+        pinv_velocity(
+            buf.J, st.v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
+        )
+        _advance_by_rate(p, st, s)
+    elif p.reference == REFERENCE_CLOSED_EULER:
+        _closed_euler_rate(p, st, s)
+        _advance_by_rate(p, st, s)
     else:
-        for r in range(3):
-            s.x_f[r] = st.hand_l[r] + p.reference_offset[r]
-        clik_step(p.follower, st.q_d, s.x_f, st.v_l, p.dt, p.reference_clik, s.clik_f, st.q_d)
+        for i in range(7):
+            s.q_ref[i] = st.q_d[i]
+        if p.reference == REFERENCE_PAPER_RK4:
+            pinv_start(p.follower, st.q_d, s.pinv_f)
+            pinv_step(p.follower, st.q_d, st.v_l, p.dt, s.pinv_f, st.q_d)
+        else:
+            for r in range(3):
+                s.x_f[r] = st.hand_l[r] + p.reference_offset[r]
+            clik_step(p.follower, st.q_d, s.x_f, st.v_l, p.dt, p.reference_clik, s.clik_f, st.q_d)
+        _rate_from_step(p, st, s)
+
+
+@ir_inline_kernel
+def _advance_by_rate(p, st, s):
+    r"""An Euler form's update, :math:`q_d \mathrel{+}= \Delta t\,\dot q_d` at rate ``s.dq_new``.
+
+    The low-passed difference of the rate goes into :math:`\ddot q_d`.
+    """
+    a = p.accel_alpha
+    for i in range(7):
+        raw = (s.dq_new[i] - st.dq_d[i]) / p.dt
+        st.ddq_d[i] += a * (raw - st.ddq_d[i])
+        s.q_ref[i] = st.q_d[i]  # the reference at the tick's start
+        st.dq_d[i] = s.dq_new[i]
+        st.q_d[i] += p.dt * s.dq_new[i]
+
+
+@ir_inline_kernel
+def _rate_from_step(p, st, s):
+    r"""A stepped form's rate, :math:`\dot q_d = (q_d(t + \Delta t) - q_d(t)) / \Delta t`.
+
+    ``s.q_ref`` holds :math:`q_d(t)`; the low-passed difference of the rate goes into
+    :math:`\ddot q_d`.
+    """
+    a = p.accel_alpha
     for i in range(7):
         dq = (st.q_d[i] - s.q_ref[i]) / p.dt
         raw = (dq - st.dq_d[i]) / p.dt
