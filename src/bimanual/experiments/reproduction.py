@@ -173,18 +173,19 @@ def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, An
     return [_ik_job(job) for job in jobs]
 
 
-#: The comparison's statistics across operators: the paper's Fig. 7 quantity over the whole
-#: run, then the headline metrics (steady window t >= 1 s unless named start-up).
-STATISTICS = (
-    "steady_mean_abs_distance_error_m",
-    "steady_var_distance_error_m2",
-    "steady_rms_hand_to_hand_error_m",
-    "steady_rms_force_error_n",
-    "steady_joint_rms_error_rad",
-    "steady_torque_rate_rms_nm_per_s",
-    "startup_max_abs_distance_error_m",
-    "mean_abs_m",
-)
+#: The comparison's statistics across operators, each with its caption in the report: the
+#: headline metrics (steady window t >= 1 s unless named start-up), then the paper's Fig. 7
+#: mean over the whole run.
+STATISTICS: dict[str, str] = {
+    "steady_mean_abs_distance_error_m": "mean |d| over the steady window [m]",
+    "steady_var_distance_error_m2": "variance of d over the steady window [m^2]",
+    "steady_rms_hand_to_hand_error_m": "3-D hand-to-hand error, RMS, steady window [m]",
+    "steady_rms_force_error_n": "squeeze-force error F - F0, RMS, steady window [N]",
+    "steady_joint_rms_error_rad": "joint tracking error, RMS, steady window [rad]",
+    "steady_torque_rate_rms_nm_per_s": "torque rate, RMS, steady window [N m/s] (effort)",
+    "startup_max_abs_distance_error_m": "largest |d| in the start-up window [m]",
+    "mean_abs_m": "the paper's Fig. 7 mean |d| over the whole run [m]",
+}
 
 
 def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
@@ -569,19 +570,6 @@ class _Inputs:
     joint_names: Sequence[str]
 
 
-#: Each statistic's caption in the report.
-_STAT_CAPTIONS = {
-    "steady_mean_abs_distance_error_m": "mean |d| over the steady window [m]",
-    "steady_var_distance_error_m2": "variance of d over the steady window [m^2]",
-    "steady_rms_hand_to_hand_error_m": "3-D hand-to-hand error, RMS, steady window [m]",
-    "steady_rms_force_error_n": "squeeze-force error F - F0, RMS, steady window [N]",
-    "steady_joint_rms_error_rad": "joint tracking error, RMS, steady window [rad]",
-    "steady_torque_rate_rms_nm_per_s": "torque rate, RMS, steady window [N m/s] (effort)",
-    "startup_max_abs_distance_error_m": "largest |d| in the start-up window [m]",
-    "mean_abs_m": "the paper's Fig. 7 mean |d| over the whole run [m]",
-}
-
-
 def _report(
     parameters: dict[str, Any],
     figs: dict[str, Path],
@@ -650,7 +638,7 @@ def _report(
                     "operators on which the fuzzy controller had the lower value. The steady "
                     "window is t >= 1 s, the start-up window the first second."
                 ],
-                tables=[_stat_table(stats[m], _STAT_CAPTIONS[m]) for m in stats],
+                tables=[_stat_table(stats[m], STATISTICS[m]) for m in stats],
             ),
             Section("Figures", figures=[Figure(figs[k], c) for k, c in captions.items()]),
             Section(
