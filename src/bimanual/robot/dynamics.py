@@ -379,3 +379,145 @@ def cholesky_solve(A, b):
             s -= A[k, i] * b[k]
         b[i] = s / A[i, i]
     return True
+
+
+@inline_kernel
+def _bilinear_forward(model, data, dq, v, a, hand_acc):
+    r"""The outward pass of :func:`rnea_bilinear`: Newton-Euler with a second velocity ``v``.
+
+    Link i's angular velocity :math:`\omega_i` comes from :math:`\dot q` as in
+    :func:`_forward_pass`, a second one :math:`\nu_i` from ``v``, and the products that
+    Newton-Euler takes of :math:`\omega` with itself take one of each:
+
+    .. math::
+        \nu_i = R_i^T \nu_{i-1} + u_i v_i, \quad
+        \alpha_i = R_i^T \alpha_{i-1} + u_i a_i + (R_i^T \omega_{i-1}) \times u_i v_i,
+
+        a_i = R_i^T a_{i-1} + \alpha_i \times r_i + \nu_i \times (\omega_i \times r_i),
+
+    so that :math:`a_i` is :math:`J a + \dot J v` of origin i, less gravity. Writes
+    ``data.omega`` (:math:`\omega_i`), ``data.domega`` (:math:`\alpha_i`), ``data.acc_com``
+    and, into ``data.composite[0]``, the :math:`\nu_i` (row i; scratch that
+    :func:`_bilinear_backward` reads). ``hand_acc`` (3,) receives :math:`a_7` (frame 7).
+    """
+    trig, omega, domega, acc_com = data.trig, data.omega, data.domega, data.acc_com
+    nu = data.mass  # (7, 7) scratch: row i, columns 0..2 hold nu_i
+    B = model.base
+    gx, gy, gz = -model.gravity[0], -model.gravity[1], -model.gravity[2]
+    ax = B[0, 0] * gx + B[1, 0] * gy + B[2, 0] * gz
+    ay = B[0, 1] * gx + B[1, 1] * gy + B[2, 1] * gz
+    az = B[0, 2] * gx + B[1, 2] * gy + B[2, 2] * gz
+    wx = wy = wz = 0.0
+    nx = ny = nz = 0.0
+    dwx = dwy = dwz = 0.0
+    for i in range(7):
+        ct, st = trig[i, 0], trig[i, 1]
+        ca, sa = model.cos_alpha[i], model.sin_alpha[i]
+        rx, ry, rz = model.r[i, 0], model.r[i, 1], model.r[i, 2]
+        cx_, cy_, cz_ = model.com[i, 0], model.com[i, 1], model.com[i, 2]
+        pwx, pwy, pwz = _rot_t(ct, st, ca, sa, wx, wy, wz)
+        wx, wy, wz = pwx, pwy + sa * dq[i], pwz + ca * dq[i]
+        nx, ny, nz = _rot_t(ct, st, ca, sa, nx, ny, nz)
+        ny += sa * v[i]
+        nz += ca * v[i]
+        dwx, dwy, dwz = _rot_t(ct, st, ca, sa, dwx, dwy, dwz)
+        cx, cy, cz = _cross(pwx, pwy, pwz, 0.0, sa * v[i], ca * v[i])
+        dwx += cx
+        dwy += sa * a[i] + cy
+        dwz += ca * a[i] + cz
+        ax, ay, az = _rot_t(ct, st, ca, sa, ax, ay, az)
+        t1 = _cross(dwx, dwy, dwz, rx, ry, rz)
+        t2 = _cross(wx, wy, wz, rx, ry, rz)
+        t3 = _cross(nx, ny, nz, t2[0], t2[1], t2[2])
+        ax += t1[0] + t3[0]
+        ay += t1[1] + t3[1]
+        az += t1[2] + t3[2]
+        t1 = _cross(dwx, dwy, dwz, cx_, cy_, cz_)
+        t2 = _cross(wx, wy, wz, cx_, cy_, cz_)
+        t3 = _cross(nx, ny, nz, t2[0], t2[1], t2[2])
+        omega[i, 0], omega[i, 1], omega[i, 2] = wx, wy, wz
+        nu[i, 0], nu[i, 1], nu[i, 2] = nx, ny, nz
+        domega[i, 0], domega[i, 1], domega[i, 2] = dwx, dwy, dwz
+        acc_com[i, 0] = ax + t1[0] + t3[0]
+        acc_com[i, 1] = ay + t1[1] + t3[1]
+        acc_com[i, 2] = az + t1[2] + t3[2]
+    hand_acc[0], hand_acc[1], hand_acc[2] = ax, ay, az
+
+
+@inline_kernel
+def _bilinear_backward(model, data, tau):
+    r"""The inward pass of :func:`rnea_bilinear`, no hand force.
+
+    As :func:`_backward_pass`, with the gyroscopic moment :math:`\omega \times I \omega`
+    replaced by its symmetric bilinear form in :math:`\omega` and :math:`\nu`, the one
+    that keeps :math:`\dot M - 2C` skew-symmetric:
+
+    .. math:: \tfrac12 \left(\omega \times I \nu + \nu \times I \omega
+              - I (\omega \times \nu)\right)
+    """
+    trig, omega, domega, acc_com, nu = data.trig, data.omega, data.domega, data.acc_com, data.mass
+    fx = fy = fz = 0.0
+    mx = my = mz = 0.0
+    for i in range(6, -1, -1):
+        if i < 6:
+            ct, st = trig[i + 1, 0], trig[i + 1, 1]
+            ca, sa = model.cos_alpha[i + 1], model.sin_alpha[i + 1]
+            fx, fy, fz = _rot(ct, st, ca, sa, fx, fy, fz)
+            mx, my, mz = _rot(ct, st, ca, sa, mx, my, mz)
+        m = model.mass[i]
+        cx_, cy_, cz_ = model.com[i, 0], model.com[i, 1], model.com[i, 2]
+        wx, wy, wz = omega[i, 0], omega[i, 1], omega[i, 2]
+        vx, vy, vz = nu[i, 0], nu[i, 1], nu[i, 2]
+        gx = fx + m * acc_com[i, 0]
+        gy = fy + m * acc_com[i, 1]
+        gz = fz + m * acc_com[i, 2]
+        t1 = _cross(model.r[i, 0] + cx_, model.r[i, 1] + cy_, model.r[i, 2] + cz_, gx, gy, gz)
+        t2 = _cross(cx_, cy_, cz_, fx, fy, fz)
+        t3 = _inertia_times(model.inertia, i, domega[i, 0], domega[i, 1], domega[i, 2])
+        iw = _inertia_times(model.inertia, i, wx, wy, wz)
+        iv = _inertia_times(model.inertia, i, vx, vy, vz)
+        wv = _cross(wx, wy, wz, vx, vy, vz)
+        iwv = _inertia_times(model.inertia, i, wv[0], wv[1], wv[2])
+        g1 = _cross(wx, wy, wz, iv[0], iv[1], iv[2])
+        g2 = _cross(vx, vy, vz, iw[0], iw[1], iw[2])
+        mx += t1[0] - t2[0] + t3[0] + 0.5 * (g1[0] + g2[0] - iwv[0])
+        my += t1[1] - t2[1] + t3[1] + 0.5 * (g1[1] + g2[1] - iwv[1])
+        mz += t1[2] - t2[2] + t3[2] + 0.5 * (g1[2] + g2[2] - iwv[2])
+        fx, fy, fz = gx, gy, gz
+        tau[i] = model.sin_alpha[i] * my + model.cos_alpha[i] * mz
+
+
+@kernel
+def rnea_bilinear(model, data, dq, v, a, tau, hand_acc):
+    r"""The passivity-based controllers' model torque, :math:`M(q) a + C(q, \dot q) v + G(q)`.
+
+    .. math:: \tau = M(q)\,a + C(q, \dot q)\,v + G(q)
+
+    with :math:`C` the Christoffel-form Coriolis matrix (:mod:`bimanual.robot.coriolis`), so
+    that :math:`\dot M - 2C` is skew-symmetric: what the Slotine-Li and sliding-mode
+    controllers' stability proofs need of the term :math:`C(q, \dot q)\,\dot q_r` (a
+    Newton-Euler pass of :math:`v = \dot q` gives :math:`C \dot q` with any factorisation
+    of it, and no other). One outward and one inward pass, after the modified Newton-Euler
+    method of [3]_: :func:`_bilinear_forward`, :func:`_bilinear_backward`, plus the drives'
+    :math:`M_r a`.
+
+    ``hand_acc`` (3,) receives :math:`J_v a + \dot J_v v - g` of the hand origin, in the root
+    frame: the regressor of a point mass held at the hand (:math:`Y = J_v^T` ``hand_acc``).
+    Reads ``data.trig`` and the frames (:func:`prepare`); uses ``data.mass`` as scratch.
+
+    References
+    ----------
+    .. [3] A. De Luca and L. Ferrajoli, "A modified Newton-Euler method for dynamic
+       computations in robot fault detection and control", ICRA 2009.
+    """
+    _bilinear_forward(model, data, dq, v, a, hand_acc)
+    _bilinear_backward(model, data, tau)
+    for i in range(7):
+        s = 0.0
+        for j in range(7):
+            s += model.armature[i, j] * a[j]
+        tau[i] += s
+    R = data.rot
+    x, y, z = hand_acc[0], hand_acc[1], hand_acc[2]
+    for k in range(3):
+        hand_acc[k] = R[7, k, 0] * x + R[7, k, 1] * y + R[7, k, 2] * z
