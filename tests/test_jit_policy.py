@@ -110,6 +110,12 @@ print(json.dumps({"compiled": len(seen), "inherited": sorted(inherited),
 RUNS = (
     {"controller.name": "pd-ff"},
     {"controller.name": "fuzzy-pd-ff"},
+    # the baselines: every torque structure's model terms and each law's own kernels
+    {"controller.name": "computed-torque"},
+    {"controller.name": "slotine-li"},
+    {"controller.name": "sliding-mode"},
+    {"controller.name": "impedance"},
+    {"controller.name": "gain-schedule"},
     {"follower.servo": "implicit"},
     {"leader.ik": "clik"},
 )

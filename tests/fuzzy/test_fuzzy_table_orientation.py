@@ -28,6 +28,7 @@ import pytest
 
 from bimanual.control import get_controller
 from bimanual.control.registry import controller_model
+from bimanual.control.view import SIZE as VIEW_SIZE
 from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.fuzzy.scheduler import SchedulerConfig, build_scheduler, fuzzy_gains
 
@@ -164,7 +165,7 @@ def test_control_law_passes_e_then_de() -> None:
     e, de = np.zeros(7), np.zeros(7)
     e[0], de[1] = E_SCALE, DE_SCALE
     kp, kd, tau = np.empty(7), np.empty(7), np.empty(7)
-    law(spec.build_params(config), np.zeros(1), e, de, 1e-3, kp, kd, tau)
+    law(spec.build_params(config), np.zeros(1), e, de, np.zeros(VIEW_SIZE), 1e-3, kp, kd, tau)
     y_d = (kd - KD0) / DKD_MAX
     assert y_d[0] == pytest.approx(_hand_centroid(CASES[0][3]), abs=NEGLECTED)
     assert y_d[1] == pytest.approx(_hand_centroid(CASES[1][3]), abs=NEGLECTED)

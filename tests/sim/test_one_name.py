@@ -42,7 +42,12 @@ DERIVED = {
     "latency_ticks",
     "view_exact",
     "compensation",
+    "structure",
+    "estimate_slot",
 }
+#: What the controller's name chooses besides its law: its torque structure and the memory
+#: slot of its recorded estimate (both from its ControllerSpec).
+CONTROLLER_FIELDS = {"structure", "estimate_slot"}
 TABLE_RECORDS = {
     "ball": "ball",
     "clik": "leader.clik",
@@ -187,7 +192,10 @@ def test_the_file_s_choices_keep_their_names_in_the_tick(paper: Scenario) -> Non
                 if isinstance(getattr(base, name), int)
                 and getattr(base, name) != getattr(params, name)
             }
-            assert changed <= {key.rsplit(".", 1)[-1]}, (key, changed)
+            allowed = {key.rsplit(".", 1)[-1]} | (
+                CONTROLLER_FIELDS if key == "controller.name" else set()
+            )
+            assert changed <= allowed, (key, changed)
     assert {"follower.servo", "leader.ik"} <= checked
 
 

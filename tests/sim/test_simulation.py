@@ -133,7 +133,7 @@ def test_a_controller_is_one_registered_law(short: Scenario) -> None:
     from numba import njit
 
     @njit(LAW_SIGNATURE)
-    def half_gains(params, memory, e, de, dt, kp, kd, tau):
+    def half_gains(params, memory, e, de, view, dt, kp, kd, tau):
         for i in range(7):
             kp[i] = 0.5 * params[i]
             kd[i] = 0.5 * params[7 + i]

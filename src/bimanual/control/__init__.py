@@ -1,11 +1,21 @@
-"""Follower controllers: PD + feed-forward (paper Eq. 15) and its fuzzy-tuned form (Eqs. 18-23).
+"""Follower controllers: the paper's PD + feed-forward (Eq. 15), its fuzzy-tuned form (Eqs. 18-23)
+and the baselines a reviewer asks for (computed torque, impedance, Slotine-Li, sliding mode,
+a plain gain schedule).
 
 A controller is one small module that registers a compiled *gain law* by name with
 :func:`register`; the simulation tick calls the law through a first-class function pointer, so
 a new controller needs no change to the tick. See :mod:`bimanual.control.registry`.
 """
 
-from bimanual.control import fuzzy_pd_ff, pd_ff
+from bimanual.control import (
+    computed_torque,
+    fuzzy_pd_ff,
+    gain_schedule,
+    impedance,
+    pd_ff,
+    sliding_mode,
+    slotine_li,
+)
 from bimanual.control.registry import (
     LAW_SIGNATURE,
     ControllerConfig,
@@ -19,9 +29,14 @@ __all__ = [
     "LAW_SIGNATURE",
     "ControllerConfig",
     "ControllerSpec",
+    "computed_torque",
     "controller_names",
     "fuzzy_pd_ff",
+    "gain_schedule",
     "get_controller",
+    "impedance",
     "pd_ff",
     "register",
+    "sliding_mode",
+    "slotine_li",
 ]

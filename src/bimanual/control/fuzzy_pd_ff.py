@@ -32,7 +32,7 @@ _unpack_fis = record_unpacker(CompiledFIS, FIELD_KINDS, __name__)
 
 
 @njit(**NO_NRT)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
-def fuzzy_law(params, memory, e, de, dt, kp_out, kd_out, tau_out):
+def fuzzy_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
     b, n = _BASE, 2 * _N_FIS
     scheduler = Scheduler(

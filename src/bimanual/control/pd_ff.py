@@ -15,7 +15,7 @@ from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 
 
 @kernel  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
-def fixed_gains(params, memory, e, de, dt, kp_out, kd_out, tau_out):
+def fixed_gains(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p = K_{p0}``, ``K_d = K_{d0}``, no extra torque. ``params = [kp0, kd0]``."""
     n = kp_out.shape[0]
     for i in range(n):

@@ -1,21 +1,42 @@
 """The controller registry and the gain-law interface the compiled tick calls.
 
-Every follower controller here has the structure of the paper's Eq. (15):
+A controller is a compiled *law* and a torque *structure*. Once per control period the law
+chooses diagonal gains ``K_p``, ``K_d`` and an extra torque ``tau_x`` from the errors and what
+the controller sees; the tick computes the model terms of the controller's structure
+(:data:`STRUCTURES`) and adds them up. With :math:`F^f = -f` the force the hand exerts on the
+ball, :math:`\\hat q, \\hat{\\dot q}` the joints as seen:
 
-.. math:: \\tau = \\tau_{ff}(q_d, \\dot q_d, \\ddot q_d) + J^T F^f + \\tau_x + K_p e + K_d \\dot e
+``"feedforward"``, the paper's Eq. (15), the model at the reference:
 
-The tick computes the feed-forward part; a controller's *law* chooses the diagonal gains
-``K_p``, ``K_d`` and an optional extra torque ``tau_x`` from the errors, once per control
-period. The PD part is then integrated implicitly with the plant (see :mod:`bimanual.sim.plant`),
-which keeps iCub's light wrist stable at any gain.
+.. math:: \\tau = M(q_d)\\ddot q_d + C(q_d, \\dot q_d)\\dot q_d + G(q_d) + J^T F^f
+          + \\tau_x + K_p e + K_d \\dot e
+
+``"inverse-dynamics"``, the model at the measured state (``K_p, K_d`` are accelerations per
+unit error here, [1/s^2] and [1/s]):
+
+.. math:: \\tau = M(\\hat q)(\\ddot q_d + K_p e + K_d \\dot e)
+          + C(\\hat q, \\hat{\\dot q})\\hat{\\dot q} + G(\\hat q) + J^T F^f + \\tau_x
+
+``"passivity"``, the reference velocity :math:`\\dot q_r = \\dot q_d + \\Lambda e` with
+:math:`\\Lambda` the first seven entries of the law's ``params``, and the Christoffel-form
+:math:`C` (:func:`bimanual.robot.dynamics.rnea_bilinear`):
+
+.. math:: \\tau = M(\\hat q)\\ddot q_r + C(\\hat q, \\hat{\\dot q})\\dot q_r + G(\\hat q)
+          + J^T F^f + \\tau_x + K_p e + K_d \\dot e
+
+``"cartesian"``, gravity only (the law shapes the hand's force itself, and the contact force
+is not cancelled):
+
+.. math:: \\tau = G(\\hat q) + \\tau_x + K_p e + K_d \\dot e
 
 A law is an ``@njit`` function that compiles for the signature :data:`LAW_SIGNATURE`::
 
-    law(params, memory, e, de, dt, kp_out, kd_out, tau_out) -> None
+    law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out) -> None
 
 ``params`` is the controller's configuration packed in one float64 array (by its
 ``build_params``), ``memory`` a float64 array the law may keep state in between calls (an
-integral, an adaptive estimate). Fixing the signature lets the tick take the law as a typed
+integral, an adaptive estimate), ``view`` what the controller sees (:mod:`bimanual.control.view`)
+and ``dt`` the control period [s]. Fixing the signature lets the tick take the law as a typed
 function pointer and keep its on-disk compile cache.
 """
 
@@ -34,8 +55,11 @@ from bimanual.validation import KeyedError, NonNegative, StrictModel, Text, join
 
 _VEC = types.float64[::1]
 
-#: ``law(params, memory, e, de, dt, kp_out, kd_out, tau_out) -> None``.
-LAW_SIGNATURE = types.void(_VEC, _VEC, _VEC, _VEC, types.float64, _VEC, _VEC, _VEC)
+#: ``law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out) -> None``.
+LAW_SIGNATURE = types.void(_VEC, _VEC, _VEC, _VEC, _VEC, types.float64, _VEC, _VEC, _VEC)
+
+#: The torque structures (module docstring), by name, as the tick's codes.
+STRUCTURES = {"feedforward": 0, "inverse-dynamics": 1, "passivity": 2, "cartesian": 3}
 
 #: The numba type of a law as the tick receives it.
 LAW_TYPE = types.FunctionType(LAW_SIGNATURE)
@@ -79,8 +103,38 @@ class ControllerSpec:
     law: Any  # a numba dispatcher compiled with LAW_SIGNATURE
     build_params: Callable[[ControllerConfig], np.ndarray]
     memory_size: int = 0
+    #: The torque structure the tick computes around the law (a key of :data:`STRUCTURES`).
+    structure: str = "feedforward"
+    #: The law's memory at a run's start (zeros if None); ``memory_size`` entries.
+    initial_memory: Callable[[ControllerConfig], np.ndarray] | None = None
+    #: Index in ``memory`` of the estimate recorded every tick (``estimate``), or None.
+    estimate_slot: int | None = None
+    #: What the recorded estimate is, with its unit, for the report.
+    estimate_label: str = ""
     #: The sub-tables of ``[controller]`` this controller reads, each with its model.
     tables: Mapping[str, type[StrictModel]] = field(default_factory=dict)
+    #: Whether the law reads ``[controller]``'s own Kp0 and Kd0.
+    reads_gains: bool = True
+
+    def parameters(self, config: ControllerConfig) -> dict[str, Any]:
+        """Every value this controller reads, by its scenario key under ``controller.``."""
+        out: dict[str, Any] = {}
+        if self.reads_gains:
+            out["kp0_nm_per_rad"] = list(config.kp0_nm_per_rad)
+            out["kd0_nm_s_per_rad"] = list(config.kd0_nm_s_per_rad)
+        for key in sorted(self.tables):
+            for name, value in config.table(key).model_dump().items():
+                out[f"{key}.{name}"] = list(value) if isinstance(value, tuple) else value
+        return out
+
+    def memory(self, config: ControllerConfig) -> np.ndarray:
+        """The law's memory at a run's start (at least one entry: numba wants no empty array)."""
+        if self.initial_memory is None:
+            return np.zeros(max(self.memory_size, 1))
+        out = np.ascontiguousarray(self.initial_memory(config), dtype=np.float64)
+        if out.shape != (self.memory_size,):
+            raise ValueError(f"{self.name}: initial memory {out.shape} != ({self.memory_size},)")
+        return out
 
     def compiled_law(self) -> Any:
         """The law, compiled for :data:`LAW_SIGNATURE` (or loaded from numba's disk cache).
@@ -103,6 +157,8 @@ def register(spec: ControllerSpec) -> ControllerSpec:
     """
     if spec.name in _REGISTRY:
         raise ValueError(f"controller {spec.name!r} is registered already")
+    if spec.structure not in STRUCTURES:
+        raise ValueError(f"controller {spec.name!r}: unknown structure {spec.structure!r}")
     for key, model in spec.tables.items():
         other = known_tables().get(key, model)
         if other is not model or key in ControllerConfig.model_fields:

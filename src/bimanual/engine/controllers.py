@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 
 from bimanual.control import get_controller
+from bimanual.control.view import SIZE as VIEW_SIZE
+from bimanual.errors import InputError
 from bimanual.ik.clik import clik_scratch, clik_step
 from bimanual.ik.dls import dls_scratch, pinv_velocity
 from bimanual.ik.paper import pinv_scratch, pinv_start, pinv_step
@@ -202,7 +204,14 @@ class FollowerControl:
         self.terms = ArmTerms(scenario.follower)
         self.law = spec.compiled_law()
         self.params = scenario.law_params
-        self.memory = np.zeros(max(spec.memory_size, 1))
+        if spec.structure != "feedforward":
+            raise InputError(
+                f"the mujoco backend runs the paper's feed-forward structure only; "
+                f"{spec.name} is {spec.structure!r} (use the analytic backend)"
+            )
+        self.memory = spec.memory(scenario.config.controller)
+        # zeros: the registered feed-forward laws read e and de only
+        self.view = np.zeros(VIEW_SIZE)
         self.dt = scenario.dt
         self.limit = np.asarray(scenario.config.follower.torque_limit_nm, dtype=np.float64)
         self.kp = np.zeros(7)
@@ -220,7 +229,7 @@ class FollowerControl:
         """The follower's torque [N m]; ``q_ref`` is the reference at the tick's start."""
         e = q_ref - q
         de = reference.dq - dq
-        self.law(self.params, self.memory, e, de, self.dt, self.kp, self.kd, self.tau_x)
+        self.law(self.params, self.memory, e, de, self.view, self.dt, self.kp, self.kd, self.tau_x)
         tau = self.terms.inverse_dynamics(q_ref, reference.dq, reference.ddq)
         tau += -self.terms.force_torque(q, force) + self.tau_x
         tau += self.kp * e + self.kd * de

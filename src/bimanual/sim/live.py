@@ -19,7 +19,7 @@ from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
 from bimanual.sim.loop import make_loop
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
-from bimanual.sim.run import initial_state, prepare
+from bimanual.sim.run import initial_state, law_fields, prepare
 from bimanual.sim.scenario import Scenario
 from bimanual.sim.tick import (
     N_COLUMNS,
@@ -81,9 +81,9 @@ class LiveSimulation:
             return
         self.scenario = self.scenario.with_controller(name)  # checks [controller] only
         spec = get_controller(name)
-        fresh = initial_state(self.scenario, spec.memory_size)
+        fresh = initial_state(self.scenario)
         self._state = self._state._replace(memory=fresh.memory)
-        self._params = self._params._replace(law_params=self.scenario.law_params)
+        self._params = self._params._replace(**law_fields(self.scenario))
         self._law = spec.compiled_law()
         self._loop = make_loop(self._params, self._law, self._state)
         self._events.append({"t": self.t, "event": "controller", "name": name})

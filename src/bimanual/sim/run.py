@@ -14,6 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bimanual.control import get_controller
+from bimanual.control.registry import STRUCTURES
 from bimanual.operator import BackAndForth, Source, lowpass_alpha
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
@@ -99,9 +100,20 @@ def prepare(scenario: Scenario) -> Prepared:
         palm_sign_l=PALM_NORMAL_SIGN[scenario.leader.side],
         palm_sign_f=PALM_NORMAL_SIGN[scenario.follower.side],
         torque_limit=np.ascontiguousarray(follower.torque_limit_nm, dtype=np.float64),
-        law_params=scenario.law_params,
+        **law_fields(scenario),
     )
-    return Prepared(params, initial_state(scenario, spec.memory_size), spec.compiled_law())
+    return Prepared(params, initial_state(scenario), spec.compiled_law())
+
+
+def law_fields(scenario: Scenario) -> dict[str, Any]:
+    """The :class:`TickParams` fields of ``scenario``'s controller: its parameters, structure
+    and the memory slot of its recorded estimate (-1: none)."""
+    spec = get_controller(scenario.config.controller.name)
+    return {
+        "law_params": scenario.law_params,
+        "structure": STRUCTURES[spec.structure],
+        "estimate_slot": -1 if spec.estimate_slot is None else spec.estimate_slot,
+    }
 
 
 def follower_model(scenario: Scenario) -> ArmModel:
@@ -151,7 +163,7 @@ def reference_offset(scenario: Scenario) -> np.ndarray:
     return np.ascontiguousarray(hand_f - hand_l, dtype=np.float64)
 
 
-def initial_state(scenario: Scenario, memory_size: int) -> TickState:
+def initial_state(scenario: Scenario) -> TickState:
     """Both arms at rest at their initial poses; the reference starts at the follower's pose."""
     q_l = scenario.q0_leader.copy()
     q_f = scenario.q0_follower.copy()
@@ -170,7 +182,7 @@ def initial_state(scenario: Scenario, memory_size: int) -> TickState:
         hand_l=hand_l.copy(),
         hand_f=hand_f.copy(),
         v_l=np.zeros(3),
-        memory=np.zeros(max(memory_size, 1)),
+        memory=get_controller(config.controller.name).memory(config.controller),
         status=np.zeros(2, dtype=np.int64),
         tau_cmd=np.zeros(7),
         torque_integral=np.zeros(7),

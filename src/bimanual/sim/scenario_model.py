@@ -21,7 +21,12 @@ from typing import Annotated, Any, ClassVar, Literal, NamedTuple, get_args
 import numpy as np
 from pydantic import Field, PrivateAttr, create_model, model_validator
 
-from bimanual.control.registry import ControllerConfig, controller_model, registry_state
+from bimanual.control.registry import (
+    ControllerConfig,
+    controller_model,
+    get_controller,
+    registry_state,
+)
 from bimanual.ik.clik import ClikConfig
 from bimanual.operator.device_map import DeviceMapConfig, Vector3
 from bimanual.operator.spec import OperatorTable
@@ -265,6 +270,13 @@ class ScenarioTables(StrictModel):
                 f"stability), got {self.follower.reference_gain_per_s:g}",
             )
         f = self.follower
+        structure = get_controller(self.controller.name).structure
+        if f.servo == "implicit" and structure != "feedforward":
+            raise KeyedError(
+                "follower.servo",
+                f"'implicit' takes the PD of Eq. (15) into the plant step; {self.controller.name} "
+                f"({structure} structure) needs 'digital'",
+            )
         check_follower(
             f.servo, f.motors, f.friction, f.sensing, f.torque_loop, f.timing,
             self.time.control_rate_hz,

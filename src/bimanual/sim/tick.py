@@ -53,6 +53,13 @@ from typing import NamedTuple
 import numpy as np
 
 from bimanual._jit import compiled, ir_inline_kernel, kernel
+from bimanual.control import view as slots
+from bimanual.control.model_terms import (
+    cartesian_terms,
+    inverse_dynamics_torque,
+    passivity_torque,
+)
+from bimanual.control.view import fill_view
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step
 from bimanual.ik.dls import DlsScratch, dls_scratch, pinv_velocity
 from bimanual.ik.paper import PinvScratch, pinv_scratch, pinv_start, pinv_step
@@ -90,6 +97,10 @@ IK_PAPER, IK_CLIK = 0, 1
 #: Follower servo modes (see :mod:`bimanual.sim.plant`).
 SERVO_DIGITAL, SERVO_IMPLICIT = 0, 1
 
+#: The controllers' torque structures (``ControllerSpec.structure``, the registry's codes).
+STRUCTURE_FEEDFORWARD, STRUCTURE_INVERSE_DYNAMICS = 0, 1
+STRUCTURE_PASSIVITY, STRUCTURE_CARTESIAN = 2, 3
+
 #: Follower reference forms (``follower.reference``, see :func:`_reference_step`).
 REFERENCE_PAPER_EULER, REFERENCE_PAPER_RK4, REFERENCE_CLIK, REFERENCE_CLOSED_EULER = 0, 1, 2, 3
 
@@ -122,6 +133,7 @@ SIGNALS: tuple[tuple[str, int], ...] = (
     ("q_meas", 7),  # [rad] the joints as the encoders read them
     ("q_seen", 7),  # [rad] the joints as the controller saw them at its last update
     ("force_meas", 3),  # [N] the hand's force as the F/T sensor gives it
+    ("estimate", 1),  # the controller's recorded estimate (slotine-li: payload [kg]), else 0
 )
 N_COLUMNS = sum(w for _, w in SIGNALS)
 
@@ -147,6 +159,7 @@ _C_DERR, _C_BALL = _COLUMN["distance_error"], _COLUMN["ball_state"]
 _C_TILT_L, _C_TILT_F = _COLUMN["palm_tilt_l"], _COLUMN["palm_tilt_f"]
 _C_TCMD, _C_TEST = _COLUMN["tau_cmd"], _COLUMN["tau_est"]
 _C_QM, _C_FM, _C_QS = _COLUMN["q_meas"], _COLUMN["force_meas"], _COLUMN["q_seen"]
+_C_EST = _COLUMN["estimate"]
 
 
 class TickParams(NamedTuple):
@@ -188,6 +201,8 @@ class TickParams(NamedTuple):
     palm_sign_f: float  # the same for the follower's hand
     torque_limit: np.ndarray  # follower torque limits [N m]
     law_params: np.ndarray  # the controller's packed parameters
+    structure: int  # the controller's torque structure (STRUCTURE_*)
+    estimate_slot: int  # index in the law's memory of the recorded estimate, -1 for none
 
 
 class TickState(NamedTuple):
@@ -256,6 +271,10 @@ class TickScratch(NamedTuple):
     fric: np.ndarray  # (7,) the boards' friction compensation
     theta: np.ndarray  # (7,) rotor angles, quantised
     est_data: ArmData  # the estimator's chain and scratch
+    law_view: np.ndarray  # (view.SIZE,) what the law sees (bimanual.control.view)
+    v_r: np.ndarray  # (7,) the passivity structure's reference velocity; inverse dynamics' acc
+    a_r: np.ndarray  # (7,) the passivity structure's reference acceleration
+    hand_acc: np.ndarray  # (3,) J a_r + dJ v_r - g at the hand (the payload regressor's)
 
 
 def tick_scratch() -> TickScratch:
@@ -296,6 +315,10 @@ def tick_scratch() -> TickScratch:
         fric=np.zeros(7),
         theta=np.zeros(7),
         est_data=arm_data(),
+        law_view=np.zeros(slots.SIZE),
+        v_r=np.zeros(7),
+        a_r=np.zeros(7),
+        hand_acc=np.zeros(3),
     )
 
 
@@ -348,6 +371,7 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
         row[_C_QS + i] = s.view_q[i]
     for i in range(3):
         row[_C_FM + i] = st.force_meas[i]
+    row[_C_EST] = st.memory[p.estimate_slot] if p.estimate_slot >= 0 else 0.0
 
 
 @ir_inline_kernel
@@ -535,7 +559,9 @@ def _closed_euler_rate(p, st, s):
 
 @ir_inline_kernel
 def _control(p, law, st, s):
-    """Gains from the law, the feed-forward of Eq. (15) and the torque reference it holds.
+    """The law, the model terms of its torque structure, and the torque reference it holds.
+
+    For the paper's structure (``STRUCTURE_FEEDFORWARD``, Eq. 15):
 
     .. math:: \\tau_{ff} = M(q_d)\\ddot q_d + C(q_d, \\dot q_d)\\dot q_d + G(q_d) + J^T F^f
               + \\tau_x, \\qquad
@@ -544,22 +570,59 @@ def _control(p, law, st, s):
     at the update's start, on what the controller sees (:func:`_view`: :math:`\\hat q`,
     :math:`\\hat{\\dot q}`, the hand's force, :math:`F^f = -f` the force the hand exerts on
     the ball, and the Jacobian there). :math:`M` includes the drives' inertia if the
-    controller's model has it (``follower.motors.in_model``). ``st.tau_cmd`` holds
-    :math:`\\tau^{ref}` until the next update.
+    controller's model has it (``follower.motors.in_model``). The other structures
+    (:mod:`bimanual.control.registry`) take their model terms from
+    :mod:`bimanual.control.model_terms`. ``st.tau_cmd`` holds :math:`\\tau^{ref}` until the
+    next update.
     """
     for i in range(7):
         s.e[i] = s.q_ref[i] - s.view_q[i]
         s.de[i] = st.dq_d[i] - s.view_dq[i]
-    law(p.law_params, st.memory, s.e, s.de, p.controller_dt, s.kp, s.kd, s.tau_x)
-    link_trig(p.follower, s.data, s.q_ref)
-    rnea(p.follower, s.data, st.dq_d, st.ddq_d, s.zero3, s.tau_ff)
+    _model_view(p, st, s)
+    law(p.law_params, st.memory, s.e, s.de, s.law_view, p.controller_dt, s.kp, s.kd, s.tau_x)
+    if p.structure == STRUCTURE_FEEDFORWARD:
+        link_trig(p.follower, s.data, s.q_ref)
+        rnea(p.follower, s.data, st.dq_d, st.ddq_d, s.zero3, s.tau_ff)
+    elif p.structure == STRUCTURE_INVERSE_DYNAMICS:
+        inverse_dynamics_torque(
+            p.follower, s.data, s.view_q, s.view_dq, st.ddq_d, s.e, s.de, s.kp, s.kd, s.v_r,
+            s.zero3, s.tau_ff,
+        )  # fmt: skip
+    if p.structure != STRUCTURE_CARTESIAN:  # the cartesian law shapes the contact force itself
+        for j in range(7):
+            comp = 0.0
+            for i in range(3):
+                comp -= s.view_jac[i, j] * s.view_force[i]
+            s.tau_ff[j] += comp
     for j in range(7):
-        comp = 0.0
-        for i in range(3):
-            comp -= s.view_jac[i, j] * s.view_force[i]
-        s.tau_ff[j] += comp + s.tau_x[j]
-    for i in range(7):
-        st.tau_cmd[i] = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
+        s.tau_ff[j] += s.tau_x[j]
+    if p.structure == STRUCTURE_INVERSE_DYNAMICS:  # the gains act inside M(q)(...)
+        for i in range(7):
+            st.tau_cmd[i] = s.tau_ff[i]
+    else:
+        for i in range(7):
+            st.tau_cmd[i] = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
+
+
+@ir_inline_kernel
+def _model_view(p, st, s):
+    """What the law sees before it is called: the view, and its structure's model terms.
+
+    The passivity and cartesian structures evaluate their model terms here, at the seen
+    state, into ``s.tau_ff`` and the view's model slots (:mod:`bimanual.control.model_terms`);
+    the passivity structure's :math:`\\Lambda` is the law's first seven parameters.
+    """
+    fill_view(
+        s.law_view, s.view_q, s.view_dq, s.q_ref, st.dq_d, st.ddq_d, s.view_hand, s.view_jac,
+        s.view_force, s.view_hand_l0, p.reference_offset, s.view_v_l,
+    )  # fmt: skip
+    if p.structure == STRUCTURE_PASSIVITY:
+        passivity_torque(
+            p.follower, s.data, s.view_q, s.view_dq, st.dq_d, st.ddq_d, s.e, s.de,
+            p.law_params, s.v_r, s.a_r, s.hand_acc, s.law_view, s.tau_ff,
+        )  # fmt: skip
+    elif p.structure == STRUCTURE_CARTESIAN:
+        cartesian_terms(p.follower, s.data, s.view_q, s.law_view, s.tau_ff)
 
 
 @ir_inline_kernel
@@ -713,6 +776,8 @@ def _view(p, st, s, buf, k):
     if p.view_exact:  # the tick's own state, as measured at its start, and its Jacobian
         exact(st.q_f, st.dq_f, buf.force, s.view_q, s.view_dq, s.view_force)
         copy_matrix(buf.J, s.view_jac)
+        for i in range(3):
+            s.view_hand[i] = buf.hand[i]
     else:
         ring_read(st.seen_f, max(k - p.latency_ticks, 0), s.view_q, s.view_dq, s.view_force)
         hand_jacobian_at(p.follower, s.data, s.view_q, s.view_hand, s.view_jac)
@@ -771,6 +836,10 @@ __all__ = [
     "REFERENCE_PAPER_RK4",
     "RUNNING",
     "SIGNALS",
+    "STRUCTURE_CARTESIAN",
+    "STRUCTURE_FEEDFORWARD",
+    "STRUCTURE_INVERSE_DYNAMICS",
+    "STRUCTURE_PASSIVITY",
     "TickParams",
     "TickScratch",
     "TickState",
