@@ -84,6 +84,11 @@ REALISTIC_CASES: tuple[tuple[str, str, dict[str, Any]], ...] = (
 #: The case whose trace the peer's must match (the peer integrates the reference as printed).
 PEER_CASE = "pd-ff, digital, reference as printed"
 
+#: The baselines (issue 14), each on the paper scenario beside pd-ff's digital tick: every one
+#: should cost at most ``BASELINE_TARGET`` times pd-ff's.
+BASELINES = ("gain-schedule", "computed-torque", "slotine-li", "sliding-mode", "impedance")
+BASELINE_TARGET = 2.0
+
 #: The issue's targets for the fuzzy controller over 20 s of the paper scenario.
 TARGETS = {"fuzzy_20s_wall_s": 0.2, "real_time_factor": 100.0, "vs_peer": 20.0, "memory_mb": 300.0}
 
@@ -283,6 +288,15 @@ def main() -> None:
             diff = np.abs(trace[1:] - peer["distance_error"])
             row["peer_max_abs_diff_m"] = float(np.max(diff))
         rows.append(row)
+    pd_ff = rows[0]
+    for controller in BASELINES:
+        ours = _run_ours(paper.with_controller(controller))
+        ours.pop("distance_error")
+        row = {"case": f"{controller}, digital", **ours}
+        row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
+        row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
+        row["vs_pd_ff_cpu"] = ours["us_per_tick_cpu"] / pd_ff["us_per_tick_cpu"]
+        rows.append(row)
     realistic = load_scenario(REALISTIC)
     for label, controller, overrides in REALISTIC_CASES:
         ours = _run_ours(realistic.with_controller(controller).with_overrides(overrides))
@@ -316,6 +330,10 @@ def main() -> None:
         f"(before the run {memory['rss_before_run_mb']:.0f} MB), "
         f"recording {memory['recording_mb']:.0f} MB"
     )
+    for r in rows:
+        if "vs_pd_ff_cpu" in r:
+            verdict = "met" if r["vs_pd_ff_cpu"] <= BASELINE_TARGET else "MISSED"
+            print(f"{r['case']:40s} {r['vs_pd_ff_cpu']:.2f} x pd-ff's CPU time ({verdict})")
     fuzzy = rows[1]
     met = {
         "fuzzy_20s_wall_s": fuzzy["run_wall_s"] <= TARGETS["fuzzy_20s_wall_s"],
@@ -350,6 +368,7 @@ def main() -> None:
                 "peer": peer,
                 "memory": memory,
                 "targets": TARGETS,
+                "baseline_target_vs_pd_ff_cpu": BASELINE_TARGET,
                 "targets_met": met,
             },
             indent=2,

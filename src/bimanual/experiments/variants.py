@@ -25,7 +25,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from bimanual.control import controller_names
+from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
 from bimanual.report import figures
@@ -41,6 +41,8 @@ from bimanual.versions import software_versions
 METRICS = ("mean_abs_m", "var_m2", "max_abs_m", "joint_rms_rad", *cmp.HEADLINE_FIELDS)
 #: Signed metrics compared by magnitude: a drift of -1 mm is not better than one of +0.1 mm.
 MAGNITUDE_METRICS = frozenset({"steady_distance_error_drift_m"})
+#: The error and the effort of the report's error-against-effort figure (``runs.csv`` columns).
+ERROR_EFFORT = ("steady_mean_abs_distance_error_m", "steady_torque_rate_rms_nm_per_s")
 #: Label of a variant's own scenario operator in the tables.
 SCENARIO_OPERATOR = cmp.PAPER_OPERATOR
 #: Overrides a variant may not make: they would unpair the runs or change what is measured.
@@ -150,12 +152,40 @@ def compare(
     return {
         "base_scenario": config.base.raw,  # with the command's --set applied
         "variants": {v.label: v.overrides for v in config.variants},
+        "controllers": {label: controller_summary(sc) for label, sc in config.scenarios.items()},
         "operators": config.operators(),
         "rows": [r.row() for r in runs],
         "outcomes": _outcomes(runs, labels),
         "statistics": {m: _statistics(runs, labels, m) for m in METRICS},
         "software": software_versions(),
     }
+
+
+def controller_summary(scenario: Scenario) -> dict[str, Any]:
+    """A scenario's controller: its name, torque structure and every parameter it reads."""
+    controller = scenario.config.controller
+    spec = get_controller(controller.name)
+    return {
+        "name": spec.name,
+        "structure": spec.structure,
+        "parameters": spec.parameters(controller),
+    }
+
+
+def controllers_markdown(controllers: Mapping[str, Any]) -> list[str]:
+    """One line per variant: its controller, structure and parameter values."""
+    lines = ["## Controllers", ""]
+    for label, c in controllers.items():
+        values = "; ".join(f"`{k}` = {_value(v)}" for k, v in c["parameters"].items())
+        lines.append(f"- **{label}**: `{c['name']}` ({c['structure']}): {values}")
+    return lines
+
+
+def _value(value: Any) -> str:
+    """A parameter as the report shows it: lists in brackets, numbers to 4 significant digits."""
+    if isinstance(value, list):
+        return "[" + ", ".join(_value(v) for v in value) + "]"
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
 
 
 def _outcomes(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> dict[str, Any]:
@@ -216,8 +246,9 @@ def _statistics(
 
 
 def write(result: Mapping[str, Any], out: Path) -> None:
-    """``runs.csv`` (one row per run), ``summary.json`` (everything), ``report.md`` and
-    ``paired_mean_abs_m.png`` (with its CSV), the completed runs' errors operator by operator.
+    """``runs.csv`` (one row per run), ``summary.json`` (everything), ``report.md``,
+    ``paired_mean_abs_m.png`` (with its CSV), the completed runs' errors operator by operator,
+    and ``error_effort.png`` (with its CSV), each variant's error against its effort.
     """
     out.mkdir(parents=True, exist_ok=True)
     rows = result["rows"]
@@ -231,7 +262,16 @@ def write(result: Mapping[str, Any], out: Path) -> None:
         if r["outcome"] == "completed":
             values[r["variant"]][r["operator"]] = r["mean_abs_m"]
     figures.paired(values, out / "paired_mean_abs_m.png", "mean |distance error| [m]")
+    error, effort = ERROR_EFFORT
+    completed = [r for r in rows if r["outcome"] == "completed"]
+    figures.error_effort(
+        {v: [r[error] for r in completed if r["variant"] == v] for v in result["variants"]},
+        {v: [r[effort] for r in completed if r["variant"] == v] for v in result["variants"]},
+        out / "error_effort.png",
+        ("steady mean |distance error| [m]", "steady RMS torque rate [N m/s]"),
+    )
     figure = "![mean |distance error| per operator](paired_mean_abs_m.png)\n"
+    figure += "\n![error against effort](error_effort.png)\n"
     (out / "report.md").write_text(markdown(result) + "\n" + figure)
 
 
@@ -251,6 +291,8 @@ def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str
         lines.append(f"| {label} | {done} / {len(result['operators'])} | {other} |")
     for metric in metrics:
         lines += ["", *_metric_table(metric, result["statistics"][metric], labels)]
+    if "controllers" in result:
+        lines += ["", *controllers_markdown(result["controllers"])]
     return "\n".join(lines) + "\n"
 
 

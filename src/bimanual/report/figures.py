@@ -196,6 +196,45 @@ def paired(values: Mapping[str, Mapping[str, float]], path: Path, ylabel: str) -
     return _save(fig, path)
 
 
+def error_effort(
+    error: Mapping[str, Sequence[float]],
+    effort: Mapping[str, Sequence[float]],
+    path: Path,
+    labels: tuple[str, str],
+) -> Path:
+    """Each variant's error against its effort: every completed run, and the variant's mean.
+
+    ``error[variant]`` and ``effort[variant]`` hold one value per completed run, in the
+    same order; a variant with none is named in the title instead of drawn. The CSV beside
+    it has a column per drawn variant and four rows: the error's mean and sd, then the
+    effort's.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4))
+    drawn = [v for v in error if len(error[v])]
+    stats: dict[str, np.ndarray] = {}
+    for k, v in enumerate(error):  # colours by the variant's place, drawn or not
+        if v not in drawn:
+            continue
+        x, y = np.asarray(effort[v], dtype=float), np.asarray(error[v], dtype=float)
+        color, marker = f"C{k % 10}", "osD^vP*X"[k % 8]
+        ax.scatter(x, y, s=10, color=color, marker=marker, alpha=0.35)
+        ax.scatter(x.mean(), y.mean(), s=70, color=color, marker=marker, label=v, edgecolor="k")
+        stats[v] = np.array([y.mean(), y.std(), x.mean(), x.std()])
+    missing = [v for v in error if not len(error[v])]
+    title = "each completed run (small) and the mean over them (large)"
+    ax.set(xlabel=labels[1], ylabel=labels[0], title=title)
+    if missing:
+        ax.set_title(title + "\nno completed run: " + ", ".join(missing), fontsize=9)
+    ax.grid(True, alpha=0.3)
+    if drawn:
+        ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    if stats:
+        save_data(path.with_suffix(".csv"), stats)
+    return _save(fig, path)
+
+
 def rule_activity(run: Results, path: Path) -> Path:
     r"""Rule activity of one run's gain scheduler: Tables III and IV as heat maps.
 
