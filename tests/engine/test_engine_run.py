@@ -99,3 +99,14 @@ def test_the_shipped_engine_file_holds_the_models_defaults(engine: MujocoTable) 
     from bimanual.engine.config import engine_from_mapping
 
     assert engine == engine_from_mapping({})
+
+
+def test_the_mujoco_backend_refuses_a_model_based_structure() -> None:
+    """Only the paper's feed-forward structure is implemented on the engine's side."""
+    from bimanual.engine.controllers import FollowerControl
+    from bimanual.errors import InputError
+    from bimanual.sim.scenario import load_scenario
+
+    scenario = load_scenario("configs/paper.toml").with_controller("computed-torque")
+    with pytest.raises(InputError, match="feed-forward structure only"):
+        FollowerControl(scenario)

@@ -13,6 +13,7 @@ from scipy import stats as sps
 from bimanual.cli import main
 from bimanual.errors import InputError
 from bimanual.experiments.variants import CompareConfig, Variant, compare, parse_variant
+from bimanual.sim.overrides import DEFAULT_SCENARIO
 from bimanual.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -220,3 +221,20 @@ def test_save_runs_names_a_known_operator(
     args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", *SHORT, "--humans", "2"]
     assert main([*args, "--save-runs", "human-9", "--out", str(tmp_path)]) == 2
     assert "--save-runs 'human-9': no such operator" in capsys.readouterr().err
+
+
+def test_the_report_lists_each_variant_s_controller_and_its_parameters(tmp_path: Path) -> None:
+    args = ["compare", "--variant", "pd-ff", "--variant", "impedance", *SHORT]
+    assert main([*args, "--humans", "2", "--processes", "1", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    impedance = summary["controllers"]["impedance"]
+    assert impedance["structure"] == "cartesian"
+    table = load_scenario(DEFAULT_SCENARIO).config.controller.table("impedance")
+    assert impedance["parameters"]["impedance.squeeze_force_n"] == table.squeeze_force_n
+    assert "kp0_nm_per_rad" not in impedance["parameters"]  # impedance does not read Kp0
+    assert summary["controllers"]["pd-ff"]["parameters"]["kp0_nm_per_rad"][0] == 18.4
+    report = (tmp_path / "report.md").read_text()
+    assert "- **impedance**: `impedance` (cartesian): " in report
+    assert "`impedance.stiffness_n_per_m` = [300, 146, 120]" in report
+    with open(tmp_path / "error_effort.csv") as f:
+        assert next(csv.reader(f)) == ["pd-ff", "impedance"]
