@@ -229,3 +229,27 @@ def test_the_live_snapshot_poses_the_arms_and_tells_how_the_ball_was_lost(short:
     assert live.outcome == "ball_dropped" and end is not None  # the payload turns the palm away
     assert end["event"] == "ball_dropped" and end["cause"] == "palm_tilt"
     assert end["palm_tilt_deg"] > live.snapshot()["ball_max_palm_tilt_deg"]
+
+
+@pytest.mark.parametrize("name", ["slotine-li", "impedance"])
+def test_live_session_runs_a_model_based_controller_as_the_offline_run(
+    short: Scenario, name: str
+) -> None:
+    """Switched to before the first tick, a baseline's live run equals its offline one."""
+    offline = simulate(short.with_controller(name))
+    live = LiveSimulation(short)
+    live.set_controller(name)
+    t = np.arange(short.n_ticks + 1) * short.dt
+    device = short.operator.positions(t)
+    live.anchor(device[0])
+    for k in range(1, short.n_ticks + 1):
+        live.step(device[k], 1)
+    np.testing.assert_array_equal(live.results().data, offline.data)
+
+
+def test_the_implicit_servo_refuses_a_model_based_controller(short: Scenario) -> None:
+    implicit = short.with_overrides({"follower.servo": "implicit"})
+    with pytest.raises(InputError, match="computed-torque .inverse-dynamics structure. needs"):
+        implicit.with_controller("computed-torque")
+    with pytest.raises(InputError, match=r"follower\.servo: 'implicit'"):
+        short.with_overrides({"follower.servo": "implicit", "controller.name": "slotine-li"})

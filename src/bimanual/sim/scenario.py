@@ -33,6 +33,7 @@ from bimanual.sim.scenario_model import (
     PALM_NORMAL_SIGN,
     ScenarioTables,
     scenario_model,
+    servo_problem,
 )
 from bimanual.task import Ball
 from bimanual.validation import read_toml, validate
@@ -139,6 +140,9 @@ class Scenario:
         """
         table = {**self.raw.get("controller", {}), "name": name}
         controller = validate(controller_model(), table, self.source, at="controller")
+        problem = servo_problem(self.config.follower.servo, name)
+        if problem:
+            raise InputError(f"{self.source}: follower.servo: {problem}")
         config = self.config.model_copy(update={"controller": controller})
         raw = {**copy.deepcopy(dict(self.raw)), "controller": copy.deepcopy(table)}
         return replace(self, config=config, raw=raw, law_params=_law_params(controller))

@@ -270,19 +270,27 @@ class ScenarioTables(StrictModel):
                 f"stability), got {self.follower.reference_gain_per_s:g}",
             )
         f = self.follower
-        structure = get_controller(self.controller.name).structure
-        if f.servo == "implicit" and structure != "feedforward":
-            raise KeyedError(
-                "follower.servo",
-                f"'implicit' takes the PD of Eq. (15) into the plant step; {self.controller.name} "
-                f"({structure} structure) needs 'digital'",
-            )
+        problem = servo_problem(f.servo, self.controller.name)
+        if problem:
+            raise KeyedError("follower.servo", problem)
         check_follower(
             f.servo, f.motors, f.friction, f.sensing, f.torque_loop, f.timing,
             self.time.control_rate_hz,
         )  # fmt: skip
         self._grasp = Grasp(leader, follower, q0_l, q0_f, distance)
         return self
+
+
+def servo_problem(servo: str, controller: str) -> str | None:
+    """Why ``servo`` cannot run ``controller``, or None: the implicit servo takes Eq. (15)'s
+    PD into the plant step, which only the feed-forward structure's gains are."""
+    structure = get_controller(controller).structure
+    if servo == "implicit" and structure != "feedforward":
+        return (
+            f"'implicit' takes the PD of Eq. (15) into the plant step; {controller} "
+            f"({structure} structure) needs 'digital'"
+        )
+    return None
 
 
 def _pose(key: str, q0_deg: tuple[float, ...], arm: Arm) -> np.ndarray:
