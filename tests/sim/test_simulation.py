@@ -249,7 +249,7 @@ def test_live_session_runs_a_model_based_controller_as_the_offline_run(
 
 def test_the_implicit_servo_refuses_a_model_based_controller(short: Scenario) -> None:
     implicit = short.with_overrides({"follower.servo": "implicit"})
-    with pytest.raises(InputError, match="computed-torque .inverse-dynamics structure. needs"):
+    with pytest.raises(InputError, match=r"computed-torque \(inverse-dynamics structure\) needs"):
         implicit.with_controller("computed-torque")
     with pytest.raises(InputError, match=r"follower\.servo: 'implicit'"):
         short.with_overrides({"follower.servo": "implicit", "controller.name": "slotine-li"})
