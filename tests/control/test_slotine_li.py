@@ -1,10 +1,11 @@
 """slotine-li: its Lyapunov function never grows, and its payload estimate converges.
 
-The reference is the theory: with the payload's mass the only unknown, the function
-:math:`V = \\tfrac12 \\sigma^T M \\sigma + \\tilde m^2 / (2\\gamma)` of the true arm's inertia
-(the plant with its payload, evaluated here by Pinocchio-validated kernels of the plant
-model, not the controller's) has :math:`\\dot V = -\\sigma^T K_D \\sigma \\le 0`; the paper's
-back-and-forth motion excites the estimate persistently.
+The reference is the theory: with the payload's mass and first moment the unknowns, the
+function :math:`V = \\tfrac12 \\sigma^T M \\sigma + \\tfrac12 \\tilde\\theta^T \\Gamma^{-1}
+\\tilde\\theta` of the true arm's inertia (the plant with its payload, evaluated here by
+Pinocchio-validated kernels of the plant model, not the controller's) has
+:math:`\\dot V = -\\sigma^T K_D \\sigma \\le 0`; the paper's back-and-forth motion excites the
+estimate persistently.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ PAYLOAD_KG = 0.3
 #: the tick, the estimate integrated by Euler) is not the continuous-time law of the proof.
 STEP_TOL = 1e-3
 ESTIMATE_TOL = 0.02  # of the payload, at the end of the 20 s run
+FIRST_MOMENT_TOL = 1e-3  # [kg m] 0.3 kg 3 mm off the origin: the motion excites h weakly
 
 
 @pytest.fixture(scope="module")
@@ -40,10 +42,13 @@ def _lyapunov(scenario: Scenario, rec: dict[str, np.ndarray]) -> np.ndarray:
     true_arm.model = plant_model(true_arm.model, payload_kg=PAYLOAD_KG)
     sigma = rec["de"] + lam * rec["e"]
     m_err = rec["estimate"][:, 0] - PAYLOAD_KG
+    h_err = rec["estimate"][:, 1:]  # the true first moment about the hand's origin is 0
     kinetic = np.array(
         [s @ true_arm.mass_matrix(q) @ s for s, q in zip(sigma, rec["q_f"], strict=True)]
     )
-    return 0.5 * kinetic + m_err**2 / (2.0 * table.adaptation_gain)
+    adaptive = m_err**2 / table.adaptation_gain
+    adaptive += np.sum(h_err**2, axis=1) / table.first_moment_adaptation_gain
+    return 0.5 * kinetic + 0.5 * adaptive
 
 
 def test_lyapunov_function_is_non_increasing(adaptive) -> None:
@@ -57,8 +62,10 @@ def test_lyapunov_function_is_non_increasing(adaptive) -> None:
 def test_payload_estimate_converges_to_the_true_payload(adaptive) -> None:
     scenario, rec = adaptive
     assert rec["t"][-1, 0] == pytest.approx(scenario.config.time.duration_s)
-    estimate = rec["estimate"][-1, 0]
-    assert abs(estimate - PAYLOAD_KG) < ESTIMATE_TOL * PAYLOAD_KG, estimate
+    mass, first_moment = rec["estimate"][-1, 0], rec["estimate"][-1, 1:]
+    assert abs(mass - PAYLOAD_KG) < ESTIMATE_TOL * PAYLOAD_KG, mass
+    # the first moment's estimate ends near the true 0 (it is still converging: measured 7e-4)
+    assert np.max(np.abs(first_moment)) < FIRST_MOMENT_TOL, first_moment
 
 
 def test_negative_adaptation_gain_is_refused(paper: Scenario) -> None:

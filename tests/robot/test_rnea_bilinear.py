@@ -66,3 +66,44 @@ def test_equals_newton_euler_when_both_velocities_are_the_joint_rates() -> None:
     dq, a = rng.normal(size=(2, 7))
     tau, _ = _model_torque(arm.model, q, dq, dq, a)
     assert relative_error(tau, arm.inverse_dynamics(q, dq, a)) <= REL_TOL
+
+
+def _with_body(model, mass: float, first_moment: np.ndarray):
+    """``model`` with a body of ``mass`` and ``first_moment`` (hand frame, about the hand's
+    origin) and no rotational inertia about that origin merged into its last link."""
+    m7, c7, i7 = model.mass[-1], model.com[-1], model.inertia[-1]
+
+    def about_origin(m: float, c: np.ndarray) -> np.ndarray:
+        return m * (c @ c * np.eye(3) - np.outer(c, c))
+
+    h = m7 * c7 + first_moment
+    m = m7 + mass
+    c = h / m
+    inertia_origin = i7 + about_origin(m7, c7)  # the body adds none about the origin
+    mass_v, com, inertia = model.mass.copy(), model.com.copy(), model.inertia.copy()
+    mass_v[-1], com[-1], inertia[-1] = m, c, inertia_origin - about_origin(m, c)
+    return model._replace(mass=mass_v, com=com, inertia=inertia)
+
+
+def test_payload_regressor_is_the_torque_per_unit_mass_and_first_moment() -> None:
+    """Y theta = the torque a body (m, h, no inertia about the hand) merged into link 7 adds."""
+    from bimanual.control import view as slots
+    from bimanual.control.model_terms import payload_regressor
+
+    arm = icub_arm("right", "2")
+    theta = np.array([0.3, 0.012, -0.02, 0.007])  # kg, kg m
+    body = _with_body(arm.model, theta[0], theta[1:])
+    for seed in range(N_STATES):
+        rng = np.random.default_rng(200 + seed)
+        q = rng.uniform(arm.q_min, arm.q_max)
+        dq, v, a = rng.normal(size=(3, 7))
+        data = arm_data()
+        prepare(arm.model, data, q)
+        tau, hand_acc = np.zeros(7), np.zeros(3)
+        rnea_bilinear(arm.model, data, dq, v, a, tau, hand_acc)
+        view = np.zeros(slots.SIZE)
+        view[slots.JAC : slots.JAC + 21] = arm.jacobian(q)[:3].ravel()
+        payload_regressor(data, hand_acc, np.zeros((4, 3)), view)
+        Y = view[slots.REGRESSOR : slots.REGRESSOR + 28].reshape(7, 4)
+        tau_body, _ = _model_torque(body, q, dq, v, a)
+        assert relative_error(Y @ theta, tau_body - tau) <= REL_TOL

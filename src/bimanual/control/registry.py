@@ -107,10 +107,8 @@ class ControllerSpec:
     structure: str = "feedforward"
     #: The law's memory at a run's start (zeros if None); ``memory_size`` entries.
     initial_memory: Callable[[ControllerConfig], np.ndarray] | None = None
-    #: Index in ``memory`` of the estimate recorded every tick (``estimate``), or None.
+    #: The first of four entries of ``memory`` recorded every tick (``estimate``), or None.
     estimate_slot: int | None = None
-    #: What the recorded estimate is, with its unit, for the report.
-    estimate_label: str = ""
     #: The sub-tables of ``[controller]`` this controller reads, each with its model.
     tables: Mapping[str, type[StrictModel]] = field(default_factory=dict)
     #: Whether the law reads ``[controller]``'s own Kp0 and Kd0.

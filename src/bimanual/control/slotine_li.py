@@ -1,24 +1,25 @@
-r"""``slotine-li``: the Slotine-Li adaptive controller, the payload's mass as the unknown.
+r"""``slotine-li``: the Slotine-Li adaptive controller, the payload's mass and first moment unknown.
 
 .. math:: \sigma = \dot e + \Lambda e, \qquad
           \tau = M(\hat q)\ddot q_r + C(\hat q, \hat{\dot q})\dot q_r + G(\hat q) + J^T F^f
-          + Y \hat m + K_D \sigma, \qquad \dot{\hat m} = \gamma\, Y^T \sigma
+          + Y \hat\theta + K_D \sigma, \qquad \dot{\hat\theta} = \Gamma\, Y^T \sigma
 
 with :math:`\dot q_r = \dot q_d + \Lambda e` (the registry's ``"passivity"`` structure: the
-arm's own terms from its model, Christoffel-form :math:`C`) and
-:math:`Y = J_v^T (J_v \ddot q_r + \dot J_v \dot q_r - g)` the regressor of a point mass held
-at the hand (:func:`bimanual.control.model_terms.passivity_torque`): the dynamics are linear
-in the payload's mass :math:`m`, which the plant adds there (``follower.plant.payload_kg``,
-a point mass at the hand's origin, so its first moment about that origin is zero and the
-mass is the one unknown). With :math:`\tilde m = \hat m - m`,
+arm's own terms from its model, Christoffel-form :math:`C`) and :math:`Y` (7, 4) the regressor
+of a payload held at the hand, :math:`\theta = (m, h)` its mass and first moment :math:`h = m c`
+about the hand's origin in the hand frame, its rotational inertia there neglected
+(:func:`bimanual.control.model_terms.payload_regressor`). The plant's payload
+(``follower.plant.payload_kg``) is a point mass at the hand's origin, :math:`\theta = (m, 0)`,
+inside that model. With :math:`\tilde\theta = \hat\theta - \theta` and
+:math:`\Gamma = \mathrm{diag}(\gamma_m, \gamma_h, \gamma_h, \gamma_h)`,
 
-.. math:: V = \tfrac12 \sigma^T M \sigma + \tfrac{1}{2\gamma} \tilde m^2, \qquad
-          \dot V = -\sigma^T K_D \sigma \le 0
+.. math:: V = \tfrac12 \sigma^T M \sigma + \tfrac12 \tilde\theta^T \Gamma^{-1} \tilde\theta,
+          \qquad \dot V = -\sigma^T K_D \sigma \le 0
 
 (the skew symmetry of :math:`\dot M - 2C` cancels the rest), and a persistently exciting
-motion drives :math:`\hat m \to m`. The recorded ``estimate`` is :math:`\hat m` [kg]; the
-law integrates it by explicit Euler over the control period. ``K_p = K_D \Lambda``,
-``K_d = K_D`` are the PD gains on :math:`e, \dot e` it reports.
+motion drives :math:`\hat\theta \to \theta`. The recorded ``estimate`` is
+:math:`(\hat m, \hat h)` [kg, kg m]; the law integrates it by explicit Euler over the control
+period. ``K_p = K_D \Lambda``, ``K_d = K_D`` are the PD gains on :math:`e, \dot e` it reports.
 
 References
 ----------
@@ -38,6 +39,8 @@ from bimanual.control import view as slots
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.validation import Finite, NonNegative, Positive, StrictModel, joints
 
+_N_THETA = 4  # the payload's mass and first moment (x, y, z in the hand frame)
+
 
 class SlotineLiTable(StrictModel):
     """The scenario's ``[controller.slotine_li]`` table."""
@@ -51,55 +54,70 @@ class SlotineLiTable(StrictModel):
         description="[N m s/rad] per joint, K_D: the damping on sigma"
     )
     adaptation_gain: NonNegative = Field(
-        description="[kg^2/(N m)] gamma: the payload estimate's rate per unit Y^T sigma "
+        description="[kg^2/(N m)] gamma_m: the mass estimate's rate per unit Y^T sigma "
         "(0: no adaptation)"
     )
-    payload_estimate0_kg: Finite = Field(description="[kg] the payload estimate at the start")
+    first_moment_adaptation_gain: NonNegative = Field(
+        description="[(kg m)^2/(N m)] gamma_h: the first moment's (0: not adapted)"
+    )
+    payload_estimate0_kg: Finite = Field(description="[kg] the mass estimate at the start")
+    first_moment_estimate0_kg_m: tuple[Finite, Finite, Finite] = Field(
+        description="[kg m] the first moment's estimate at the start, hand frame"
+    )
 
 
 @kernel  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def adaptive_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
-    """Law: ``tau_x = Y m^``, then ``m^ += dt gamma Y^T sigma``. ``params = [Lambda, K_D, gamma]``.
+    """Law: ``tau_x = Y theta^``, then ``theta^ += dt Gamma Y^T sigma``.
 
-    ``memory[0]`` is the estimate :math:`\\hat m`; ``view[REGRESSOR]`` the regressor Y.
+    ``params = [Lambda, K_D, gamma_m, gamma_h]``; ``memory[0:4]`` is :math:`\\hat\\theta`,
+    ``view[REGRESSOR]`` the regressor Y (7, 4).
     """
     n = kp_out.shape[0]
-    m_hat = memory[0]
-    rate = 0.0
+    r0, r1, r2, r3 = 0.0, 0.0, 0.0, 0.0  # Y^T sigma
     for i in range(n):
-        y = view[slots.REGRESSOR + i]
+        row = slots.REGRESSOR + _N_THETA * i
         sigma = de[i] + params[i] * e[i]
         kd_out[i] = params[n + i]
         kp_out[i] = params[n + i] * params[i]
-        tau_out[i] = y * m_hat
-        rate += y * sigma
-    memory[0] = m_hat + dt * params[2 * n] * rate
+        tau = 0.0
+        for k in range(_N_THETA):
+            tau += view[row + k] * memory[k]
+        tau_out[i] = tau
+        r0 += view[row] * sigma
+        r1 += view[row + 1] * sigma
+        r2 += view[row + 2] * sigma
+        r3 += view[row + 3] * sigma
+    memory[0] += dt * params[2 * n] * r0
+    memory[1] += dt * params[2 * n + 1] * r1
+    memory[2] += dt * params[2 * n + 1] * r2
+    memory[3] += dt * params[2 * n + 1] * r3
 
 
 def build_params(config: ControllerConfig) -> np.ndarray:
-    """Pack ``[Lambda, K_D, gamma]`` (Lambda first: the passivity structure reads it there)."""
+    """Pack ``[Lambda, K_D, gamma_m, gamma_h]`` (Lambda first: the structure reads it there)."""
     t: SlotineLiTable = config.table("slotine_li")
-    parts = [t.lambda_per_s, t.kd_nm_s_per_rad, [t.adaptation_gain]]
+    gains = [t.adaptation_gain, t.first_moment_adaptation_gain]
+    parts = [t.lambda_per_s, t.kd_nm_s_per_rad, gains]
     return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
 
 
 def initial_memory(config: ControllerConfig) -> np.ndarray:
-    """``[m^(0)]``: the configured starting estimate."""
+    """``theta^(0)``: the configured starting estimates of the mass and first moment."""
     t: SlotineLiTable = config.table("slotine_li")
-    return np.array([t.payload_estimate0_kg])
+    return np.array([t.payload_estimate0_kg, *t.first_moment_estimate0_kg_m])
 
 
 SPEC = register(
     ControllerSpec(
         name="slotine-li",
-        summary="Slotine-Li adaptive: M qdd_r + C dq_r + G + Y m^ + K_D sigma, m^ adapted",
+        summary="Slotine-Li adaptive: M qdd_r + C dq_r + G + Y theta^ + K_D sigma, payload adapted",
         law=adaptive_law,
         build_params=build_params,
-        memory_size=1,
+        memory_size=_N_THETA,
         structure="passivity",
         initial_memory=initial_memory,
         estimate_slot=0,
-        estimate_label="payload estimate [kg]",
         tables={"slotine_li": SlotineLiTable},
         reads_gains=False,
     )

@@ -29,7 +29,9 @@ _SLOTS = (
     ("TARGET", 3),  # [m] the follower hand's target X^l + p n
     ("TARGET_VEL", 3),  # [m/s] the target's velocity (the leader hand's)
     ("MASS", 49),  # [kg m^2] M(q^) of the controller's model, (7, 7) ("cartesian")
-    ("REGRESSOR", 7),  # [N m/kg] Y: torque per kg of a point mass at the hand ("passivity")
+    # Y (7, 4), row-major by joint: the torque per unit of a payload's mass [N m/kg] and of
+    # its first moment along the hand frame's x, y, z [N m/(kg m)] ("passivity")
+    ("REGRESSOR", 28),
 )
 
 

@@ -133,7 +133,9 @@ SIGNALS: tuple[tuple[str, int], ...] = (
     ("q_meas", 7),  # [rad] the joints as the encoders read them
     ("q_seen", 7),  # [rad] the joints as the controller saw them at its last update
     ("force_meas", 3),  # [N] the hand's force as the F/T sensor gives it
-    ("estimate", 1),  # the controller's recorded estimate (slotine-li: payload [kg]), else 0
+    # the controller's recorded estimates (slotine-li: the payload's mass [kg] and first
+    # moment in the hand frame [kg m]), zeros for a controller without
+    ("estimate", 4),
 )
 N_COLUMNS = sum(w for _, w in SIGNALS)
 
@@ -202,7 +204,7 @@ class TickParams(NamedTuple):
     torque_limit: np.ndarray  # follower torque limits [N m]
     law_params: np.ndarray  # the controller's packed parameters
     structure: int  # the controller's torque structure (STRUCTURE_*)
-    estimate_slot: int  # index in the law's memory of the recorded estimate, -1 for none
+    estimate_slot: int  # first of the law's memory entries recorded as estimate, -1: none
 
 
 class TickState(NamedTuple):
@@ -275,6 +277,7 @@ class TickScratch(NamedTuple):
     v_r: np.ndarray  # (7,) the passivity structure's reference velocity; inverse dynamics' acc
     a_r: np.ndarray  # (7,) the passivity structure's reference acceleration
     hand_acc: np.ndarray  # (3,) J a_r + dJ v_r - g at the hand (the payload regressor's)
+    payload_terms: np.ndarray  # (4, 3) the hand's omega, nu, alpha and a_7 in the root frame
 
 
 def tick_scratch() -> TickScratch:
@@ -319,6 +322,7 @@ def tick_scratch() -> TickScratch:
         v_r=np.zeros(7),
         a_r=np.zeros(7),
         hand_acc=np.zeros(3),
+        payload_terms=np.zeros((4, 3)),
     )
 
 
@@ -371,7 +375,8 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
         row[_C_QS + i] = s.view_q[i]
     for i in range(3):
         row[_C_FM + i] = st.force_meas[i]
-    row[_C_EST] = st.memory[p.estimate_slot] if p.estimate_slot >= 0 else 0.0
+    for i in range(4):
+        row[_C_EST + i] = st.memory[p.estimate_slot + i] if p.estimate_slot >= 0 else 0.0
 
 
 @ir_inline_kernel
@@ -619,7 +624,7 @@ def _model_view(p, st, s):
     if p.structure == STRUCTURE_PASSIVITY:
         passivity_torque(
             p.follower, s.data, s.view_q, s.view_dq, st.dq_d, st.ddq_d, s.e, s.de,
-            p.law_params, s.v_r, s.a_r, s.hand_acc, s.law_view, s.tau_ff,
+            p.law_params, s.v_r, s.a_r, s.hand_acc, s.payload_terms, s.law_view, s.tau_ff,
         )  # fmt: skip
     elif p.structure == STRUCTURE_CARTESIAN:
         cartesian_terms(p.follower, s.data, s.view_q, s.law_view, s.tau_ff)
