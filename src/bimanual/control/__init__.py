@@ -5,7 +5,7 @@ A controller is one small module that registers a compiled *gain law* by name wi
 a new controller needs no change to the tick. See :mod:`bimanual.control.registry`.
 """
 
-from bimanual.control import fuzzy_pd_ff, pd_ff
+from bimanual.control import external, fuzzy_pd_ff, pd_ff
 from bimanual.control.registry import (
     LAW_SIGNATURE,
     ControllerConfig,
@@ -20,6 +20,7 @@ __all__ = [
     "ControllerConfig",
     "ControllerSpec",
     "controller_names",
+    "external",
     "fuzzy_pd_ff",
     "get_controller",
     "pd_ff",

@@ -316,7 +316,7 @@ def max_hand_to_hand_error(eps: Array) -> float:
 # ------------------------------------------------------------------------- squeeze force
 
 
-def force_error(force: Array, force0: float) -> Array:
+def force_error(force: Array, force0: float | Array) -> Array:
     r"""Squeeze-force error at each instant [N].
 
     .. math:: \phi_k = F_k - F_0

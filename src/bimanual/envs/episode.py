@@ -1,0 +1,145 @@
+"""One episode: an operator and a ball drawn from the seeded generator, and its compiled loop.
+
+An episode is the scenario's run (:func:`bimanual.sim.run.prepare`, the same compiled loop
+as ``simulate``) with the ``external`` controller, one seeded human-like operator
+(:func:`bimanual.experiments.comparison.human_operator`, as ``bimanual compare`` draws them)
+and, when the configuration asks, a ball and a payload drawn in their ranges. Everything is
+drawn from the environment's generator in a fixed order, so ``reset(seed=...)`` determines
+the episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bimanual.control.external import MEMORY_SIZE
+from bimanual.envs.config import EnvConfig, Range
+from bimanual.experiments.comparison import human_operator
+from bimanual.sim.batch import scratch_of
+from bimanual.sim.loop import Loop, make_loop
+from bimanual.sim.run import initial_state, operator_targets, prepare
+from bimanual.sim.scenario import Scenario, load_scenario
+from bimanual.sim.tick import N_COLUMNS, TickState, record_start, signal_slices, tick_scratch
+
+#: Scenario keys of the randomised quantities, by configuration field.
+RANDOMISED = {
+    "ball_radius_m": "ball.radius_m",
+    "ball_stiffness_n_per_m": "ball.stiffness_n_per_m",
+    "payload_kg": "follower.plant.payload_kg",
+}
+_FORCE = signal_slices()["contact_force"].start
+
+
+def base_scenario(config: EnvConfig) -> Scenario:
+    """The configuration's scenario with the ``external`` controller and its duration."""
+    given = config.scenario
+    scenario = given if isinstance(given, Scenario) else load_scenario(Path(given))
+    scenario = scenario.with_controller("external")
+    if config.duration_s is not None:
+        scenario = scenario.with_overrides({"time.duration_s": config.duration_s})
+    return scenario
+
+
+@dataclass
+class Episode:
+    """A drawn episode and its loop, ready to step.
+
+    Attributes
+    ----------
+    scenario : Scenario
+        The episode's scenario (the base one, or its randomised variant).
+    operator_seed : int
+        The human-like operator's seed.
+    drawn : dict
+        The randomised scenario keys and their drawn values (empty without randomisation).
+    state : TickState
+        The loop's state (shared with ``loop``: the env writes the law's memory into it).
+    loop : Loop
+        The compiled loop's handle.
+    targets : ndarray, shape (T + 1, 3)
+        The leader's targets at every tick [m].
+    row0 : ndarray, shape (N_COLUMNS,)
+        The recording's first row, the initial state.
+    force0 : float
+        :math:`F_0`, the initial contact force [N] the squeeze-force error is measured from.
+    """
+
+    scenario: Scenario
+    operator_seed: int
+    drawn: dict[str, float]
+    state: TickState
+    loop: Loop
+    targets: np.ndarray
+    row0: np.ndarray
+    force0: float
+
+
+def draw(config: EnvConfig, rng: np.random.Generator, operator_seed: int | None) -> dict[str, Any]:
+    """The operator's seed and the randomised values, drawn from ``rng`` in a fixed order.
+
+    The operator's index is drawn even when ``operator_seed`` is given, so that the ball's
+    draws do not depend on whether the seed was forced.
+    """
+    seeds = config.operator_seeds
+    index = int(rng.integers(len(seeds)))
+    values: dict[str, float] = {}
+    for name, key in RANDOMISED.items():
+        r: Range | None = getattr(config, name)
+        if r is not None:
+            values[key] = float(rng.uniform(r.low, r.high))
+    seed = int(seeds[index]) if operator_seed is None else int(operator_seed)
+    return {"operator_seed": seed, "overrides": values}
+
+
+def new_episode(
+    base: Scenario,
+    config: EnvConfig,
+    rng: np.random.Generator,
+    operator_seed: int | None,
+    previous: Episode | None = None,
+) -> Episode:
+    """Draw an episode (:func:`draw`) and build its loop, its targets and its first row.
+
+    An episode of the ``previous`` one's scenario (no randomisation) reuses its loop, its
+    state reset in place to the initial state (:func:`bimanual.sim.run.initial_state`):
+    building a loop costs ~10 ms, mostly numba typing its arguments, about the cost of 150
+    agent steps. The loop's scratch needs no reset: every call of the compiled loop measures
+    the state again before its first tick (tested: the episode is a fresh ``simulate`` run's).
+    """
+    drawn = draw(config, rng, operator_seed)
+    scenario = base.with_overrides(drawn["overrides"]) if drawn["overrides"] else base
+    seed = drawn["operator_seed"]
+    targets, _ = operator_targets(scenario, human_operator(scenario, seed), scenario.n_ticks)
+    if previous is not None and scenario is previous.scenario:
+        state, loop = previous.state, previous.loop
+        _copy_into(state, initial_state(scenario, MEMORY_SIZE))
+        _copy_into(scratch_of(loop), tick_scratch())  # row 0 records some of it (gains, torque)
+    else:
+        prep = prepare(scenario)
+        state, loop = prep.state, make_loop(prep.params, prep.law, prep.state)
+    assert state.memory.size == MEMORY_SIZE
+    row0 = np.zeros((1, N_COLUMNS))
+    record_start(loop, targets[0], row0)  # as simulate does: measures the initial state
+    return Episode(
+        scenario=scenario,
+        operator_seed=seed,
+        drawn=drawn["overrides"],
+        state=state,
+        loop=loop,
+        targets=targets,
+        row0=row0[0],
+        force0=float(row0[0, _FORCE]),
+    )
+
+
+def _copy_into(dst: Any, src: Any) -> None:
+    """Copy every array of the (nested) record ``src`` into the same place of ``dst``."""
+    if isinstance(src, np.ndarray):
+        dst[...] = src
+        return
+    for d, s in zip(dst, src, strict=True):
+        _copy_into(d, s)
