@@ -20,9 +20,11 @@ import argparse
 import json
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
+import stable_baselines3
 import torch
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecNormalize
@@ -84,8 +86,23 @@ def train(args: argparse.Namespace, config: EnvConfig) -> tuple[PPO, dict[str, f
         "load_1min_end": os.getloadavg()[0],
         "envs": args.envs,
         "ticks_per_step": env.venv.batch.problem.ticks,
+        "torch": torch.__version__,
+        "torch_threads": torch.get_num_threads(),
+        "stable_baselines3": stable_baselines3.__version__,
     }
     return model, figures
+
+
+def constant_gains(gain_range: float) -> dict[str, Callable[[np.ndarray], np.ndarray]]:
+    """The fairness checks: every gain held at ``x2`` (the top of the fuzzy controller's
+    range, Kp0 + dKp_max = 2 Kp0 in the paper's scenario) and at the top of the action's range
+    (``x gain_range``), whatever the state. Does the policy beat merely stiffer gains?"""
+
+    def held(multiplier: float) -> Callable[[np.ndarray], np.ndarray]:
+        a = np.full(14, np.log(multiplier) / np.log(gain_range), dtype=np.float32)
+        return lambda obs: a
+
+    return {f"gains x{m:g}, constant": held(m) for m in (2.0, gain_range)}
 
 
 def main() -> None:
@@ -101,7 +118,11 @@ def main() -> None:
         return model.predict(obs, deterministic=True)[0]
 
     start = time.perf_counter()
-    result = evaluate(policy, config, seeds_of(args.eval_seeds), label="ppo")
+
+    policies = {"ppo": policy}
+    if config.action_mode == "gains":
+        policies.update(constant_gains(config.gain_range))
+    result = evaluate(policies, config, seeds_of(args.eval_seeds))
     result["training"] = figures
     result["evaluation_wall_s"] = time.perf_counter() - start
     (args.out / "evaluation.json").write_text(json.dumps(result, indent=2, default=float) + "\n")

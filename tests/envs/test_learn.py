@@ -38,9 +38,14 @@ def test_ppo_trains_saves_and_is_evaluated_against_the_controllers(
     def policy(o: np.ndarray) -> np.ndarray:
         return loaded.predict(o, deterministic=True)[0]
 
-    result = evaluate(policy, short, seeds=[1, 2, 3], label="ppo", processes=1)
-    assert result["variants"] == ["ppo", "pd-ff", "fuzzy-pd-ff"]
-    assert len(result["rows"]) == 9
+    def stiff(o: np.ndarray) -> np.ndarray:
+        return np.ones(14, dtype=np.float32)
+
+    policies = {"ppo": policy, "x4": stiff}
+    result = evaluate(policies, short, seeds=[1, 2, 3], processes=1)
+    assert result["variants"] == ["ppo", "x4", "pd-ff", "fuzzy-pd-ff"]
+    assert len(result["rows"]) == 12
+    assert sum(result["outcomes"]["x4"].values()) == 3  # x4 gains may lose the ball: counted
     table = result["statistics"][EVAL_METRICS[-1]]  # the start-up window: 0.3 s runs
     assert table["per_variant"]["pd-ff"]["n"] == 3
     assert table["versus"]["pd-ff"]["operators"] == ["human-1", "human-2", "human-3"]

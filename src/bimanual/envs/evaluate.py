@@ -12,7 +12,7 @@ interval, :func:`bimanual.report.stats.comparison_table`, and wins).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -92,17 +92,19 @@ def statistics(runs: Sequence[RunSummary], labels: Sequence[str], metric: str) -
 
 
 def evaluate(
-    policy: Policy,
+    policies: Mapping[str, Policy],
     config: EnvConfig,
     seeds: Sequence[int],
-    label: str = "policy",
     controllers: Sequence[str] = ("pd-ff", "fuzzy-pd-ff"),
     processes: int | None = None,
 ) -> dict[str, Any]:
-    """The policy and the controllers on the operators ``seeds``: runs, outcomes, statistics."""
-    runs = policy_runs(policy, config, seeds, label)
+    """The policies (by label, the first the reference) and the controllers on the operators
+    ``seeds``: every run, the outcomes and the statistics of each metric."""
+    runs = [
+        r for label, policy in policies.items() for r in policy_runs(policy, config, seeds, label)
+    ]
     runs += controller_runs(config, controllers, seeds, processes)
-    labels = [label, *controllers]
+    labels = [*policies, *controllers]
     outcomes: dict[str, dict[str, int]] = {v: {} for v in labels}
     for r in runs:
         outcomes[r.variant][r.outcome] = outcomes[r.variant].get(r.outcome, 0) + 1
