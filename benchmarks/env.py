@@ -21,7 +21,8 @@ episodes would): reset costs are counted. Each figure is the median over ``REPEA
 after a warm-up (compilation or cache load excluded); wall time (``perf_counter``) and the
 process's CPU time (``process_time``) are both kept, with the machine's load average: the
 machine has 2 cores, shared with other jobs. "ticks/s" is env steps/s times the ticks per
-step; "of raw" compares it with the raw tick's ticks/s.
+step; "of raw" compares it with the raw tick's ticks/s, by wall time and by CPU time (on a
+loaded machine a process gets a varying share of a core, which CPU time leaves out).
 """
 
 from __future__ import annotations
@@ -143,17 +144,19 @@ def main() -> None:
                 "ticks_per_s_cpu": t["steps"] * ticks / t["cpu_s"],
             }
         )
-    raw = rows[0]["ticks_per_s"]
+    raw, raw_cpu = rows[0]["ticks_per_s"], rows[0]["ticks_per_s_cpu"]
     for row in rows:
         row["of_raw"] = row["ticks_per_s"] / raw
+        row["of_raw_cpu"] = row["ticks_per_s_cpu"] / raw_cpu
     print(f"agent at 100 Hz ({ticks_per_step} ticks/step), {EPISODE_S} s episodes; "
           f"medians of {REPEATS}; load average {load[0]:.2f}")  # fmt: skip
-    print(f"{'case':<22} {'env steps/s':>12} {'ticks/s':>12} {'ticks/s cpu':>12} {'of raw':>7}")
+    head = f"{'case':<22} {'env steps/s':>12} {'ticks/s':>10} {'of raw':>7}"
+    print(f"{head} {'ticks/s cpu':>12} {'of raw':>7}")
     for row in rows:
         steps = f"{row['env_steps_per_s']:.0f}" if row["env_steps_per_s"] else "-"
         print(
-            f"{row['case']:<22} {steps:>12} {row['ticks_per_s']:>12.0f} "
-            f"{row['ticks_per_s_cpu']:>12.0f} {row['of_raw']:>7.0%}"
+            f"{row['case']:<22} {steps:>12} {row['ticks_per_s']:>10.0f} {row['of_raw']:>7.0%} "
+            f"{row['ticks_per_s_cpu']:>12.0f} {row['of_raw_cpu']:>7.0%}"
         )
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(

@@ -31,7 +31,7 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from bimanual.envs.config import EnvConfig
 from bimanual.envs.evaluate import evaluate, markdown
-from bimanual.envs.sb3 import CarryBallVecEnv
+from bimanual.envs.sb3 import sb3_vec_env
 
 
 def seeds_of(text: str) -> list[int]:
@@ -58,7 +58,7 @@ def parse() -> argparse.Namespace:
 def train(args: argparse.Namespace, config: EnvConfig) -> tuple[PPO, dict[str, float]]:
     """PPO on the vector env; returns the model and the training's figures."""
     torch.set_num_threads(args.threads)
-    env = VecNormalize(CarryBallVecEnv(args.envs, config), norm_obs=False, norm_reward=True)
+    env = VecNormalize(sb3_vec_env(args.envs, config), norm_obs=False, norm_reward=True)
     env.seed(args.seed)
     model = PPO(
         "MlpPolicy",

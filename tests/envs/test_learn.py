@@ -21,9 +21,9 @@ def test_ppo_trains_saves_and_is_evaluated_against_the_controllers(
     short: EnvConfig, tmp_path: Path
 ) -> None:
     from bimanual.envs.evaluate import EVAL_METRICS, evaluate, markdown
-    from bimanual.envs.sb3 import CarryBallVecEnv
+    from bimanual.envs.sb3 import sb3_vec_env
 
-    env = CarryBallVecEnv(4, short)
+    env = sb3_vec_env(4, short)
     env.seed(0)
     model = sb3.PPO("MlpPolicy", env, n_steps=16, batch_size=32, n_epochs=1, seed=0, device="cpu")
     model.learn(total_timesteps=128)  # 128 steps of 4 envs: episodes of 30 steps end and restart
@@ -53,9 +53,9 @@ def test_ppo_trains_saves_and_is_evaluated_against_the_controllers(
 
 
 def test_sb3_adapter_hands_sb3_the_ends_of_episodes(short: EnvConfig) -> None:
-    from bimanual.envs.sb3 import CarryBallVecEnv
+    from bimanual.envs.sb3 import sb3_vec_env
 
-    env = CarryBallVecEnv(2, short)
+    env = sb3_vec_env(2, short)
     env.seed(1)
     obs = env.reset()
     ends = []
