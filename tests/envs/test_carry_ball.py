@@ -37,11 +37,14 @@ def test_gymnasium_make_and_check_env(short: EnvConfig) -> None:
 
 def test_same_seed_and_actions_give_identical_episodes(short: EnvConfig) -> None:
     actions = np.random.default_rng(0).uniform(-1, 1, size=(40, 14)).astype(np.float32)
-    a_obs, a_rew = _rollout(CarryBallEnv(short), 11, actions)
+    used = CarryBallEnv(short)
+    a_obs, a_rew = _rollout(used, 11, actions)
     b_obs, b_rew = _rollout(CarryBallEnv(short), 11, actions)
     assert len(a_rew) == 30  # truncated at 0.3 s
     assert np.array_equal(np.array(a_obs), np.array(b_obs))
     assert a_rew == b_rew
+    again_obs, again_rew = _rollout(used, 11, actions)  # a used env, its loop reused
+    assert np.array_equal(np.array(a_obs), np.array(again_obs)) and a_rew == again_rew
     c_obs, _ = _rollout(CarryBallEnv(short), 12, actions)
     assert not np.array_equal(np.array(a_obs), np.array(c_obs))  # another operator
 
