@@ -9,6 +9,7 @@ a new controller needs no change to the tick. See :mod:`bimanual.control.registr
 
 from bimanual.control import (
     computed_torque,
+    external,
     fuzzy_pd_ff,
     gain_schedule,
     impedance,
@@ -31,6 +32,7 @@ __all__ = [
     "ControllerSpec",
     "computed_torque",
     "controller_names",
+    "external",
     "fuzzy_pd_ff",
     "gain_schedule",
     "get_controller",
