@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
@@ -43,6 +44,51 @@ def _build(params, law, state, scratch, buffers):
     return Loop(params, law, state, scratch, buffers)
 
 
+#: The compiled :func:`_build` entry points, by their fields' :func:`_shape_key`.
+_ENTRIES: dict[Any, Any] = {}
+
+
+def _shape_key(value: Any) -> Any:
+    """What numba's type of ``value`` depends on, or None when that is not known here.
+
+    An array's type is its dtype, dimensions, layout and flags, never its values or its
+    shape; a (named) tuple's is its class and its items' types; a Python float's or bool's
+    is its class, an int's its class and whether it fits int64. Anything else: None.
+    """
+    if isinstance(value, np.ndarray):
+        flags = value.flags
+        return (value.dtype.str, value.ndim, flags.c_contiguous, flags.f_contiguous,
+                flags.writeable, flags.aligned)  # fmt: skip
+    if isinstance(value, tuple):
+        items = tuple(_shape_key(v) for v in value)
+        return None if None in items else (type(value), items)
+    if isinstance(value, bool | float):
+        return type(value)
+    if isinstance(value, int):
+        return (int, -(2**63) <= value < 2**63)
+    return None
+
+
+def _entry_point(fields: tuple[Any, ...]) -> Any:
+    """The compiled :func:`_build` for these fields (the law's given as ``LAW_TYPE``).
+
+    Remembered by the fields' :func:`_shape_key`: typing the ~200 arrays of a run's
+    parameters and state and hashing their types cost ~7 ms a run, more than half the
+    ticks of a 2 s run, which a sweep of thousands of short runs would pay every time.
+    """
+    params, _law, state, scratch, buffers = fields
+    key = _shape_key((params, state, scratch, buffers))
+    entry = _ENTRIES.get(key) if key is not None else None
+    if entry is None:
+        arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
+        if arg_types not in _build.overloads:
+            _build.compile(arg_types)
+        entry = _build.overloads[arg_types].entry_point
+        if key is not None:
+            _ENTRIES[key] = entry
+    return entry
+
+
 def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
 
@@ -50,10 +96,8 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     not depend on which controller it is and keeps one on-disk cache entry for all of them.
     """
     scratch, buffers = tick_scratch(), plant_buffers(7)
-    arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
-    if arg_types not in _build.overloads:
-        _build.compile(arg_types)
+    fields = (params, law, state, scratch, buffers)
     # The overload's own entry point: a plain call would type the law as this one
     # dispatcher, not as the function pointer, and compile a new, uncacheable loop type.
-    loop: Loop = _build.overloads[arg_types].entry_point(params, law, state, scratch, buffers)
+    loop: Loop = _entry_point(fields)(*fields)
     return loop

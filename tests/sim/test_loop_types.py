@@ -1,0 +1,33 @@
+"""make_loop remembers the compiled constructor by the fields' array kinds: the loop it
+builds must have exactly the field types numba's own typing gives, for every scenario kind."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from numba import typeof
+
+from bimanual.sim.loop import make_loop
+from bimanual.sim.run import prepare, simulate
+from bimanual.sim.scenario import Scenario, load_scenario
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+
+
+@pytest.mark.parametrize("name", ["paper.toml", "icub-realistic.toml"])
+@pytest.mark.parametrize("controller", ["pd-ff", "fuzzy-pd-ff"])
+def test_loop_field_types_are_numbas(name: str, controller: str) -> None:
+    scenario = load_scenario(CONFIGS / name).with_controller(controller)
+    for _ in range(2):  # the second loop comes from the remembered constructor
+        prep = prepare(scenario)
+        fields = dict(typeof(make_loop(prep.params, prep.law, prep.state)).field_dict)
+        assert fields["params"] == typeof(prep.params)
+        assert fields["state"] == typeof(prep.state)
+
+
+def test_repeated_runs_are_identical(short: Scenario) -> None:
+    first, second = simulate(short), simulate(short)
+    assert first.outcome == second.outcome == "completed"
+    np.testing.assert_array_equal(first.data, second.data)
