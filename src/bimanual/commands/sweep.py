@@ -1,0 +1,59 @@
+"""``bimanual sweep``: a grid or random draw over scenario keys on the Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from bimanual.experiments import cluster
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``sweep`` command."""
+    parser = subparsers.add_parser(
+        "sweep",
+        help="sweep scenario keys over operators: a Parquet dataset and a figure",
+        description="Run every point of a sweep file over its operators on a Dask cluster "
+        "(local by default) and write one row per run to a Parquet dataset.",
+    )
+    parser.add_argument(
+        "spec", type=Path, help="sweep file (TOML), e.g. configs/sweeps/pd-ff-gains.toml"
+    )
+    parser.add_argument("--scenario", type=Path, help="base scenario (default: the file's)")
+    parser.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
+    parser.add_argument("--plot", metavar="METRIC", help="the figure's metric (default: [plot])")
+    cluster.add_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the file, run the sweep with a progress bar, write the dataset and the figure."""
+    from tqdm import tqdm
+
+    from bimanual.errors import InputError
+    from bimanual.experiments import sweep as sw
+
+    work = sw.load_sweep(args.spec, args.scenario)
+    if args.plot:
+        sw.check_metric(args.plot, "--plot")
+    if args.batch is not None and args.batch < 1:
+        raise InputError(f"--batch must be >= 1, got {args.batch}")
+    with cluster.dask_client(args.workers, args.scheduler, args.connect_timeout) as client:
+        print(cluster.describe(client))
+        n = cluster.n_workers(client)
+        batch = args.batch or cluster.batch_size(work.n_runs, n)
+        print(f"workers warm (kernels loaded) in {sw.warm_workers(work, client):.1f} s")
+        with tqdm(total=work.n_runs, desc="sweep", unit="run") as bar:
+            results, timing = sw.run_sweep(work, client, batch, bar.update)
+    args.out.mkdir(parents=True, exist_ok=True)
+    root = sw.write_dataset(results, args.out)
+    content = sw.summary(work, results, timing)
+    figure = sw.plot(work, results, args.out, args.plot)
+    content["timing"]["workers"] = n
+    sw.write_summary(args.out, content)
+    outcomes = ", ".join(f"{k} {n}" for k, n in sorted(content["outcomes"].items()))
+    print(f"{results.num_rows} runs in {timing['wall_s']:.1f} s ({outcomes}); batches of {batch}")
+    print(f"wrote {root} (Parquet, by operator) and {args.out / 'sweep.json'}")
+    if figure is not None:
+        print(f"wrote {figure}")
+    return 0

@@ -1,0 +1,156 @@
+"""The distributed engine of sweeps and tuning: a Dask client, warm workers, batches.
+
+By default :func:`dask_client` starts a :class:`~distributed.LocalCluster` of one worker
+process per core (one thread each: the compiled tick holds the GIL); given the address of a
+running scheduler (``tcp://host:port``, a cluster started with ``dask scheduler`` and
+``dask worker``, or by dask-jobqueue on SLURM, ``docs/sweeps.md``) it connects to that one.
+Work goes out in *batches*, one task running many rollouts in a worker whose numba kernels
+are already loaded (:func:`warm_up`), so that the scheduler's cost per task, ~1 ms, is paid
+once per batch. A worker that dies is the scheduler's business: its tasks run again on
+another worker (Dask's ``allowed-failures``), and as a task's result is a pure function of
+its input, the sweep's results do not change.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from typing import Any, TypeVar
+
+from distributed import Client, LocalCluster, as_completed
+
+from bimanual.errors import InputError
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: Tasks per worker a batch size aims at: enough for the last tasks to balance the load
+#: (the tail is at most one batch), few enough that the ~1 ms a task costs stays small.
+TASKS_PER_WORKER = 16
+#: The largest batch: ~1 s of 2 s rollouts, so the progress bar moves and a lost worker
+#: loses little.
+MAX_BATCH = 64
+
+
+def batch_size(n_runs: int, n_workers: int) -> int:
+    """Runs per task: :data:`TASKS_PER_WORKER` tasks per worker, at most :data:`MAX_BATCH`."""
+    return max(1, min(MAX_BATCH, math.ceil(n_runs / (max(n_workers, 1) * TASKS_PER_WORKER))))
+
+
+def batches(items: Sequence[T], size: int) -> list[list[T]]:
+    """``items`` cut into consecutive lists of ``size`` (the last one shorter)."""
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+@contextmanager
+def dask_client(
+    workers: int | None = None, scheduler: str | None = None, timeout_s: float = 10.0
+) -> Iterator[Client]:
+    """A client of the cluster at ``scheduler``, or of a new local one of ``workers`` workers.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Worker processes of the local cluster (default: one per core); not with ``scheduler``.
+    scheduler : str, optional
+        The address of a running scheduler, ``tcp://host:port``.
+    timeout_s : float
+        How long to try to reach ``scheduler`` [s] before the one-line error.
+    """
+    if scheduler is not None:
+        if workers is not None:
+            raise InputError("--workers is for the local cluster; not with --scheduler")
+        yield _connect(scheduler, timeout_s)
+        return
+    n = workers or os.cpu_count() or 1
+    if n < 1:
+        raise InputError(f"--workers must be >= 1, got {n}")
+    with (
+        LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=":0",  # a free port: other users of the machine keep theirs
+            silence_logs=logging.ERROR,
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def _connect(address: str, timeout_s: float) -> Client:
+    """A client of the scheduler at ``address``; one-line InputError if it does not answer."""
+    try:
+        return Client(address, timeout=f"{timeout_s}s")
+    except (OSError, TimeoutError, ValueError) as exc:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(
+            f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s ({reason})"
+        ) from None
+
+
+def describe(client: Client) -> str:
+    """One line: how many workers, and the dashboard's link."""
+    n = len(client.scheduler_info(n_workers=-1)["workers"])
+    return f"Dask: {n} worker(s), dashboard {client.dashboard_link}"
+
+
+def warm_up(client: Client, warm: Callable[[], None]) -> float:
+    """Run ``warm`` once on every worker (load the compiled kernels); the wall time [s]."""
+    start = time.perf_counter()
+    client.run(warm)
+    return time.perf_counter() - start
+
+
+def map_batches(
+    client: Client,
+    fn: Callable[..., R],
+    shared: Any,
+    work: Sequence[T],
+    on_done: Callable[[int, R], None],
+) -> list[R]:
+    """``fn(shared, batch)`` for every batch of ``work`` on the cluster, results in order.
+
+    ``shared`` is sent to every worker once (scattered); ``on_done(index, result)`` sees each
+    result as it arrives (the progress bar).
+    """
+    [shared_future] = client.scatter([shared], broadcast=True, hash=False)
+    futures = client.map(fn, [shared_future] * len(work), work, pure=False)
+    index = {f.key: i for i, f in enumerate(futures)}
+    out: list[Any] = [None] * len(work)
+    for future, result in as_completed(futures, with_results=True):
+        i = index[future.key]
+        out[i] = result
+        on_done(i, result)
+    return out
+
+
+def add_arguments(parser: Any) -> None:
+    """The engine's options of a command: ``--workers``, ``--scheduler``, ``--connect-timeout``."""
+    parser.add_argument(
+        "--workers", type=int, help="local cluster: worker processes (default: one per core)"
+    )
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (docs/sweeps.md)",
+    )
+    parser.add_argument(
+        "--connect-timeout",
+        type=float,
+        default=10.0,
+        metavar="S",
+        help="seconds to reach --scheduler before giving up (default 10)",
+    )
+    parser.add_argument(
+        "--batch", type=int, help="runs per task (default: about 16 tasks per worker, <= 64)"
+    )
+
+
+def n_workers(client: Client) -> int:
+    """Workers the cluster has now."""
+    return len(client.scheduler_info(n_workers=-1)["workers"])
