@@ -64,7 +64,8 @@ def dask_client(
     if scheduler is not None:
         if workers is not None:
             raise InputError("--workers is for the local cluster; not with --scheduler")
-        yield _connect(scheduler, timeout_s)
+        with _connect(scheduler, timeout_s) as client:
+            yield client
         return
     n = workers or os.cpu_count() or 1
     if n < 1:
@@ -95,8 +96,7 @@ def _connect(address: str, timeout_s: float) -> Client:
 
 def describe(client: Client) -> str:
     """One line: how many workers, and the dashboard's link."""
-    n = len(client.scheduler_info(n_workers=-1)["workers"])
-    return f"Dask: {n} worker(s), dashboard {client.dashboard_link}"
+    return f"Dask: {n_workers(client)} worker(s), dashboard {client.dashboard_link}"
 
 
 def warm_up(client: Client, warm: Callable[[], None]) -> float:
@@ -153,4 +153,4 @@ def add_arguments(parser: Any) -> None:
 
 def n_workers(client: Client) -> int:
     """Workers the cluster has now."""
-    return len(client.scheduler_info(n_workers=-1)["workers"])
+    return len(client.nthreads())
