@@ -1,0 +1,223 @@
+"""``bimanual tune``: tune a controller's parameters with Optuna on the Dask cluster."""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+from bimanual.experiments import cluster
+from bimanual.sim.overrides import DEFAULT_SCENARIO
+
+
+def add_study_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options ``tune`` and ``duel`` share: scenario, operators, objective, storage."""
+    from bimanual.experiments import tuning
+
+    parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value (TOML syntax)",
+    )
+    parser.add_argument("--trials", type=int, default=100, help="finished trials wanted")
+    parser.add_argument(
+        "--train-operators",
+        nargs="+",
+        default=[tuning.TRAIN_OPERATORS],
+        metavar="OP",
+        help=f"default {tuning.TRAIN_OPERATORS}",
+    )
+    parser.add_argument(
+        "--test-operators",
+        nargs="+",
+        default=[tuning.TEST_OPERATORS],
+        metavar="OP",
+        help=f"held out (default {tuning.TEST_OPERATORS})",
+    )
+    parser.add_argument(
+        "--objective",
+        default=tuning.Objective.metric,
+        metavar="METRIC",
+        help="mean over the training operators (default %(default)s)",
+    )
+    parser.add_argument(
+        "--effort-metric",
+        default=tuning.Objective.effort_metric,
+        metavar="METRIC",
+        help="the effort (default %(default)s)",
+    )
+    parser.add_argument(
+        "--effort-weight",
+        type=float,
+        default=0.0,
+        metavar="W",
+        help="objective + W x effort (default 0: no penalty)",
+    )
+    parser.add_argument(
+        "--pareto", action="store_true", help="effort as a 2nd objective (NSGA-II): a Pareto front"
+    )
+    parser.add_argument(
+        "--failure-value",
+        type=float,
+        default=1.0,
+        metavar="X",
+        help="a trial's value if a training run fails (default 1)",
+    )
+    parser.add_argument("--storage", help="an SQLAlchemy URL (default sqlite:///OUT/study.db)")
+    parser.add_argument("--seed", type=int, default=1, help="the sampler's seed (default 1)")
+    parser.add_argument("--in-flight", type=int, help="trials running at once (default: workers)")
+    cluster.add_arguments(parser)
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    """Add the ``tune`` command."""
+    parser = subparsers.add_parser(
+        "tune",
+        help="tune a controller with Optuna over training operators (resumable)",
+        description="Tune the parameters of SPACE for a controller on training operators; "
+        "the study is stored (SQLite by default) and the same command resumes it.",
+    )
+    parser.add_argument("--controller", required=True, help="a registered controller")
+    parser.add_argument("--space", type=Path, required=True, help="space file (TOML)")
+    parser.add_argument("--study", help="the study's name (default tune-CONTROLLER)")
+    parser.add_argument("--out", type=Path, default=Path("runs/tune"), help="output folder")
+    add_study_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def study_config(args: argparse.Namespace, controller: str, space: Path, study: str) -> Any:
+    """The :class:`~bimanual.experiments.tuning.TuneConfig` the options describe."""
+    from bimanual.errors import InputError
+    from bimanual.experiments import tuning
+    from bimanual.experiments.space import expand_operators
+    from bimanual.sim.overrides import parse_overrides
+    from bimanual.sim.scenario import load_scenario
+
+    if args.trials < 1:
+        raise InputError(f"--trials must be >= 1, got {args.trials}")
+    if args.in_flight is not None and args.in_flight < 1:
+        raise InputError(f"--in-flight must be >= 1, got {args.in_flight}")
+    base = load_scenario(args.scenario)
+    if args.set:
+        base = base.with_overrides(parse_overrides(args.set))
+    base = base.with_controller(controller)
+    objective = tuning.Objective(
+        args.objective, args.effort_metric, args.effort_weight, args.pareto, args.failure_value
+    )
+    objective.check()
+    train = expand_operators(args.train_operators, "--train-operators")
+    tuning.check_disjoint(train, expand_operators(args.test_operators, "--test-operators"))
+    storage = args.storage or f"sqlite:///{args.out / 'study.db'}"
+    return tuning.TuneConfig(
+        base,
+        tuple(tuning.load_space(space, base, controller)),
+        tuple(train),
+        args.trials,
+        objective,
+        storage,
+        study,
+        args.seed,
+        args.in_flight,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Tune (or resume), evaluate the best on the held-out operators, write the files."""
+    from tqdm import tqdm
+
+    from bimanual.experiments import tuning
+    from bimanual.experiments.space import expand_operators
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    config = study_config(
+        args, args.controller, args.space, args.study or f"tune-{args.controller}"
+    )
+    study = tuning.open_study(config)
+    done = len(tuning.completed(study))
+    if done:
+        print(f"resuming study {config.study_name}: {done} of {config.trials} trials done")
+    with cluster.dask_client(args.workers, args.scheduler, args.connect_timeout) as client:
+        print(cluster.describe(client))
+        with tqdm(
+            total=config.trials, initial=min(done, config.trials), desc="tune", unit="trial"
+        ) as bar:
+            study = tuning.tune(config, client, lambda t: bar.update(t.state == tuning.COMPLETE))
+        best = tuning.best_trials(study)
+        test = expand_operators(args.test_operators, "--test-operators")
+        held_out = {
+            t.number: tuning.evaluate(client, tuning.tuned_scenario(config, t), test) for t in best
+        }
+    write(args, config, study, best, held_out)
+    return 0
+
+
+def write(
+    args: argparse.Namespace,
+    config: Any,
+    study: Any,
+    best: list[Any],
+    held_out: dict[int, list[dict[str, Any]]],
+) -> None:
+    """``trials.csv``, ``best.toml`` (and ``pareto/trial-N.toml``), ``tune.json``."""
+    from bimanual.experiments import tuning
+    from bimanual.experiments.space import overrides_of
+
+    rows = tuning.trial_rows(study, config.params)
+    with open(args.out / "trials.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    text = Path(args.scenario).read_text()
+    note = f"tuned: study {config.study_name}, trial"
+    files = []
+    text = tuning.scenario_toml(text, _set_overrides(args), "--set of the tuning command")
+    for t in best:
+        point = tuning.point_of(t, config.params)
+        overrides = {
+            "controller.name": config.controller,
+            **overrides_of(config.base, config.params, point),
+        }
+        path = args.out / ("best.toml" if t is best[0] else f"pareto/trial-{t.number}.toml")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(tuning.scenario_toml(text, overrides, f"{note} {t.number}"))
+        files.append(str(path))
+    metric = config.objective.metric
+    summary = {
+        "study": config.study_name,
+        "storage": config.storage,
+        "controller": config.controller,
+        "trials": len(rows),
+        "train_operators": list(config.train),
+        "objective": vars(config.objective),
+        "best": [
+            {
+                "trial": t.number,
+                "params": t.params,
+                "values": t.values,
+                "held_out": held_out[t.number],
+            }
+            for t in best
+        ],
+        "files": files,
+    }
+    (args.out / "tune.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    if not best:
+        print("no trial completed every training run: no best parameters")
+        return
+    t = best[0]
+    done = [r[metric] for r in held_out[t.number] if r["outcome"] == "completed"]
+    shown = f"{sum(done) / len(done):.4g}" if done else "-"
+    print(f"best trial {t.number}: {t.params}; training value {t.values[0]:.4g}")
+    print(f"held out: {len(done)}/{len(held_out[t.number])} completed, mean {metric} {shown}")
+    print(f"wrote {files[0]}, trials.csv and tune.json in {args.out}")
+
+
+def _set_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    from bimanual.sim.overrides import parse_overrides
+
+    return parse_overrides(args.set)

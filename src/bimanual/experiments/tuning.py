@@ -1,0 +1,331 @@
+"""Tuning a controller with Optuna on the Dask cluster: seeded, persistent, resumable.
+
+A *space* file (``configs/tuning/<controller>.toml``) lists the tuned parameters
+(:class:`~bimanual.experiments.space.Param`, a range or choices each). A trial runs the
+scenario with its parameters on every *training* operator, one task of the cluster (one warm
+worker runs them all), and its value is
+
+- the mean of the objective metric over the training operators, plus ``effort_weight`` times
+  the mean of the effort metric (the penalty stated in the command), or
+- with ``pareto``, the two means as two objectives (NSGA-II; the result is a Pareto front).
+
+A run that does not complete (ball dropped or damaged, diverged) has no comparable metric: the
+trial's value is then ``failure_value`` (stated in the command, default 1.0, in the metric's
+unit: a metre of distance error, far above any completed run's), and the trial records it.
+Every trial runs with the base scenario's seed, so all see the same device noise.
+
+The study lives in Optuna's RDB storage (SQLite by default, any SQLAlchemy URL). Trials are
+asked in batches, ``in_flight`` running on the cluster at once (TPE with the constant liar
+for the ones still running), told as they finish. A tuning run that is killed leaves its
+finished trials in the storage; the same command resumes the study: trials that were
+running are marked failed, the finished ones are kept (not run again), and it asks only for
+the trials still missing. The sampler is seeded with the seed plus the trials already in the
+study, so a resumed study is as repeatable as a fresh one.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import optuna
+import tomlkit
+from distributed import as_completed
+from pydantic import Field
+
+from bimanual.errors import InputError
+from bimanual.experiments import cluster
+from bimanual.experiments.space import Param, check_params, overrides_of
+from bimanual.experiments.sweep import Job, check_metric, run_batch, warm
+from bimanual.sim.scenario import Scenario
+from bimanual.validation import StrictModel, Text, read_toml, validate
+
+#: Trial states in the storage.
+COMPLETE, RUNNING = optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.RUNNING
+
+
+class SpaceFile(StrictModel):
+    """A tuning space file: the controller it is for and its parameters."""
+
+    controller: Text = Field(description="[-] the registered controller these parameters tune")
+    description: Text = Field("", description="[-] what is tuned and why these ranges")
+    param: list[Param] = Field(min_length=1, description="the tuned parameters")
+
+
+def load_space(path: str | Path, base: Scenario, controller: str) -> list[Param]:
+    """The parameters of a space file for ``controller``, checked against ``base``."""
+    p = Path(path)
+    space: SpaceFile = validate(SpaceFile, read_toml(p, "space"), p.name)
+    if space.controller != controller:
+        raise InputError(
+            f"{p.name}: controller: the space is for {space.controller!r}, not {controller!r}"
+        )
+    check_params(base, space.param, p.name)
+    return list(space.param)
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What a trial minimises (see the module docstring)."""
+
+    metric: str = "steady.mean_abs_distance_error_m"
+    effort_metric: str = "steady.torque_rate_rms_nm_per_s"
+    effort_weight: float = 0.0
+    pareto: bool = False
+    failure_value: float = 1.0
+
+    def check(self) -> None:
+        """Refuse unknown metrics, a negative weight and a penalty with ``pareto``."""
+        check_metric(self.metric, "--objective")
+        check_metric(self.effort_metric, "--effort-metric")
+        if self.effort_weight < 0:
+            raise InputError(f"--effort-weight must be >= 0, got {self.effort_weight:g}")
+        if self.pareto and self.effort_weight:
+            raise InputError(
+                "--effort-weight and --pareto: the effort is a penalty or an objective"
+            )
+
+    @property
+    def directions(self) -> list[optuna.study.StudyDirection]:
+        """Optuna's directions: one or two minimised objectives."""
+        return [optuna.study.StudyDirection.MINIMIZE] * (2 if self.pareto else 1)
+
+    def values(self, rows: Sequence[Mapping[str, Any]]) -> tuple[list[float], dict[str, Any]]:
+        """A trial's objective values from its runs' rows, and what it records about them."""
+        done = [r for r in rows if r["outcome"] == "completed" and r[self.metric] is not None]
+        failed = len(rows) - len(done)
+        error = sum(r[self.metric] for r in done) / len(done) if done else None
+        efforts = [r[self.effort_metric] for r in done if r[self.effort_metric] is not None]
+        effort = sum(efforts) / len(efforts) if efforts else None
+        attrs = {
+            "error": error,
+            "effort": effort,
+            "failed_runs": failed,
+            "outcomes": sorted({r["outcome"] for r in rows}),
+        }
+        if failed or error is None or effort is None:
+            return [self.failure_value] * len(self.directions), attrs
+        if self.pareto:
+            return [error, effort], attrs
+        return [error + self.effort_weight * effort], attrs
+
+
+@dataclass(frozen=True)
+class TuneConfig:
+    """A tuning: the scenario (its controller set), the space, operators, budget, storage."""
+
+    base: Scenario
+    params: tuple[Param, ...]
+    train: tuple[str, ...]
+    trials: int
+    objective: Objective
+    storage: str
+    study_name: str
+    seed: int = 1
+    in_flight: int | None = None
+
+    @property
+    def controller(self) -> str:
+        """The tuned controller."""
+        return self.base.config.controller.name
+
+    def identity(self) -> dict[str, Any]:
+        """What a resumed study must share with the one in the storage."""
+        return {
+            "controller": self.controller,
+            "params": [p.model_dump(mode="json") for p in self.params],
+            "train": list(self.train),
+            "objective": vars(self.objective),
+            "base_scenario": dict(self.base.raw),
+        }
+
+
+def open_study(config: TuneConfig) -> optuna.Study:
+    """The study in the storage (created if new), its stale running trials marked failed."""
+    optuna.logging.set_verbosity(logging.WARNING)
+    try:
+        storage = optuna.storages.RDBStorage(config.storage)
+    except Exception as exc:  # SQLAlchemy's errors name the URL's problem
+        raise InputError(f"--storage {config.storage}: {str(exc).splitlines()[0]}") from None
+    study = optuna.create_study(
+        storage=storage,
+        study_name=config.study_name,
+        directions=config.objective.directions,
+        load_if_exists=True,
+    )
+    identity = _jsonable(config.identity())
+    stored = study.user_attrs.get("identity")
+    if stored is None:
+        study.set_user_attr("identity", identity)
+    elif stored != identity:
+        raise InputError(
+            f"--study {config.study_name}: the storage holds a study of other "
+            "settings (controller, space, operators, objective or scenario); "
+            "give another --study or --storage"
+        )
+    for trial in study.get_trials(deepcopy=False, states=(RUNNING,)):
+        study.tell(trial.number, state=optuna.trial.TrialState.FAIL)  # killed mid-way
+    study.sampler = _sampler(config, len(study.trials))
+    return study
+
+
+def _jsonable(value: Any) -> Any:
+    """``value`` as JSON gives it back (tuples as lists), to compare with a stored attribute."""
+    import json
+
+    return json.loads(json.dumps(value, default=str))
+
+
+def _sampler(config: TuneConfig, n_trials: int) -> optuna.samplers.BaseSampler:
+    seed = config.seed + n_trials  # a resumed study continues as repeatably as a new one
+    if config.objective.pareto:
+        return optuna.samplers.NSGAIISampler(seed=seed)
+    return optuna.samplers.TPESampler(seed=seed, constant_liar=True)
+
+
+def completed(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
+    """The study's finished trials."""
+    return study.get_trials(deepcopy=False, states=(COMPLETE,))
+
+
+def _suggest(trial: optuna.Trial, params: Sequence[Param]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for p in params:
+        if p.values is not None:
+            out[p.column] = trial.suggest_categorical(p.column, p.values)
+        else:
+            assert p.low is not None and p.high is not None
+            out[p.column] = trial.suggest_float(p.column, p.low, p.high, log=p.log)
+    return out
+
+
+def trial_jobs(config: TuneConfig, number: int, point: Mapping[str, Any]) -> list[Job]:
+    """The runs of trial ``number``: the point on every training operator."""
+    overrides = overrides_of(config.base, config.params, point)
+    seed = config.base.config.seed
+    return [Job(number, dict(point), overrides, o, seed) for o in config.train]
+
+
+def tune(
+    config: TuneConfig,
+    client: Any,
+    on_trial: Callable[[optuna.trial.FrozenTrial], None] | None = None,
+) -> optuna.Study:
+    """Run the trials the study still lacks on the cluster; return the study.
+
+    ``on_trial`` sees every trial told (the progress bar).
+    """
+    study = open_study(config)
+    missing = config.trials - len(completed(study))
+    if missing <= 0:
+        return study
+    cluster.warm_up(client, lambda: warm([config.base]))
+    [base] = client.scatter([config.base], broadcast=True, hash=False)
+    in_flight = config.in_flight or cluster.n_workers(client)
+    running: dict[str, optuna.Trial] = {}
+    queue = as_completed()
+
+    def submit() -> None:
+        trial = study.ask()
+        jobs = trial_jobs(config, trial.number, _suggest(trial, config.params))
+        future = client.submit(run_batch, base, jobs, pure=False)
+        running[future.key] = trial
+        queue.add(future)
+
+    for _ in range(min(in_flight, missing)):
+        submit()
+    asked = len(running)
+    for future in queue:
+        trial = running.pop(future.key)
+        values, attrs = config.objective.values(future.result().rows)
+        for key, value in attrs.items():
+            trial.set_user_attr(key, value)
+        frozen = study.tell(trial, values)
+        if on_trial is not None:
+            on_trial(frozen)
+        if asked < missing:
+            submit()
+            asked += 1
+    return study
+
+
+def best_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
+    """The best trial (one objective) or the Pareto front (two), all runs completed."""
+    trials = [t for t in completed(study) if not t.user_attrs.get("failed_runs")]
+    if not trials:
+        return []
+    if len(study.directions) == 1:
+        return [min(trials, key=lambda t: t.values[0])]
+    numbers = {t.number for t in study.best_trials}
+    return [t for t in trials if t.number in numbers]
+
+
+def point_of(trial: optuna.trial.FrozenTrial, params: Sequence[Param]) -> dict[str, Any]:
+    """The parameters' values of a trial, ``{column: value}``."""
+    return {p.column: trial.params[p.column] for p in params}
+
+
+def scenario_toml(
+    text: str, overrides: Mapping[str, Any], note: str, name: str | None = None
+) -> str:
+    """The scenario file ``text`` with ``overrides`` set, each marked with ``note``."""
+    doc = tomlkit.parse(text)
+    for dotted, value in overrides.items():
+        *path, last = dotted.split(".")
+        node: Any = doc
+        for part in path:
+            if part not in node:
+                node[part] = tomlkit.table()
+            node = node[part]
+        node[last] = tomlkit.item(value).comment(note)
+    if name is not None:
+        doc["name"] = tomlkit.item(name).comment(note)
+    return tomlkit.dumps(doc)
+
+
+#: The training operators by default: the seeds `bimanual fuzzy calibrate` trains on.
+TRAIN_OPERATORS = "human-1000..1009"
+#: The held-out operators by default: the seeds the comparisons evaluate (disjoint).
+TEST_OPERATORS = "human-1..20"
+
+
+def check_disjoint(train: Sequence[str], test: Sequence[str]) -> None:
+    """Refuse an operator that is both a training and a held-out one."""
+    shared = sorted(set(train) & set(test))
+    if shared:
+        raise InputError(
+            f"--test-operators: {shared[0]} is a training operator too; "
+            "held-out operators must be disjoint from the training ones"
+        )
+
+
+def evaluate(client: Any, scenario: Scenario, operators: Sequence[str]) -> list[dict[str, Any]]:
+    """Rows of ``scenario`` run on each of ``operators`` (one task per operator batch)."""
+    seed = scenario.config.seed
+    jobs = [Job(0, {}, {}, o, seed) for o in operators]
+    size = cluster.batch_size(len(jobs), cluster.n_workers(client))
+    results = cluster.map_batches(
+        client, run_batch, scenario, cluster.batches(jobs, size), lambda _i, _r: None
+    )
+    return [row for r in results for row in r.rows]
+
+
+def tuned_scenario(config: TuneConfig, trial: optuna.trial.FrozenTrial) -> Scenario:
+    """The base scenario with a trial's parameters."""
+    return config.base.with_overrides(
+        overrides_of(config.base, config.params, point_of(trial, config.params))
+    )
+
+
+def trial_rows(study: optuna.Study, params: Sequence[Param]) -> list[dict[str, Any]]:
+    """One row per finished trial: number, parameters, values, error, effort, failed runs."""
+    rows = []
+    for t in completed(study):
+        row: dict[str, Any] = {"trial": t.number, **point_of(t, params)}
+        row.update({f"value{i}": v for i, v in enumerate(t.values)})
+        row.update({k: t.user_attrs.get(k) for k in ("error", "effort", "failed_runs")})
+        rows.append(row)
+    return rows
