@@ -253,14 +253,18 @@ def tune(
 
 
 def best_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
-    """The best trial (one objective) or the Pareto front (two), all runs completed."""
+    """The best trial (one objective) or the Pareto front (two), all runs completed.
+
+    The front is ordered by its first objective (the error): its first member is the most
+    accurate trial of the front, the one written as ``best.toml``.
+    """
     trials = [t for t in completed(study) if not t.user_attrs.get("failed_runs")]
     if not trials:
         return []
     if len(study.directions) == 1:
         return [min(trials, key=lambda t: t.values[0])]
     numbers = {t.number for t in study.best_trials}
-    return [t for t in trials if t.number in numbers]
+    return sorted((t for t in trials if t.number in numbers), key=lambda t: t.values[0])
 
 
 def point_of(trial: optuna.trial.FrozenTrial, params: Sequence[Param]) -> dict[str, Any]:
