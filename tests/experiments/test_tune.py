@@ -117,3 +117,14 @@ def test_bad_tuning_options_are_one_line_and_exit_2(
     assert main(_argv(tmp_path / "out", 2, *extra)) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
+
+
+def test_a_seeded_study_with_trials_in_flight_repeats_exactly(tmp_path: Path) -> None:
+    tables = []
+    for name in ("a", "b"):
+        argv = _argv(tmp_path / name, 6)
+        argv[argv.index("--workers") + 1] = "2"
+        argv[argv.index("--in-flight") + 1] = "2"
+        assert main(argv) == 0
+        tables.append((tmp_path / name / "trials.csv").read_text())
+    assert tables[0] == tables[1] and tables[0].count("\n") == 7  # header and 6 trials

@@ -16,7 +16,9 @@ Every trial runs with the base scenario's seed, so all see the same device noise
 
 The study lives in Optuna's RDB storage (SQLite by default, any SQLAlchemy URL). Trials are
 asked in batches, ``in_flight`` running on the cluster at once (TPE with the constant liar
-for the ones still running), told as they finish. A tuning run that is killed leaves its
+for the ones still running), and told in the order they were asked (a trial that finishes
+early waits for the ones asked before it), so that a seeded study is the same whatever
+order the cluster finishes them in. A tuning run that is killed leaves its
 finished trials in the storage; the same command resumes the study: trials that were
 running are marked failed, the finished ones are kept (not run again), and it asks only for
 the trials still missing. The sampler is seeded with the seed plus the trials already in the
@@ -39,7 +41,7 @@ from pydantic import Field
 from bimanual.errors import InputError
 from bimanual.experiments import cluster
 from bimanual.experiments.space import Param, check_params, overrides_of
-from bimanual.experiments.sweep import Job, check_metric, run_batch, warm
+from bimanual.experiments.sweep import BatchResult, Job, check_metric, run_batch, warm
 from bimanual.sim.scenario import Scenario
 from bimanual.validation import StrictModel, Text, read_toml, validate
 
@@ -225,31 +227,45 @@ def tune(
     cluster.warm_up(client, lambda: warm([config.base]))
     [base] = client.scatter([config.base], broadcast=True, hash=False)
     in_flight = config.in_flight or cluster.n_workers(client)
-    running: dict[str, optuna.Trial] = {}
+    asked: list[optuna.Trial] = []  # in the order asked, not yet told
+    trial_of: dict[str, optuna.Trial] = {}
+    finished: dict[int, BatchResult] = {}
     queue = as_completed()
 
     def submit() -> None:
         trial = study.ask()
         jobs = trial_jobs(config, trial.number, _suggest(trial, config.params))
         future = client.submit(run_batch, base, jobs, pure=False)
-        running[future.key] = trial
+        asked.append(trial)
+        trial_of[future.key] = trial
         queue.add(future)
 
     for _ in range(min(in_flight, missing)):
         submit()
-    asked = len(running)
+    n_asked = len(asked)
     for future in queue:
-        trial = running.pop(future.key)
-        values, attrs = config.objective.values(future.result().rows)
-        for key, value in attrs.items():
-            trial.set_user_attr(key, value)
-        frozen = study.tell(trial, values)
-        if on_trial is not None:
-            on_trial(frozen)
-        if asked < missing:
-            submit()
-            asked += 1
+        finished[trial_of.pop(future.key).number] = future.result()
+        # Told in the order asked: the sampler then sees the same history at every ask
+        # whatever order the cluster finishes in, so a seeded study repeats exactly.
+        while asked and asked[0].number in finished:
+            trial = asked.pop(0)
+            frozen = _tell(study, config.objective, trial, finished.pop(trial.number))
+            if on_trial is not None:
+                on_trial(frozen)
+            if n_asked < missing:
+                submit()
+                n_asked += 1
     return study
+
+
+def _tell(
+    study: optuna.Study, objective: Objective, trial: optuna.Trial, result: BatchResult
+) -> optuna.trial.FrozenTrial:
+    """Tell the study a trial's values from its runs, with what it records about them."""
+    values, attrs = objective.values(result.rows)
+    for key, value in attrs.items():
+        trial.set_user_attr(key, value)
+    return study.tell(trial, values)
 
 
 def best_trials(study: optuna.Study) -> list[optuna.trial.FrozenTrial]:
