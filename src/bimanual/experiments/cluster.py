@@ -67,9 +67,9 @@ def dask_client(
         with _connect(scheduler, timeout_s) as client:
             yield client
         return
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be >= 1, got {workers}")
     n = workers or os.cpu_count() or 1
-    if n < 1:
-        raise InputError(f"--workers must be >= 1, got {n}")
     with (
         LocalCluster(
             n_workers=n,

@@ -33,7 +33,7 @@ from __future__ import annotations
 import itertools
 import json
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -360,7 +360,7 @@ def run_sweep(
     sweep: Sweep,
     client: Any,
     batch: int,
-    on_runs: Any = None,
+    on_runs: Callable[[int], None] | None = None,
 ) -> tuple[pa.Table, dict[str, Any]]:
     """Run every job of ``sweep`` on the cluster of ``client`` in batches of ``batch`` runs.
 
