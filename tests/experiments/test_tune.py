@@ -128,3 +128,20 @@ def test_a_seeded_study_with_trials_in_flight_repeats_exactly(tmp_path: Path) ->
         assert main(argv) == 0
         tables.append((tmp_path / name / "trials.csv").read_text())
     assert tables[0] == tables[1] and tables[0].count("\n") == 7  # header and 6 trials
+
+
+def test_a_failed_trial_ranks_below_every_completed_one_and_by_the_time_kept() -> None:
+    from bimanual.experiments.tuning import Objective
+
+    objective = Objective()
+    metric, effort = objective.metric, objective.effort_metric
+
+    def row(outcome: str, duration: float, value: float = 1e-5) -> dict[str, object]:
+        return {"outcome": outcome, "duration_s": duration, metric: value, effort: 2.0}
+
+    done = objective.values([row("completed", 6.0), row("completed", 6.0, 3e-5)], 6.0)[0]
+    assert done == [pytest.approx(2e-5)]
+    late = objective.values([row("completed", 6.0), row("ball_dropped", 4.5)], 6.0)[0][0]
+    early = objective.values([row("completed", 6.0), row("ball_dropped", 1.5)], 6.0)[0][0]
+    assert late == pytest.approx(1.0 * (1 + 0.25 / 2)) and early == pytest.approx(1 + 0.75 / 2)
+    assert done[0] < 1.0 < late < early

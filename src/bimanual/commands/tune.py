@@ -66,7 +66,7 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
         type=float,
         default=1.0,
         metavar="X",
-        help="a trial's value if a training run fails (default 1)",
+        help="a failed training run makes a trial's value X (1 + share of time not run)",
     )
     parser.add_argument("--storage", help="an SQLAlchemy URL (default sqlite:///OUT/study.db)")
     parser.add_argument("--seed", type=int, default=1, help="the sampler's seed (default 1)")

@@ -95,7 +95,7 @@ def markdown(result: Mapping[str, Any]) -> str:
         f"- scenario: `{result['scenario']}`; overrides: `{result['set'] or 'none'}`",
         f"- budget: {result['trials']} finished trials each, sampler seed {result['seed']}, "
         f"objective: mean `{objective['metric']}` over the training operators{penalty} "
-        f"(a trial with a failed run: {objective['failure_value']:g})",
+        f"(a failed trial: {objective['failure_value']:g} x (1 + share of time not run))",
         f"- training operators: {', '.join(result['train_operators'])}",
         "- held-out operators (seeds disjoint from training): "
         + ", ".join(result["test_operators"]),

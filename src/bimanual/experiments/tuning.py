@@ -11,7 +11,10 @@ worker runs them all), and its value is
 
 A run that does not complete (ball dropped or damaged, diverged) has no comparable metric: the
 trial's value is then ``failure_value`` (stated in the command, default 1.0, in the metric's
-unit: a metre of distance error, far above any completed run's), and the trial records it.
+unit: a metre of distance error, far above any completed run's) times one plus the share of
+the planned time its runs did not run (averaged over the training operators): every failed
+trial ranks below every completed one, and among them the longer the ball is kept, the
+better, so that the sampler learns where it is kept instead of seeing one flat value.
 Every trial runs with the base scenario's seed, so all see the same device noise.
 
 The study lives in Optuna's RDB storage (SQLite by default, any SQLAlchemy URL). Trials are
@@ -95,8 +98,11 @@ class Objective:
         """Optuna's directions: one or two minimised objectives."""
         return [optuna.study.StudyDirection.MINIMIZE] * (2 if self.pareto else 1)
 
-    def values(self, rows: Sequence[Mapping[str, Any]]) -> tuple[list[float], dict[str, Any]]:
-        """A trial's objective values from its runs' rows, and what it records about them."""
+    def values(
+        self, rows: Sequence[Mapping[str, Any]], planned_s: float
+    ) -> tuple[list[float], dict[str, Any]]:
+        """A trial's objective values from its runs' rows (``planned_s`` the runs' planned
+        duration [s]), and what it records about them."""
         done = [r for r in rows if r["outcome"] == "completed" and r[self.metric] is not None]
         failed = len(rows) - len(done)
         error = sum(r[self.metric] for r in done) / len(done) if done else None
@@ -109,7 +115,9 @@ class Objective:
             "outcomes": sorted({r["outcome"] for r in rows}),
         }
         if failed or error is None or effort is None:
-            return [self.failure_value] * len(self.directions), attrs
+            unrun = [1.0 - min((r.get("duration_s") or 0.0) / planned_s, 1.0) for r in rows]
+            value = self.failure_value * (1.0 + sum(unrun) / len(unrun))
+            return [value] * len(self.directions), attrs
         if self.pareto:
             return [error, effort], attrs
         return [error + self.effort_weight * effort], attrs
@@ -227,6 +235,7 @@ def tune(
     cluster.warm_up(client, lambda: warm([config.base]))
     [base] = client.scatter([config.base], broadcast=True, hash=False)
     in_flight = config.in_flight or cluster.n_workers(client)
+    planned = config.base.config.time.duration_s
     asked: list[optuna.Trial] = []  # in the order asked, not yet told
     trial_of: dict[str, optuna.Trial] = {}
     finished: dict[int, BatchResult] = {}
@@ -249,7 +258,8 @@ def tune(
         # whatever order the cluster finishes in, so a seeded study repeats exactly.
         while asked and asked[0].number in finished:
             trial = asked.pop(0)
-            frozen = _tell(study, config.objective, trial, finished.pop(trial.number))
+            result = finished.pop(trial.number)
+            frozen = _tell(study, config.objective, trial, result, planned)
             if on_trial is not None:
                 on_trial(frozen)
             if n_asked < missing:
@@ -259,10 +269,14 @@ def tune(
 
 
 def _tell(
-    study: optuna.Study, objective: Objective, trial: optuna.Trial, result: BatchResult
+    study: optuna.Study,
+    objective: Objective,
+    trial: optuna.Trial,
+    result: BatchResult,
+    planned_s: float,
 ) -> optuna.trial.FrozenTrial:
     """Tell the study a trial's values from its runs, with what it records about them."""
-    values, attrs = objective.values(result.rows)
+    values, attrs = objective.values(result.rows, planned_s)
     for key, value in attrs.items():
         trial.set_user_attr(key, value)
     return study.tell(trial, values)
