@@ -83,7 +83,8 @@ class Param(StrictModel):
         if self.num is None:
             raise InputError(f"param {self.key}: a grid over a range needs num")
         space = np.geomspace if self.log else np.linspace
-        return [float(v) for v in space(self.low, self.high, self.num)]
+        # 12 digits: a log grid's 2.0 is not 1.9999999999999998 in the dataset's column
+        return [float(f"{v:.12g}") for v in space(self.low, self.high, self.num)]
 
     def draw(self, rng: np.random.Generator) -> Any:
         """One random value: a choice of ``values`` or uniform over the range (in the log)."""
