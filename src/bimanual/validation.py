@@ -322,16 +322,64 @@ __all__ = [
 ]
 
 
-def read_toml(path: str | Path, kind: str) -> dict[str, Any]:
-    """The parsed TOML file at ``path``; one-line InputError naming it (``kind``: "scenario")."""
+#: How deep a TOML value may nest: deeper is refused before tomllib recurses (a scenario
+#: nests four tables; the parser's recursion would end in a RecursionError near 1000).
+MAX_TOML_DEPTH = 64
+
+
+def read_text(path: str | Path, kind: str) -> str:
+    """The UTF-8 text of the file at ``path``; one-line InputError naming it otherwise.
+
+    ``kind`` names what the file should be ("scenario", "operator CSV", ".fis") in the
+    message for a missing file. A file that is not UTF-8 text (a binary file, another
+    encoding) is refused with the offset of its first bad byte.
+    """
     p = Path(path)
     try:
-        text = p.read_text()
+        data = p.read_bytes()
     except FileNotFoundError:
         raise InputError(f"{p}: no such {kind} file") from None
+    except IsADirectoryError:
+        raise InputError(f"{p}: is a directory") from None
     except OSError as exc:
         raise InputError(f"{p}: cannot read: {exc.strerror}") from None
     try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(
+            f"{p}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start})"
+        ) from None
+
+
+def toml_loads(text: str, where: str) -> dict[str, Any]:
+    """Parse TOML ``text``; one-line InputError ``where: ...`` for bad or too deep input."""
+    check_nesting(text, where)
+    try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{p.name}: not valid TOML: {exc}") from None
+        raise InputError(f"{where}: not valid TOML: {exc}") from None
+    except RecursionError:  # a nesting the bracket count missed (quoted brackets aside)
+        raise InputError(f"{where}: values nest too deep") from None
+
+
+def check_nesting(text: str, where: str) -> None:
+    """Refuse TOML ``text`` whose brackets nest deeper than :data:`MAX_TOML_DEPTH`.
+
+    tomllib recurses once per nested array or inline table; the brackets' nesting (those in
+    strings and comments counted too) bounds that depth from above, so this linear scan
+    refuses a hostile nesting before the parser recurses into a RecursionError.
+    """
+    depth = 0
+    for ch in text:
+        if ch in "[{":
+            depth += 1
+            if depth > MAX_TOML_DEPTH:
+                raise InputError(f"{where}: values nest deeper than {MAX_TOML_DEPTH} levels")
+        elif ch in "]}":
+            depth = max(depth - 1, 0)
+
+
+def read_toml(path: str | Path, kind: str) -> dict[str, Any]:
+    """The parsed TOML file at ``path``; one-line InputError naming it (``kind``: "scenario")."""
+    p = Path(path)
+    return toml_loads(read_text(p, kind), p.name)

@@ -105,7 +105,10 @@ def test_compare_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
         (["--variant", "pd-ff"], "at least two --variant"),
         (["--variant", "pd-ff", "--variant", "pd-ff"], "variant label 'pd-ff' is used twice"),
         (["--variant", "pd-ff", "--variant", "x: ball.no_such_key=1"], "variant 'x': "),
-        (["--variant", "pd-ff", "--variant", "fuzzy-pd-ff", "--humans", "1"], "--humans must"),
+        (
+            ["--variant", "pd-ff", "--variant", "fuzzy-pd-ff", "--humans", "1"],
+            "--humans: must be an integer >= 2",
+        ),
         (["--variant", "pd-ff", "--variant", "x: seed.value=1"], "seed is a value, not a table"),
     ],
 )

@@ -35,7 +35,7 @@ def test_ik_check_end_to_end(tmp_path: Path, mode: str, capsys: pytest.CaptureFi
 
 def test_ik_check_refuses_bad_input(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["ik-check", "--trials", "0"]) == 2
-    assert "trials must be >= 1" in capsys.readouterr().err
+    assert "argument --trials: must be an integer >= 1" in capsys.readouterr().err
 
 
 def test_trials_are_seeded_and_inside_the_workspace() -> None:

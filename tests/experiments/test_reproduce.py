@@ -78,7 +78,7 @@ def test_summary_holds_finite_numbers(quick_run: Path) -> None:
 def test_bad_arguments_exit_2_without_traceback(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--humans", "1"]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "--humans must be >= 2" in err
+    assert err.count("\n") == 1 and "--humans: must be an integer >= 2" in err
 
 
 def test_the_realistic_follower_is_compared_the_same_way(quick_run: Path) -> None:

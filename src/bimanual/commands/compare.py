@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 from typing import Any
 
+from bimanual import arguments
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 _EPILOG = """\
@@ -40,13 +41,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="override a scenario value for every variant (TOML syntax)",
     )
-    parser.add_argument("--humans", type=int, default=10, help="seeded operators (default 10)")
+    parser.add_argument(
+        "--humans", type=arguments.integer(2), default=10, help="seeded operators (default 10)"
+    )
     parser.add_argument(
         "--no-scenario-operator",
         action="store_true",
         help="leave out the scenario's own operator (the paper's back-and-forth)",
     )
-    parser.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    parser.add_argument(
+        "--processes", type=arguments.count, help="worker processes (default: CPU count)"
+    )
     parser.add_argument(
         "--save-runs",
         action="append",

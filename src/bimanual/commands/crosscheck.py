@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from bimanual import arguments
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 
@@ -28,9 +29,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         metavar="KEY=VALUE",
         help="override a scenario value (TOML syntax)",
     )
-    parser.add_argument("--poses", type=int, default=50, help="seeded poses per arm (50)")
-    parser.add_argument("--duration", type=float, help="closed-loop duration [s] (scenario's)")
-    parser.add_argument("--processes", type=int, default=2, help="worker processes (2)")
+    parser.add_argument(
+        "--poses", type=arguments.count, default=50, help="seeded poses per arm (50)"
+    )
+    parser.add_argument(
+        "--duration", type=arguments.positive, help="closed-loop duration [s] (scenario's)"
+    )
+    parser.add_argument("--processes", type=arguments.count, default=2, help="worker processes (2)")
     parser.add_argument("--out", type=Path, default=Path("runs/crosscheck"), help="output folder")
     parser.set_defaults(func=run)
 

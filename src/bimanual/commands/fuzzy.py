@@ -9,6 +9,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bimanual import arguments
 from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.surface import save_surface
@@ -28,8 +29,13 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     surf = sub.add_parser("surface", help="save the control surface of a .fis as a PNG")
     surf.add_argument("fis", help="a .fis file or a shipped name (paper_dkp, paper_dkd)")
     surf.add_argument("--out", help="PNG path (default: <name>_surface.png)")
-    surf.add_argument("--output", type=int, default=1, help="1-based output number")
-    surf.add_argument("--points", type=int, default=61, help="grid points per input")
+    surf.add_argument("--output", type=arguments.count, default=1, help="1-based output number")
+    surf.add_argument(
+        "--points",
+        type=arguments.integer(2, arguments.MAX_GRID_POINTS),
+        default=61,
+        help="grid points per input",
+    )
     surf.add_argument("--defuzz", choices=DEFUZZ_METHODS, help="override the file's method")
     surf.set_defaults(func=run_surface)
     ev = sub.add_parser("eval", help="evaluate a .fis at input vectors")
@@ -55,7 +61,9 @@ def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         "operators' 1..999 (default 1000-1009)",
     )
     cal.add_argument("--percentile", type=float, default=90.0, help="in (0, 100] (default 90)")
-    cal.add_argument("--duration", type=float, help="seconds per training run (default: scenario)")
+    cal.add_argument(
+        "--duration", type=arguments.positive, help="seconds per training run (default: scenario)"
+    )
     cal.add_argument("--out", type=Path, help="scenario to write (default: <scenario>-calibrated)")
     cal.set_defaults(func=run_calibrate)
 
@@ -68,7 +76,12 @@ def _load(name: str, defuzz: str | None) -> FuzzySystem:
 def run_surface(args: argparse.Namespace) -> int:
     """Write the PNG and print its path."""
     system = _load(args.fis, args.defuzz)
-    out = Path(args.out) if args.out else Path(f"{Path(args.fis).stem}_surface.png")
+    name = f"{Path(args.fis).stem}_surface.png"
+    out = Path(args.out) if args.out else Path(name)
+    if out.is_dir():  # a folder: the figure under its default name in it
+        out = out / name
+    if not out.parent.is_dir():
+        raise InputError(f"--out {out}: {out.parent} is not a directory")
     print(save_surface(system, out, output=args.output - 1, n=args.points))
     return 0
 

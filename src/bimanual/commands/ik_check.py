@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from bimanual import arguments
 from bimanual.experiments.ik_precision import MODES, IkPrecisionConfig, run, write_results
 
 
@@ -20,24 +21,34 @@ def register(subparsers: Any) -> None:
             "the Cartesian error between commanded and achieved hand positions."
         ),
     )
-    parser.add_argument("--trials", type=int, default=defaults.trials, help="number of trials")
+    parser.add_argument(
+        "--trials", type=arguments.count, default=defaults.trials, help="number of trials"
+    )
     parser.add_argument("--mode", choices=MODES, default=defaults.mode, help="IK form")
-    parser.add_argument("--seed", type=int, default=defaults.seed, help="seed of the draws")
+    parser.add_argument(
+        "--seed", type=arguments.seed, default=defaults.seed, help="seed of the draws"
+    )
     parser.add_argument("--out", type=Path, default=Path("runs/ik-check"), help="output dir")
     parser.add_argument(
-        "--duration", type=float, default=defaults.duration_s, help="trial length [s]"
+        "--duration", type=arguments.positive, default=defaults.duration_s, help="trial length [s]"
     )
     parser.add_argument(
         "--velocity-cutoff-hz",
-        type=float,
+        type=arguments.nonnegative,
         default=defaults.velocity_cutoff_hz,
         help="low-pass cut-off of the velocity estimate [Hz]; 0 = raw backward difference",
     )
     parser.add_argument(
-        "--noise-std-m", type=float, default=defaults.noise_std_m, help="device noise [m]"
+        "--noise-std-m",
+        type=arguments.nonnegative,
+        default=defaults.noise_std_m,
+        help="device noise [m]",
     )
     parser.add_argument(
-        "--quantum-m", type=float, default=defaults.quantum_m, help="device count [m]; 0 = off"
+        "--quantum-m",
+        type=arguments.nonnegative,
+        default=defaults.quantum_m,
+        help="device count [m]; 0 = off",
     )
     parser.set_defaults(func=run_command)
 

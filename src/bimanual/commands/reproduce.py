@@ -6,6 +6,7 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
+from bimanual import arguments
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
@@ -20,8 +21,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder")
     parser.add_argument("--quick", action="store_true", help="a small smoke-test version")
-    parser.add_argument("--humans", type=int, help="seeded human-like operators (default 10)")
-    parser.add_argument("--processes", type=int, help="worker processes (default: CPU count)")
+    parser.add_argument(
+        "--humans", type=arguments.integer(2), help="seeded human-like operators (default 10)"
+    )
+    parser.add_argument(
+        "--processes", type=arguments.count, help="worker processes (default: CPU count)"
+    )
     parser.add_argument(
         "--realistic",
         type=Path,

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
+from bimanual.interrupts import Interrupts
+from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 
@@ -41,16 +45,29 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
     )
     parser.add_argument("--out", type=Path, default=Path("runs/simulate"), help="run directory")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run already in --out, if any"
+    )
     parser.add_argument("--plot", action="store_true", help="also save overview.png")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the scenario; the run directory is written whatever the outcome."""
+    """Run the scenario; the run directory is written whatever the outcome.
+
+    SIGINT, SIGTERM and SIGHUP, from the command's start on, end the run between chunks of
+    the compiled loop; it is then saved (outcome ``interrupted``) and the command exits with
+    128 + the signal's number.
+    """
+    with Interrupts() as interrupts:
+        return _run(args, interrupts)
+
+
+def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
     from bimanual.operator import parse_operator_spec
     from bimanual.report.figures import overview
     from bimanual.sim.results import Results
-    from bimanual.sim.run import simulate
+    from bimanual.sim.run import check_run_size, simulate
     from bimanual.sim.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -58,17 +75,21 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_overrides(parse_overrides(args.set))
     if args.controller:
         scenario = scenario.with_controller(args.controller)
-    source = parse_operator_spec(args.operator) if args.operator else None
+    source = None if args.operator is None else parse_operator_spec(args.operator)
+    check_run_size(scenario)
+    # --out is checked (a writable directory, room for the recording, no other run's files)
+    # before anything is computed.
+    run_dir = RunDir.open(args.out, args.overwrite, need_bytes=scenario_disk_need(scenario))
     results: Results
     if args.backend == "mujoco":
         from bimanual.engine import load_engine_config, simulate_engine
 
         results = simulate_engine(scenario, load_engine_config(args.engine), source)
     else:
-        results = simulate(scenario, source)
-    out = results.save(args.out)
-    if args.plot:
-        overview(results).savefig(out / "overview.png", dpi=120)
+        results = simulate(scenario, source, stop=interrupts.requested)
+    if args.plot:  # before the summary, which is written last
+        run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
+    out = results.save(run_dir)
     summary = results.summary()
     err = summary["distance_error"]
     print(
@@ -80,4 +101,14 @@ def run(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'timeseries.parquet'} and {out / 'summary.json'}")
     if summary["outcome"] != "completed":
         print(json.dumps(summary["events"]))
+    if interrupts.signum is not None:
+        print(f"bimanual simulate: interrupted by {interrupts.name}", file=sys.stderr)
+        return 128 + interrupts.signum
     return 0
+
+
+def scenario_disk_need(scenario: Any) -> float:
+    """Disk for the run's recording: its raw size, a bound of the compressed parquet [bytes]."""
+    from bimanual.sim.tick import N_COLUMNS
+
+    return (scenario.n_ticks + 1) * N_COLUMNS * 8.0

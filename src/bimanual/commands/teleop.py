@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from bimanual import arguments
 from bimanual.errors import InputError
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
@@ -23,20 +24,36 @@ def register(subparsers: Any) -> None:
     p.add_argument("--device", choices=("browser", "gamepad", "network"), default="browser")
     p.add_argument("--controller", default=None, help="follower controller (default: scenario's)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback)")
-    p.add_argument("--port", type=int, default=8765, help="TCP page/WebSocket and UDP device port")
+    p.add_argument(
+        "--port", type=arguments.port, default=8765, help="TCP page/WebSocket and UDP device port"
+    )
     p.add_argument("--token", default=None, help="control token (generated off loopback)")
     p.add_argument("--out", type=Path, default=Path("runs/teleop"), help="recordings go here")
     p.add_argument("--record", action="store_true", help="record from the start, save at exit")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument(
+        "--duration", type=arguments.positive, default=None, help="stop after this many seconds"
+    )
     p.add_argument("--autostart", action="store_true", help="run without waiting for Start")
-    p.add_argument("--timeout-ms", type=float, default=100.0, help="watchdog timeout [ms]")
-    p.add_argument("--max-speed", type=float, default=0.5, help="command speed limit [m/s]")
-    p.add_argument("--workspace", type=float, default=0.06, help="device box half-width [m]")
-    p.add_argument("--stream-hz", type=float, default=60.0, help="state updates to pages [Hz]")
-    p.add_argument("--spin-us", type=float, default=0.0, help="spin before each tick [us]")
-    p.add_argument("--gamepad-index", type=int, default=0)
+    p.add_argument(
+        "--timeout-ms", type=arguments.positive, default=100.0, help="watchdog timeout [ms]"
+    )
+    p.add_argument(
+        "--max-speed", type=arguments.positive, default=0.5, help="command speed limit [m/s]"
+    )
+    p.add_argument(
+        "--workspace", type=arguments.positive, default=0.06, help="device box half-width [m]"
+    )
+    p.add_argument(
+        "--stream-hz", type=arguments.positive, default=60.0, help="state updates to pages [Hz]"
+    )
+    p.add_argument(
+        "--spin-us", type=arguments.nonnegative, default=0.0, help="spin before each tick [us]"
+    )
+    p.add_argument("--gamepad-index", type=arguments.integer(0), default=0)
     p.add_argument("--gamepad-mode", choices=("position", "velocity"), default="position")
-    p.add_argument("--dead-zone", type=float, default=0.08, help="gamepad dead zone [0..1)")
+    p.add_argument(
+        "--dead-zone", type=arguments.nonnegative, default=0.08, help="gamepad dead zone [0..1)"
+    )
     p.add_argument("--stats-json", type=Path, default=None, help="write timing figures here")
     p.add_argument("--no-meshes", action="store_true", help="stick figures, not the iCub's meshes")
     p.set_defaults(func=run)

@@ -9,7 +9,6 @@ keeps the signals only the engine has (:data:`ENGINE_SIGNALS`), written as ``eng
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -17,6 +16,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from bimanual.engine.config import MujocoTable
+from bimanual.rundir import RunDir
 from bimanual.sim.results import Results
 from bimanual.sim.tick import signal_slices
 
@@ -91,12 +91,11 @@ class EngineResults(Results):
             },
         }
 
-    def save(self, out_dir: str | Path) -> Path:
-        """The analytic run directory plus ``engine.parquet``."""
-        out = super().save(out_dir)
+    def extra_files(self, run: RunDir) -> None:
+        """``engine.parquet``: the engine's own signals, before the summary."""
         names: list[str] = []
         for name, width in ENGINE_SIGNALS:
             names += [name] if width == 1 else [f"{name}_{i}" for i in range(width)]
         table = pa.table({n: pa.array(self.extra[:, i]) for i, n in enumerate(names)})
-        pq.write_table(table, out / "engine.parquet", compression="zstd")
-        return out
+        table = table.replace_schema_metadata({"bimanual.run_id": run.run_id})
+        run.write("engine.parquet", lambda p: pq.write_table(table, p, compression="zstd"))

@@ -26,6 +26,7 @@ raw-command error is the lag times the peak speed, :math:`A \\omega \\tau_g` (se
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -42,6 +43,7 @@ from bimanual.operator import (
     DeviceSampler,
     estimate_velocity,
 )
+from bimanual.resources import check_memory
 from bimanual.robot import NAMED_POSES, icub_arm
 
 MODES = ("paper", "clik")
@@ -114,8 +116,14 @@ class IkPrecisionConfig:
         lo, hi = self.period_range_s
         if not 0.0 < lo <= hi:
             raise InputError(f"ik-check: need 0 < period range, got {self.period_range_s}")
-        if self.duration_s <= 0.0 or self.rate_hz <= 0.0:
-            raise InputError("ik-check: duration_s and rate_hz must be > 0")
+        if not (0.0 < self.duration_s < math.inf and 0.0 < self.rate_hz < math.inf):
+            raise InputError("ik-check: duration_s and rate_hz must be finite and > 0")
+        if self.seed < 0:
+            raise InputError(f"ik-check: seed must be >= 0, got {self.seed}")
+        for name in ("velocity_cutoff_hz", "noise_std_m", "quantum_m"):
+            value = getattr(self, name)
+            if not 0.0 <= value < math.inf:
+                raise InputError(f"ik-check: {name} must be finite and >= 0, got {value}")
 
 
 # ------------------------------------------------------------------- the filter's lag
@@ -340,7 +348,20 @@ def draw_trials(config: IkPrecisionConfig) -> list[tuple[float, float, int]]:
 
 
 def run(config: IkPrecisionConfig) -> tuple[dict[str, Any], list[Trial]]:
-    """Run every trial; return the summary (as written to ``summary.json``) and the trials."""
+    """Run every trial; return the summary (as written to ``summary.json``) and the trials.
+
+    Raises
+    ------
+    InputError
+        If the trials' signals would take more memory than the limit
+        (:mod:`bimanual.resources`).
+    """
+    # Every trial's signals are kept for the figure: 19 float64 columns per sample.
+    check_memory(
+        config.trials * (config.duration_s * config.rate_hz + 1) * 19 * 8,
+        f"ik-check: {config.trials} trials of {config.duration_s:g} s",
+        "run fewer or shorter trials",
+    )
     arm = icub_arm("left", config.version)
     trials = [run_trial(config, a, p, s) for a, p, s in draw_trials(config)]
     per_trial = [tr.summary(arm.q_min, arm.q_max, config.rate_hz) for tr in trials]

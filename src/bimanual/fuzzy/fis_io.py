@@ -25,6 +25,7 @@ from pathlib import Path
 from bimanual.errors import InputError
 from bimanual.fuzzy.membership import MembershipFunction
 from bimanual.fuzzy.system import FuzzySystem, Rule, Variable
+from bimanual.validation import read_text
 
 _SECTION = re.compile(r"^\[(System|Input\s*(\d+)|Output\s*(\d+)|Rules)\]$")
 _MF = re.compile(r"^'([^']*)'\s*:\s*'([^']*)'\s*,\s*\[([^\]]*)\]$")
@@ -170,7 +171,7 @@ def read_fis(path: str | Path) -> FuzzySystem:
         content: unknown membership type, a rule naming an undefined input or set, ...
     """
     reader = _Reader(Path(path))
-    reader.parse(Path(path).read_text())
+    reader.parse(read_text(path, ".fis"))
     by_name = {s.header: s for s in reader.sections}
     if "System" not in by_name:
         raise reader.fail(1, "no [System] section")

@@ -15,6 +15,7 @@ serves both.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,8 +63,13 @@ class MembershipFunction:
             )
         if not all(math.isfinite(v) for v in p):
             raise InputError(f"membership function {self.name!r}: parameters must be finite")
-        if self.kind == "gaussmf" and p[0] <= 0.0:
-            raise InputError(f"membership function {self.name!r}: gaussmf sigma must be > 0")
+        # 1/(2 sigma^2) is precomputed: a sigma whose square underflows to 0 would divide by
+        # zero, so the square must be a normal float (sigma >= ~1.5e-154).
+        if self.kind == "gaussmf" and not 2.0 * p[0] * p[0] >= sys.float_info.min:
+            raise InputError(
+                f"membership function {self.name!r}: gaussmf sigma must be > 0 with a "
+                f"representable square (>= 1e-150), got {p[0]!r}"
+            )
         if self.kind != "gaussmf" and (list(p) != sorted(p) or p[0] == p[-1]):
             raise InputError(
                 f"membership function {self.name!r}: {self.kind} parameters must be "

@@ -15,6 +15,7 @@ import numpy as np
 
 from bimanual.errors import InputError
 from bimanual.operator.source import Source, as_times, require
+from bimanual.validation import read_text
 
 HEADER = ("t", "x", "y", "z")
 
@@ -81,7 +82,7 @@ def read_csv(
         On any malformed content, with a one-line message naming the file, line and problem.
     """
     path = Path(path)
-    lines = path.read_text().splitlines()
+    lines = read_text(path, "operator CSV").splitlines()
     if not lines or not lines[0].strip():
         raise InputError(f"{path}:1: empty file; expected the header t,x,y,z")
     _check_header([c.strip() for c in lines[0].split(",")], f"{path}:1")

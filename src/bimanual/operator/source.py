@@ -76,6 +76,15 @@ def params_from_mapping(cls: type, params: Mapping[str, Any], where: str) -> dic
             f"{where}: unknown parameter(s) {', '.join(unknown)}; "
             f"known: {', '.join(sorted(fields))}"
         )
+    missing = sorted(
+        name
+        for name, f in fields.items()
+        if name not in params
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+    )
+    if missing:
+        raise InputError(f"{where}: missing parameter(s) {', '.join(missing)}")
     kinds = {"float": float, "int": int, "str": str}
     out: dict[str, Any] = {}
     for name, value in params.items():

@@ -37,6 +37,9 @@ STARTS = (START_STEP, START_SMOOTH)
 #: ramp the steady window still holds the end of that transient (a fitted ramp of the Fig. 7
 #: error of 2-6% of its mean, 0.03% from t = 2 s on); with 0.5 s it is 0.2-0.5% from t = 1 s.
 RAMP_S = 0.5
+#: Most reaches a human operator's schedule may hold, bounded by duration / (reach_min +
+#: dwell_min): 5e5 s (139 h) with the defaults. A longer one is refused before it is drawn.
+MAX_REACHES = 1_000_000
 
 
 def _check_start(where: str, start: str, ramp_s: float) -> None:
@@ -237,6 +240,7 @@ class HumanOperator:
     _plan: dict[str, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        require(self.seed >= 0, f"human: seed must be >= 0, got {self.seed}")
         require(self.duration > 0.0, f"human: duration must be > 0 s, got {self.duration}")
         require(self.extent > 0.0, f"human: extent must be > 0 m, got {self.extent}")
         require(
@@ -261,6 +265,13 @@ class HumanOperator:
             f"human: tremor_components must be >= 1, got {self.tremor_components}",
         )
         _check_start("human", self.start, self.ramp_s)
+        # The schedule is drawn whole, one reach at a time: bound it before drawing it.
+        reaches = self.duration / (self.reach_min + self.dwell_min)
+        require(
+            reaches <= MAX_REACHES,
+            f"human: duration {self.duration:g} s needs ~{reaches:.2g} reaches, more than "
+            f"{MAX_REACHES:.0e}; use a shorter duration",
+        )
         object.__setattr__(self, "_plan", self._draw_plan())
 
     def _draw_plan(self) -> dict[str, np.ndarray]:

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from bimanual.errors import InputError
+from bimanual.validation import check_nesting
 
 #: The paper's scenario, relative to the working directory (a checkout's root).
 DEFAULT_SCENARIO = Path("configs/paper.toml")
@@ -43,6 +44,7 @@ def parse_overrides(items: Iterable[str]) -> dict[str, Any]:
         key, sep, text = item.partition("=")
         if not sep or not key.strip():
             raise InputError(f"--set {item!r}: expected KEY=VALUE")
+        check_nesting(text, f"--set {key.strip()}=...")
         try:
             out[key.strip()] = tomllib.loads(f"v = {text}")["v"]
         except tomllib.TOMLDecodeError:

@@ -19,6 +19,7 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.metrics import run_metrics
 from bimanual.sim.tick import (
     BALL_DAMAGED,
@@ -35,7 +36,8 @@ if TYPE_CHECKING:
     from bimanual.sim.scenario import Scenario
 
 #: Every outcome a run can end with.
-OUTCOMES = ("completed", "ball_dropped", "ball_damaged", "diverged", "input_lost")
+#: ``interrupted``: a signal (SIGINT, SIGTERM, SIGHUP) ended it; its data are the ticks run.
+OUTCOMES = ("completed", "ball_dropped", "ball_damaged", "diverged", "input_lost", "interrupted")
 #: The outcome of a run whose compiled loop stopped with status code ``status[0]``
 #: (:mod:`bimanual.sim.tick`); a loop still ``RUNNING`` at its last tick completed.
 OUTCOME_OF_STATUS = {
@@ -213,16 +215,30 @@ class Results:
             "scenario": self.scenario.raw,
         }
 
-    def save(self, out_dir: str | Path) -> Path:
-        """Write ``timeseries.parquet`` and ``summary.json`` into ``out_dir``; return it."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        # Written in row groups, so that saving never holds a second copy of the whole
-        # recording (a 60 s run is ~45 MB).
+    def save(self, out: str | Path | RunDir) -> Path:
+        """Write ``timeseries.parquet``, any :meth:`extra_files`, then ``summary.json``.
+
+        ``out`` is a :class:`~bimanual.rundir.RunDir` opened (checked) before the run, or a
+        path, whose earlier run files are replaced. Each file is renamed into place when
+        complete and the summary comes last (:mod:`bimanual.rundir`); both carry the run's id
+        (``run_id`` in the summary, ``bimanual.run_id`` in the parquet's metadata).
+        """
+        run = out if isinstance(out, RunDir) else RunDir.open(out, overwrite=True)
+        run.write("timeseries.parquet", lambda path: self._write_parquet(path, run.run_id))
+        self.extra_files(run)
+        summary = {"run_id": run.run_id, **self.summary()}
+        run.write_text(SUMMARY, json.dumps(summary, indent=2) + "\n")
+        return run.path
+
+    def extra_files(self, run: RunDir) -> None:
+        """Files a backend adds to the run directory (written before the summary); none."""
+
+    def _write_parquet(self, path: Path, run_id: str) -> None:
+        """The recording in row groups, so that saving never holds a second copy of it (a
+        60 s run is ~45 MB)."""
         first = self.to_table(slice(0, _ROW_GROUP))
-        with pq.ParquetWriter(out / "timeseries.parquet", first.schema, compression="zstd") as w:
-            w.write_table(first)
+        schema = first.schema.with_metadata({"bimanual.run_id": run_id, "outcome": self.outcome})
+        with pq.ParquetWriter(path, schema, compression="zstd") as w:
+            w.write_table(first.cast(schema))
             for start in range(_ROW_GROUP, len(self.data), _ROW_GROUP):
-                w.write_table(self.to_table(slice(start, start + _ROW_GROUP)))
-        (out / "summary.json").write_text(json.dumps(self.summary(), indent=2) + "\n")
-        return out
+                w.write_table(self.to_table(slice(start, start + _ROW_GROUP)).cast(schema))

@@ -8,6 +8,7 @@ too, so both run the same physics.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -16,6 +17,7 @@ import numpy as np
 from bimanual.control import get_controller
 from bimanual.control.registry import STRUCTURES
 from bimanual.operator import BackAndForth, Source, lowpass_alpha
+from bimanual.resources import check_memory
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
 from bimanual.sim import hardware
@@ -255,12 +257,48 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     return np.ascontiguousarray(targets), n_clipped
 
 
-def simulate(scenario: Scenario, source: Source | None = None) -> Results:
+#: Simulated time per call of the compiled loop [s]: between calls a run checks whether it
+#: was asked to stop, so an interrupt is acted on within ~15 ms of wall time (1 s runs in
+#: ~1/60 s on the paper scenario).
+CHUNK_S = 1.0
+#: float64 columns held per tick: the recording, the leader's targets, the operator's times,
+#: its device samples before and after the device map, and the metrics' temporaries.
+_COLUMNS_PER_TICK = N_COLUMNS + 16
+
+
+def memory_need(scenario: Scenario) -> float:
+    """The memory a run of ``scenario`` takes, estimated from its length [bytes]."""
+    return (scenario.n_ticks + 1) * _COLUMNS_PER_TICK * 8.0
+
+
+def check_run_size(scenario: Scenario) -> None:
+    """Refuse a run whose memory estimate exceeds the limit (:mod:`bimanual.resources`)."""
+    time_ = scenario.config.time
+    check_memory(
+        memory_need(scenario),
+        f"simulate: {time_.duration_s:g} s at {time_.control_rate_hz:g} Hz "
+        f"({scenario.n_ticks + 1} rows of {N_COLUMNS} columns)",
+        "shorten time.duration_s",
+    )
+
+
+def simulate(
+    scenario: Scenario,
+    source: Source | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> Results:
     """Run ``scenario`` (with ``source`` instead of its operator, if given) to its outcome.
 
     The run always ends with a recorded outcome: ``completed``, ``ball_dropped``,
-    ``ball_damaged`` or ``diverged``, with the data up to that instant.
+    ``ball_damaged``, ``diverged``, or ``interrupted`` when ``stop()`` (polled every
+    :data:`CHUNK_S` of simulated time) returned true, with the data up to that instant.
+
+    Raises
+    ------
+    InputError
+        If the run would need more memory than the limit (:func:`check_run_size`).
     """
+    check_run_size(scenario)
     source = scenario.operator if source is None else source
     n = scenario.n_ticks
     targets, n_clipped = operator_targets(scenario, source, n)
@@ -269,17 +307,30 @@ def simulate(scenario: Scenario, source: Source | None = None) -> Results:
     rec = np.zeros((n + 1, N_COLUMNS))
     record_start(loop, targets[0], rec)
     run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
+    chunk = max(1, round(CHUNK_S / scenario.dt))
+    done, interrupted = 0, False
     start = time.perf_counter()
-    done = int(run_ticks(loop, targets, rec, n))
+    # Chunk after chunk: the loop counts time in status[1], so a run in chunks is the run
+    # in one call (tests/sim/test_interrupts.py compares them bit for bit).
+    while done < n and prep.state.status[0] == RUNNING:
+        if stop is not None and stop():
+            interrupted = True
+            break
+        m = min(chunk, n - done)
+        done += int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
     wall = time.perf_counter() - start
     status = int(prep.state.status[0])
     events = _events(scenario, rec[: done + 1], status)
+    outcome = OUTCOME_OF_STATUS[status]
+    if interrupted:
+        outcome = "interrupted"
+        events = [{"t": float(rec[done, 0]), "event": "interrupted", "planned_ticks": n}]
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
     # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
     data = rec if done == n else rec[: done + 1].copy()
     period = source.period if isinstance(source, BackAndForth) else None
-    return Results(scenario, data, OUTCOME_OF_STATUS[status], events, wall, period)
+    return Results(scenario, data, outcome, events, wall, period)
 
 
 def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:

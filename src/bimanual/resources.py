@@ -1,0 +1,64 @@
+"""Bounds on what a run may take: memory and disk, estimated before it starts.
+
+A run whose estimate exceeds a limit is refused in one line that names the need, the limit
+and a fix, instead of growing until the kernel ends it. The memory limit is 4 GB unless the
+environment variable :data:`MEMORY_LIMIT_ENV` says otherwise (in GB), so the defaults fit a
+laptop and a larger machine can lift them.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+from pathlib import Path
+
+from bimanual.errors import InputError
+
+#: The environment variable holding the memory limit [GB].
+MEMORY_LIMIT_ENV = "BIMANUAL_MEMORY_LIMIT_GB"
+#: The memory limit when the environment sets none [GB].
+DEFAULT_MEMORY_LIMIT_GB = 4.0
+
+
+def memory_limit_bytes() -> float:
+    """The memory a run may take [bytes]: :data:`MEMORY_LIMIT_ENV` or the default."""
+    text = os.environ.get(MEMORY_LIMIT_ENV)
+    if text is None:
+        return DEFAULT_MEMORY_LIMIT_GB * 1e9
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 < value < math.inf:
+        raise InputError(f"{MEMORY_LIMIT_ENV}={text!r}: must be a number of GB > 0")
+    return value * 1e9
+
+
+def check_memory(need_bytes: float, what: str, fix: str) -> None:
+    """Refuse ``what`` if it needs more than :func:`memory_limit_bytes`.
+
+    Parameters
+    ----------
+    need_bytes : float
+        The estimate [bytes].
+    what : str
+        The run, as the message names it ("simulate: 1e+06 s at 1 kHz").
+    fix : str
+        What to change ("shorten time.duration_s").
+    """
+    limit = memory_limit_bytes()
+    if not need_bytes <= limit:  # NaN needs are refused too
+        raise InputError(
+            f"{what} needs ~{need_bytes / 1e9:.3g} GB of memory, above the limit of "
+            f"{limit / 1e9:.3g} GB ({MEMORY_LIMIT_ENV}); {fix}"
+        )
+
+
+def check_disk(folder: Path, need_bytes: float, what: str) -> None:
+    """Refuse ``what`` if the file system holding ``folder`` has less than ``need_bytes`` free."""
+    free = shutil.disk_usage(folder).free
+    if need_bytes > free:
+        raise InputError(
+            f"{folder}: {what} needs ~{need_bytes / 1e6:.3g} MB of disk, {free / 1e6:.3g} MB free"
+        )
