@@ -10,12 +10,20 @@ so a driver author can copy the protocol without installing this project.
 
 Prints one JSON object: messages sent by kind, replies received, round-trip times [ms], and
 the last reply.
+
+With ``--token`` (or ``--token-file``), the session key ``bimanual teleop`` printed or read,
+every datagram is the JSON message, a newline and the hex HMAC-SHA256 of the message under the
+key (:func:`sign`); the key itself is never sent. Every message carries this run's ``epoch``
+(the wall clock at start, in ns), so the server takes a restarted client's new ``seq`` 1 as a
+reset and refuses replays of the old run's datagrams.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
+import hmac
 import json
 import socket
 import statistics
@@ -39,7 +47,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("file", type=Path, help="t,x,y,z trace to stream")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, required=True)
-    p.add_argument("--token", default=None)
+    p.add_argument("--token", default=None, help="the session key: sign every datagram")
+    p.add_argument("--token-file", type=Path, default=None, help="read the key from this file")
     p.add_argument("--skip-every", type=int, default=0, help="do not send every Nth message")
     p.add_argument("--late-every", type=int, default=0, help="stamp every Nth as sent 1 s ago")
     p.add_argument("--out-of-range-every", type=int, default=0, help="send 1 m off every Nth")
@@ -48,6 +57,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--silence-for", type=float, default=0.0, help="for this long [s]")
     p.add_argument("--linger", type=float, default=0.2, help="read replies this long after [s]")
     return p.parse_args(argv)
+
+
+def sign(key: str | None, message: bytes) -> bytes:
+    """The datagram for ``message``: itself without a key, else with its HMAC-SHA256 tag."""
+    if key is None:
+        return message
+    tag = hmac.new(key.encode(), message, hashlib.sha256).hexdigest().encode()
+    return message + b"\n" + tag
 
 
 MALFORMED = [
@@ -63,6 +80,10 @@ MALFORMED = [
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     rows = read_trace(args.file)
+    key = args.token
+    if args.token_file is not None:
+        key = args.token_file.read_text(encoding="utf-8").strip()
+    epoch = time.time_ns()  # a restarted client starts a later epoch: the server's reset
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.setblocking(False)
     target = (args.host, args.port)
@@ -104,7 +125,8 @@ def main(argv: list[str] | None = None) -> int:
             counts["skipped"] += 1
             continue
         if args.malformed_every and k % args.malformed_every == 0:
-            sock.sendto(MALFORMED[(k // args.malformed_every) % len(MALFORMED)], target)
+            bad = MALFORMED[(k // args.malformed_every) % len(MALFORMED)]
+            sock.sendto(sign(key, bad), target)
             counts["malformed"] += 1
             continue
         if args.out_of_range_every and k % args.out_of_range_every == 0:
@@ -114,13 +136,12 @@ def main(argv: list[str] | None = None) -> int:
         late = bool(args.late_every and k % args.late_every == 0)
         msg = {
             "type": "device",
+            "epoch": epoch,
             "seq": k,
             "pos": [x, y, z],
             "t_send_ns": now - 1_000_000_000 if late else now,
         }
-        if args.token is not None:
-            msg["token"] = args.token
-        sock.sendto(json.dumps(msg, separators=(",", ":")).encode(), target)
+        sock.sendto(sign(key, json.dumps(msg, separators=(",", ":")).encode()), target)
         if x != 1.0:
             counts["late" if late else "device"] += 1
         if not late:

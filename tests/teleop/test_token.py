@@ -106,3 +106,20 @@ def test_page_is_served_from_the_package(tmp_path: Path) -> None:
             assert asyncio.run(fetch_bytes(url))[:4] == b"glTF"
     finally:
         app.stop()
+
+
+def test_a_watching_page_cannot_write_page_stats(tmp_path: Path) -> None:
+    app = make_app(tmp_path)
+    app.token = "let-me-in-please-now"  # as if bound beyond loopback
+    app.start()
+    try:
+        base = f"ws://127.0.0.1:{app.port}/ws"
+        before = dict(app.session.page_stats)
+        forged = {"type": "page_stats", "state_hz": 1e9, "draw_hz": -1}
+        watcher = asyncio.run(_ws_session(base, [forged]))
+        assert [r.get("reason") for r in watcher[1:]] == ["unauthorized"]
+        assert app.session.page_stats == before
+        asyncio.run(_ws_session(base + "?token=let-me-in-please-now", [forged]))
+        assert app.session.page_stats == {"state_hz": 1e9, "draw_hz": -1}
+    finally:
+        app.stop()

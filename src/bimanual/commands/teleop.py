@@ -27,7 +27,14 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--port", type=arguments.port, default=8765, help="TCP page/WebSocket and UDP device port"
     )
-    p.add_argument("--token", default=None, help="control token (generated off loopback)")
+    p.add_argument(
+        "--token",
+        default=None,
+        help="control token and device key, >= 16 characters (generated off loopback)",
+    )
+    p.add_argument(
+        "--token-file", type=Path, default=None, help="read the token from this file (mode 600)"
+    )
     p.add_argument("--out", type=Path, default=Path("runs/teleop"), help="recordings go here")
     p.add_argument("--record", action="store_true", help="record from the start, save at exit")
     p.add_argument(
@@ -72,6 +79,13 @@ def run(args: argparse.Namespace) -> int:
         max_speed_m_s=args.max_speed,
         workspace_half_m=args.workspace,
     )
+    from bimanual.teleop.auth import check_key, read_key_file
+
+    if args.token is not None and args.token_file is not None:
+        raise InputError("give --token or --token-file, not both")
+    token = read_key_file(args.token_file) if args.token_file is not None else args.token
+    if token is not None:
+        check_key(token)  # before the backend's compile: a bad token is refused at once
     backend = open_backend(args.scenario, args.controller)
     config = AppConfig(
         device=args.device,
@@ -79,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         port=args.port,
         stream_hz=args.stream_hz,
         spin_s=args.spin_us * 1e-6,
-        token=args.token,
+        token=token,
         out_dir=args.out,
         meshes=not args.no_meshes,
     )
@@ -94,7 +108,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"bimanual teleop: open {app.url}  (device: {args.device})", flush=True)
     if app.scene.reason and not args.no_meshes:
         print(f"bimanual teleop: stick figures: {app.scene.reason}", flush=True)
-    if app.token:
+    if args.token_file is not None:
+        print(f"bimanual teleop: control token: the one in {args.token_file}", flush=True)
+    elif app.token:
         print(f"bimanual teleop: control token: {app.token}", flush=True)
     try:
         app.wait()

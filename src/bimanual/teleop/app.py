@@ -18,6 +18,7 @@ from typing import Any
 from aiohttp import web
 
 from bimanual.errors import InputError
+from bimanual.teleop.auth import check_key
 from bimanual.teleop.backend import LiveBackend
 from bimanual.teleop.network import DeviceDatagramProtocol
 from bimanual.teleop.pacing import PacedLoop
@@ -40,9 +41,13 @@ def is_loopback(host: str) -> bool:
 
 
 def control_token(host: str, token: str | None) -> str | None:
-    """The token control requires: none on loopback (unless given), else given or random."""
+    """The token control requires: none on loopback (unless given), else given or random.
+
+    A given token shorter than :data:`~bimanual.teleop.auth.MIN_KEY_CHARS` (an empty one
+    included, which silently removed all protection) is refused.
+    """
     if token is not None:
-        return token
+        return check_key(token)
     return None if is_loopback(host) else secrets.token_urlsafe(16)
 
 

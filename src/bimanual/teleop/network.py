@@ -10,30 +10,37 @@ from __future__ import annotations
 
 import asyncio
 import time
+from dataclasses import replace
 from typing import Any, cast
 
+from bimanual.teleop.auth import SequenceWindow, epoch_of, verify
 from bimanual.teleop.messages import (
     MessageDropped,
     decode_json,
     force_reply,
     parse_device_command,
-    token_ok,
 )
 from bimanual.teleop.session import TeleopSession
 
 
 def handle_device_datagram(
-    session: TeleopSession, data: bytes, token: str | None, recv_ns: int
+    session: TeleopSession,
+    data: bytes,
+    token: str | None,
+    recv_ns: int,
+    window: SequenceWindow | None = None,
 ) -> bytes | None:
-    """Validate one datagram, submit it, and return the reply (None when it was dropped).
+    """Authenticate one datagram, validate it, submit it, and return the reply (None when it
+    was dropped).
 
-    Drops are counted in ``session.drops`` under their reason: ``malformed``,
-    ``out_of_range``, ``late``, ``unauthorized``. Nothing a sender does raises here.
+    With a ``token`` (the session key) the datagram must carry its HMAC
+    (:mod:`bimanual.teleop.auth`); with a ``window`` its ``(epoch, seq)`` must follow the
+    last accepted one. Drops are counted in ``session.drops`` under their reason:
+    ``malformed``, ``out_of_range``, ``late``, ``unauthorized``, ``replayed``,
+    ``out_of_window``. Nothing a sender does raises here.
     """
     try:
-        obj = decode_json(data)
-        if not token_ok(obj, token):
-            raise MessageDropped("unauthorized", "missing or wrong token")
+        obj = decode_json(verify(token, data))
         if obj.get("type") != "device":
             raise MessageDropped("malformed", "type must be 'device'")
         command = parse_device_command(
@@ -42,20 +49,27 @@ def handle_device_datagram(
             workspace_half_m=session.safety.workspace_half_m,
             timeout_s=session.safety.timeout_s,
         )
+        # Last: only a valid, authentic datagram moves the window. A new epoch is a reset,
+        # which the session knows as seq 0 (its ordering restarts there).
+        seq = command.seq
+        if window is not None and window.check(epoch_of(obj), seq):
+            command = replace(command, seq=0)
     except MessageDropped as drop:
         session.drops.add(drop.reason)
         return None
     if not session.submit(command):
         return None
-    return force_reply(session.state(), command.seq, session.applied_seq)
+    return force_reply(session.state(), seq, session.applied_seq)
 
 
 class DeviceDatagramProtocol(asyncio.DatagramProtocol):
-    """asyncio UDP endpoint feeding :func:`handle_device_datagram`."""
+    """asyncio UDP endpoint feeding :func:`handle_device_datagram`, with its device's
+    sequence window."""
 
     def __init__(self, session: TeleopSession, token: str | None) -> None:
         self.session = session
         self.token = token
+        self.window = SequenceWindow()
         self.transport: asyncio.DatagramTransport | None = None
 
     def connection_made(self, transport: asyncio.BaseTransport) -> None:
@@ -63,6 +77,8 @@ class DeviceDatagramProtocol(asyncio.DatagramProtocol):
         self.transport = cast(asyncio.DatagramTransport, transport)
 
     def datagram_received(self, data: bytes, addr: Any) -> None:
-        reply = handle_device_datagram(self.session, data, self.token, time.monotonic_ns())
+        reply = handle_device_datagram(
+            self.session, data, self.token, time.monotonic_ns(), self.window
+        )
         if reply is not None and self.transport is not None:
             self.transport.sendto(reply, addr)

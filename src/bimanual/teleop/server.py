@@ -3,10 +3,10 @@
 aiohttp (Apache-2.0) serves everything from the package itself (and the robot's meshes from
 the user's cache, :mod:`bimanual.teleop.page`), so the page works offline.
 The WebSocket ``/ws`` streams the session's state as JSON at ``stream_hz`` and accepts, from a
-client that has control, ``device`` messages (when the browser is the device) and ``control``
-messages; every client may send ``page_stats``. When a token is required (the server listens
-beyond the loopback interface), a client gets control only with ``?token=...`` in the
-WebSocket URL; without it the client watches.
+client that has control, ``device`` messages (when the browser is the device), ``control``
+messages and its ``page_stats``. When a token is required (the server listens beyond the
+loopback interface), a client gets control only with ``?token=...`` in the WebSocket URL;
+without it the client watches and can write nothing.
 """
 
 from __future__ import annotations
@@ -132,11 +132,13 @@ async def _on_message(hub: Hub, text: str, controls: bool) -> dict[str, Any] | N
     try:
         obj = decode_json(text)
         kind = obj.get("type")
+        # A watching client writes nothing, not even the page's statistics (they go into
+        # the recorded run's statistics).
+        if not controls:
+            raise MessageDropped("unauthorized", "this page may only watch (no token)")
         if kind == "page_stats":
             session.page_stats = {k: v for k, v in obj.items() if k != "type"}
             return None
-        if not controls:
-            raise MessageDropped("unauthorized", "this page may only watch (no token)")
         if kind == "device":
             if hub.config.device != "browser":
                 raise MessageDropped("unauthorized", f"the device is {hub.config.device}")
