@@ -37,6 +37,9 @@ STARTS = (START_STEP, START_SMOOTH)
 #: ramp the steady window still holds the end of that transient (a fitted ramp of the Fig. 7
 #: error of 2-6% of its mean, 0.03% from t = 2 s on); with 0.5 s it is 0.2-0.5% from t = 1 s.
 RAMP_S = 0.5
+#: Largest half side of a human operator's targets' box [m]: a haptic device's workspace is a
+#: few centimetres (the Falcon's +-5 cm); 1 m also keeps the draws finite.
+MAX_EXTENT_M = 1.0
 #: Most reaches a human operator's schedule may hold, bounded by duration / (reach_min +
 #: dwell_min): 5e5 s (139 h) with the defaults. A longer one is refused before it is drawn.
 MAX_REACHES = 1_000_000
@@ -242,7 +245,10 @@ class HumanOperator:
     def __post_init__(self) -> None:
         require(self.seed >= 0, f"human: seed must be >= 0, got {self.seed}")
         require(self.duration > 0.0, f"human: duration must be > 0 s, got {self.duration}")
-        require(self.extent > 0.0, f"human: extent must be > 0 m, got {self.extent}")
+        require(
+            0.0 < self.extent <= MAX_EXTENT_M,
+            f"human: extent must be in (0, {MAX_EXTENT_M:g}] m, got {self.extent}",
+        )
         require(
             0.0 < self.reach_min <= self.reach_max,
             f"human: need 0 < reach_min <= reach_max, got {self.reach_min}, {self.reach_max}",

@@ -1,0 +1,290 @@
+"""Property-based fuzzing of every parser and message decoder (Hypothesis).
+
+Arbitrary bytes and near-valid inputs (a shipped file with one value changed, a line dropped,
+a cut) give either a valid object or the project's one-line :class:`InputError` (for device
+messages: a counted drop), never another exception. Each test is seeded (``derandomize``),
+so CI runs the same examples every time; about 9,000 examples run in ~1 min.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from bimanual.errors import InputError
+from bimanual.fuzzy.fis_io import read_fis, shipped_fis
+from bimanual.operator import parse_operator_spec
+from bimanual.operator.replay import read_csv
+from bimanual.sim.overrides import parse_overrides
+from bimanual.sim.scenario import Scenario, load_scenario
+from bimanual.teleop.auth import SequenceWindow, sign
+from bimanual.teleop.messages import MessageDropped, decode_json, parse_device_command
+from bimanual.teleop.network import handle_device_datagram
+from bimanual.teleop.safety import SafetyConfig
+from bimanual.teleop.session import TeleopSession
+from teleop.fakes import FakeBackend
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = ROOT / "configs" / "paper.toml"
+KEY = "fuzzing-key-0123456789"
+
+
+def seeded(examples: int) -> Callable[[Any], Any]:
+    """A seeded profile: the same ``examples`` examples on every run, no deadline."""
+    return settings(
+        max_examples=examples,
+        derandomize=True,
+        deadline=None,
+        database=None,
+        suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+    )
+
+
+def refused_or_valid(parse: Callable[[], object]) -> None:
+    """``parse()`` returns, or raises InputError with one line; anything else fails."""
+    try:
+        parse()
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(exc)
+
+
+@pytest.fixture(scope="module")
+def scratch() -> Iterator[Path]:
+    with tempfile.TemporaryDirectory() as d:
+        yield Path(d)
+
+
+def _write(folder: Path, name: str, data: bytes) -> Path:
+    path = folder / name
+    path.write_bytes(data)
+    return path
+
+
+def _near_valid(text: str) -> st.SearchStrategy[bytes]:
+    """``text`` with one line changed (a value replaced, the line dropped) or cut short."""
+    lines = text.splitlines()
+    values = st.one_of(
+        st.sampled_from(
+            [
+                "",
+                "nan",
+                "inf",
+                "-1",
+                "0",
+                "1e308",
+                "-1e-300",
+                "1e-200",
+                '"x"',
+                "[]",
+                "[1,2",
+                "{",
+                "true",
+                "'",
+                "0x10",
+                "1_000",
+                "[[[[[[[[",
+            ]
+        ),
+        st.floats(allow_nan=True, allow_infinity=True).map(repr),
+        st.integers(min_value=-(2**70), max_value=2**70).map(str),
+        st.text(max_size=12),
+    )
+
+    def change(i: int, value: str, mode: int) -> bytes:
+        out = list(lines)
+        k = i % len(out)
+        if mode == 0:  # a value replaced
+            key, sep, _ = out[k].partition("=")
+            out[k] = f"{key}={value}" if sep else value
+        elif mode == 1:  # the line dropped
+            del out[k]
+        else:  # cut at this line, mid-line
+            out = [*out[:k], out[k][: len(out[k]) // 2]]
+        return ("\n".join(out) + "\n").encode("utf-8", "surrogatepass")
+
+    return st.builds(change, st.integers(0, 10**6), values, st.integers(0, 2))
+
+
+# ------------------------------------------------------------------ --operator specs
+
+SPEC_NAMES = ["human", "back-and-forth", "csv", ""]
+SPEC_KEYS = ["seed", "duration", "amplitude", "period", "extent", "start", "ramp_s", "path", "x"]
+SPEC_VALUES = ["-1", "0", "1e308", "nan", "inf", "3", "smooth", "1e-300", "", "a,b", "=", "1e9"]
+
+
+@seeded(2000)
+@given(
+    st.one_of(
+        st.text(max_size=40),
+        st.builds(
+            lambda name, items: name + ":" + ",".join(f"{k}={v}" for k, v in items),
+            st.sampled_from(SPEC_NAMES),
+            st.lists(
+                st.tuples(st.sampled_from(SPEC_KEYS), st.sampled_from(SPEC_VALUES)), max_size=3
+            ),
+        ),
+    )
+)
+def test_operator_specs(text: str) -> None:
+    refused_or_valid(lambda: parse_operator_spec(text))
+
+
+# ------------------------------------------------------------------ operator CSV files
+
+CSV_HEADER = b"t,x,y,z\n"
+
+
+@seeded(1500)
+@given(
+    st.one_of(
+        st.binary(max_size=200),
+        st.builds(
+            lambda rows: CSV_HEADER + "\n".join(",".join(r) for r in rows).encode(),
+            st.lists(
+                st.lists(
+                    st.sampled_from(
+                        ["0", "0.001", "1e308", "nan", "-inf", "", "x", "0.002", "-0.01", "1e-320"]
+                    ),
+                    min_size=1,
+                    max_size=5,
+                ),
+                max_size=6,
+            ),
+        ),
+    )
+)
+def test_operator_csv(scratch: Path, data: bytes) -> None:
+    path = _write(scratch, "op.csv", data)
+    refused_or_valid(lambda: read_csv(path))
+
+
+# ------------------------------------------------------------------ scenario TOML and --set
+
+
+@seeded(800)
+@given(st.one_of(st.binary(max_size=300), _near_valid(PAPER.read_text())))
+def test_scenario_files(scratch: Path, data: bytes) -> None:
+    path = _write(scratch, "scenario.toml", data)
+    refused_or_valid(lambda: load_scenario(path))
+
+
+@pytest.fixture(scope="module")
+def paper() -> Scenario:
+    return load_scenario(PAPER)
+
+
+def _dotted_keys(table: dict[str, Any], prefix: str = "") -> list[str]:
+    keys: list[str] = []
+    for k, v in table.items():
+        keys += _dotted_keys(v, f"{prefix}{k}.") if isinstance(v, dict) else [f"{prefix}{k}"]
+    return keys
+
+
+@seeded(1500)
+@given(data=st.data())
+def test_set_overrides(paper: Scenario, data: st.DataObject) -> None:
+    key = data.draw(st.sampled_from([*_dotted_keys(paper.raw), "no.such", "time", ""]))
+    value = data.draw(
+        st.one_of(
+            st.sampled_from(
+                [
+                    "nan",
+                    "inf",
+                    "-1",
+                    "0",
+                    "1e308",
+                    "1e-300",
+                    '"x"',
+                    "[1, 2]",
+                    "[0,0,0,0,0,0,0]",
+                    "{a = 1}",
+                    "true",
+                    "[",
+                    "'",
+                    "1e999",
+                ]
+            ),
+            st.floats().map(repr),
+            st.integers(min_value=-(2**64), max_value=2**64).map(str),
+            st.text(max_size=10),
+        )
+    )
+    refused_or_valid(lambda: paper.with_overrides(parse_overrides([f"{key}={value}"])))
+
+
+# ------------------------------------------------------------------ .fis rule bases
+
+
+@seeded(1500)
+@given(st.one_of(st.binary(max_size=300), _near_valid(shipped_fis("paper_dkp").read_text())))
+def test_fis_files(scratch: Path, data: bytes) -> None:
+    path = _write(scratch, "rules.fis", data)
+    refused_or_valid(lambda: read_fis(path))
+
+
+# ------------------------------------------------------------------ device messages
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**70), 2**70) | st.floats() | st.text(max_size=5),
+    lambda inner: (
+        st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=4)
+    ),
+    max_leaves=10,
+)
+DEVICE_MESSAGES = st.fixed_dictionaries(
+    {"type": st.sampled_from(["device", "control", "page_stats", 1])},
+    optional={
+        "seq": st.one_of(st.integers(-5, 10**30), JSON_VALUES),
+        "epoch": st.one_of(st.integers(-5, 10**20), JSON_VALUES),
+        "pos": st.one_of(st.lists(st.floats(), min_size=3, max_size=3), JSON_VALUES),
+        "t_send_ns": st.one_of(st.integers(-5, 2**64), JSON_VALUES),
+    },
+)
+
+
+def _encode(obj: Any) -> bytes:
+    return json.dumps(obj, allow_nan=True).encode()
+
+
+@seeded(1500)
+@given(st.one_of(st.binary(max_size=200), DEVICE_MESSAGES.map(_encode)))
+def test_websocket_device_messages(data: bytes) -> None:
+    """The page's messages: decoded and validated, or dropped with a counted reason."""
+    try:
+        obj = decode_json(data.decode("utf-8", "replace"))
+        command = parse_device_command(
+            obj, recv_ns=time.monotonic_ns(), workspace_half_m=0.06, timeout_s=0.1
+        )
+    except MessageDropped as drop:
+        assert drop.reason in {"malformed", "out_of_range", "late"}
+    else:
+        assert all(math.isfinite(p) and abs(p) <= 0.06 for p in command.position)
+
+
+@pytest.fixture(scope="module")
+def session(scratch: Path) -> TeleopSession:
+    return TeleopSession(FakeBackend(), SafetyConfig(), out_dir=scratch)
+
+
+@seeded(1500)
+@given(
+    st.one_of(
+        st.binary(max_size=200),
+        DEVICE_MESSAGES.map(_encode),
+        DEVICE_MESSAGES.map(lambda m: sign(KEY, _encode(m))),
+    ),
+    st.sampled_from([None, KEY]),
+)
+def test_udp_datagrams(session: TeleopSession, data: bytes, key: str | None) -> None:
+    """A UDP datagram: a reply or None, never an exception, whatever the bytes."""
+    reply = handle_device_datagram(session, data, key, time.monotonic_ns(), SequenceWindow())
+    assert reply is None or json.loads(reply)["type"] == "force"
