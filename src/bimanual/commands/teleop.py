@@ -10,6 +10,7 @@ from typing import Any
 
 from bimanual import arguments
 from bimanual.errors import InputError
+from bimanual.interrupts import Interrupts
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
@@ -112,19 +113,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"bimanual teleop: control token: the one in {args.token_file}", flush=True)
     elif app.token:
         print(f"bimanual teleop: control token: {app.token}", flush=True)
-    try:
-        app.wait()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        app.stop()
-    if args.record or app.session.recording:
-        print(f"bimanual teleop: saved {app.session.save()}")
+    # SIGINT, SIGTERM and SIGHUP all end the session the same way: the loop stops, and a
+    # recording is saved (SIGTERM and SIGHUP used to kill it unsaved).
+    with Interrupts() as interrupts:
+        try:
+            app.wait(until=interrupts.requested)
+        finally:
+            app.stop()
+        if args.record or app.session.recording:
+            print(f"bimanual teleop: saved {app.session.save()}", flush=True)
     stats = app.stats()
     text = json.dumps(stats, indent=2)
     if args.stats_json is not None:
         args.stats_json.write_text(text)
     print(text, file=sys.stderr)
+    if app.failure is not None:
+        raise InputError(f"the simulation loop failed: {app.failure}")
     return 0
 
 

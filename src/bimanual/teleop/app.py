@@ -11,6 +11,7 @@ import ipaddress
 import secrets
 import sys
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -114,6 +115,7 @@ class TeleopApp:
         self.port = config.port
         self.extra_threads: list[threading.Thread] = []
         self._stop = threading.Event()
+        self._failure: Exception | None = None
         self._started = threading.Event()
         self._error: BaseException | None = None
         self._aio: asyncio.AbstractEventLoop | None = None
@@ -141,10 +143,17 @@ class TeleopApp:
         for thread in self.extra_threads:
             thread.start()
 
-    def wait(self) -> None:
-        """Block until the loop ends (duration reached or :meth:`stop`)."""
-        while self._loop_thread.is_alive():
+    def wait(self, until: Callable[[], bool] | None = None) -> None:
+        """Block until the loop ends (duration reached, :meth:`stop`, a failure) or until
+        ``until()`` (polled every 0.2 s) is true."""
+        while self._loop_thread.is_alive() and not (until is not None and until()):
             self._loop_thread.join(timeout=0.2)
+
+    @property
+    def failure(self) -> str | None:
+        """Why the loop thread died (``"ValueError: ..."``), None while it has not failed."""
+        exc = self._failure
+        return None if exc is None else f"{type(exc).__name__}: {exc}"
 
     def stop(self) -> None:
         """Stop the loop, the devices and the server."""
@@ -174,7 +183,13 @@ class TeleopApp:
         }
 
     def _pace(self) -> None:
-        self.loop.run(self._stop, self._duration)
+        # A failure ends the session (the server and devices stop too) and is kept for the
+        # command to report, instead of a thread dying while the command exits 0.
+        try:
+            self.loop.run(self._stop, self._duration)
+        except Exception as exc:
+            self._failure = exc
+            self._stop.set()
 
     def _serve(self) -> None:
         aio = asyncio.new_event_loop()
