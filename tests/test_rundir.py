@@ -70,7 +70,7 @@ def test_a_file_appears_only_complete(tmp_path: Path) -> None:
 
     run.write("summary.json", writer)
     # while being written it exists only under its partial name
-    assert seen == [[f".summary.json.{run.run_id}{PARTIAL_SUFFIX}"]]
+    assert seen == [[f".summary.{run.run_id}{PARTIAL_SUFFIX}.json"]]
     assert json.loads((tmp_path / "summary.json").read_text())["run_id"] == run.run_id
 
 

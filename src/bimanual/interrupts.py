@@ -9,7 +9,10 @@ install handlers) it does nothing and signals act as before.
 
 from __future__ import annotations
 
+import ctypes
+import os
 import signal
+import sys
 import threading
 from types import FrameType, TracebackType
 from typing import Any
@@ -61,3 +64,21 @@ class Interrupts:
         for s, previous in self._previous.items():
             signal.signal(s, previous)
         self._previous.clear()
+
+
+#: ``prctl`` option: the signal a process gets when the thread that forked it exits (Linux).
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """Have this (worker) process killed when its parent dies, even by SIGKILL (Linux).
+
+    A pool's initializer: a ``reproduce`` or ``compare`` killed outright otherwise leaves its
+    workers running for seconds, still writing files. Elsewhere it does nothing.
+    """
+    if not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    if os.getppid() == 1:  # the parent died before prctl took effect
+        os._exit(1)

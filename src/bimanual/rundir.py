@@ -129,7 +129,8 @@ class RunDir:
         self.clear()
         final = self.path / name
         final.parent.mkdir(parents=True, exist_ok=True)
-        partial = final.with_name(f".{final.name}.{self.run_id}{PARTIAL_SUFFIX}")
+        # The same extension at the end: writers that infer a format from it still work.
+        partial = final.with_name(f".{final.stem}.{self.run_id}{PARTIAL_SUFFIX}{final.suffix}")
         try:
             writer(partial)
             with open(partial, "rb+") as f:  # on disk before the rename makes it visible

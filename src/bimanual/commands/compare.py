@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bimanual import arguments
+from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 _EPILOG = """\
@@ -61,6 +62,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "'human-3') as a run directory under OUT/runs/, for `bimanual view`",
     )
     parser.add_argument("--out", type=Path, default=Path("runs/compare"), help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the comparison already in --out"
+    )
     parser.set_defaults(func=run)
 
 
@@ -96,14 +100,16 @@ def run(args: argparse.Namespace) -> int:
         tuple(args.save_runs),
     )
     n_runs = len(config.scenarios) * len(config.operators())  # checks every variant first
+    # --out is checked (a writable folder, no other run's files) before any run.
+    run_dir = RunDir.open(args.out, args.overwrite)
     saved: list[Path] = []
 
     def save(operator: str, variant: str, results: Any) -> None:
-        saved.append(results.save(args.out / "runs" / _slug(operator) / _slug(variant)))
+        saved.append(results.save(run_dir.sub(f"runs/{_slug(operator)}/{_slug(variant)}")))
 
     with tqdm(total=n_runs, desc="compare", unit="run") as bar:
         result = compare(config, lambda _run: bar.update(1), save)
-    write(result, args.out)
+    write(result, run_dir)
     print(markdown(result, metrics=("mean_abs_m",)), end="")
     print("\n" + paired_overview(result), end="")
     print(f"\nwrote {args.out / 'report.md'}, runs.csv and summary.json")

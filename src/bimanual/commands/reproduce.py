@@ -7,6 +7,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from bimanual import arguments
+from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
@@ -20,6 +21,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     parser.add_argument("--out", type=Path, default=Path("runs/reproduce"), help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="clear the reproduction already in --out"
+    )
     parser.add_argument("--quick", action="store_true", help="a small smoke-test version")
     parser.add_argument(
         "--humans", type=arguments.integer(2), help="seeded human-like operators (default 10)"
@@ -68,6 +72,9 @@ def run(args: argparse.Namespace) -> int:
     total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 3  # + calibration, the IK pair
     if realistic is not None:  # the same comparison on the realistic follower
         total += (config.n_humans + 1) * len(cmp.CONTROLLERS)
+    # --out is checked before computing; an earlier reproduction there is refused, or with
+    # --overwrite cleared first, so no old report stays beside new files.
+    RunDir.open(args.out, args.overwrite).clear()
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)
     print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")

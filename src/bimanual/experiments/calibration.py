@@ -65,6 +65,7 @@ from bimanual.errors import InputError
 from bimanual.experiments.comparison import human_operator
 from bimanual.fuzzy.activity import leaves_zero, universe_inputs
 from bimanual.fuzzy.system import Variable
+from bimanual.interrupts import die_with_parent
 from bimanual.sim.fuzzy_activity import scheduler_inputs, scheduler_systems
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
@@ -207,7 +208,7 @@ def training_inputs(
     run = partial(_training_run, base)
     if processes > 1 and len(seeds) > 1:
         simulate(base.with_overrides({"time.duration_s": 0.002}))  # load the loop, then fork
-        with mp.get_context("fork").Pool(processes) as pool:
+        with mp.get_context("fork").Pool(processes, initializer=die_with_parent) as pool:
             done = pool.map(run, seeds)
     else:
         done = [run(seed) for seed in seeds]

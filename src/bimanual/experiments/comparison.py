@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from bimanual.control import get_controller
+from bimanual.interrupts import die_with_parent
 from bimanual.operator import HumanOperator, Source
 from bimanual.operator.synthetic import RAMP_S, START_STEP
 from bimanual.sim.fuzzy_activity import zero_shares
@@ -276,6 +277,7 @@ def _start_worker(jobs: _Jobs) -> None:
     """The pool's initializer: hand the (forked, so not pickled) jobs to this worker."""
     global _worker_jobs
     _worker_jobs = jobs
+    die_with_parent()
 
 
 def _run_in_worker(job: tuple[str, str]) -> tuple[RunSummary, Results | None]:

@@ -35,6 +35,7 @@ from bimanual.engine.loop import check_supported, simulate_engine
 from bimanual.engine.results import EngineResults
 from bimanual.engine.scene import build_scene
 from bimanual.engine.squeeze import Squeeze, squeeze
+from bimanual.interrupts import die_with_parent
 from bimanual.report import crosscheck_figures as figures
 from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
 from bimanual.sim.results import Results
@@ -234,7 +235,9 @@ def _closed_loop(
     if processes > 1:
         # the analytic runs compile the tick once, in this process, before the workers fork
         simulate(scenario.with_overrides({"time.duration_s": 0.01, "operator.duration": 0.01}))
-        with ProcessPoolExecutor(processes, mp_context=get_context("fork")) as pool:
+        with ProcessPoolExecutor(
+            processes, mp_context=get_context("fork"), initializer=die_with_parent
+        ) as pool:
             done = list(pool.map(_run, jobs))
     else:
         done = [_run(job) for job in jobs]

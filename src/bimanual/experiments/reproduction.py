@@ -39,9 +39,11 @@ from bimanual.experiments.calibration import (
 )
 from bimanual.experiments.comparison import RunSummary
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
+from bimanual.interrupts import die_with_parent
 from bimanual.report import figures
 from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
 from bimanual.report.stats import PAPER, comparison_table
+from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario, load_scenario
 from bimanual.versions import software_versions
@@ -199,7 +201,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     base_file = _scenario_file(config.scenario, config)
     tick = progress.update if progress is not None else (lambda n=1: None)
     ik_jobs = [(m, config.ik_trials, config.ik_duration_s, out) for m in ("paper", "clik")]
-    with mp.get_context("fork").Pool(2) as pool:
+    with mp.get_context("fork").Pool(2, initializer=die_with_parent) as pool:
         loop = pool.apply_async(_compile_loop, (base_file,))
         ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
@@ -231,7 +233,6 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         "wall_time_s": wall,
         "parameters": parameters,
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     inputs = _Inputs(
         base_file.config.controller.table("fuzzy"), calibration, base.follower.joint_names
     )
@@ -241,7 +242,11 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         report = replace(report, sections=[*sections[:4], realistic.section(), *sections[4:]])
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
-    return summary
+    # Last, renamed into place when complete: a summary.json means the folder is complete.
+    run = RunDir(out)
+    stamped: dict[str, Any] = {"run_id": run.run_id, **summary}
+    run.write_text(SUMMARY, json.dumps(stamped, indent=2, default=float) + "\n")
+    return stamped
 
 
 @dataclass(frozen=True)
@@ -472,6 +477,7 @@ def _start_figures(jobs: _FigureJobs) -> None:
     """The pool's initializer: hand the (forked, so not pickled) runs to this worker."""
     global _figure_jobs
     _figure_jobs = jobs
+    die_with_parent()
 
 
 def _draw(half: str) -> dict[str, Path]:

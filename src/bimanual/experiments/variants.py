@@ -30,6 +30,7 @@ from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
 from bimanual.report import figures
 from bimanual.report.stats import comparison_table, mean_sd
+from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.overrides import parse_overrides
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario
@@ -245,34 +246,44 @@ def _statistics(
     return {"metric": metric, "magnitude": magnitude, "per_variant": per_variant, "versus": versus}
 
 
-def write(result: Mapping[str, Any], out: Path) -> None:
-    """``runs.csv`` (one row per run), ``summary.json`` (everything), ``report.md``,
-    ``paired_mean_abs_m.png`` (with its CSV), the completed runs' errors operator by operator,
-    and ``error_effort.png`` (with its CSV), each variant's error against its effort.
+def write(result: Mapping[str, Any], out: Path | RunDir) -> None:
+    """``runs.csv`` (one row per run), ``paired_mean_abs_m.png`` (with its CSV), the
+    completed runs' errors operator by operator, ``error_effort.png`` (with its CSV), each
+    variant's error against its effort, ``report.md``, and last ``summary.json``
+    (everything, with the run's id).
+
+    ``out``: a :class:`~bimanual.rundir.RunDir` opened before the comparison ran, or a path
+    (its earlier run's files replaced). The tables and the summary are renamed into place
+    when complete, so a ``summary.json`` means the folder is complete.
     """
-    out.mkdir(parents=True, exist_ok=True)
+    run = out if isinstance(out, RunDir) else RunDir.open(out, overwrite=True)
     rows = result["rows"]
-    with open(out / "runs.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    (out / "summary.json").write_text(json.dumps(result, indent=2, default=float) + "\n")
+
+    def runs_csv(path: Path) -> None:
+        with open(path, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+
+    run.write("runs.csv", runs_csv)
     values: dict[str, dict[str, float]] = {label: {} for label in result["variants"]}
     for r in rows:
         if r["outcome"] == "completed":
             values[r["variant"]][r["operator"]] = r["mean_abs_m"]
-    figures.paired(values, out / "paired_mean_abs_m.png", "mean |distance error| [m]")
+    figures.paired(values, run.path / "paired_mean_abs_m.png", "mean |distance error| [m]")
     error, effort = ERROR_EFFORT
     completed = [r for r in rows if r["outcome"] == "completed"]
     figures.error_effort(
         {v: [r[error] for r in completed if r["variant"] == v] for v in result["variants"]},
         {v: [r[effort] for r in completed if r["variant"] == v] for v in result["variants"]},
-        out / "error_effort.png",
+        run.path / "error_effort.png",
         ("steady mean |distance error| [m]", "steady RMS torque rate [N m/s]"),
     )
     figure = "![mean |distance error| per operator](paired_mean_abs_m.png)\n"
     figure += "\n![error against effort](error_effort.png)\n"
-    (out / "report.md").write_text(markdown(result) + "\n" + figure)
+    run.write_text("report.md", markdown(result) + "\n" + figure)
+    summary = {"run_id": run.run_id, **result}
+    run.write_text(SUMMARY, json.dumps(summary, indent=2, default=float) + "\n")
 
 
 def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str:
