@@ -29,6 +29,7 @@ class FakeBackend:
         self.stiffness = 500.0  # [N/m]
         self.home_left = np.array([-0.30, -0.03, 0.12])
         self.controller = "pd-ff"
+        self.recording = False
         self.calls: list[tuple[str, int]] = []
         self.reset()
 

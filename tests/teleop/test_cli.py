@@ -19,4 +19,4 @@ def test_bad_safety_limit(tmp_path: Path, capsys: pytest.CaptureFixture[str]) ->
     scenario = tmp_path / "s.toml"
     scenario.write_text("")
     assert main(["teleop", "--scenario", str(scenario), "--timeout-ms", "-5"]) == 2
-    assert "timeout_s must be a positive number" in capsys.readouterr().err
+    assert "argument --timeout-ms: must be a finite number > 0" in capsys.readouterr().err

@@ -32,6 +32,10 @@ from bimanual.task import BALL_STATES, ball_state
 
 #: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the simulation runs.
 _BLOCK_ROWS = 10_000
+#: Blocks kept while the session does not record: a ring of the last 10-20 s (15 MB), reused
+#: in place, so a live session's memory stays flat however long it runs (the page needs only
+#: the last row). While recording every block is kept, for the run directory.
+_RING_BLOCKS = 2
 
 
 class LiveSimulation:
@@ -50,6 +54,8 @@ class LiveSimulation:
         self.controllers: tuple[str, ...] = controller_names()
         self.dt = self.scenario.dt
         self._cols = signal_slices()
+        #: Keep every tick (True, set by a recording session) or only the ring.
+        self.recording = False
         self.reset()
 
     @property
@@ -68,6 +74,7 @@ class LiveSimulation:
         self._scratch = np.zeros((2, N_COLUMNS))
         self._blocks: list[np.ndarray] = [np.zeros((_BLOCK_ROWS, N_COLUMNS))]
         self._rows = 1
+        self._first = 0  # blocks dropped from the ring's start
         record_start(self._loop, self._target, self._blocks[0])
         self._events: list[dict[str, Any]] = []
         self._input_lost = False
@@ -165,17 +172,21 @@ class LiveSimulation:
         rows = rec[1 : done + 1]
         while len(rows):
             block = self._blocks[-1]
-            at = self._rows - (len(self._blocks) - 1) * _BLOCK_ROWS
+            at = self._rows - (self._first + len(self._blocks) - 1) * _BLOCK_ROWS
             take = min(len(rows), _BLOCK_ROWS - at)
             block[at : at + take] = rows[:take]
             self._rows += take
             rows = rows[take:]
             if self._rows % _BLOCK_ROWS == 0:
-                self._blocks.append(np.zeros((_BLOCK_ROWS, N_COLUMNS)))
+                if not self.recording and len(self._blocks) >= _RING_BLOCKS:
+                    self._blocks.append(self._blocks.pop(0))  # the oldest, reused
+                    self._first += 1
+                else:
+                    self._blocks.append(np.zeros((_BLOCK_ROWS, N_COLUMNS)))
 
     def _last_row(self) -> np.ndarray:
         k = self._rows - 1
-        return self._blocks[k // _BLOCK_ROWS][k % _BLOCK_ROWS]
+        return self._blocks[k // _BLOCK_ROWS - self._first][k % _BLOCK_ROWS]
 
     def flag_input_lost(self) -> None:
         """Record that the device's input was lost (the caller holds the leader meanwhile).
@@ -232,8 +243,9 @@ class LiveSimulation:
         }
 
     def results(self) -> Results:
-        """Everything recorded so far, as offline results."""
-        data = np.concatenate(self._blocks)[: self._rows].copy()
+        """Everything recorded so far, as offline results (while not recording, the ring's
+        last 10-20 s)."""
+        data = np.concatenate(self._blocks)[: self._rows - self._first * _BLOCK_ROWS].copy()
         outcome = self.outcome or ("input_lost" if self._input_lost else "completed")
         events = [*self._events]
         if outcome == "completed":

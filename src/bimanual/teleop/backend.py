@@ -25,10 +25,14 @@ class LiveBackend(Protocol):
         Names of the follower controllers the user can switch between.
     controller : str
         The follower controller in use.
+    recording : bool
+        Keep every tick for :meth:`save` (set by a recording session); otherwise only a
+        bounded ring of the latest ones, so memory stays flat.
     """
 
     dt: float
     controllers: tuple[str, ...]
+    recording: bool
 
     @property
     def controller(self) -> str:

@@ -185,7 +185,8 @@ class TeleopSession:
                 self._flagged_episodes = self.watchdog.episodes
             self.backend.hold(n_ticks)
             position = self.limiter.output or self.home
-        self.trace.extend(position, n_ticks)
+        if self.recording:  # unrecorded ticks leave no trace: memory stays flat
+            self.trace.extend(position, n_ticks)
 
     def _note_latency(self, command: DeviceCommand, applied_ns: int) -> None:
         self._applied_seq = command.seq
@@ -241,6 +242,7 @@ class TeleopSession:
         # reproduces the session from its first tick.
         self.reset()
         self.recording = True
+        self.backend.recording = True  # the backend keeps every tick until the save
         return True
 
     def save(self) -> str:
@@ -261,5 +263,6 @@ class TeleopSession:
         }
         (run_dir / "teleop.json").write_text(json.dumps(meta, indent=2))
         self.recording = False
+        self.backend.recording = False
         self.saved.append(str(run_dir))
         return str(run_dir)
