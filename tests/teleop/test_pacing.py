@@ -44,3 +44,14 @@ def test_periods_are_caught_up_after_a_stall(stall_s: float) -> None:
     if stall_s:
         assert max(ticks) >= 10 and loop.batched_periods >= 10
     assert loop.stats()["ticks"] == len(ticks)
+
+
+def test_a_sample_buffer_keeps_the_latest_samples_within_its_bound() -> None:
+    from bimanual.teleop.pacing import SampleBuffer
+
+    buf = SampleBuffer(capacity=4, max_samples=8)
+    for k in range(20):
+        buf.append(float(k))
+    assert len(buf) == 8 and buf.total == 20
+    assert sorted(buf.values()) == [float(k) for k in range(12, 20)]
+    assert buf.summary()["max"] == 19.0 and buf.summary()["count"] == 8

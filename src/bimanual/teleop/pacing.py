@@ -15,22 +15,34 @@ from collections.abc import Callable
 
 import numpy as np
 
+#: Most samples a :class:`SampleBuffer` keeps: ~17 min at 1 kHz (8 MB). Beyond it the newest
+#: replace the oldest, so an hour-long session's statistics do not grow its memory.
+MAX_SAMPLES = 1 << 20
+
 
 class SampleBuffer:
-    """A growable float64 buffer of samples (e.g. lateness [s]) with robust summaries."""
+    """A float64 buffer of samples (e.g. lateness [s]) with robust summaries: it grows up to
+    ``max_samples``, then keeps the latest ``max_samples`` (a ring; ``total`` counts all)."""
 
-    def __init__(self, capacity: int = 4096) -> None:
-        self._data = np.empty(capacity)
+    def __init__(self, capacity: int = 4096, max_samples: int = MAX_SAMPLES) -> None:
+        self._data = np.empty(min(capacity, max_samples))
         self._n = 0
+        self._max = max_samples
+        self.total = 0
         self._lock = threading.Lock()
 
     def append(self, value: float) -> None:
         """Add one sample (amortised O(1))."""
         with self._lock:
-            if self._n == self._data.size:
-                self._data = np.concatenate([self._data, np.empty(self._data.size)])
-            self._data[self._n] = value
-            self._n += 1
+            if self._n == self._data.size and self._n < self._max:
+                grown = min(2 * self._data.size, self._max)
+                self._data = np.concatenate([self._data, np.empty(grown - self._data.size)])
+            if self._n < self._data.size:
+                self._data[self._n] = value
+                self._n += 1
+            else:  # full: overwrite the oldest
+                self._data[self.total % self._max] = value
+            self.total += 1
 
     def __len__(self) -> int:
         return self._n
@@ -44,6 +56,7 @@ class SampleBuffer:
         """Forget all samples."""
         with self._lock:
             self._n = 0
+            self.total = 0
 
     def summary(self, scale: float = 1.0) -> dict[str, float | int | None]:
         """Median, 99th percentile and max of the samples times ``scale``, and their count."""

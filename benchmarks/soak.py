@@ -1,0 +1,164 @@
+"""Soak: an hour of live teleoperation, and a long offline run, with memory measured.
+
+Live part (accelerated): the compiled live simulation (``bimanual.sim.live``) under a
+:class:`~bimanual.teleop.session.TeleopSession`, not recording, fed through the network
+device's own handler (:func:`bimanual.teleop.network.handle_device_datagram`) with
+HMAC-signed datagrams of a seeded human-like operator at 1 kHz, and every 10 s a burst of
+garbage: random bytes, wrongly signed datagrams, replays, a ``seq`` 10**30. It runs as fast
+as the machine allows instead of at real-time pace (the paced loop's lateness is
+``benchmarks/teleop_realtime.py``'s); the per-minute wall time stands for it. The resident
+memory is read every simulated minute; after a warm-up minute it should stay within 5 MB.
+
+Offline part: ``bimanual simulate`` of 20 s and of 1000 s, each in its own process, with the
+peak resident memory of each (``ru_maxrss``).
+
+Prints a table and writes ``benchmarks/results/soak.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from bimanual.operator import HumanOperator  # noqa: E402
+from bimanual.teleop.auth import SequenceWindow, sign  # noqa: E402
+from bimanual.teleop.network import handle_device_datagram  # noqa: E402
+from bimanual.teleop.safety import SafetyConfig  # noqa: E402
+from bimanual.teleop.session import TeleopSession  # noqa: E402
+from bimanual.teleop.simulation import open_backend  # noqa: E402
+
+KEY = "soak-benchmark-session-key"
+PAPER = ROOT / "configs" / "paper.toml"
+
+
+def rss_mb() -> float:
+    """This process's resident memory now [MB] (Linux /proc)."""
+    with open("/proc/self/statm") as f:
+        pages = int(f.read().split()[1])
+    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def garbage(rng: np.random.Generator, seq: int, old: bytes) -> list[bytes]:
+    """One burst: what a broken or hostile sender throws at the port."""
+    bad_key = sign("not-the-session-key-at-all", message(seq + 1, (0.0, 0.0, 0.0)))
+    return [
+        rng.bytes(int(rng.integers(0, 1500))),
+        b"not json at all",
+        bad_key,
+        old,  # a replay
+        sign(KEY, message(10**30, (0.0, 0.0, 0.0))),  # out of the window
+        sign(KEY, b'{"type":"device","seq":"x"}'),
+    ]
+
+
+def message(seq: int, pos: tuple[float, float, float]) -> bytes:
+    msg = {"type": "device", "epoch": 1, "seq": seq, "pos": list(pos)}
+    return json.dumps(msg, separators=(",", ":")).encode()
+
+
+def live(minutes: float, seed: int) -> dict:
+    backend = open_backend(PAPER, None)
+    session = TeleopSession(backend, SafetyConfig(), publish_every=16)
+    session.control("start")
+    window = SequenceWindow()
+    rng = np.random.default_rng(seed)
+    ticks_per_min = round(60.0 / backend.dt)
+    n_min = round(minutes)
+    # A human-like operator for the whole session, sampled one minute at a time.
+    human = HumanOperator(seed=seed, duration=60.0 * minutes, extent=0.02)
+    accepted, per_minute = 0, []
+    seq = 0
+    old = sign(KEY, message(1, (0.0, 0.0, 0.0)))
+    for minute in range(n_min):
+        start = time.perf_counter()
+        t = (minute * ticks_per_min + np.arange(ticks_per_min)) * backend.dt
+        positions = human.positions(t)
+        for k in range(ticks_per_min):
+            seq += 1
+            pos = (float(positions[k, 0]), float(positions[k, 1]), float(positions[k, 2]))
+            datagram = sign(KEY, message(seq, pos))
+            if handle_device_datagram(session, datagram, KEY, time.monotonic_ns(), window):
+                accepted += 1
+            if k % 10_000 == 0:
+                for bad in garbage(rng, seq, old):
+                    handle_device_datagram(session, bad, KEY, time.monotonic_ns(), window)
+            session.tick(1)
+        per_minute.append(
+            {
+                "minute": minute + 1,
+                "t_sim_s": backend.t,
+                "rss_mb": round(rss_mb(), 2),
+                "wall_s": round(time.perf_counter() - start, 2),
+                "outcome": backend.snapshot()["outcome"],
+            }
+        )
+        print(json.dumps(per_minute[-1]), flush=True)
+    after_warmup = [m["rss_mb"] for m in per_minute[1:]] or [per_minute[0]["rss_mb"]]
+    return {
+        "minutes": n_min,
+        "datagrams_accepted": accepted,
+        "drops": session.drops.as_dict(),
+        "rss_mb_range_after_warmup": round(max(after_warmup) - min(after_warmup), 2),
+        "per_minute": per_minute,
+    }
+
+
+def offline_peak_mb(duration_s: float) -> float:
+    """Peak resident memory of ``bimanual simulate`` of ``duration_s`` [MB]."""
+    code = (
+        "import resource, sys\n"
+        "from bimanual.cli import main\n"
+        "code = main(sys.argv[1:])\n"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)\n"
+        "sys.exit(code)\n"
+    )
+    with tempfile.TemporaryDirectory() as out:
+        argv = [sys.executable, "-c", code, "simulate", "--scenario", str(PAPER),
+                "--set", f"time.duration_s={duration_s}",
+                "--set", f"operator.duration={duration_s}", "--out", f"{out}/run"]  # fmt: skip
+        done = subprocess.run(argv, capture_output=True, text=True, check=True)
+    return int(done.stdout.split()[-1]) / 1e3  # kB on Linux
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--minutes", type=float, default=60.0, help="simulated live minutes")
+    parser.add_argument("--seed", type=int, default=19)
+    parser.add_argument("--no-offline", action="store_true")
+    args = parser.parse_args()
+    result: dict = {"live": live(args.minutes, args.seed)}
+    if not args.no_offline:
+        result["offline_peak_rss_mb"] = {
+            "20 s": offline_peak_mb(20.0),
+            "1000 s": offline_peak_mb(1000.0),
+        }
+    result["machine"] = {"cpus": os.cpu_count(), "python": sys.version.split()[0]}
+    result["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
+    out = ROOT / "benchmarks" / "results" / "soak.json"
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    live_ = result["live"]
+    print(
+        f"live: {live_['minutes']} min, accepted {live_['datagrams_accepted']}, "
+        f"drops {live_['drops']}, RSS range after warm-up "
+        f"{live_['rss_mb_range_after_warmup']} MB"
+    )
+    if "offline_peak_rss_mb" in result:
+        print(f"offline peak RSS: {result['offline_peak_rss_mb']}")
+    print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
