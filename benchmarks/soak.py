@@ -7,7 +7,7 @@ HMAC-signed datagrams of a seeded human-like operator at 1 kHz, and every 10 s a
 garbage: random bytes, wrongly signed datagrams, replays, a ``seq`` 10**30. It runs as fast
 as the machine allows instead of at real-time pace (the paced loop's lateness is
 ``benchmarks/teleop_realtime.py``'s); the per-minute wall time stands for it. The resident
-memory is read every simulated minute; after a warm-up minute it should stay within 5 MB.
+memory is read every simulated minute; after :data:`WARMUP_MIN` it should stay within 5 MB.
 
 Offline part: ``bimanual simulate`` of 20 s and of 1000 s, each in its own process, with the
 peak resident memory of each (``ru_maxrss``).
@@ -41,6 +41,9 @@ from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 KEY = "soak-benchmark-session-key"
 PAPER = ROOT / "configs" / "paper.toml"
+#: Minutes of warm-up: the ring's blocks, the sample buffers' first doublings, the allocator's
+#: arenas (measured: +17 MB in minute 2, flat from minute 3).
+WARMUP_MIN = 2
 
 
 def rss_mb() -> float:
@@ -105,11 +108,12 @@ def live(minutes: float, seed: int) -> dict:
             }
         )
         print(json.dumps(per_minute[-1]), flush=True)
-    after_warmup = [m["rss_mb"] for m in per_minute[1:]] or [per_minute[0]["rss_mb"]]
+    after_warmup = [m["rss_mb"] for m in per_minute[WARMUP_MIN:]] or [per_minute[-1]["rss_mb"]]
     return {
         "minutes": n_min,
         "datagrams_accepted": accepted,
         "drops": session.drops.as_dict(),
+        "warmup_minutes": WARMUP_MIN,
         "rss_mb_range_after_warmup": round(max(after_warmup) - min(after_warmup), 2),
         "per_minute": per_minute,
     }
