@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from bimanual.control import ControllerSpec, controller_names, get_controller, register
@@ -57,17 +57,16 @@ def test_halving_the_plant_step_changes_the_error_trace_by_under_one_percent(
     assert change < 0.01
 
 
-def _digest(path: Path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
-
-
 def test_same_scenario_and_seed_give_identical_timeseries(short: Scenario, tmp_path: Path) -> None:
     noisy = short.with_overrides({"device.sampling.noise_std_m": 5e-6})
     a = simulate(noisy).save(tmp_path / "a")
     b = simulate(noisy).save(tmp_path / "b")
     c = simulate(noisy.with_overrides({"seed": 2})).save(tmp_path / "c")
-    assert _digest(a / "timeseries.parquet") == _digest(b / "timeseries.parquet")
-    assert _digest(a / "timeseries.parquet") != _digest(c / "timeseries.parquet")
+    # Every value identical; the files differ only in their run's id (bimanual.rundir).
+    ta, tb, tc = (pq.read_table(d / "timeseries.parquet") for d in (a, b, c))
+    assert ta.equals(tb) and not ta.equals(tc)
+    ids = {t.schema.metadata[b"bimanual.run_id"] for t in (ta, tb)}
+    assert len(ids) == 2
 
 
 def test_a_weak_follower_drops_the_ball(short: Scenario, tmp_path: Path) -> None:
