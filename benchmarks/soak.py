@@ -41,9 +41,11 @@ from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 KEY = "soak-benchmark-session-key"
 PAPER = ROOT / "configs" / "paper.toml"
-#: Minutes of warm-up: the ring's blocks, the sample buffers' first doublings, the allocator's
-#: arenas (measured: +17 MB in minute 2, flat from minute 3).
-WARMUP_MIN = 2
+#: Minutes of warm-up. Measured over 60 min (results/soak.json, computed there with 2): +19 MB
+#: in the first 3 minutes (the ring's blocks, the allocator's arenas), then the latency
+#: buffer's doublings until it holds its 2^20 samples (~17 min at 1 kHz); from minute 20 on
+#: no trend (-0.15 MB/h fitted) in a 7 MB band.
+WARMUP_MIN = 20
 
 
 def rss_mb() -> float:
