@@ -8,7 +8,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from bimanual import arguments
 from bimanual.errors import InputError
+from bimanual.interrupts import Interrupts
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 
@@ -23,20 +25,43 @@ def register(subparsers: Any) -> None:
     p.add_argument("--device", choices=("browser", "gamepad", "network"), default="browser")
     p.add_argument("--controller", default=None, help="follower controller (default: scenario's)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback)")
-    p.add_argument("--port", type=int, default=8765, help="TCP page/WebSocket and UDP device port")
-    p.add_argument("--token", default=None, help="control token (generated off loopback)")
+    p.add_argument(
+        "--port", type=arguments.port, default=8765, help="TCP page/WebSocket and UDP device port"
+    )
+    p.add_argument(
+        "--token",
+        default=None,
+        help="control token and device key, >= 16 characters (generated off loopback)",
+    )
+    p.add_argument(
+        "--token-file", type=Path, default=None, help="read the token from this file (mode 600)"
+    )
     p.add_argument("--out", type=Path, default=Path("runs/teleop"), help="recordings go here")
     p.add_argument("--record", action="store_true", help="record from the start, save at exit")
-    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument(
+        "--duration", type=arguments.positive, default=None, help="stop after this many seconds"
+    )
     p.add_argument("--autostart", action="store_true", help="run without waiting for Start")
-    p.add_argument("--timeout-ms", type=float, default=100.0, help="watchdog timeout [ms]")
-    p.add_argument("--max-speed", type=float, default=0.5, help="command speed limit [m/s]")
-    p.add_argument("--workspace", type=float, default=0.06, help="device box half-width [m]")
-    p.add_argument("--stream-hz", type=float, default=60.0, help="state updates to pages [Hz]")
-    p.add_argument("--spin-us", type=float, default=0.0, help="spin before each tick [us]")
-    p.add_argument("--gamepad-index", type=int, default=0)
+    p.add_argument(
+        "--timeout-ms", type=arguments.positive, default=100.0, help="watchdog timeout [ms]"
+    )
+    p.add_argument(
+        "--max-speed", type=arguments.positive, default=0.5, help="command speed limit [m/s]"
+    )
+    p.add_argument(
+        "--workspace", type=arguments.positive, default=0.06, help="device box half-width [m]"
+    )
+    p.add_argument(
+        "--stream-hz", type=arguments.positive, default=60.0, help="state updates to pages [Hz]"
+    )
+    p.add_argument(
+        "--spin-us", type=arguments.nonnegative, default=0.0, help="spin before each tick [us]"
+    )
+    p.add_argument("--gamepad-index", type=arguments.integer(0), default=0)
     p.add_argument("--gamepad-mode", choices=("position", "velocity"), default="position")
-    p.add_argument("--dead-zone", type=float, default=0.08, help="gamepad dead zone [0..1)")
+    p.add_argument(
+        "--dead-zone", type=arguments.nonnegative, default=0.08, help="gamepad dead zone [0..1)"
+    )
     p.add_argument("--stats-json", type=Path, default=None, help="write timing figures here")
     p.add_argument("--no-meshes", action="store_true", help="stick figures, not the iCub's meshes")
     p.set_defaults(func=run)
@@ -55,6 +80,13 @@ def run(args: argparse.Namespace) -> int:
         max_speed_m_s=args.max_speed,
         workspace_half_m=args.workspace,
     )
+    from bimanual.teleop.auth import check_key, read_key_file
+
+    if args.token is not None and args.token_file is not None:
+        raise InputError("give --token or --token-file, not both")
+    token = read_key_file(args.token_file) if args.token_file is not None else args.token
+    if token is not None:
+        check_key(token)  # before the backend's compile: a bad token is refused at once
     backend = open_backend(args.scenario, args.controller)
     config = AppConfig(
         device=args.device,
@@ -62,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         port=args.port,
         stream_hz=args.stream_hz,
         spin_s=args.spin_us * 1e-6,
-        token=args.token,
+        token=token,
         out_dir=args.out,
         meshes=not args.no_meshes,
     )
@@ -77,21 +109,26 @@ def run(args: argparse.Namespace) -> int:
     print(f"bimanual teleop: open {app.url}  (device: {args.device})", flush=True)
     if app.scene.reason and not args.no_meshes:
         print(f"bimanual teleop: stick figures: {app.scene.reason}", flush=True)
-    if app.token:
+    if args.token_file is not None:
+        print(f"bimanual teleop: control token: the one in {args.token_file}", flush=True)
+    elif app.token:
         print(f"bimanual teleop: control token: {app.token}", flush=True)
-    try:
-        app.wait()
-    except KeyboardInterrupt:
-        pass
-    finally:
-        app.stop()
-    if args.record or app.session.recording:
-        print(f"bimanual teleop: saved {app.session.save()}")
+    # SIGINT, SIGTERM and SIGHUP all end the session the same way: the loop stops, and a
+    # recording is saved (SIGTERM and SIGHUP used to kill it unsaved).
+    with Interrupts() as interrupts:
+        try:
+            app.wait(until=interrupts.requested)
+        finally:
+            app.stop()
+        if args.record or app.session.recording:
+            print(f"bimanual teleop: saved {app.session.save()}", flush=True)
     stats = app.stats()
     text = json.dumps(stats, indent=2)
     if args.stats_json is not None:
         args.stats_json.write_text(text)
     print(text, file=sys.stderr)
+    if app.failure is not None:
+        raise InputError(f"the simulation loop failed: {app.failure}")
     return 0
 
 
