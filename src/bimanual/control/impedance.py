@@ -38,7 +38,7 @@ from pydantic import Field
 from bimanual._jit import kernel
 from bimanual.control import view as slots
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
-from bimanual.robot.dynamics import cholesky_solve
+from bimanual.robot.dynamics import cholesky_factor, cholesky_solve, cholesky_substitute
 from bimanual.validation import NonNegative, Positive, StrictModel, joints
 
 _N = 7
@@ -72,27 +72,25 @@ class ImpedanceTable(StrictModel):
 
 
 @kernel
-def _solve_mass(view, memory, b):
-    """``b`` <- :math:`M^{-1} b` with :math:`M` from ``view[MASS]`` (factored anew)."""
+def _null_space(view, memory, tau0, tau_out):
+    r"""``tau_out`` += :math:`N^T \tau_0 = \tau_0 - J^T (J M^{-1} J^T)^{-1} J M^{-1} \tau_0`.
+
+    :math:`M` (``view[MASS]``) is factored once, for its four right-hand sides.
+    """
     L = memory[_M : _M + _N * _N].reshape((_N, _N))
     for i in range(_N):
         for j in range(_N):
             L[i, j] = view[slots.MASS + _N * i + j]
-    cholesky_solve(L, b)
-
-
-@kernel
-def _null_space(view, memory, tau0, tau_out):
-    r"""``tau_out`` += :math:`N^T \tau_0 = \tau_0 - J^T (J M^{-1} J^T)^{-1} J M^{-1} \tau_0`."""
+    cholesky_factor(L)
     y = memory[_Y : _Y + _N]
     for i in range(_N):
         y[i] = tau0[i]
-    _solve_mass(view, memory, y)
+    cholesky_substitute(L, y)
     W = memory[_W : _W + 3 * _N].reshape((3, _N))
     for r in range(3):
         for j in range(_N):
             W[r, j] = view[slots.JAC + _N * r + j]
-        _solve_mass(view, memory, W[r])
+        cholesky_substitute(L, W[r])
     A = memory[_A : _A + 9].reshape((3, 3))
     c = memory[_C : _C + 3]
     for r in range(3):

@@ -350,11 +350,20 @@ def cholesky_solve(A, b):
 
     .. math:: A = L L^T, \quad L y = b, \quad L^T x = y
 
-
-    ``A`` is overwritten by its Cholesky factor :math:`L` (lower, :math:`A = L L^T`) and
-    ``b`` by :math:`x`. Returns False if ``A`` is not positive definite.
+    ``A`` is overwritten by its Cholesky factor :math:`L` (lower, :math:`A = L L^T`,
+    :func:`cholesky_factor`) and ``b`` by :math:`x` (:func:`cholesky_substitute`). Returns
+    False if ``A`` is not positive definite.
     """
-    n = b.shape[0]
+    if not cholesky_factor(A):
+        return False
+    cholesky_substitute(A, b)
+    return True
+
+
+@inline_kernel
+def cholesky_factor(A):
+    """``A`` (n, n) overwritten by its lower Cholesky factor; False if not positive definite."""
+    n = A.shape[0]
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -368,17 +377,24 @@ def cholesky_solve(A, b):
             for k in range(j):
                 s -= A[i, k] * A[j, k]
             A[i, j] = s / d
+    return True
+
+
+@inline_kernel
+def cholesky_substitute(L, b):
+    """``b`` <- :math:`(L L^T)^{-1} b` with ``L`` from :func:`cholesky_factor`: one factor
+    serves any number of right-hand sides."""
+    n = b.shape[0]
     for i in range(n):
         s = b[i]
         for k in range(i):
-            s -= A[i, k] * b[k]
-        b[i] = s / A[i, i]
+            s -= L[i, k] * b[k]
+        b[i] = s / L[i, i]
     for i in range(n - 1, -1, -1):
         s = b[i]
         for k in range(i + 1, n):
-            s -= A[k, i] * b[k]
-        b[i] = s / A[i, i]
-    return True
+            s -= L[k, i] * b[k]
+        b[i] = s / L[i, i]
 
 
 @inline_kernel
