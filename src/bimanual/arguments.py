@@ -60,3 +60,17 @@ port = integer(0, 65535)
 positive = real(0.0, strict=True)
 #: A finite float >= 0 (a cut-off where 0 is off, a noise).
 nonnegative = real(0.0)
+
+
+def add_overrides(parser: argparse.ArgumentParser, what: str = "") -> None:
+    """The commands' ``--set KEY=VALUE`` option (repeatable; values in TOML syntax).
+
+    ``what`` ends the help text (``"for every variant"``, an example...).
+    """
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value (TOML syntax)" + (f" {what}" if what else ""),
+    )

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from bimanual import arguments
+from bimanual.arguments import add_overrides
 from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
@@ -35,13 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--variant", action="append", default=[], metavar="SPEC", help="a compared variant"
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value for every variant (TOML syntax)",
-    )
+    add_overrides(parser, "for every variant")
     parser.add_argument(
         "--humans", type=arguments.integer(2), default=10, help="seeded operators (default 10)"
     )

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from bimanual import arguments
+from bimanual.arguments import add_overrides
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 
@@ -22,13 +23,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--engine", type=Path, help="engine file (default: configs/engine/mujoco.toml, if present)"
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value (TOML syntax)",
-    )
+    add_overrides(parser)
     parser.add_argument(
         "--poses", type=arguments.count, default=50, help="seeded poses per arm (50)"
     )

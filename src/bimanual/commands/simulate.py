@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from bimanual.arguments import add_overrides
 from bimanual.interrupts import Interrupts
 from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
@@ -27,13 +28,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="a CSV recording (t,x,y,z) or a named source, e.g. 'human:seed=3' or "
         "'back-and-forth:amplitude=0.03,period=3'",
     )
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value (TOML syntax), e.g. --set follower.plant.payload_kg=0.3",
-    )
+    add_overrides(parser, "e.g. --set follower.plant.payload_kg=0.3")
     parser.add_argument(
         "--backend",
         choices=("analytic", "mujoco"),

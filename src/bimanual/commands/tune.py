@@ -8,6 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from bimanual.arguments import add_overrides
 from bimanual.experiments import cluster
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
@@ -17,13 +18,7 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     from bimanual.experiments import tuning
 
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
-    parser.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value (TOML syntax)",
-    )
+    add_overrides(parser)
     parser.add_argument("--trials", type=int, default=100, help="finished trials wanted")
     parser.add_argument(
         "--train-operators",
