@@ -53,3 +53,9 @@ inline_kernel = njit(forceinline=True, **NO_NRT)
 
 #: ``@ir_inline_kernel``: the same, inlined into its callers at numba's IR level.
 ir_inline_kernel = njit(inline="always", **NO_NRT)
+
+#: ``@internal_kernel``: the same, called only from compiled code or through a function
+#: pointer: no Python entry point is generated for it. The tick's loop takes ~200 arrays in
+#: nested tuples, and unboxing them from Python objects is a large function to compile that
+#: nothing would call.
+internal_kernel = njit(no_cpython_wrapper=True, **NO_NRT)

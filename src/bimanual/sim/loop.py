@@ -18,7 +18,7 @@ from numba.experimental import structref
 from bimanual._jit import compiled
 from bimanual.control.registry import LAW_TYPE
 from bimanual.sim.plant import plant_buffers
-from bimanual.sim.tick import TickParams, TickState, tick_scratch
+from bimanual.sim.tick import TickParams, TickState, tick_loop, tick_scratch
 
 
 @structref.register
@@ -34,14 +34,24 @@ class Loop(structref.StructRefProxy):
     """One run's parameters, law, state and scratch space, held on the compiled side."""
 
 
-_FIELDS = ("params", "law", "state", "scratch", "buffers")
+_FIELDS = ("params", "law", "state", "scratch", "buffers", "run")
 structref.define_proxy(Loop, LoopType, list(_FIELDS))
 
 
 @compiled
-def _build(params, law, state, scratch, buffers):
+def _build(params, law, state, scratch, buffers, run):
     """A :class:`Loop` of these fields (compiled per field types; cached on disk)."""
-    return Loop(params, law, state, scratch, buffers)
+    return Loop(params, law, state, scratch, buffers, run)
+
+
+#: The rows :func:`~bimanual.sim.tick.run_ticks` reads (targets) and writes (the recording).
+_ROWS = types.float64[:, ::1]
+
+
+def _run_type(params: Any, state: Any, scratch: Any, buffers: Any) -> types.FunctionType:
+    """The function-pointer type of :func:`~bimanual.sim.tick.tick_loop` for these fields."""
+    args = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
+    return types.FunctionType(types.intp(*args, _ROWS, _ROWS, types.intp))
 
 
 #: The compiled :func:`_build` entry points, by their fields' :func:`_shape_key`.
@@ -70,17 +80,19 @@ def _shape_key(value: Any) -> Any:
 
 
 def _entry_point(fields: tuple[Any, ...]) -> Any:
-    """The compiled :func:`_build` for these fields (the law's given as ``LAW_TYPE``).
+    """The compiled :func:`_build` for these fields (the law's given as ``LAW_TYPE``, the
+    loop's as :func:`_run_type`).
 
     Remembered by the fields' :func:`_shape_key`: typing the ~200 arrays of a run's
     parameters and state and hashing their types cost ~7 ms a run, more than half the
     ticks of a 2 s run, which a sweep of thousands of short runs would pay every time.
     """
-    params, _law, state, scratch, buffers = fields
+    params, _law, state, scratch, buffers, _run = fields
     key = _shape_key((params, state, scratch, buffers))
     entry = _ENTRIES.get(key) if key is not None else None
     if entry is None:
-        arg_types = (typeof(params), LAW_TYPE, typeof(state), typeof(scratch), typeof(buffers))
+        run_type = _run_type(params, state, scratch, buffers)
+        arg_types = (*run_type.signature.args[:5], run_type)
         if arg_types not in _build.overloads:
             _build.compile(arg_types)
         entry = _build.overloads[arg_types].entry_point
@@ -93,10 +105,12 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
 
     The law is stored as a typed function pointer (``LAW_TYPE``), so the compiled loop does
-    not depend on which controller it is and keeps one on-disk cache entry for all of them.
+    not depend on which controller it is and keeps one on-disk cache entry for all of them;
+    the loop itself (:func:`~bimanual.sim.tick.tick_loop`) as one too, so that
+    :func:`~bimanual.sim.tick.run_ticks` calls it without a copy of its code.
     """
     scratch, buffers = tick_scratch(), plant_buffers(7)
-    fields = (params, law, state, scratch, buffers)
+    fields = (params, law, state, scratch, buffers, tick_loop)
     # The overload's own entry point: a plain call would type the law as this one
     # dispatcher, not as the function pointer, and compile a new, uncacheable loop type.
     loop: Loop = _entry_point(fields)(*fields)

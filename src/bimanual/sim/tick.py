@@ -42,17 +42,17 @@ Cost: the loop and every kernel it calls are compiled without numba's reference 
 (:mod:`bimanual._jit`) and allocate nothing; each arm state's kinematic chain is
 evaluated once (the leader's Jacobian at the end of a tick serves as the first RK4 stage of
 the next IK step, the follower's measured frames as the first plant stage), and the helpers
-below are inlined into :func:`_run`. A tick costs ~5 us plus the controller law
+below are inlined into :func:`tick_loop`. A tick costs ~5 us plus the controller law
 (``benchmarks/tick.py``).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from bimanual._jit import compiled, ir_inline_kernel, kernel
+from bimanual._jit import compiled, internal_kernel, ir_inline_kernel
 from bimanual.control import view as slots
 from bimanual.control.model_terms import (
     cartesian_terms,
@@ -710,6 +710,10 @@ def _outcome(p, st, s, code):
     return RUNNING
 
 
+#: ``n`` for :func:`tick_loop` that records the initial state as row 0 instead of running.
+RECORD_START = -1
+
+
 @compiled
 def run_ticks(loop, targets, rec, n):
     """Run ``n`` ticks: tick ``j`` moves the leader from ``targets[j]`` to ``targets[j+1]``.
@@ -717,24 +721,31 @@ def run_ticks(loop, targets, rec, n):
     Row ``j+1`` of ``rec`` receives the state after tick ``j``; time is counted from the
     run's start (``st.status[1]`` ticks done so far), so a live session can call this chunk
     after chunk. Stops at the first terminal event (status in ``st.status[0]``) and returns
-    the number of ticks run.
+    the number of ticks run. ``targets`` and ``rec`` are C-contiguous float64 rows.
 
-    The loop itself is :func:`_run`, compiled without reference counting: this function only
-    unpacks the handle (which needs numba's runtime), once per call, not per tick.
+    The loop itself is :func:`tick_loop`, compiled without reference counting and called
+    through the handle's function pointer (``loop.run``): this function only unpacks the
+    handle (which needs numba's runtime), once per call, not per tick. Through the pointer,
+    the loop's machine code is not linked into this function and generated a second time
+    (it was 9 s of the first run's compilation).
     """
-    return _run(loop.params, loop.law, loop.state, loop.scratch, loop.buffers, targets, rec, n)
+    return loop.run(loop.params, loop.law, loop.state, loop.scratch, loop.buffers, targets, rec, n)
 
 
-@kernel
-def _run(p, law, st, s, buf, targets, rec, n):
-    """:func:`run_ticks` on the handle's fields."""
+@internal_kernel
+def tick_loop(p, law, st, s, buf, targets, rec, n):
+    """:func:`run_ticks` on the handle's fields; ``n = RECORD_START``: :func:`record_start`."""
     h = p.dt / p.plant_substeps
     # Measure the state as it is now: the tick reads the measured hand, Jacobian and force
     # from ``buf``, and its first plant stage reuses the frames. Recomputing them here
     # (identically, for a run continued chunk by chunk) keeps that valid whatever happened
     # to ``buf`` or the state between calls, e.g. a live session's new handle.
-    _measure(p, st, buf)
+    f_mag = _measure(p, st, buf)
     _leader_frames(p, st, s)
+    if n == RECORD_START:
+        _palm_tilt(p, st, s, buf)
+        _record(rec, 0, 0.0, targets[0], p, st, s, buf, f_mag)
+        return 0
     for j in range(n):
         if st.status[0] != RUNNING:
             return j
@@ -818,13 +829,13 @@ def _sense(p, st, s, buf, k):
     ring_row(st.seen_f, k, st.q_meas, st.dq_meas, st.force_meas)
 
 
-@compiled
-def record_start(loop, x0, rec):
-    """Measure the initial state and write it as row 0 of ``rec``."""
-    f_mag = _measure(loop.params, loop.state, loop.buffers)
-    _leader_frames(loop.params, loop.state, loop.scratch)
-    _palm_tilt(loop.params, loop.state, loop.scratch, loop.buffers)
-    _record(rec, 0, 0.0, x0, loop.params, loop.state, loop.scratch, loop.buffers, f_mag)
+def record_start(loop: Any, x0: np.ndarray, rec: np.ndarray) -> None:
+    """Measure the initial state and write it as row 0 of ``rec`` (``x0``: the first target).
+
+    The same compiled loop as :func:`run_ticks` (``n = RECORD_START``), so that the first
+    run compiles one loop, not a second copy of its measuring and recording helpers.
+    """
+    run_ticks(loop, np.ascontiguousarray(x0, dtype=np.float64).reshape(1, 3), rec, RECORD_START)
 
 
 __all__ = [
@@ -835,6 +846,7 @@ __all__ = [
     "IK_PAPER",
     "N_COLUMNS",
     "PALM_TILTED",
+    "RECORD_START",
     "REFERENCE_CLIK",
     "REFERENCE_CLOSED_EULER",
     "REFERENCE_PAPER_EULER",
@@ -851,5 +863,6 @@ __all__ = [
     "record_start",
     "run_ticks",
     "signal_slices",
+    "tick_loop",
     "tick_scratch",
 ]
