@@ -27,7 +27,8 @@ from a function with the runtime, has that array freed under its caller (seen as
 ``malloc(): unaligned tcache chunk detected``); kernels therefore return scalars or nothing.
 ``tests/test_jit_policy.py`` checks both rules.
 
-``_nrt`` is a numba compiler flag that its type stubs do not list, hence the untyped mapping.
+``_nrt`` and ``no_cpython_wrapper`` are numba compiler flags that its type stubs do not
+list, hence the untyped mappings.
 """
 
 from __future__ import annotations
@@ -41,6 +42,10 @@ WITH_NRT: dict[str, Any] = {"cache": True, "_nrt": True}
 
 #: ``njit(**NO_NRT)``: cached, compiled without reference counting.
 NO_NRT: dict[str, Any] = {"cache": True, "_nrt": False}
+
+#: ``njit(**INTERNAL)``: the same, without a Python entry point (``no_cpython_wrapper`` is a
+#: numba target option that its type stubs do not list).
+INTERNAL: dict[str, Any] = {"no_cpython_wrapper": True, **NO_NRT}
 
 #: ``@compiled``: an ordinary compiled function (allocating wrappers, scratch builders).
 compiled = njit(**WITH_NRT)
@@ -58,4 +63,4 @@ ir_inline_kernel = njit(inline="always", **NO_NRT)
 #: pointer: no Python entry point is generated for it. The tick's loop takes ~200 arrays in
 #: nested tuples, and unboxing them from Python objects is a large function to compile that
 #: nothing would call.
-internal_kernel = njit(no_cpython_wrapper=True, **NO_NRT)
+internal_kernel = njit(**INTERNAL)
