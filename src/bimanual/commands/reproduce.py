@@ -47,9 +47,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the reproduction with a progress bar; print where the report is and the wall time."""
     from tqdm import tqdm
 
+    from bimanual.compile_stage import CompileWatch
     from bimanual.errors import InputError
     from bimanual.experiments import comparison as cmp
-    from bimanual.experiments.reproduction import ReproduceConfig, reproduce
+    from bimanual.experiments.reproduction import ReproduceConfig, compile_kernels, reproduce
 
     if args.humans is not None and args.humans < 2:
         raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
@@ -75,6 +76,8 @@ def run(args: argparse.Namespace) -> int:
     # --out is checked before computing; an earlier reproduction there is refused, or with
     # --overwrite cleared first, so no old report stays beside new files.
     RunDir.open(args.out, args.overwrite).clear()
+    with CompileWatch():  # a stage of its own on the first run, so the run bar's ETA is sane
+        compile_kernels(config)
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)
     print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")

@@ -59,6 +59,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
+    from bimanual.compile_stage import CompileWatch
     from bimanual.operator import parse_operator_spec
     from bimanual.report.figures import overview
     from bimanual.sim.results import Results
@@ -81,7 +82,8 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
 
         results = simulate_engine(scenario, load_engine_config(args.engine), source)
     else:
-        results = simulate(scenario, source, stop=interrupts.requested)
+        with CompileWatch():  # shown on the first run only, while the tick compiles
+            results = simulate(scenario, source, stop=interrupts.requested)
     if args.plot:  # before the summary, which is written last
         run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
     out = results.save(run_dir)

@@ -165,12 +165,46 @@ def _compile_loop(base: Scenario) -> None:
     simulate(short.with_overrides({"time.duration_s": 0.002}))
 
 
-def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, Any]]:
-    """Compile the fuzzy law, then run the IK experiments, beside :func:`_compile_loop`.
+def _compile_loops(scenarios: Sequence[Scenario]) -> None:
+    for scenario in scenarios:
+        _compile_loop(scenario)
 
-    The first run after install compiles for about 25 s, most of it the tick; this half
-    (fuzzy law, IK kernels, the IK experiments themselves) fits in that time on the other
-    core. Later runs only load numba's cache.
+
+def _compile_law_and_ik() -> None:
+    """Compile (or load) the fuzzy law and the IK experiment's kernels.
+
+    The IK experiment runs two half-second trials of each mode: every kernel it calls, and
+    the statistics (two trials, a window past the start) are defined.
+    """
+    from bimanual.control import get_controller
+
+    get_controller("fuzzy-pd-ff").compiled_law()
+    for mode in ("paper", "clik"):
+        run(IkPrecisionConfig(trials=2, mode=mode, duration_s=0.5))
+
+
+def compile_kernels(config: ReproduceConfig) -> None:
+    """Compile, or load from numba's cache, every kernel the reproduction runs.
+
+    On two processes at once: the tick (for the paper's scenario and the realistic one) on
+    one, the fuzzy law and the IK kernels on the other. A first run after install spends
+    most of its time here (``bimanual.compile_stage`` shows it); later runs load
+    the cache in a second or two.
+    """
+    scenarios = [_scenario_file(config.scenario, config)]
+    if config.realistic is not None:
+        scenarios.append(_scenario_file(config.realistic, config))
+    with mp.get_context("fork").Pool(2, initializer=die_with_parent) as pool:
+        loops = pool.apply_async(_compile_loops, (scenarios,))
+        law = pool.apply_async(_compile_law_and_ik)
+        loops.get()
+        law.get()
+
+
+def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, Any]]:
+    """Load the fuzzy law, then run the IK experiments, beside :func:`_compile_loop`.
+
+    After :func:`compile_kernels` both only load numba's cache.
     """
     from bimanual.control import get_controller
 
