@@ -91,8 +91,10 @@ class CompileWatch:
         if self._bar is None:
             from tqdm import tqdm
 
-            # No total: the number of kernels depends on the run; tqdm then shows the count,
-            # the time spent and the rate, never an ETA.
-            self._bar = tqdm(desc="compiling kernels (first run only)", unit="kernel")
+            # No total (the number of kernels depends on the run), so no ETA: the count and
+            # the time spent.
+            self._bar = tqdm(
+                desc="compiling kernels (first run only)", bar_format="{desc}: {n} [{elapsed}]"
+            )
         self._bar.update(new - self.compiled)
         self.compiled = new
