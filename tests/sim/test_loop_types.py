@@ -1,4 +1,4 @@
-"""make_loop remembers the compiled constructor by the fields' array kinds: the loop it
+"""make_loop remembers the compiled constructors by the fields' array kinds: the loop it
 builds must have exactly the field types numba's own typing gives, for every scenario kind."""
 
 from __future__ import annotations
@@ -23,8 +23,11 @@ def test_loop_field_types_are_numbas(name: str, controller: str) -> None:
     for _ in range(2):  # the second loop comes from the remembered constructor
         prep = prepare(scenario)
         fields = dict(typeof(make_loop(prep.params, prep.law, prep.state)).field_dict)
-        assert fields["params"] == typeof(prep.params)
-        assert fields["state"] == typeof(prep.state)
+        # the records hold the tuples' fields, each of the type numba gives it in the tuple
+        for name, value in (("params", prep.params), ("state", prep.state)):
+            record = dict(fields[name].field_dict)
+            assert list(record) == list(value._fields)
+            assert tuple(record.values()) == tuple(typeof(value).types)
 
 
 def test_repeated_runs_are_identical(short: Scenario) -> None:

@@ -19,7 +19,6 @@ import numpy as np
 from bimanual.control.external import MEMORY_SIZE
 from bimanual.envs.config import EnvConfig, Range
 from bimanual.experiments.comparison import human_operator
-from bimanual.sim.batch import scratch_of
 from bimanual.sim.loop import Loop, make_loop
 from bimanual.sim.run import initial_state, operator_targets, prepare
 from bimanual.sim.scenario import Scenario, load_scenario
@@ -117,7 +116,7 @@ def new_episode(
     if previous is not None and scenario is previous.scenario:
         state, loop = previous.state, previous.loop
         _copy_into(state, initial_state(scenario))
-        _copy_into(scratch_of(loop), tick_scratch())  # row 0 records some of it (gains, torque)
+        _copy_into(loop.held.scratch, tick_scratch())  # row 0 records some of it (gains, torque)
     else:
         prep = prepare(scenario)
         state, loop = prep.state, make_loop(prep.params, prep.law, prep.state)

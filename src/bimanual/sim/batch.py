@@ -62,12 +62,6 @@ def loop_list(loops: Iterable[Loop]) -> typed.List:
 
 
 @compiled
-def scratch_of(loop):
-    """The loop's :class:`~bimanual.sim.tick.TickScratch` (its arrays, not copies)."""
-    return loop.scratch
-
-
-@compiled
 def step_batch(loops, active, targets, starts, memory, n, window, rec, sensed, done):
     """Run ``n`` ticks of every active loop; fills ``rec``, ``sensed`` and ``done``.
 
@@ -119,4 +113,4 @@ def step_batch(loops, active, targets, starts, memory, n, window, rec, sensed, d
         sensed[i, 23] = st.status[0]
 
 
-__all__ = ["N_SENSED", "SENSED", "loop_list", "scratch_of", "sensed_of", "step_batch"]
+__all__ = ["N_SENSED", "SENSED", "loop_list", "sensed_of", "step_batch"]

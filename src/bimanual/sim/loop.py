@@ -1,24 +1,27 @@
 """The compiled loop's handle: parameters, controller law, state and scratch in one struct.
 
 :func:`make_loop` packs a run's :class:`~bimanual.sim.tick.TickParams`, its controller law
-and its :class:`~bimanual.sim.tick.TickState` into a numba StructRef. Passing this handle into
-compiled code costs a pointer, where unpacking the ~50 arrays inside would cost ~100 us a
+and its :class:`~bimanual.sim.tick.TickState` into a numba StructRef, the parameters, state
+and scratch as records (:mod:`bimanual._records`): one pointer each in the compiled tick, whose
+first compilation took 38 s of CPU with them as tuples and 14 s as records. Passing this
+handle into compiled code costs a pointer, where unpacking the ~50 arrays inside would cost ~100 us a
 call: that is what lets the live session call :func:`~bimanual.sim.tick.run_ticks` once per
 1 ms tick.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import typeof, types
 from numba.experimental import structref
 
 from bimanual._jit import compiled
+from bimanual._records import RecordType, define_record
 from bimanual.control.registry import LAW_TYPE
-from bimanual.sim.plant import plant_buffers
-from bimanual.sim.tick import TickParams, TickState, tick_loop, tick_scratch
+from bimanual.sim.plant import PlantBuffers, plant_buffers
+from bimanual.sim.tick import TickParams, TickScratch, TickState, tick_loop, tick_scratch
 
 
 @structref.register
@@ -33,15 +36,73 @@ class LoopType(types.StructRef):
 class Loop(structref.StructRefProxy):
     """One run's parameters, law, state and scratch space, held on the compiled side."""
 
+    held: LoopFields  #: the Python objects it was made of (set by :func:`make_loop`)
+
 
 _FIELDS = ("params", "law", "state", "scratch", "buffers", "run")
 structref.define_proxy(Loop, LoopType, list(_FIELDS))
+
+
+class ParamsRecordType(RecordType):
+    """numba type of :class:`ParamsRecord`."""
+
+
+class ParamsRecord(structref.StructRefProxy):
+    """A :class:`~bimanual.sim.tick.TickParams` as a record (:mod:`bimanual._records`)."""
+
+
+class StateRecordType(RecordType):
+    """numba type of :class:`StateRecord`."""
+
+
+class StateRecord(structref.StructRefProxy):
+    """A :class:`~bimanual.sim.tick.TickState` as a record: the same arrays, not copies."""
+
+
+class ScratchRecordType(RecordType):
+    """numba type of :class:`ScratchRecord`."""
+
+
+class ScratchRecord(structref.StructRefProxy):
+    """A :class:`~bimanual.sim.tick.TickScratch` as a record."""
+
+
+define_record(ParamsRecordType, ParamsRecord, TickParams._fields)
+define_record(StateRecordType, StateRecord, TickState._fields)
+define_record(ScratchRecordType, ScratchRecord, TickScratch._fields)
+
+
+@compiled
+def _params_record(value):
+    """``value`` as a :class:`ParamsRecord` (compiled per field types; cached on disk)."""
+    return ParamsRecord(*value)
+
+
+@compiled
+def _state_record(value):
+    """``value`` as a :class:`StateRecord`."""
+    return StateRecord(*value)
+
+
+@compiled
+def _scratch_record(value):
+    """``value`` as a :class:`ScratchRecord`."""
+    return ScratchRecord(*value)
 
 
 @compiled
 def _build(params, law, state, scratch, buffers, run):
     """A :class:`Loop` of these fields (compiled per field types; cached on disk)."""
     return Loop(params, law, state, scratch, buffers, run)
+
+
+class LoopFields(NamedTuple):
+    """The Python objects a :class:`Loop` was made of (its records hold their arrays)."""
+
+    params: TickParams
+    state: TickState
+    scratch: TickScratch
+    buffers: PlantBuffers
 
 
 #: The rows :func:`~bimanual.sim.tick.run_ticks` reads (targets) and writes (the recording).
@@ -54,7 +115,7 @@ def _run_type(params: Any, state: Any, scratch: Any, buffers: Any) -> types.Func
     return types.FunctionType(types.intp(*args, _ROWS, _ROWS, types.intp))
 
 
-#: The compiled :func:`_build` entry points, by their fields' :func:`_shape_key`.
+#: The compiled builders' entry points, by builder and their fields' :func:`_shape_key`.
 _ENTRIES: dict[Any, Any] = {}
 
 
@@ -79,39 +140,61 @@ def _shape_key(value: Any) -> Any:
     return None
 
 
-def _entry_point(fields: tuple[Any, ...]) -> Any:
-    """The compiled :func:`_build` for these fields (the law's given as ``LAW_TYPE``, the
-    loop's as :func:`_run_type`).
+def _compiled_entry(builder: Any, values: tuple[Any, ...], key: Any) -> Any:
+    """The entry point of ``builder`` compiled for ``values``' types, remembered by ``key``.
 
-    Remembered by the fields' :func:`_shape_key`: typing the ~200 arrays of a run's
+    Remembered by the values' :func:`_shape_key`: typing the ~200 arrays of a run's
     parameters and state and hashing their types cost ~7 ms a run, more than half the
     ticks of a 2 s run, which a sweep of thousands of short runs would pay every time.
     """
-    params, _law, state, scratch, buffers, _run = fields
-    key = _shape_key((params, state, scratch, buffers))
-    entry = _ENTRIES.get(key) if key is not None else None
+    entry = _ENTRIES.get((builder, key)) if key is not None else None
     if entry is None:
-        run_type = _run_type(params, state, scratch, buffers)
-        arg_types = (*run_type.signature.args[:5], run_type)
-        if arg_types not in _build.overloads:
-            _build.compile(arg_types)
-        entry = _build.overloads[arg_types].entry_point
+        arg_types = tuple(typeof(v) for v in values)
+        if arg_types not in builder.overloads:
+            builder.compile(arg_types)
+        entry = builder.overloads[arg_types].entry_point
         if key is not None:
-            _ENTRIES[key] = entry
+            _ENTRIES[(builder, key)] = entry
     return entry
+
+
+def _record(builder: Any, value: tuple[Any, ...]) -> Any:
+    """``value`` (a NamedTuple) as the record ``builder`` makes: the same arrays, shared."""
+    return _compiled_entry(builder, (value,), _shape_key(value))(value)
 
 
 def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
 
-    The law is stored as a typed function pointer (``LAW_TYPE``), so the compiled loop does
-    not depend on which controller it is and keeps one on-disk cache entry for all of them;
-    the loop itself (:func:`~bimanual.sim.tick.tick_loop`) as one too, so that
-    :func:`~bimanual.sim.tick.run_ticks` calls it without a copy of its code.
+    The parameters, state and scratch are held as records (:mod:`bimanual._records`), each
+    one pointer in the compiled loop. The law is stored as a typed function pointer
+    (``LAW_TYPE``), so the compiled loop does not depend on which controller it is and keeps
+    one on-disk cache entry for all of them; the loop itself
+    (:func:`~bimanual.sim.tick.tick_loop`) as one too, so that
+    :func:`~bimanual.sim.tick.run_ticks` calls it without a copy of its code. The Python
+    objects stay reachable as ``loop.held`` (:class:`LoopFields`).
     """
     scratch, buffers = tick_scratch(), plant_buffers(7)
-    fields = (params, law, state, scratch, buffers, tick_loop)
-    # The overload's own entry point: a plain call would type the law as this one
-    # dispatcher, not as the function pointer, and compile a new, uncacheable loop type.
-    loop: Loop = _entry_point(fields)(*fields)
+    records = (
+        _record(_params_record, params),
+        _record(_state_record, state),
+        _record(_scratch_record, scratch),
+    )
+    p, st, s = records
+    fields = (p, law, st, s, buffers, tick_loop)
+    key = _shape_key((params, state, scratch, buffers))
+    # The overload's own entry point, typed with the law and the loop as function pointers:
+    # a plain call would type the law as this one dispatcher, not as the function pointer,
+    # and compile a new, uncacheable loop type.
+    entry = _ENTRIES.get((_build, key)) if key is not None else None
+    if entry is None:
+        run_type = _run_type(p, st, s, buffers)
+        arg_types = (*run_type.signature.args[:5], run_type)
+        if arg_types not in _build.overloads:
+            _build.compile(arg_types)
+        entry = _build.overloads[arg_types].entry_point
+        if key is not None:
+            _ENTRIES[(_build, key)] = entry
+    loop: Loop = entry(*fields)
+    loop.held = LoopFields(params, state, scratch, buffers)
     return loop
