@@ -223,9 +223,9 @@ export function startLive(info) {
 
   // A page update: the robot posed from the newest state and drawn (skipped when nothing
   // changed: a paused session leaves the CPU to the loop).
-  function frame() {
+  function frame(now) {
     if (state) view.robot.update(state, state.robot_version);
-    if (view.robot.render()) drawCount++;
+    if (view.robot.render(now)) drawCount++;
     drawPad();
     requestAnimationFrame(frame);
   }

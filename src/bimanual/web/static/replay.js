@@ -215,7 +215,7 @@ export async function startReplay(info) {
       if (t >= duration()) { t = duration(); setPlaying(false); }
       show();
     }
-    for (const { view } of shown) if (view.robot.render()) drawCount++;
+    for (const { view } of shown) if (view.robot.render(now)) drawCount++;
     requestAnimationFrame(frame);
   }
 

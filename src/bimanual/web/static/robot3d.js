@@ -6,6 +6,7 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { mergeGeometries } from "three/addons/utils/BufferGeometryUtils.js";
+import { FrameCap } from "./pacing.js";
 
 const BALL_COLORS = { held: 0x3ecf7a, dropped: 0x8a96a3, damaged: 0xff5d5d };
 const ARM_TINT = { left: 0x4ea1ff, right: 0xff9a3c };  // leader blue, follower orange
@@ -45,8 +46,7 @@ export class Robot3D {
     const info = gl.getExtension("WEBGL_debug_renderer_info");
     const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
     this.software = /swiftshader|llvmpipe|software/i.test(name);
-    this.maxHz = this.software ? SOFTWARE_MAX_HZ : Infinity;
-    this._budget = 1;
+    this.cap = new FrameCap(this.software ? SOFTWARE_MAX_HZ : Infinity);
     this.maxPixelRatio = Math.min(window.devicePixelRatio || 1, 2);
     this.pixelRatio = this.maxPixelRatio;
     this.renderer.setPixelRatio(this.pixelRatio);
@@ -333,17 +333,15 @@ export class Robot3D {
     this.dirty = true;
   }
 
-  // Render if anything changed (pose, camera, size, meshes), at most maxHz at a display
-  // rate of displayHz (one call per animation frame); returns whether it did.
-  render(displayHz = 60) {
+  get maxHz() { return this.cap.maxHz; }
+  set maxHz(hz) { this.cap.maxHz = hz; }
+
+  // Render if anything changed (pose, camera, size, meshes), at most maxHz frames per second
+  // (one call per animation frame, now: its timestamp [ms]); returns whether it did.
+  render(now = performance.now()) {
     this.controls.update();
-    if (!this.dirty) return false;
-    if (Number.isFinite(this.maxHz)) {
-      const step = this.maxHz / displayHz;   // frames owed per animation frame
-      this._budget = Math.min(1 + step, this._budget + step);
-      if (this._budget < 1) return false;
-      this._budget -= 1;
-    }
+    this.cap.tick(now);
+    if (!this.dirty || !this.cap.take()) return false;
     this.dirty = false;
     this.renderer.render(this.world, this.camera);
     return true;
