@@ -9,6 +9,7 @@ const SEND_PERIOD_MS = 10;     // device messages at 100 Hz, well inside the 100
 const HISTORY_S = 12;          // the plots show the last seconds
 const PLOT_PERIOD_MS = 100;    // the plots redraw at 10 Hz; the robot every frame
 const READOUT_PERIOD_MS = 100;
+const PAD_PERIOD_MS = 33;      // the pad at 30 Hz at most while the robot is not drawn
 const SPEED_WINDOW_S = 0.1;    // the leader's speed before a drop, over this window
 
 export function startLive(info) {
@@ -120,9 +121,10 @@ export function startLive(info) {
   setInterval(() => { if (state && state.running) sendDevice(); }, SEND_PERIOD_MS);
 
   let padDrawn = null;   // what the pad shows, to redraw it only when that changes
+  // Redraw the pad if what it shows changed; returns whether it did.
   function drawPad() {
     const key = JSON.stringify([device, state && state.device_command, state && state.rendered_force_device_n, half()]);
-    if (key === padDrawn) return;
+    if (key === padDrawn) return false;
     padDrawn = key;
     const ctx = pad.getContext("2d"), W = pad.width, H = pad.height, h = half();
     ctx.fillStyle = "#0c1014"; ctx.fillRect(0, 0, W, H);
@@ -150,6 +152,7 @@ export function startLive(info) {
     ctx.fillStyle = "#8a96a3"; ctx.font = "11px sans-serif";
     ctx.fillText(`y ±${(h * 100).toFixed(0)} cm →`, 6, H - 6);
     ctx.fillText("z ↑", 6, 14);
+    return true;
   }
 
   function updatePlots() {
@@ -222,11 +225,16 @@ export function startLive(info) {
   $("controller").onchange = (e) => control("controller", e.target.value);
 
   // A page update: the robot posed from the newest state and drawn (skipped when nothing
-  // changed: a paused session leaves the CPU to the loop).
+  // changed: a paused session leaves the CPU to the loop). The pad is redrawn in the frames
+  // the robot is drawn in, or PAD_PERIOD_MS after its last redraw when the robot is not: a
+  // state changes the pad's force and command at 60 Hz, and each page frame that changes
+  // only the pad costs the browser's compositor as much again.
+  let padAt = -Infinity;
   function frame(now) {
     if (state) view.robot.update(state, state.robot_version);
-    if (view.robot.render(now)) drawCount++;
-    drawPad();
+    const drawn = view.robot.render(now);
+    if (drawn) drawCount++;
+    if ((drawn || now - padAt >= PAD_PERIOD_MS) && drawPad()) padAt = now;
     requestAnimationFrame(frame);
   }
 
