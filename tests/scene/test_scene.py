@@ -10,13 +10,14 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 
 from bimanual.robot import icub_arm
 from bimanual.scene import arm_joints, hand_frame, link_poses, load_scene
-from bimanual.scene.meshes import glb_name
+from bimanual.scene.meshes import glb_name, resolve
 from bimanual.scene.model import DRAWN_FROM, model_files, upper_body
 
 N_CONFIGS = 200
@@ -79,3 +80,47 @@ def test_meshes_convert_once_into_the_cache(tmp_path: Path) -> None:
     assert {p: p.stat().st_mtime_ns for p in again.meshes.values()} == stamps
     assert all(glb_name(m) in {p.name for p in stamps} for m in small)
     assert all(p.is_relative_to(tmp_path) for p in stamps)
+
+
+#: The decimated surfaces' distance to the model's, 95th percentile [m]: the links that move
+#: (arms, forearms) keep their shape; the chest and the head, larger and still, lose more.
+DEVIATION_TOL = {"arm": 1e-3, "forearm": 1e-3, "head": 2.5e-3, "chest": 7e-3}
+MAX_TRIANGLES = 10_000  # the upper body's, all meshes (see bimanual.scene.meshes)
+
+
+def _surface_gap(a: Any, b: Any, n: int = 10_000, dense: int = 300_000) -> np.ndarray:
+    """Distances [mesh units] from points on each surface to the other (sampled densely)."""
+    import trimesh
+    from scipy.spatial import cKDTree
+
+    def sample(mesh: Any, count: int, seed: int) -> np.ndarray:
+        return trimesh.sample.sample_surface(mesh, count, seed=seed)[0]
+
+    a, b = a.to_geometry(), b.to_geometry()
+    return np.concatenate(
+        [
+            cKDTree(sample(b, dense, 1)).query(sample(a, n, 2))[0],
+            cKDTree(sample(a, dense, 3)).query(sample(b, n, 4))[0],
+        ]
+    )
+
+
+def test_decimated_meshes_keep_the_models_shape(scene) -> None:  # type: ignore[no-untyped-def]
+    import trimesh
+
+    _, packages, _ = model_files()
+    visuals = [v for vs in scene.tree.visuals.values() for v in vs]
+    triangles, checked = 0, {}
+    for v in visuals:
+        served = trimesh.load(scene.meshes[v.mesh], force="scene")
+        triangles += sum(len(g.faces) for g in served.geometry.values())
+        stem = Path(v.mesh).stem.removeprefix("icub_")  # chest, head, l_arm, r_forearm...
+        part = stem.removeprefix("l_")  # the right side's meshes mirror the left's
+        if part in DEVIATION_TOL and not stem.startswith("r_"):
+            source = trimesh.load(resolve(v.mesh, packages), force="scene")
+            gap = float(np.percentile(_surface_gap(source, served), 95)) * v.scale[0]
+            checked[part] = gap
+    print({k: f"{g * 1e3:.2f} mm" for k, g in checked.items()}, f"{triangles} triangles")
+    assert set(checked) == set(DEVIATION_TOL)
+    assert all(checked[k] <= tol for k, tol in DEVIATION_TOL.items()), checked
+    assert triangles <= MAX_TRIANGLES

@@ -24,10 +24,13 @@ from bimanual.errors import InputError
 
 #: Bump when the conversion changes, so that caches made by older code are not used.
 CONVERTER_VERSION = "1"
-#: Triangles kept per mesh file at most (the chest has 9,500, the head 6,600): a browser
-#: without a GPU (headless chromium renders with SwiftShader, on the CPU) spends much of its
-#: frame on vertices; ~12,000 triangles for the upper body keep it above 30 frames/s.
-FACES_PER_MESH = 3000
+#: Triangles kept per mesh file at most (the chest has 9,500, the head 6,600, an upper arm
+#: 2,000): a browser without a GPU (headless chromium renders with SwiftShader, on the CPU)
+#: spends about 1 ms of CPU per 1,000 triangles a frame (measured: the robot's 14,400 at 3,000
+#: a file cost 16 ms of a 27 ms frame), so the upper body is drawn with 9,900. The surfaces
+#: stay within 0.6 mm of the model's (95th percentile) on the arms, 1.8 mm on the head and
+#: 6 mm on the chest (tests/scene/test_scene.py measures it).
+FACES_PER_MESH = 1500
 #: A part with fewer triangles than this is kept as it is (a box, a cylinder).
 FACES_KEPT = 200
 

@@ -202,7 +202,7 @@ export class Robot3D {
     const material = new THREE.MeshLambertMaterial({
       color: BALL_COLORS.held, transparent: true, opacity: 0.6,
     });
-    this.ball = new THREE.Mesh(new THREE.SphereGeometry(1, 32, 20), material);
+    this.ball = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16), material);  // 720 triangles
     this.ball.visible = false;
     this.world.add(this.ball);
   }
