@@ -6,7 +6,9 @@ network client streams a recorded trace over UDP at 1 kHz, and a headless Chromi
 page drawing the iCub's meshes, the same with stick figures (``--no-meshes``; the tick's
 lateness should not depend on which), and the meshes with a 200 us spin. The page's updates
 (frames drawn, each from a new state) and state messages per second are sampled every second of
-the session. Prints a table and writes ``benchmarks/results/teleop_realtime.json``.
+the session. Prints a table and writes ``benchmarks/results/teleop_realtime.json``, with the
+machine's 1-minute load average before and after each session (the machine is shared: compare
+runs made under about the same load).
 
 Backend: the compiled simulation (``bimanual.sim.live.LiveSimulation``), or with ``--fake`` the
 test double (``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -64,6 +67,7 @@ def session(seconds: float, spin_us: float, tmp: Path, fake: bool, meshes: bool 
     trace = np.column_stack([t, 0 * t, 0.01 * np.sin(2 * np.pi * t / 1.5), 0 * t])
     path = tmp / "trace.csv"
     np.savetxt(path, trace, delimiter=",", header="t,x,y,z", comments="", fmt="%.9g")
+    load_before = os.getloadavg()
     app.start(duration_s=seconds + 3.0)
     app.session.control("start").result(timeout=5)
     page_hz = None
@@ -126,6 +130,8 @@ def session(seconds: float, spin_us: float, tmp: Path, fake: bool, meshes: bool 
         "page_state_hz": page_hz,
         "page_stats": app.session.page_stats,
         "drops": app.session.drops.as_dict(),
+        # The machine is shared: its 1-minute load average before and after the session.
+        "load_1min": [load_before[0], os.getloadavg()[0]],
     }
 
 
@@ -144,9 +150,9 @@ def main() -> int:
     print(
         "| page draws | spin [us] | s | ticks | lateness median / p99 / max [ms] | batched | "
         "send->cmd median / p99 / max [ms] | UDP RTT median / p99 [ms] | "
-        "page updates median / p5 / min [Hz] | state msgs median [Hz] |"
+        "page updates median / p5 / min [Hz] | state msgs median [Hz] | load before / after |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in runs:
         p, s, c = r["pacing"], r["send_to_command_ms"], r["client_round_trip_ms"]
         u, m = r["page_updates_hz"], r["page_state_hz_samples"]
@@ -156,7 +162,8 @@ def main() -> int:
             f"{p['lateness_max_ms']:.2f} | {p['batched_periods']} | "
             f"{s['median']:.3f} / {s['p99']:.3f} / {s['max']:.2f} | "
             f"{c['median']:.3f} / {c['p99']:.3f} | "
-            f"{u['median']:.0f} / {u['p5']:.0f} / {u['min']:.0f} | {m['median']:.0f} |"
+            f"{u['median']:.0f} / {u['p5']:.0f} / {u['min']:.0f} | {m['median']:.0f} | "
+            f"{r['load_1min'][0]:.1f} / {r['load_1min'][1]:.1f} |"
         )
     out = ROOT / "benchmarks" / "results" / "teleop_realtime.json"
     out.write_text(json.dumps(runs, indent=2))
