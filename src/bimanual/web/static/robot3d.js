@@ -7,6 +7,7 @@ import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { mergeGeometries } from "three/addons/utils/BufferGeometryUtils.js";
 import { FrameCap } from "./pacing.js";
+import { LIGHTS, vertexLitMaterial } from "./shading.js";
 
 const BALL_COLORS = { held: 0x3ecf7a, dropped: 0x8a96a3, damaged: 0xff5d5d };
 const ARM_TINT = { left: 0x4ea1ff, right: 0xff9a3c };  // leader blue, follower orange
@@ -34,8 +35,9 @@ export class Robot3D {
   // container: the element the canvas fills; scene: /api/page's scene (or null: sticks).
   constructor(container, scene, sceneError) {
     this.container = container;
-    // No MSAA and Lambert shading: in a software renderer (headless chromium, SwiftShader)
-    // per-pixel PBR and 4x samples cost most of the frame; the robot reads as well without.
+    // No MSAA and diffuse shading at the vertices: in a software renderer (headless chromium,
+    // SwiftShader) per-pixel PBR and 4x samples cost most of the frame; the robot reads as
+    // well without.
     // An opaque canvas without stencil: the compositor blends and copies less.
     this.renderer = new THREE.WebGLRenderer({
       antialias: false, alpha: false, stencil: false, powerPreference: "high-performance",
@@ -62,10 +64,14 @@ export class Robot3D {
     this.dirty = true;            // something changed since the last render
     this.controls.addEventListener("change", () => { this.dirty = true; });
     this.world = new THREE.Scene();
-    this.world.add(new THREE.HemisphereLight(0xdfe8f0, 0x202830, 2.2));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
-    sun.position.set(-1.5, 1.0, 2.0);
+    // The lights of the ball and the overlays; the robot's material computes the same.
+    const sky = new THREE.HemisphereLight(LIGHTS.sky, LIGHTS.ground, LIGHTS.hemisphere);
+    sky.position.set(0, 0, 1);   // the sky above (three's default is +y)
+    this.world.add(sky);
+    const sun = new THREE.DirectionalLight(LIGHTS.sun, LIGHTS.sunIntensity);
+    sun.position.set(...LIGHTS.sunFrom);
     this.world.add(sun);
+    this.robotMaterial = vertexLitMaterial();
     const grid = new THREE.GridHelper(1.2, 24, 0x2a323b, 0x1d252d);
     grid.rotation.x = Math.PI / 2;  // three's grid lies in xz; ours is the xy plane
     grid.position.z = -0.12;        // about the robot's waist, below the lap belt
@@ -151,9 +157,9 @@ export class Robot3D {
     return null;
   }
 
-  // One mesh per glTF file: its parts merged into one geometry coloured per vertex, under one
-  // Lambert material (tinted for an arm). In a software renderer (headless chromium's
-  // SwiftShader) a draw call and per-pixel PBR shading cost most of a frame.
+  // One mesh per glTF file: its parts merged into one geometry coloured per vertex (tinted for
+  // an arm), under the robot's vertex-lit material (shading.js): in a software renderer
+  // (headless chromium's SwiftShader) per-pixel shading costs a good part of a frame.
   _merged(gltf, tintColor) {
     const tint = tintColor == null ? null : new THREE.Color(tintColor);
     const parts = [];
@@ -176,7 +182,7 @@ export class Robot3D {
     });
     const merged = mergeGeometries(parts, false);
     parts.forEach((g) => g.dispose());
-    return new THREE.Mesh(merged, new THREE.MeshLambertMaterial({ vertexColors: true }));
+    return new THREE.Mesh(merged, this.robotMaterial);
   }
 
   _buildSticks() {
