@@ -6,6 +6,8 @@ import * as THREE from "three";
 import { GLTFLoader } from "three/addons/loaders/GLTFLoader.js";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 import { mergeGeometries } from "three/addons/utils/BufferGeometryUtils.js";
+import { FrameCap } from "./pacing.js";
+import { LIGHTS, vertexLitMaterial } from "./shading.js";
 
 const BALL_COLORS = { held: 0x3ecf7a, dropped: 0x8a96a3, damaged: 0xff5d5d };
 const ARM_TINT = { left: 0x4ea1ff, right: 0xff9a3c };  // leader blue, follower orange
@@ -33,8 +35,9 @@ export class Robot3D {
   // container: the element the canvas fills; scene: /api/page's scene (or null: sticks).
   constructor(container, scene, sceneError) {
     this.container = container;
-    // No MSAA and Lambert shading: in a software renderer (headless chromium, SwiftShader)
-    // per-pixel PBR and 4x samples cost most of the frame; the robot reads as well without.
+    // No MSAA and diffuse shading at the vertices: in a software renderer (headless chromium,
+    // SwiftShader) per-pixel PBR and 4x samples cost most of the frame; the robot reads as
+    // well without.
     // An opaque canvas without stencil: the compositor blends and copies less.
     this.renderer = new THREE.WebGLRenderer({
       antialias: false, alpha: false, stencil: false, powerPreference: "high-performance",
@@ -45,8 +48,7 @@ export class Robot3D {
     const info = gl.getExtension("WEBGL_debug_renderer_info");
     const name = info ? String(gl.getParameter(info.UNMASKED_RENDERER_WEBGL)) : "";
     this.software = /swiftshader|llvmpipe|software/i.test(name);
-    this.maxHz = this.software ? SOFTWARE_MAX_HZ : Infinity;
-    this._budget = 1;
+    this.cap = new FrameCap(this.software ? SOFTWARE_MAX_HZ : Infinity);
     this.maxPixelRatio = Math.min(window.devicePixelRatio || 1, 2);
     this.pixelRatio = this.maxPixelRatio;
     this.renderer.setPixelRatio(this.pixelRatio);
@@ -62,10 +64,14 @@ export class Robot3D {
     this.dirty = true;            // something changed since the last render
     this.controls.addEventListener("change", () => { this.dirty = true; });
     this.world = new THREE.Scene();
-    this.world.add(new THREE.HemisphereLight(0xdfe8f0, 0x202830, 2.2));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.6);
-    sun.position.set(-1.5, 1.0, 2.0);
+    // The lights of the ball and the overlays; the robot's material computes the same.
+    const sky = new THREE.HemisphereLight(LIGHTS.sky, LIGHTS.ground, LIGHTS.hemisphere);
+    sky.position.set(0, 0, 1);   // the sky above (three's default is +y)
+    this.world.add(sky);
+    const sun = new THREE.DirectionalLight(LIGHTS.sun, LIGHTS.sunIntensity);
+    sun.position.set(...LIGHTS.sunFrom);
     this.world.add(sun);
+    this.robotMaterial = vertexLitMaterial();
     const grid = new THREE.GridHelper(1.2, 24, 0x2a323b, 0x1d252d);
     grid.rotation.x = Math.PI / 2;  // three's grid lies in xz; ours is the xy plane
     grid.position.z = -0.12;        // about the robot's waist, below the lap belt
@@ -151,9 +157,9 @@ export class Robot3D {
     return null;
   }
 
-  // One mesh per glTF file: its parts merged into one geometry coloured per vertex, under one
-  // Lambert material (tinted for an arm). In a software renderer (headless chromium's
-  // SwiftShader) a draw call and per-pixel PBR shading cost most of a frame.
+  // One mesh per glTF file: its parts merged into one geometry coloured per vertex (tinted for
+  // an arm), under the robot's vertex-lit material (shading.js): in a software renderer
+  // (headless chromium's SwiftShader) per-pixel shading costs a good part of a frame.
   _merged(gltf, tintColor) {
     const tint = tintColor == null ? null : new THREE.Color(tintColor);
     const parts = [];
@@ -176,7 +182,7 @@ export class Robot3D {
     });
     const merged = mergeGeometries(parts, false);
     parts.forEach((g) => g.dispose());
-    return new THREE.Mesh(merged, new THREE.MeshLambertMaterial({ vertexColors: true }));
+    return new THREE.Mesh(merged, this.robotMaterial);
   }
 
   _buildSticks() {
@@ -202,7 +208,7 @@ export class Robot3D {
     const material = new THREE.MeshLambertMaterial({
       color: BALL_COLORS.held, transparent: true, opacity: 0.6,
     });
-    this.ball = new THREE.Mesh(new THREE.SphereGeometry(1, 32, 20), material);
+    this.ball = new THREE.Mesh(new THREE.SphereGeometry(1, 24, 16), material);  // 720 triangles
     this.ball.visible = false;
     this.world.add(this.ball);
   }
@@ -333,17 +339,15 @@ export class Robot3D {
     this.dirty = true;
   }
 
-  // Render if anything changed (pose, camera, size, meshes), at most maxHz at a display
-  // rate of displayHz (one call per animation frame); returns whether it did.
-  render(displayHz = 60) {
+  get maxHz() { return this.cap.maxHz; }
+  set maxHz(hz) { this.cap.maxHz = hz; }
+
+  // Render if anything changed (pose, camera, size, meshes), at most maxHz frames per second
+  // (one call per animation frame, now: its timestamp [ms]); returns whether it did.
+  render(now = performance.now()) {
     this.controls.update();
-    if (!this.dirty) return false;
-    if (Number.isFinite(this.maxHz)) {
-      const step = this.maxHz / displayHz;   // frames owed per animation frame
-      this._budget = Math.min(1 + step, this._budget + step);
-      if (this._budget < 1) return false;
-      this._budget -= 1;
-    }
+    this.cap.tick(now);
+    if (!this.dirty || !this.cap.take()) return false;
     this.dirty = false;
     this.renderer.render(this.world, this.camera);
     return true;
