@@ -2,11 +2,11 @@
 
 :func:`make_loop` packs a run's :class:`~bimanual.sim.tick.TickParams`, its controller law
 and its :class:`~bimanual.sim.tick.TickState` into a numba StructRef, the parameters, state
-and scratch as records (:mod:`bimanual._records`): one pointer each in the compiled tick, whose
-first compilation took 38 s of CPU with them as tuples and 14 s as records. Passing this
-handle into compiled code costs a pointer, where unpacking the ~50 arrays inside would cost ~100 us a
-call: that is what lets the live session call :func:`~bimanual.sim.tick.run_ticks` once per
-1 ms tick.
+and scratch and the plant's buffers as records (:mod:`bimanual._records`): one pointer each
+in the compiled tick, whose first compilation took 38 s of CPU with them as tuples and 14 s
+as records. Passing this handle into compiled code costs a pointer, where unpacking the ~50
+arrays inside would cost ~100 us a call: that is what lets the live session call
+:func:`~bimanual.sim.tick.run_ticks` once per 1 ms tick.
 """
 
 from __future__ import annotations
@@ -67,9 +67,18 @@ class ScratchRecord(structref.StructRefProxy):
     """A :class:`~bimanual.sim.tick.TickScratch` as a record."""
 
 
+class BuffersRecordType(RecordType):
+    """numba type of :class:`BuffersRecord`."""
+
+
+class BuffersRecord(structref.StructRefProxy):
+    """A :class:`~bimanual.sim.plant.PlantBuffers` as a record."""
+
+
 define_record(ParamsRecordType, ParamsRecord, TickParams._fields)
 define_record(StateRecordType, StateRecord, TickState._fields)
 define_record(ScratchRecordType, ScratchRecord, TickScratch._fields)
+define_record(BuffersRecordType, BuffersRecord, PlantBuffers._fields)
 
 
 @compiled
@@ -88,6 +97,12 @@ def _state_record(value):
 def _scratch_record(value):
     """``value`` as a :class:`ScratchRecord`."""
     return ScratchRecord(*value)
+
+
+@compiled
+def _buffers_record(value):
+    """``value`` as a :class:`BuffersRecord`."""
+    return BuffersRecord(*value)
 
 
 @compiled
@@ -179,16 +194,17 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
         _record(_params_record, params),
         _record(_state_record, state),
         _record(_scratch_record, scratch),
+        _record(_buffers_record, buffers),
     )
-    p, st, s = records
-    fields = (p, law, st, s, buffers, tick_loop)
+    p, st, s, buf = records
+    fields = (p, law, st, s, buf, tick_loop)
     key = _shape_key((params, state, scratch, buffers))
     # The overload's own entry point, typed with the law and the loop as function pointers:
     # a plain call would type the law as this one dispatcher, not as the function pointer,
     # and compile a new, uncacheable loop type.
     entry = _ENTRIES.get((_build, key)) if key is not None else None
     if entry is None:
-        run_type = _run_type(p, st, s, buffers)
+        run_type = _run_type(p, st, s, buf)
         arg_types = (*run_type.signature.args[:5], run_type)
         if arg_types not in _build.overloads:
             _build.compile(arg_types)
