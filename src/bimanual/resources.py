@@ -55,10 +55,14 @@ def check_memory(need_bytes: float, what: str, fix: str) -> None:
         )
 
 
-def check_disk(folder: Path, need_bytes: float, what: str) -> None:
-    """Refuse ``what`` if the file system holding ``folder`` has less than ``need_bytes`` free."""
+def check_disk(folder: Path, need_bytes: float, what: str, fix: str = "") -> None:
+    """Refuse ``what`` if the file system holding ``folder`` has less than ``need_bytes`` free.
+
+    ``fix``, if given, ends the message ("decimate it (--record-every N)").
+    """
     free = shutil.disk_usage(folder).free
-    if need_bytes > free:
+    if not need_bytes <= free:  # NaN needs are refused too
         raise InputError(
             f"{folder}: {what} needs ~{need_bytes / 1e6:.3g} MB of disk, {free / 1e6:.3g} MB free"
+            + (f"; {fix}" if fix else "")
         )

@@ -72,8 +72,11 @@ class RunDir:
         overwrite: bool = False,
         need_bytes: float = 0.0,
         run_id: str | None = None,
+        need_fix: str = "",
     ) -> RunDir:
         """Check ``path`` for a run that writes ~``need_bytes`` and create it.
+
+        ``need_fix`` ends the message of a disk too small (how to need less).
 
         Raises
         ------
@@ -101,7 +104,7 @@ class RunDir:
                 f"--out {out}: holds another run's files ({', '.join(held)}); "
                 "choose another directory or pass --overwrite"
             )
-        check_disk(out, need_bytes, "the run")
+        check_disk(out, need_bytes, "the run", need_fix)
         return cls(out, run_id or new_run_id(), overwrite)
 
     def clear(self) -> None:

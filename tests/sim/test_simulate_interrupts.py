@@ -82,7 +82,8 @@ def test_a_real_signal_saves_the_run_so_far(tmp_path: Path, sig: signal.Signals)
     assert table.num_rows == summary["ticks"] + 1
     meta = table.schema.metadata
     assert meta[b"bimanual.run_id"].decode() == summary["run_id"]
-    assert meta[b"outcome"] == b"interrupted"
+    # the outcome is known at the end of the stream: the file's key-value metadata
+    assert pq.read_metadata(out / "timeseries.parquet").metadata[b"outcome"] == b"interrupted"
 
 
 def _state(out: Path) -> str:

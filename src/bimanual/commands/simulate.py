@@ -8,7 +8,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bimanual.arguments import add_overrides
+from bimanual.arguments import add_overrides, count
+from bimanual.errors import InputError
 from bimanual.interrupts import Interrupts
 from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
@@ -43,6 +44,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the run already in --out, if any"
     )
+    parser.add_argument(
+        "--record-every",
+        type=count,
+        default=1,
+        metavar="N",
+        help="write every N-th tick (and the last) to timeseries.parquet; the summary's "
+        "metrics are computed on every tick whatever N (default 1)",
+    )
     parser.add_argument("--plot", action="store_true", help="also save overview.png")
     parser.set_defaults(func=run)
 
@@ -60,10 +69,9 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
     from bimanual.operator import parse_operator_spec
-    from bimanual.report.figures import overview
-    from bimanual.sim.results import Results
-    from bimanual.sim.run import check_run_size, simulate
+    from bimanual.sim.run import check_run_size
     from bimanual.sim.scenario import load_scenario
+    from bimanual.sim.stream import disk_need
 
     scenario = load_scenario(args.scenario)
     if args.set:
@@ -71,21 +79,24 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
     if args.controller:
         scenario = scenario.with_controller(args.controller)
     source = None if args.operator is None else parse_operator_spec(args.operator)
-    check_run_size(scenario)
+    mujoco = args.backend == "mujoco"
+    if mujoco and args.record_every != 1:
+        raise InputError(
+            "--record-every: the analytic backend's option (mujoco records every tick)"
+        )
+    check_run_size(scenario, streamed=not mujoco)
     # --out is checked (a writable directory, room for the recording, no other run's files)
     # before anything is computed.
-    run_dir = RunDir.open(args.out, args.overwrite, need_bytes=scenario_disk_need(scenario))
-    results: Results
-    if args.backend == "mujoco":
-        from bimanual.engine import load_engine_config, simulate_engine
-
-        results = simulate_engine(scenario, load_engine_config(args.engine), source)
+    run_dir = RunDir.open(
+        args.out,
+        args.overwrite,
+        need_bytes=disk_need(scenario, args.record_every),
+        need_fix="decimate it (--record-every N) or shorten time.duration_s",
+    )
+    if mujoco:
+        summary = _run_engine(args, scenario, source, run_dir, interrupts)
     else:
-        results = simulate(scenario, source, stop=interrupts.requested)
-    if args.plot:  # before the summary, which is written last
-        run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
-    out = results.save(run_dir)
-    summary = results.summary()
+        summary = _run_analytic(args, scenario, source, run_dir, interrupts)
     err = summary["distance_error"]
     print(
         f"{args.backend}, {summary['controller']}: {summary['outcome']} "
@@ -93,7 +104,7 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
         f"distance error mean |e| {err['mean_abs_m']:.3e} m, max {err['max_abs_m']:.3e} m; "
         f"{summary['real_time_factor']:.0f}x real time"
     )
-    print(f"wrote {out / 'timeseries.parquet'} and {out / 'summary.json'}")
+    print(f"wrote {run_dir.path / 'timeseries.parquet'} and {run_dir.path / 'summary.json'}")
     if summary["outcome"] != "completed":
         print(json.dumps(summary["events"]))
     if interrupts.signum is not None:
@@ -102,8 +113,30 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
     return 0
 
 
-def scenario_disk_need(scenario: Any) -> float:
-    """Disk for the run's recording: its raw size, a bound of the compressed parquet [bytes]."""
-    from bimanual.sim.tick import N_COLUMNS
+def _run_analytic(
+    args: argparse.Namespace, scenario: Any, source: Any, run_dir: RunDir, interrupts: Interrupts
+) -> dict[str, Any]:
+    """The compiled loop, its recording streamed into ``run_dir``; the summary written last."""
+    from bimanual.report.figures import overview
+    from bimanual.sim.stream import TIMESERIES, read_results, simulate_streamed
 
-    return (scenario.n_ticks + 1) * N_COLUMNS * 8.0
+    run = simulate_streamed(scenario, run_dir, source, interrupts.requested, args.record_every)
+    if args.plot:  # from the file (strided: a long run's figure never holds it all)
+        results = read_results(run_dir.path / TIMESERIES, scenario, run.outcome)
+        run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
+    return run.save_summary(run_dir)
+
+
+def _run_engine(
+    args: argparse.Namespace, scenario: Any, source: Any, run_dir: RunDir, interrupts: Interrupts
+) -> dict[str, Any]:
+    """MuJoCo (in chunks, so an interrupt keeps its data); the run directory written after."""
+    from bimanual.engine import load_engine_config, simulate_engine
+    from bimanual.report.figures import overview
+
+    config = load_engine_config(args.engine)
+    results = simulate_engine(scenario, config, source, stop=interrupts.requested)
+    if args.plot:  # before the summary, which is written last
+        run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
+    results.save(run_dir)
+    return results.summary()

@@ -29,6 +29,7 @@ palm's penetration, normal and friction force) is in :data:`ENGINE_SIGNALS`.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -44,9 +45,15 @@ from bimanual.engine.controllers import (
 from bimanual.engine.results import ENGINE_SIGNALS, EngineResults, engine_columns
 from bimanual.engine.scene import Scene, build_scene
 from bimanual.errors import InputError
-from bimanual.operator import BackAndForth, Source
+from bimanual.operator import Source
 from bimanual.sim.results import OUTCOME_OF_STATUS
-from bimanual.sim.run import operator_targets, reference_offset
+from bimanual.sim.run import (
+    chunk_ticks,
+    operator_period,
+    operator_targets,
+    reference_offset,
+    run_in_chunks,
+)
 from bimanual.sim.scenario import PALM_NORMAL_SIGN, Scenario
 from bimanual.sim.tick import (
     BALL_DAMAGED,
@@ -159,42 +166,51 @@ def _event(status: int, t: float, m: dict[str, Any], ball0: np.ndarray) -> dict[
     return event
 
 
-def simulate_engine(
-    scenario: Scenario, config: MujocoTable, source: Source | None = None
-) -> EngineResults:
-    """Run ``scenario`` in MuJoCo (``source`` instead of its operator, if given).
+class _EngineRun:
+    """The engine's closed loop, stepped tick range by tick range (module docstring)."""
 
-    Deterministic: the engine, the controllers and the operator's seeded noise have no other
-    source of randomness, so the same inputs give the same recording bit for bit.
-    """
-    check_supported(scenario)
-    source = scenario.operator if source is None else source
-    n = scenario.n_ticks
-    targets, n_clipped = operator_targets(scenario, source, n)
-    scene = build_scene(scenario, config)
-    limits = np.asarray(scenario.config.follower.torque_limit_nm, dtype=np.float64)
-    leader = LeaderCommand(scenario)
-    servo = LeaderServo(scenario.leader, scenario.q0_leader, config.leader.servo_hz, limits)
-    reference = FollowerReference(scenario, reference_offset(scenario))
-    control = FollowerControl(scenario)
-    mj, model, data = scene.mj, scene.model, scene.data
-    rec = _Recorder(n)
-    m = _measure(scene, scenario)
-    ball0 = m["ball"]
-    rec.write(0, 0.0, targets[0], {**m, "q_d": reference.q, "dq_d": reference.dq})
-    lost_s, status, done = 0.0, RUNNING, n
-    start = time.perf_counter()
-    for j in range(n):
-        v_l = leader.step(targets[j], targets[j + 1])
-        tau_l = servo.torque(leader, m["q_l"], m["dq_l"], m["force_l"])
+    def __init__(self, scenario: Scenario, config: MujocoTable, targets: np.ndarray) -> None:
+        self.scenario, self.config, self.targets = scenario, config, targets
+        self.scene = build_scene(scenario, config)
+        limits = np.asarray(scenario.config.follower.torque_limit_nm, dtype=np.float64)
+        self.leader = LeaderCommand(scenario)
+        self.servo = LeaderServo(
+            scenario.leader, scenario.q0_leader, config.leader.servo_hz, limits
+        )
+        self.reference = FollowerReference(scenario, reference_offset(scenario))
+        self.control = FollowerControl(scenario)
+        self.rec = _Recorder(scenario.n_ticks)
+        self.m = _measure(self.scene, scenario)
+        self.ball0 = self.m["ball"]
+        ref = self.reference
+        self.rec.write(0, 0.0, targets[0], {**self.m, "q_d": ref.q, "dq_d": ref.dq})
+        self.lost_s, self.status = 0.0, RUNNING
+
+    def running(self) -> bool:
+        """True while no terminal event ended the run."""
+        return self.status == RUNNING
+
+    def step(self, done: int, n: int) -> int:
+        """Run ``n`` ticks from tick ``done`` (fewer if the run ends); return how many ran."""
+        for j in range(done, done + n):
+            self._tick(j)
+            if self.status != RUNNING:
+                return j + 1 - done
+        return n
+
+    def _tick(self, j: int) -> None:
+        """Tick ``j``: the leader from ``targets[j]`` to ``targets[j + 1]``, then the plant."""
+        scene, m, reference, control = self.scene, self.m, self.reference, self.control
+        v_l = self.leader.step(self.targets[j], self.targets[j + 1])
+        tau_l = self.servo.torque(self.leader, m["q_l"], m["dq_l"], m["force_l"])
         q_ref = reference.step(m["q_f"], m["hand_l"], v_l)
         tau_f = control.torque(reference, q_ref, m["q_f"], m["dq_f"], m["force"])
-        data.ctrl[scene.actuator["left"]] = tau_l
-        data.ctrl[scene.actuator["right"]] = tau_f
+        scene.data.ctrl[scene.actuator["left"]] = tau_l
+        scene.data.ctrl[scene.actuator["right"]] = tau_f
         for _ in range(scene.substeps):
-            mj.mj_step(model, data)
-        m = _measure(scene, scenario)
-        lost_s = 0.0 if m["touching"] else lost_s + scenario.dt
+            scene.mj.mj_step(scene.model, scene.data)
+        m = self.m = _measure(scene, self.scenario)
+        self.lost_s = 0.0 if m["touching"] else self.lost_s + self.scenario.dt
         row = {
             **m,
             "q_d": reference.q,
@@ -205,29 +221,54 @@ def simulate_engine(
             "kd": control.kd,
             "tau": tau_f,
             "tau_l": tau_l,
-            "q_c": leader.q,
+            "q_c": self.leader.q,
         }
-        rec.write(j + 1, (j + 1) * scenario.dt, targets[j + 1], row)
-        status = _status(scenario, m, lost_s, config.ball.contact_loss_s)
-        if status != RUNNING:
-            done = j + 1
-            break
+        self.rec.write(j + 1, (j + 1) * self.scenario.dt, self.targets[j + 1], row)
+        self.status = _status(self.scenario, m, self.lost_s, self.config.ball.contact_loss_s)
+
+
+def simulate_engine(
+    scenario: Scenario,
+    config: MujocoTable,
+    source: Source | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> EngineResults:
+    """Run ``scenario`` in MuJoCo (``source`` instead of its operator, if given).
+
+    The ticks run in chunks of :data:`bimanual.sim.run.CHUNK_S` of simulated time; between
+    chunks ``stop()`` (if given) is polled, and when it returns true the run ends with outcome
+    ``interrupted`` and the ticks run so far.
+
+    Deterministic: the engine, the controllers and the operator's seeded noise have no other
+    source of randomness, so the same inputs give the same recording bit for bit (in one
+    chunk or many).
+    """
+    check_supported(scenario)
+    source = scenario.operator if source is None else source
+    n = scenario.n_ticks
+    targets, n_clipped = operator_targets(scenario, source, n)
+    run = _EngineRun(scenario, config, targets)
+    start = time.perf_counter()
+    done, interrupted = run_in_chunks(n, chunk_ticks(scenario), run.step, stop, run.running)
     wall = time.perf_counter() - start
     t_end = done * scenario.dt
-    events = [
-        {"t": t_end, "event": "completed"} if status == RUNNING else _event(status, t_end, m, ball0)
-    ]
+    outcome = "interrupted" if interrupted else OUTCOME_OF_STATUS[run.status]
+    if interrupted:
+        events = [{"t": t_end, "event": "interrupted", "planned_ticks": n}]
+    elif run.status == RUNNING:
+        events = [{"t": t_end, "event": "completed"}]
+    else:
+        events = [_event(run.status, t_end, run.m, run.ball0)]
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
-    period = source.period if isinstance(source, BackAndForth) else None
     return EngineResults(
         scenario,
-        rec.rows[: done + 1].copy(),
-        OUTCOME_OF_STATUS[status],
+        run.rec.rows[: done + 1].copy(),
+        outcome,
         events,
         wall,
-        period,
+        operator_period(source),
         engine=config,
-        extra=rec.extra[: done + 1].copy(),
-        contact_inverse_inertia=scene.inverse_inertia,
+        extra=run.rec.extra[: done + 1].copy(),
+        contact_inverse_inertia=run.scene.inverse_inertia,
     )

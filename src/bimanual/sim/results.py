@@ -97,6 +97,16 @@ def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
 
 
+def nest_metrics(flat: dict[str, float | list[float]]) -> dict[str, Any]:
+    """``{"a.b": x}`` as ``{"a": {"b": x}}``, non-finite values (alone or in lists) as null."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        group, name = key.split(".", 1)
+        clean = [_finite(v) for v in value] if isinstance(value, list) else _finite(value)
+        out.setdefault(group, {})[name] = clean
+    return out
+
+
 @dataclass
 class Results:
     """A finished (or ended early) run.
@@ -144,8 +154,7 @@ class Results:
 
     def to_table(self, rows: slice = slice(None)) -> pa.Table:
         """The recording (or some of its rows) as an Arrow table, one float64 column each."""
-        block = self.data[rows]
-        return pa.table({n: pa.array(block[:, i]) for i, n in enumerate(column_names())})
+        return recording_table(self.data[rows])
 
     def to_pandas(self) -> Any:
         """The recording as a pandas DataFrame (needs pandas)."""
@@ -198,22 +207,17 @@ class Results:
             "torque": {"max_abs_nm": [_finite(float(x)) for x in np.max(np.abs(self["tau"]), 0)]},
         }
 
+    @property
+    def ticks(self) -> int:
+        """Ticks run (the recording's rows but the initial one)."""
+        return len(self.data) - 1
+
     def summary(self) -> dict[str, Any]:
         """Everything ``summary.json`` holds."""
-        sim = self.duration_s
-        return {
-            "outcome": self.outcome,
-            "controller": self.controller,
-            "duration_s": sim,
-            "planned_duration_s": self.scenario.config.time.duration_s,
-            **self.metrics(),
-            "events": self.events,
-            "wall_time_s": self.wall_time_s,
-            "real_time_factor": sim / self.wall_time_s if self.wall_time_s > 0 else None,
-            "ticks": len(self.data) - 1,
-            "software": software_versions(),
-            "scenario": self.scenario.raw,
-        }
+        return summary_fields(
+            self.scenario, self.outcome, self.duration_s, self.metrics(), self.events,
+            self.wall_time_s, self.ticks,
+        )  # fmt: skip
 
     def save(self, out: str | Path | RunDir) -> Path:
         """Write ``timeseries.parquet``, any :meth:`extra_files`, then ``summary.json``.
@@ -236,9 +240,90 @@ class Results:
     def _write_parquet(self, path: Path, run_id: str) -> None:
         """The recording in row groups, so that saving never holds a second copy of it (a
         60 s run is ~45 MB)."""
-        first = self.to_table(slice(0, _ROW_GROUP))
-        schema = first.schema.with_metadata({"bimanual.run_id": run_id, "outcome": self.outcome})
-        with pq.ParquetWriter(path, schema, compression="zstd") as w:
-            w.write_table(first.cast(schema))
-            for start in range(_ROW_GROUP, len(self.data), _ROW_GROUP):
-                w.write_table(self.to_table(slice(start, start + _ROW_GROUP)).cast(schema))
+        with RecordingWriter(path, run_id) as writer:
+            for start in range(0, len(self.data), _ROW_GROUP):
+                writer.add(self.data[start : start + _ROW_GROUP])
+            writer.finish(self.outcome)
+
+
+def summary_fields(
+    scenario: Scenario,
+    outcome: str,
+    duration_s: float,
+    metrics: dict[str, Any],
+    events: list[dict[str, Any]],
+    wall_time_s: float,
+    ticks: int,
+) -> dict[str, Any]:
+    """``summary.json``'s fields, in their order (``metrics`` from :meth:`Results.metrics`)."""
+    return {
+        "outcome": outcome,
+        "controller": scenario.config.controller.name,
+        "duration_s": duration_s,
+        "planned_duration_s": scenario.config.time.duration_s,
+        **metrics,
+        "events": events,
+        "wall_time_s": wall_time_s,
+        "real_time_factor": duration_s / wall_time_s if wall_time_s > 0 else None,
+        "ticks": ticks,
+        "software": software_versions(),
+        "scenario": scenario.raw,
+    }
+
+
+def recording_table(block: np.ndarray) -> pa.Table:
+    """Rows of a recording (m, N_COLUMNS) as an Arrow table, one float64 column each."""
+    return pa.table({n: pa.array(block[:, i]) for i, n in enumerate(column_names())})
+
+
+class RecordingWriter:
+    """``timeseries.parquet`` written as rows come: row groups of :data:`_ROW_GROUP` rows.
+
+    The schema carries the run's id (``bimanual.run_id``); :meth:`finish` adds the outcome to
+    the file's key-value metadata (``outcome``, read by ``pq.read_metadata``), known only at
+    the end of a streamed run. Use as a context manager: the file is closed (its footer
+    written) on leaving it.
+    """
+
+    def __init__(self, path: Path, run_id: str) -> None:
+        names = column_names()
+        schema = pa.schema([(n, pa.float64()) for n in names])
+        self._schema = schema.with_metadata({"bimanual.run_id": run_id})
+        self._writer = pq.ParquetWriter(path, self._schema, compression="zstd")
+        self._pending: list[np.ndarray] = []
+        self._n_pending = 0
+        self.rows = 0
+
+    def add(self, block: np.ndarray) -> None:
+        """Queue rows (m, N_COLUMNS) (copied); full row groups are written."""
+        if len(block) == 0:
+            return
+        self._pending.append(np.array(block, dtype=np.float64))
+        self._n_pending += len(block)
+        self.rows += len(block)
+        while self._n_pending >= _ROW_GROUP:
+            self._flush(_ROW_GROUP)
+
+    def _flush(self, n: int) -> None:
+        """Write the first ``n`` queued rows as one row group."""
+        rows = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
+        self._writer.write_table(recording_table(rows[:n]).cast(self._schema))
+        rest = rows[n:]
+        self._pending = [rest] if len(rest) else []
+        self._n_pending = len(rest)
+
+    def finish(self, outcome: str) -> None:
+        """Write what is queued and record the run's outcome."""
+        if self._n_pending:
+            self._flush(self._n_pending)
+        self._writer.add_key_value_metadata({"outcome": outcome})
+
+    def close(self) -> None:
+        """Close the file (its footer)."""
+        self._writer.close()
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

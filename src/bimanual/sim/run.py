@@ -43,6 +43,8 @@ from bimanual.sim.tick import (
 )
 from bimanual.task import ball_state, contact_force
 
+#: ``step(done, m)``: run ``m`` ticks from tick ``done``, return how many ran.
+StepFn = Callable[[int, int], int]
 #: Tick codes of the scenario's ``follower.reference`` forms.
 REFERENCE_CODES = {
     "paper-euler": REFERENCE_PAPER_EULER,
@@ -257,6 +259,43 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     return np.ascontiguousarray(targets), n_clipped
 
 
+class TargetStream:
+    """:func:`operator_targets` tick range by tick range, for a run that never holds them all.
+
+    The device samples are drawn from the same seeded generator in the same order and
+    mapped row by row, so the rows equal :func:`operator_targets`' (tested).
+    """
+
+    def __init__(self, scenario: Scenario, source: Source) -> None:
+        self.scenario = scenario
+        self.source = source
+        self.rng = np.random.default_rng(scenario.config.seed)
+        self.n_clipped = 0
+        self._shift: np.ndarray | None = None
+        self._last: np.ndarray | None = None  # the last row handed out, tick ``_next - 1``
+        self._next = 0
+
+    def rows(self, m: int) -> np.ndarray:
+        """The targets of the next ``m`` ticks with the one before them: ``(m + 1, 3)``."""
+        first = self._next
+        new = m + 1 if self._last is None else m
+        t = np.arange(first, first + new) * self.scenario.dt
+        device = self.scenario.sampler.corrupt(self.source.positions(t), self.rng)
+        targets, n_clipped = self.scenario.device.to_root(device)
+        self.n_clipped += n_clipped
+        if self._shift is None:
+            anchored = self.scenario.device_anchored
+            shift = self.scenario.device.translation - targets[0] if anchored else None
+            self._shift = np.zeros(3) if shift is None else shift
+        if self.scenario.device_anchored:
+            targets += self._shift
+        if self._last is not None:
+            targets = np.vstack([self._last, targets])
+        self._last = targets[-1].copy()
+        self._next = first + new
+        return np.ascontiguousarray(targets)
+
+
 #: Simulated time per call of the compiled loop [s]: between calls a run checks whether it
 #: was asked to stop, so an interrupt is acted on within ~15 ms of wall time (1 s runs in
 #: ~1/60 s on the paper scenario).
@@ -264,22 +303,77 @@ CHUNK_S = 1.0
 #: float64 columns held per tick: the recording, the leader's targets, the operator's times,
 #: its device samples before and after the device map, and the metrics' temporaries.
 _COLUMNS_PER_TICK = N_COLUMNS + 16
+#: Rows a streamed run holds beside its chunk: the parquet writer's queue and row group
+#: (:data:`bimanual.sim.results._ROW_GROUP` twice, rounded up).
+_STREAM_ROWS = 5_000
 
 
-def memory_need(scenario: Scenario) -> float:
-    """The memory a run of ``scenario`` takes, estimated from its length [bytes]."""
-    return (scenario.n_ticks + 1) * _COLUMNS_PER_TICK * 8.0
+def chunk_ticks(scenario: Scenario) -> int:
+    """Ticks per call of the compiled loop (:data:`CHUNK_S` of simulated time, at least 1)."""
+    return max(1, round(CHUNK_S / scenario.dt))
 
 
-def check_run_size(scenario: Scenario) -> None:
+def memory_need(scenario: Scenario, streamed: bool = False) -> float:
+    """The memory a run of ``scenario`` takes, estimated from its length [bytes].
+
+    A run held in memory (:func:`simulate`) keeps every tick; a streamed one
+    (:func:`bimanual.sim.stream.simulate_streamed`) one chunk and the writer's queue,
+    whatever its duration.
+    """
+    rows = scenario.n_ticks + 1
+    if streamed:
+        rows = min(rows, chunk_ticks(scenario) + 1 + _STREAM_ROWS)
+    return rows * _COLUMNS_PER_TICK * 8.0
+
+
+def check_run_size(scenario: Scenario, streamed: bool = False) -> None:
     """Refuse a run whose memory estimate exceeds the limit (:mod:`bimanual.resources`)."""
     time_ = scenario.config.time
     check_memory(
-        memory_need(scenario),
+        memory_need(scenario, streamed),
         f"simulate: {time_.duration_s:g} s at {time_.control_rate_hz:g} Hz "
         f"({scenario.n_ticks + 1} rows of {N_COLUMNS} columns)",
-        "shorten time.duration_s",
+        "shorten time.duration_s, or stream it to disk (bimanual simulate)",
     )
+
+
+def run_in_chunks(
+    n: int,
+    chunk: int,
+    step: StepFn,
+    stop: Callable[[], bool] | None,
+    running: Callable[[], bool],
+) -> tuple[int, bool]:
+    """Call ``step(done, m)`` (it runs ``m`` <= ``chunk`` ticks from tick ``done``, returns
+    how many ran) until ``n`` ticks ran, ``running()`` is false or ``stop()`` returned true.
+
+    Returns the ticks run and whether ``stop()`` ended it. The compiled loop counts time in
+    its ``status[1]``, so a run in chunks is the run in one call
+    (tests/sim/test_simulate_interrupts.py compares them bit for bit).
+    """
+    done = 0
+    while done < n and running():
+        if stop is not None and stop():
+            return done, True
+        done += step(done, min(chunk, n - done))
+    return done, False
+
+
+def end_events(
+    scenario: Scenario, last: np.ndarray, status: int, interrupted: bool, n_clipped: int
+) -> tuple[str, list[dict[str, Any]]]:
+    """The outcome and timed events of a run whose last recorded row is ``last``."""
+    if interrupted:
+        outcome = "interrupted"
+        events = [{"t": float(last[0]), "event": "interrupted", "planned_ticks": scenario.n_ticks}]
+    elif status == RUNNING:
+        outcome, events = "completed", [{"t": float(last[0]), "event": "completed"}]
+    else:
+        outcome = OUTCOME_OF_STATUS[status]
+        events = [outcome_event(status, last, lambda delta: ball_state(scenario.ball, delta))]
+    if n_clipped:
+        events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
+    return outcome, events
 
 
 def simulate(
@@ -292,6 +386,8 @@ def simulate(
     The run always ends with a recorded outcome: ``completed``, ``ball_dropped``,
     ``ball_damaged``, ``diverged``, or ``interrupted`` when ``stop()`` (polled every
     :data:`CHUNK_S` of simulated time) returned true, with the data up to that instant.
+    The whole recording is held in memory; ``bimanual simulate`` streams it to disk instead
+    (:func:`bimanual.sim.stream.simulate_streamed`).
 
     Raises
     ------
@@ -307,34 +403,23 @@ def simulate(
     rec = np.zeros((n + 1, N_COLUMNS))
     record_start(loop, targets[0], rec)
     run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
-    chunk = max(1, round(CHUNK_S / scenario.dt))
-    done, interrupted = 0, False
+
+    def step(done: int, m: int) -> int:
+        return int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
+
     start = time.perf_counter()
-    # Chunk after chunk: the loop counts time in status[1], so a run in chunks is the run
-    # in one call (tests/sim/test_interrupts.py compares them bit for bit).
-    while done < n and prep.state.status[0] == RUNNING:
-        if stop is not None and stop():
-            interrupted = True
-            break
-        m = min(chunk, n - done)
-        done += int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
+    status = prep.state.status
+    done, interrupted = run_in_chunks(
+        n, chunk_ticks(scenario), step, stop, lambda: bool(status[0] == RUNNING)
+    )
     wall = time.perf_counter() - start
-    status = int(prep.state.status[0])
-    events = _events(scenario, rec[: done + 1], status)
-    outcome = OUTCOME_OF_STATUS[status]
-    if interrupted:
-        outcome = "interrupted"
-        events = [{"t": float(rec[done, 0]), "event": "interrupted", "planned_ticks": n}]
-    if n_clipped:
-        events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
+    code = int(status[0])
+    outcome, events = end_events(scenario, rec[done], code, interrupted, n_clipped)
     # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
     data = rec if done == n else rec[: done + 1].copy()
-    period = source.period if isinstance(source, BackAndForth) else None
-    return Results(scenario, data, outcome, events, wall, period)
+    return Results(scenario, data, outcome, events, wall, operator_period(source))
 
 
-def _events(scenario: Scenario, rec: np.ndarray, status: int) -> list[dict[str, Any]]:
-    """The run's timed events, read back from the recording."""
-    if status == RUNNING:
-        return [{"t": float(rec[-1, 0]), "event": "completed"}]
-    return [outcome_event(status, rec[-1], lambda delta: ball_state(scenario.ball, delta))]
+def operator_period(source: Source) -> float | None:
+    """The operator's period [s] when its motion is periodic (the paper's back-and-forth)."""
+    return source.period if isinstance(source, BackAndForth) else None
