@@ -110,3 +110,43 @@ def test_the_mujoco_backend_refuses_a_model_based_structure() -> None:
     scenario = load_scenario("configs/paper.toml").with_controller("computed-torque")
     with pytest.raises(InputError, match="feed-forward structure only"):
         FollowerControl(scenario)
+
+
+def test_a_run_in_chunks_is_the_run_in_one_call_and_a_stop_keeps_its_ticks(
+    brief: Scenario, engine: MujocoTable, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from bimanual.sim import run as run_module
+
+    whole = simulate_engine(brief, engine)
+    monkeypatch.setattr(run_module, "CHUNK_S", 0.07)  # chunks of 70 ticks, the last short
+    chunked = simulate_engine(brief, engine)
+    assert np.array_equal(whole.data, chunked.data) and np.array_equal(whole.extra, chunked.extra)
+    polls = iter(range(100))
+    stopped = simulate_engine(brief, engine, stop=lambda: next(polls) == 2)  # after 2 chunks
+    assert stopped.outcome == "interrupted" and stopped.data.shape[0] == 141
+    assert stopped.events[0] == {"t": pytest.approx(0.14), "event": "interrupted",
+                                 "planned_ticks": 300}  # fmt: skip
+    assert np.array_equal(stopped.data, whole.data[:141])
+    assert stopped.summary()["ticks"] == 140
+
+
+def test_sigint_ends_a_mujoco_simulate_interrupted_with_its_data(tmp_path: Path) -> None:
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "run"
+    argv = [sys.executable, "-m", "bimanual.cli", "simulate", "--backend", "mujoco", "--out",
+            str(out), "--set", "time.duration_s=600", "--set", "operator.duration=600"]  # fmt: skip
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    end = time.monotonic() + 120
+    while not out.is_dir():  # --out is created once the signal handlers are set
+        assert proc.poll() is None and time.monotonic() < end, proc.communicate()
+        time.sleep(0.05)
+    time.sleep(3.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGINT, stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["outcome"] == "interrupted" and 0 <= summary["duration_s"] < 600
+    assert pq.read_table(out / "timeseries.parquet").num_rows == summary["ticks"] + 1

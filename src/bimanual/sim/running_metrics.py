@@ -265,6 +265,12 @@ class RunningMetrics:
             return
         if block.ndim != 2 or block.shape[1] != N_COLUMNS:
             raise ValueError(f"metrics: expected (m, {N_COLUMNS}) rows, got {block.shape}")
+        # non-finite rows (a diverged run's last) make their metrics NaN, without warnings
+        with np.errstate(invalid="ignore", over="ignore"):
+            self._add(block)
+
+    def _add(self, block: Array) -> None:
+        """:meth:`add` on a checked block."""
         if self.initial is None:
             self.initial = Initial.from_recording(block)
         rows = self._signals(block)
