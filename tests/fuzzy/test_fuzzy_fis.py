@@ -150,6 +150,27 @@ MALFORMED = [
     ("rule bad weight", "2, 1 (0.5) : 1", "2, 1 (1.5) : 1", "2, 1 (1.5)", "weight"),
     ("negated consequent", "2, 1 (0.5) : 1", "2, -1 (0.5) : 1", "2, -1", "not supported"),
     ("unknown section", "[Rules]", "[Rulez]", "[Rulez]", "unknown section"),
+    (
+        "input range width overflows",
+        "Range=[0 1]\nNumMFs=2\nMF1='lo'",
+        "Range=[-1e308 1e308]\nNumMFs=2\nMF1='lo'",
+        "Range=[-1e308",
+        "width overflows float64",
+    ),
+    (
+        "output range width overflows",
+        "Range=[0 1]\nNumMFs=2\nMF1='lo':'gaussmf'",
+        "Range=[-1e308 1e308]\nNumMFs=2\nMF1='lo':'gaussmf'",
+        "Range=[-1e308",
+        "width overflows float64",
+    ),
+    (
+        "output samples overflow",
+        "Range=[0 1]\nNumMFs=2\nMF1='lo':'gaussmf'",
+        "Range=[-1e307 1e307]\nNumMFs=2\nMF1='lo':'gaussmf'",
+        "Range=[-1e307",
+        "101 sampled points sum beyond float64",
+    ),
 ]
 
 
@@ -183,3 +204,17 @@ def test_malformed_file_is_refused(
     assert "\n" not in message
     assert message.startswith(f"{path}:{line}: "), message
     assert words in message, message
+
+
+@pytest.mark.parametrize("defuzz", ["centroid", "centre-of-sets", "sampled-centroid"])
+def test_the_widest_accepted_range_defuzzifies_to_finite_values(
+    tmp_path: Path, defuzz: str
+) -> None:
+    # 101 * 1e306 < 1.8e308: accepted, and every method stays finite over the inputs
+    text = GOOD.replace("Range=[0 1]\nNumMFs=2\nMF1='lo':'gaussmf'",
+                        "Range=[-1e306 1e306]\nNumMFs=2\nMF1='lo':'gaussmf'")  # fmt: skip
+    path = tmp_path / "wide.fis"
+    path.write_text(text)
+    system = read_fis(path).with_defuzz(defuzz)
+    values = system.evaluate(np.linspace(0.0, 1.0, 11)[:, None])
+    assert np.all(np.isfinite(values))

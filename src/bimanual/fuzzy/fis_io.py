@@ -24,7 +24,7 @@ from pathlib import Path
 
 from bimanual.errors import InputError
 from bimanual.fuzzy.membership import MembershipFunction
-from bimanual.fuzzy.system import FuzzySystem, Rule, Variable
+from bimanual.fuzzy.system import FuzzySystem, Rule, Variable, check_sampled_range
 from bimanual.validation import read_text
 
 _SECTION = re.compile(r"^\[(System|Input\s*(\d+)|Output\s*(\d+)|Rules)\]$")
@@ -183,7 +183,13 @@ def read_fis(path: str | Path) -> FuzzySystem:
                 sys_sec.keys[key][1], f"{key}={value!r} is not supported (only {wanted!r})"
             )
     inputs = [_variable(reader, s) for s in _numbered(reader, sys_sec, "Input")]
-    outputs = [_variable(reader, s) for s in _numbered(reader, sys_sec, "Output")]
+    output_secs = _numbered(reader, sys_sec, "Output")
+    outputs = [_variable(reader, s) for s in output_secs]
+    for sec, var in zip(output_secs, outputs, strict=True):
+        try:
+            check_sampled_range(var)  # at the Range line, before the system checks it again
+        except InputError as exc:
+            raise reader.fail(sec.keys["Range"][1], str(exc)) from None
     rules_sec = by_name.get("Rules")
     lines = rules_sec.rules if rules_sec else []
     n_rules = _int(reader, sys_sec, "NumRules")

@@ -59,6 +59,10 @@ class Variable:
         object.__setattr__(self, "sets", tuple(self.sets))
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
             raise InputError(f"variable {self.name!r}: range must be finite with lo < hi")
+        if not math.isfinite(hi - lo):
+            raise InputError(
+                f"variable {self.name!r}: range [{lo:g} {hi:g}]: its width overflows float64"
+            )
         if not self.sets:
             raise InputError(f"variable {self.name!r}: needs at least one membership function")
 
@@ -68,6 +72,26 @@ class Variable:
             if mf.name == set_name:
                 return i + 1
         raise InputError(f"variable {self.name!r} has no set named {set_name!r}")
+
+
+def check_sampled_range(var: Variable, n_samples: int = MATLAB_SAMPLE_POINTS) -> None:
+    r"""Refuse an output range whose sampled universe would not stay finite.
+
+    The sampled centroid sums :math:`y_i \mu(y_i)` over ``n_samples`` even points of the
+    range, so every partial sum is bounded by ``n_samples * max(|lo|, |hi|)``; when that
+    overflows float64 (a range of +-1e307, say) the centroid would be inf or NaN.
+
+    Raises
+    ------
+    InputError
+        Naming the variable, its range and the sample count.
+    """
+    lo, hi = var.range
+    if not math.isfinite(n_samples * max(abs(lo), abs(hi))):
+        raise InputError(
+            f"variable {var.name!r}: range [{lo:g} {hi:g}]: its {n_samples} sampled points "
+            "sum beyond float64 (the sampled centroid would not be finite); use a narrower range"
+        )
 
 
 @dataclass(frozen=True)
@@ -128,6 +152,8 @@ class FuzzySystem:
             raise InputError(f"n_samples must be >= 2, got {self.n_samples}")
         for k, rule in enumerate(self.rules, start=1):
             _check_rule(k, rule, self.inputs, self.outputs)
+        for var in self.outputs:
+            check_sampled_range(var, self.n_samples)
 
     def with_defuzz(self, method: str) -> FuzzySystem:
         """The same system with another defuzzification method."""
