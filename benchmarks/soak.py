@@ -73,6 +73,18 @@ def message(seq: int, pos: tuple[float, float, float]) -> bytes:
     return json.dumps(msg, separators=(",", ":")).encode()
 
 
+def operator_second(human: HumanOperator, first: int, n: int, dt: float) -> np.ndarray:
+    """The operator's positions at ticks ``first .. first + n - 1``, (n, 3) [m].
+
+    Sampled a second at a time: a minute at once (60,000 samples) takes ~17 MB of
+    temporaries, which glibc serves from the heap once its mmap threshold has risen, and
+    the heap's free pages then swing the resident memory by ~7 MB from minute to minute
+    (measured with mallinfo2: the heap's used bytes flat, its free bytes 8-19 MB). The
+    benchmark's own sampling must not be what it measures.
+    """
+    return human.positions((first + np.arange(n)) * dt)
+
+
 def live(minutes: float, seed: int) -> dict:
     backend = open_backend(PAPER, None)
     session = TeleopSession(backend, SafetyConfig(), publish_every=16)
@@ -86,13 +98,15 @@ def live(minutes: float, seed: int) -> dict:
     accepted, per_minute = 0, []
     seq = 0
     old = sign(KEY, message(1, (0.0, 0.0, 0.0)))
+    per_s = round(1.0 / backend.dt)
     for minute in range(n_min):
         start = time.perf_counter()
-        t = (minute * ticks_per_min + np.arange(ticks_per_min)) * backend.dt
-        positions = human.positions(t)
         for k in range(ticks_per_min):
+            if k % per_s == 0:  # the operator one second at a time (see operator_second)
+                positions = operator_second(human, minute * ticks_per_min + k, per_s, backend.dt)
             seq += 1
-            pos = (float(positions[k, 0]), float(positions[k, 1]), float(positions[k, 2]))
+            row = positions[k % per_s]
+            pos = (float(row[0]), float(row[1]), float(row[2]))
             datagram = sign(KEY, message(seq, pos))
             if handle_device_datagram(session, datagram, KEY, time.monotonic_ns(), window):
                 accepted += 1

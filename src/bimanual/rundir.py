@@ -26,8 +26,19 @@ from pathlib import Path
 from bimanual.errors import InputError
 from bimanual.resources import check_disk
 
-#: Names that mark a directory as holding a run's results (any command's).
-RUN_FILES = ("summary.json", "timeseries.parquet", "report.md", "runs.csv", "runs")
+#: Names that mark a directory as holding a run's results (any command's): a run's summary
+#: and recording, a report, a comparison's or sweep's rows, a sweep's or tuning's summary,
+#: a tuning's study.
+RUN_FILES = (
+    "summary.json",
+    "timeseries.parquet",
+    "report.md",
+    "runs.csv",
+    "runs",
+    "sweep.json",
+    "tune.json",
+    "study.db",
+)
 #: The run's summary: written last, so its presence means the run's files are complete.
 SUMMARY = "summary.json"
 #: The suffix of a file being written (renamed into place when complete).
@@ -43,6 +54,47 @@ def _first_existing(path: Path) -> Path:
     """The nearest ancestor of ``path`` (or itself) that exists."""
     while not path.exists() and path != path.parent:
         path = path.parent
+    return path
+
+
+def write_atomic(final: Path, writer: Callable[[Path], object], tag: str | None = None) -> Path:
+    """Write file ``final`` by ``writer(temporary_path)``, fsync it, rename it into place.
+
+    The temporary file is ``.<stem>.<tag>.partial<suffix>`` beside ``final`` (the same
+    extension at the end, so writers that infer a format from it still work); it is removed
+    if ``writer`` fails or is interrupted. ``tag`` defaults to a fresh run id.
+    """
+    final.parent.mkdir(parents=True, exist_ok=True)
+    partial = final.with_name(f".{final.stem}.{tag or new_run_id()}{PARTIAL_SUFFIX}{final.suffix}")
+    try:
+        writer(partial)
+        with open(partial, "rb+") as f:  # on disk before the rename makes it visible
+            os.fsync(f.fileno())
+        os.replace(partial, final)
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
+    return final
+
+
+def check_file_out(path: Path, what: str = "--out") -> Path:
+    """Check, before any computing, that file ``path`` can be written (a one-line error).
+
+    Raises
+    ------
+    InputError
+        If ``path`` is a directory, its folder is a file or missing, or not writable.
+    """
+    if path.is_dir():
+        raise InputError(f"{what} {path}: is a directory, not a file")
+    folder = path.parent
+    if not folder.is_dir():
+        raise InputError(f"{what} {path}: {folder} is not a directory")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
     return path
 
 
@@ -73,10 +125,13 @@ class RunDir:
         need_bytes: float = 0.0,
         run_id: str | None = None,
         need_fix: str = "",
+        own: tuple[str, ...] = (),
     ) -> RunDir:
         """Check ``path`` for a run that writes ~``need_bytes`` and create it.
 
-        ``need_fix`` ends the message of a disk too small (how to need less).
+        ``need_fix`` ends the message of a disk too small (how to need less). ``own`` names
+        run files the command resumes or replaces in place (a tuning's ``study.db`` and
+        ``tune.json``; the caller checks they are its own): they are not refused.
 
         Raises
         ------
@@ -98,7 +153,7 @@ class RunDir:
                 pass
         except OSError as exc:
             raise InputError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
-        held = [name for name in RUN_FILES if (out / name).exists()]
+        held = [name for name in RUN_FILES if (out / name).exists() and name not in own]
         if held and not overwrite:
             raise InputError(
                 f"--out {out}: holds another run's files ({', '.join(held)}); "
@@ -130,17 +185,24 @@ class RunDir:
     def write(self, name: str, writer: Callable[[Path], object]) -> Path:
         """Write file ``name`` by ``writer(temporary_path)``, then rename it into place."""
         self.clear()
+        return write_atomic(self.path / name, writer, self.run_id)
+
+    def write_dir(self, name: str, writer: Callable[[Path], object]) -> Path:
+        """Write folder ``name`` (a dataset) by ``writer(temporary_folder)``, then rename it
+        into place (its files fsynced first); an earlier folder of that name is replaced."""
+        self.clear()
         final = self.path / name
-        final.parent.mkdir(parents=True, exist_ok=True)
-        # The same extension at the end: writers that infer a format from it still work.
-        partial = final.with_name(f".{final.stem}.{self.run_id}{PARTIAL_SUFFIX}{final.suffix}")
+        partial = final.with_name(f".{final.name}.{self.run_id}{PARTIAL_SUFFIX}")
         try:
             writer(partial)
-            with open(partial, "rb+") as f:  # on disk before the rename makes it visible
-                os.fsync(f.fileno())
+            for file in sorted(p for p in partial.rglob("*") if p.is_file()):
+                with open(file, "rb+") as f:
+                    os.fsync(f.fileno())
+            if final.exists():
+                shutil.rmtree(final)
             os.replace(partial, final)
         except BaseException:
-            partial.unlink(missing_ok=True)
+            shutil.rmtree(partial, ignore_errors=True)
             raise
         return final
 

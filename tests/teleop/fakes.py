@@ -14,6 +14,8 @@ from typing import Any
 
 import numpy as np
 
+from bimanual.rundir import RunDir
+
 
 class FakeBackend:
     """Implements :class:`bimanual.teleop.backend.LiveBackend` with toy physics."""
@@ -111,8 +113,7 @@ class FakeBackend:
             "kd": [1.0] * 7,
         }
 
-    def save(self, out_dir: Path) -> Path:
-        out_dir.mkdir(parents=True, exist_ok=False)
+    def save(self, out: RunDir) -> Path:
         summary = {"outcome": self.outcome or "completed", "events": self.events}
-        (out_dir / "summary.json").write_text(json.dumps(summary))
-        return out_dir
+        out.write_text("summary.json", json.dumps(summary))
+        return out.path

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from bimanual import arguments
 from bimanual.arguments import add_overrides
+from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 
@@ -32,6 +33,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--processes", type=arguments.count, default=2, help="worker processes (2)")
     parser.add_argument("--out", type=Path, default=Path("runs/crosscheck"), help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run already in --out, if any"
+    )
     parser.set_defaults(func=run)
 
 
@@ -54,9 +58,10 @@ def run(args: argparse.Namespace) -> int:
     if args.set:
         scenario = scenario.with_overrides(parse_overrides(args.set))
     engine = load_engine_config(args.engine)
+    run_dir = RunDir.open(args.out, args.overwrite)  # checked before computing
     settings = CrosscheckSettings(
         n_poses=args.poses, duration_s=args.duration, processes=args.processes
     )
-    report = crosscheck(scenario, engine, args.out, settings)
+    report = crosscheck(scenario, engine, run_dir, settings)
     print(f"wrote {report} and {report.with_suffix('.md')}")
     return 0

@@ -7,8 +7,9 @@ import json
 from pathlib import Path
 from typing import Any
 
-from bimanual.commands.tune import add_study_arguments, study_config
+from bimanual.commands.tune import add_study_arguments, open_out, study_config
 from bimanual.experiments import cluster
+from bimanual.rundir import SUMMARY
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -35,6 +36,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", type=Path, default=Path("runs/duel"), help="output folder")
     add_study_arguments(parser)
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear --out first and start the studies afresh (without it, the same command "
+        "resumes them; a --storage URL's studies are kept and resumed either way)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -48,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.controller)) < 2 or len(set(args.controller)) != len(args.controller):
         raise InputError("duel needs two or more different --controller")
-    args.out.mkdir(parents=True, exist_ok=True)
+    run_dir = open_out(args, "duel", SUMMARY, "controllers")
     configs = {
         c: study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}") for c in args.controller
     }
@@ -70,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
                 scenario = tuning.tuned_scenario(config, trials[0])
                 held_out[c] = tuning.evaluate(client, scenario, test)
     result = summarise(args, configs, studies, best, held_out, test)
-    write(args.out, result, configs, studies, best)
+    write(run_dir, result, configs, studies, best)
     print(f"\n{result['verdict']}\nwrote {args.out / 'report.md'}, summary.json, pareto.png")
     return 0
 
@@ -92,6 +99,8 @@ def summarise(
     error = duel.paired(complete, objective.metric) if len(complete) == len(configs) else None
     effort = duel.paired(complete, objective.effort_metric) if error is not None else None
     return {
+        "command": "duel",
+        "controllers": list(configs),
         "scenario": str(args.scenario),
         "set": list(args.set),
         "trials": first.trials,
@@ -119,18 +128,18 @@ def summarise(
 
 
 def write(
-    out: Path,
+    run_dir: Any,
     result: dict[str, Any],
     configs: dict[str, Any],
     studies: dict[str, Any],
     best: dict[str, Any],
 ) -> None:
-    """``summary.json``, ``report.md``, ``pareto.png`` (with its CSV) and the best scenarios."""
+    """The best scenarios, ``pareto.png`` (with its CSV), ``report.md``, then
+    ``summary.json`` last, each renamed into place when whole."""
     from bimanual.experiments import duel, tuning
     from bimanual.report import sweep_figures
 
-    (out / "summary.json").write_text(json.dumps(result, indent=2, default=str) + "\n")
-    (out / "report.md").write_text(duel.markdown(result))
+    out = run_dir.path
     trials, chosen, held = {}, {}, {}
     metric, effort = result["objective"]["metric"], result["objective"]["effort_metric"]
     for c, study in studies.items():
@@ -147,12 +156,16 @@ def write(
                     sum(r[effort] for r in done) / len(done),
                 )
             scenario = tuning.tuned_scenario(configs[c], best[c])
-            (out / f"best-{c}.toml").write_text(
+            run_dir.write_text(
+                f"best-{c}.toml",
                 tuning.scenario_toml(
                     json_to_toml(scenario.raw), {}, "", name=f"{scenario.config.name}-duel-{c}"
-                )
+                ),
             )
     sweep_figures.pareto(trials, chosen, held, (metric, effort), out / "pareto.png")
+    run_dir.write_text("report.md", duel.markdown(result))
+    stamped = {"run_id": run_dir.run_id, **result}
+    run_dir.write_text(SUMMARY, json.dumps(stamped, indent=2, default=str) + "\n")
 
 
 def json_to_toml(raw: Any) -> str:

@@ -14,6 +14,7 @@ from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
 from bimanual.fuzzy.surface import save_surface
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem
+from bimanual.rundir import check_file_out, write_atomic
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
 if TYPE_CHECKING:
@@ -80,8 +81,7 @@ def run_surface(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(name)
     if out.is_dir():  # a folder: the figure under its default name in it
         out = out / name
-    if not out.parent.is_dir():
-        raise InputError(f"--out {out}: {out.parent} is not a directory")
+    check_file_out(out)  # before computing; the PNG is renamed into place when whole
     print(save_surface(system, out, output=args.output - 1, n=args.points))
     return 0
 
@@ -112,11 +112,16 @@ def run_calibrate(args: argparse.Namespace) -> int:
     if args.duration is not None:
         scenario = scenario.with_overrides({"time.duration_s": args.duration})
     out = args.out or args.scenario.with_name(f"{args.scenario.stem}-calibrated.toml")
+    check_file_out(out)  # before the training runs
     result = cal.calibrate(scenario, seeds, args.percentile)
     _print_calibration(result, scenario.follower.joint_names)
-    header = _header(args, seeds, out, result)
-    out.write_text(cal.calibrated_toml(args.scenario.read_text(), result, header))
-    load_scenario(out)  # what was written must load
+    text = cal.calibrated_toml(args.scenario.read_text(), result, _header(args, seeds, out, result))
+
+    def write(path: Path) -> None:
+        path.write_text(text, encoding="utf-8")
+        load_scenario(path)  # what is written must load, before it replaces the file
+
+    write_atomic(out, write)
     print(f"wrote {out}")
     return 0
 

@@ -7,7 +7,14 @@ from pathlib import Path
 from typing import Any
 
 from bimanual import arguments
-from bimanual.experiments.ik_precision import MODES, IkPrecisionConfig, run, write_results
+from bimanual.experiments.ik_precision import (
+    MODES,
+    IkPrecisionConfig,
+    check_size,
+    run,
+    write_results,
+)
+from bimanual.rundir import RunDir
 
 
 def register(subparsers: Any) -> None:
@@ -29,6 +36,9 @@ def register(subparsers: Any) -> None:
         "--seed", type=arguments.seed, default=defaults.seed, help="seed of the draws"
     )
     parser.add_argument("--out", type=Path, default=Path("runs/ik-check"), help="output dir")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the run already in --out, if any"
+    )
     parser.add_argument(
         "--duration", type=arguments.positive, default=defaults.duration_s, help="trial length [s]"
     )
@@ -64,8 +74,10 @@ def run_command(args: argparse.Namespace) -> int:
         noise_std_m=args.noise_std_m,
         quantum_m=args.quantum_m,
     )
+    check_size(config)
+    run_dir = RunDir.open(args.out, args.overwrite)  # checked before computing
     summary, trials = run(config)
-    paths = write_results(summary, trials, args.out)
+    paths = write_results(summary, trials, run_dir)
     print(
         f"ik-check {config.mode}: {config.trials} trials, "
         f"max error {summary['max_error_m']:.3e} m, "

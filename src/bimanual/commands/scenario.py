@@ -29,13 +29,16 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 
 def run_schema(args: argparse.Namespace) -> int:
     """Print the schema, or write it and print the path."""
+    from bimanual.rundir import check_file_out, write_atomic
     from bimanual.sim.scenario_model import scenario_schema
 
+    if args.out is not None:
+        check_file_out(args.out)
     text = json.dumps(scenario_schema(), indent=2) + "\n"
     if args.out is None:
         print(text, end="")
     else:
-        args.out.write_text(text)
+        write_atomic(args.out, lambda p: p.write_text(text, encoding="utf-8"))
         print(args.out)
     return 0
 

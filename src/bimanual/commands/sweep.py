@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import json
+import os
 from pathlib import Path
+from typing import Any
 
 from bimanual.experiments import cluster
+from bimanual.rundir import RunDir
+
+#: The sweep's summary, written last.
+SWEEP_JSON = "sweep.json"
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
@@ -21,13 +28,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--scenario", type=Path, help="base scenario (default: the file's)")
     parser.add_argument("--out", type=Path, default=Path("runs/sweep"), help="output folder")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace the sweep already in --out, if any"
+    )
     parser.add_argument("--plot", metavar="METRIC", help="the figure's metric (default: [plot])")
     cluster.add_arguments(parser)
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    """Check the file, run the sweep with a progress bar, write the dataset and the figure."""
+    """Check the file and --out, run the sweep with a progress bar, write the dataset, the
+    figure, and ``sweep.json`` last (:class:`~bimanual.rundir.RunDir`)."""
     from tqdm import tqdm
 
     from bimanual.errors import InputError
@@ -38,6 +49,7 @@ def run(args: argparse.Namespace) -> int:
         sw.check_metric(args.plot, "--plot")
     if args.batch is not None and args.batch < 1:
         raise InputError(f"--batch must be >= 1, got {args.batch}")
+    run_dir = RunDir.open(args.out, args.overwrite)  # checked before any run
     with cluster.dask_client(args.workers, args.scheduler, args.connect_timeout) as client:
         print(cluster.describe(client))
         n = cluster.n_workers(client)
@@ -45,15 +57,26 @@ def run(args: argparse.Namespace) -> int:
         print(f"workers warm (kernels loaded) in {sw.warm_workers(work, client):.1f} s")
         with tqdm(total=work.n_runs, desc="sweep", unit="run") as bar:
             results, timing = sw.run_sweep(work, client, batch, bar.update)
-    args.out.mkdir(parents=True, exist_ok=True)
-    root = sw.write_dataset(results, args.out)
+    # The dataset is written under a temporary name and renamed into place, then the
+    # figure; sweep.json (the sweep's summary, with the run's id) comes last.
+    root = run_dir.write_dir("runs", lambda tmp: _write_dataset(results, tmp))
     content = sw.summary(work, results, timing)
     figure = sw.plot(work, results, args.out, args.plot)
     content["timing"]["workers"] = n
-    sw.write_summary(args.out, content)
+    stamped = {"run_id": run_dir.run_id, **content}
+    run_dir.write_text(SWEEP_JSON, json.dumps(stamped, indent=2, default=str) + "\n")
     outcomes = ", ".join(f"{k} {n}" for k, n in sorted(content["outcomes"].items()))
     print(f"{results.num_rows} runs in {timing['wall_s']:.1f} s ({outcomes}); batches of {batch}")
     print(f"wrote {root} (Parquet, by operator) and {args.out / 'sweep.json'}")
     if figure is not None:
         print(f"wrote {figure}")
     return 0
+
+
+def _write_dataset(results: Any, folder: Path) -> None:
+    """The sweep's dataset as folder ``folder`` (``write_dataset`` writes ``<out>/runs``)."""
+    from bimanual.experiments import sweep as sw
+
+    staging = folder.with_name(folder.name + ".staging")
+    os.replace(sw.write_dataset(results, staging), folder)
+    staging.rmdir()

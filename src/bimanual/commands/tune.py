@@ -12,6 +12,9 @@ from bimanual.arguments import add_overrides
 from bimanual.experiments import cluster
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 
+#: The tuning's summary, written last.
+TUNE_JSON = "tune.json"
+
 
 def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     """The options ``tune`` and ``duel`` share: scenario, operators, objective, storage."""
@@ -82,7 +85,50 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--study", help="the study's name (default tune-CONTROLLER)")
     parser.add_argument("--out", type=Path, default=Path("runs/tune"), help="output folder")
     add_study_arguments(parser)
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="clear --out first and start the study afresh (without it, the same command "
+        "resumes the study in --out; a --storage URL's study is kept and resumed either way)",
+    )
     parser.set_defaults(func=run)
+
+
+def open_out(args: argparse.Namespace, command: str, own_summary: str, study_key: str) -> Any:
+    """``--out`` of a resumable study command, checked before any work.
+
+    The study's database (``study.db``) and the command's own summary (``own_summary``,
+    naming its study under ``study_key``) are this command's: a rerun of the same command
+    resumes the study and replaces the results. Another command's run files, or a summary of
+    another study, are refused unless ``--overwrite``, which clears ``--out`` now, the default
+    SQLite study with it, so the study starts afresh.
+    """
+    from bimanual.errors import InputError
+    from bimanual.rundir import RunDir
+
+    run_dir = RunDir.open(args.out, args.overwrite, own=(own_summary, "study.db"))
+    summary = args.out / own_summary
+    if args.overwrite:
+        run_dir.clear()
+    elif summary.exists():
+        try:
+            held = json.loads(summary.read_text(encoding="utf-8"))
+        except (ValueError, UnicodeDecodeError):
+            held = None
+        wanted = _study_names(args, command)
+        if not isinstance(held, dict) or held.get(study_key) not in wanted:
+            raise InputError(
+                f"--out {args.out}: holds another run's {own_summary}, not {command}'s of "
+                f"{', '.join(map(str, wanted))}; choose another directory or pass --overwrite"
+            )
+    return run_dir
+
+
+def _study_names(args: argparse.Namespace, command: str) -> list[Any]:
+    """What the command's summary names (tune: the study; duel: the controllers)."""
+    if command == "tune":
+        return [args.study or f"tune-{args.controller}"]
+    return [list(args.controller)]
 
 
 def study_config(args: argparse.Namespace, controller: str, space: Path, study: str) -> Any:
@@ -128,7 +174,7 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.experiments import tuning
     from bimanual.experiments.space import expand_operators
 
-    args.out.mkdir(parents=True, exist_ok=True)
+    run_dir = open_out(args, "tune", TUNE_JSON, "study")
     config = study_config(
         args, args.controller, args.space, args.study or f"tune-{args.controller}"
     )
@@ -147,42 +193,36 @@ def run(args: argparse.Namespace) -> int:
         held_out = {
             t.number: tuning.evaluate(client, tuning.tuned_scenario(config, t), test) for t in best
         }
-    write(args, config, study, best, held_out)
+    write(run_dir, args, config, study, best, held_out)
     return 0
 
 
 def write(
+    run_dir: Any,
     args: argparse.Namespace,
     config: Any,
     study: Any,
     best: list[Any],
     held_out: dict[int, list[dict[str, Any]]],
 ) -> None:
-    """``trials.csv``, ``best.toml`` (and ``pareto/trial-N.toml``), ``tune.json``."""
+    """``trials.csv``, ``best.toml`` (and ``pareto/trial-N.toml``), then ``tune.json`` last,
+    each renamed into place when whole; earlier Pareto files not among ``best`` removed."""
     from bimanual.experiments import tuning
-    from bimanual.experiments.space import overrides_of
 
     rows = tuning.trial_rows(study, config.params)
-    with open(args.out / "trials.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    run_dir.write("trials.csv", lambda p: _write_csv(p, rows))
     text = Path(args.scenario).read_text()
-    note = f"tuned: study {config.study_name}, trial"
-    files = []
     text = tuning.scenario_toml(text, _set_overrides(args), "--set of the tuning command")
-    for t in best:
-        point = tuning.point_of(t, config.params)
-        overrides = {
-            "controller.name": config.controller,
-            **overrides_of(config.base, config.params, point),
-        }
-        path = args.out / ("best.toml" if t is best[0] else f"pareto/trial-{t.number}.toml")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(tuning.scenario_toml(text, overrides, f"{note} {t.number}"))
-        files.append(str(path))
+    names = ["best.toml" if t is best[0] else f"pareto/trial-{t.number}.toml" for t in best]
+    for t, name in zip(best, names, strict=True):
+        run_dir.write_text(name, _tuned_toml(config, t, text))
+    for stale in sorted((args.out / "pareto").glob("trial-*.toml")):
+        if f"pareto/{stale.name}" not in names:
+            stale.unlink()
+    files = [str(args.out / name) for name in names]
     metric = config.objective.metric
     summary = {
+        "run_id": run_dir.run_id,
         "study": config.study_name,
         "storage": config.storage,
         "controller": config.controller,
@@ -200,7 +240,7 @@ def write(
         ],
         "files": files,
     }
-    (args.out / "tune.json").write_text(json.dumps(summary, indent=2, default=str) + "\n")
+    run_dir.write_text(TUNE_JSON, json.dumps(summary, indent=2, default=str) + "\n")
     if not best:
         print("no trial completed every training run: no best parameters")
         return
@@ -210,6 +250,29 @@ def write(
     print(f"best trial {t.number}: {t.params}; training value {t.values[0]:.4g}")
     print(f"held out: {len(done)}/{len(held_out[t.number])} completed, mean {metric} {shown}")
     print(f"wrote {files[0]}, trials.csv and tune.json in {args.out}")
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    """The trials' rows as CSV, a header first."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _tuned_toml(config: Any, trial: Any, text: str) -> str:
+    """The scenario file of ``trial``'s parameters (``text``: the base with the --set)."""
+    from bimanual.experiments import tuning
+    from bimanual.experiments.space import overrides_of
+
+    point = tuning.point_of(trial, config.params)
+    overrides = {
+        "controller.name": config.controller,
+        **overrides_of(config.base, config.params, point),
+    }
+    return tuning.scenario_toml(
+        text, overrides, f"tuned: study {config.study_name}, trial {trial.number}"
+    )
 
 
 def _set_overrides(args: argparse.Namespace) -> dict[str, Any]:

@@ -38,6 +38,7 @@ from bimanual.engine.squeeze import Squeeze, squeeze
 from bimanual.interrupts import die_with_parent
 from bimanual.report import crosscheck_figures as figures
 from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
+from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.results import Results
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
@@ -349,13 +350,15 @@ def _conclusion(
 def crosscheck(
     scenario: Scenario,
     engine: MujocoTable,
-    out_dir: str | Path,
+    out_dir: str | Path | RunDir,
     settings: CrosscheckSettings | None = None,
 ) -> Path:
-    """Run the cross-check of ``scenario`` under ``engine`` and write it into ``out_dir``.
+    """Run the cross-check of ``scenario`` under ``engine`` and write it into ``out_dir``
+    (a :class:`~bimanual.rundir.RunDir` opened before the run, or a folder).
 
     Returns the path of ``report.html``; ``report.md``, ``summary.json`` and the figures
-    (with their CSV data) are beside it.
+    (with their CSV data) are beside it. Every file is renamed into place when whole, the
+    runs and the report before ``summary.json``, which is written last.
     """
     s = settings or CrosscheckSettings()
     check_supported(scenario)
@@ -363,7 +366,9 @@ def crosscheck(
         scenario = scenario.with_overrides(
             {"time.duration_s": s.duration_s, "operator.duration": s.duration_s}
         )
-    out = Path(out_dir)
+    run_dir = out_dir if isinstance(out_dir, RunDir) else RunDir(Path(out_dir))
+    run_dir.clear()  # an --overwrite clears the earlier run before the first figure
+    out = run_dir.path
     out.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     cmp = _dynamics(scenario, engine, s.n_poses)
@@ -408,10 +413,9 @@ def crosscheck(
         "engine": engine.model_dump(mode="json"),
         "software": software_versions(),
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
     for backend, by in runs.items():
         for label, r in by.items():
-            r.save(out / "runs" / backend / label.replace(", ", "-").replace(" ", "_"))
+            r.save(run_dir.sub(f"runs/{backend}/" + label.replace(", ", "-").replace(" ", "_")))
     report = Report(
         title="Cross-check: the analytic model against MuJoCo and the official iCub",
         intro=(
@@ -475,4 +479,7 @@ def crosscheck(
         footer=f"Cross-check wall time {wall:.1f} s. Software: {json.dumps(software_versions())}",
     )
     write_markdown(report, out / "report.md")
-    return write_html(report, out / "report.html")
+    html = write_html(report, out / "report.html")
+    stamped = {"run_id": run_dir.run_id, **summary}  # last: the run is complete
+    run_dir.write_text(SUMMARY, json.dumps(stamped, indent=2, default=float) + "\n")
+    return html

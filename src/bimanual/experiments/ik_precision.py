@@ -45,6 +45,7 @@ from bimanual.operator import (
 )
 from bimanual.resources import check_memory
 from bimanual.robot import NAMED_POSES, icub_arm
+from bimanual.rundir import SUMMARY, RunDir
 
 MODES = ("paper", "clik")
 
@@ -347,6 +348,16 @@ def draw_trials(config: IkPrecisionConfig) -> list[tuple[float, float, int]]:
     ]
 
 
+def check_size(config: IkPrecisionConfig) -> None:
+    """Refuse trials whose signals would take more memory than the limit (one line)."""
+    # Every trial's signals are kept for the figure: 19 float64 columns per sample.
+    check_memory(
+        config.trials * (config.duration_s * config.rate_hz + 1) * 19 * 8,
+        f"ik-check: {config.trials} trials of {config.duration_s:g} s",
+        "run fewer or shorter trials",
+    )
+
+
 def run(config: IkPrecisionConfig) -> tuple[dict[str, Any], list[Trial]]:
     """Run every trial; return the summary (as written to ``summary.json``) and the trials.
 
@@ -356,12 +367,7 @@ def run(config: IkPrecisionConfig) -> tuple[dict[str, Any], list[Trial]]:
         If the trials' signals would take more memory than the limit
         (:mod:`bimanual.resources`).
     """
-    # Every trial's signals are kept for the figure: 19 float64 columns per sample.
-    check_memory(
-        config.trials * (config.duration_s * config.rate_hz + 1) * 19 * 8,
-        f"ik-check: {config.trials} trials of {config.duration_s:g} s",
-        "run fewer or shorter trials",
-    )
+    check_size(config)
     arm = icub_arm("left", config.version)
     trials = [run_trial(config, a, p, s) for a, p, s in draw_trials(config)]
     per_trial = [tr.summary(arm.q_min, arm.q_max, config.rate_hz) for tr in trials]
@@ -413,13 +419,15 @@ def _spread(x: np.ndarray) -> dict[str, float]:
     return {"mean": float(np.mean(x)), "min": float(np.min(x)), "max": float(np.max(x))}
 
 
-def write_results(summary: dict[str, Any], trials: list[Trial], out_dir: Path) -> list[Path]:
-    """Write ``summary.json`` and the Fig. 5-like ``ik_precision.png`` into ``out_dir``."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    summary_path = out_dir / "summary.json"
-    summary_path.write_text(json.dumps(summary, indent=2) + "\n")
-    figure_path = out_dir / "ik_precision.png"
-    plot_trials(summary, trials, figure_path)
+def write_results(summary: dict[str, Any], trials: list[Trial], out: Path | RunDir) -> list[Path]:
+    """Write the Fig. 5-like ``ik_precision.png``, then ``summary.json`` (with the run's id)
+    into ``out``: a :class:`~bimanual.rundir.RunDir` opened before the run, or a folder (its
+    files replaced, each renamed into place when whole)."""
+    run = out if isinstance(out, RunDir) else RunDir(Path(out))
+    run.path.mkdir(parents=True, exist_ok=True)
+    figure_path = run.write("ik_precision.png", lambda p: plot_trials(summary, trials, p))
+    stamped = {"run_id": run.run_id, **summary}
+    summary_path = run.write_text(SUMMARY, json.dumps(stamped, indent=2) + "\n")
     return [summary_path, figure_path]
 
 

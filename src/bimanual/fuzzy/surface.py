@@ -9,6 +9,7 @@ from numpy.typing import NDArray
 
 from bimanual.errors import InputError
 from bimanual.fuzzy.system import FuzzySystem
+from bimanual.rundir import write_atomic
 
 
 def control_surface(
@@ -48,7 +49,6 @@ def save_surface(system: FuzzySystem, path: str | Path, output: int = 0, n: int 
     ax.set_zlabel(system.outputs[output].name)
     ax.set_title(f"{system.name}: {system.outputs[output].name} ({system.defuzz})")
     fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=120)
+    out = write_atomic(Path(path), lambda p: fig.savefig(p, dpi=120))
     plt.close(fig)
     return out

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from bimanual.report.figures import save_data
+from bimanual.rundir import write_atomic
 from bimanual.sim.results import Results
 
 #: Short joint labels, in the project's order.
@@ -31,8 +32,7 @@ def _pyplot() -> Any:
 
 
 def _save(fig: Any, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    write_atomic(path, lambda p: fig.savefig(p, dpi=110))  # renamed into place when whole
     _pyplot().close(fig)
     return path
 

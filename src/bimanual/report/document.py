@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from bimanual.rundir import write_atomic
+
 
 @dataclass(frozen=True)
 class Table:
@@ -119,8 +121,8 @@ def write_html(report: Report, path: Path) -> Path:
     parts.append("<h2>Parameters and software</h2>")
     parts.append(f"<pre>{html.escape(json.dumps(report.parameters, indent=2))}</pre>")
     parts.append(f"<p>{html.escape(report.footer)}</p></body></html>")
-    path.write_text("\n".join(parts))
-    return path
+    text = "\n".join(parts)
+    return write_atomic(path, lambda p: p.write_text(text, encoding="utf-8"))
 
 
 def write_markdown(report: Report, path: Path) -> Path:
@@ -138,5 +140,5 @@ def write_markdown(report: Report, path: Path) -> Path:
             rel = fig.path.relative_to(path.parent)
             lines += [f"![{fig.caption}]({rel.as_posix()})", ""]
     lines += [report.footer, ""]
-    path.write_text("\n".join(lines))
-    return path
+    text = "\n".join(lines)
+    return write_atomic(path, lambda p: p.write_text(text, encoding="utf-8"))

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from bimanual.rundir import write_atomic
 from bimanual.sim.results import Results
 
 #: The three follower joints of Fig. 8 (the paper shows three without naming them): the two
@@ -30,8 +31,7 @@ def _pyplot() -> Any:
 
 
 def _save(fig, path: Path) -> Path:  # type: ignore[no-untyped-def]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
+    write_atomic(path, lambda p: fig.savefig(p, dpi=110))  # renamed into place when whole
     _pyplot().close(fig)
     return path
 

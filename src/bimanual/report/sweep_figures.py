@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from bimanual.report.figures import save_data
+from bimanual.rundir import write_atomic
 
 
 def _pyplot() -> Any:
@@ -26,9 +27,8 @@ def _pyplot() -> Any:
 
 
 def _written(fig: Any, path: Path) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    write_atomic(path, lambda p: fig.savefig(p, dpi=110))  # renamed into place when whole
     _pyplot().close(fig)
     return path
 

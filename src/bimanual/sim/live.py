@@ -17,6 +17,7 @@ import numpy as np
 
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
+from bimanual.rundir import RunDir
 from bimanual.sim.loop import make_loop
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.sim.run import initial_state, law_fields, prepare
@@ -252,6 +253,6 @@ class LiveSimulation:
             events.append({"t": self.t, "event": "completed"})
         return Results(self.scenario, data, outcome, events, self._wall)
 
-    def save(self, out_dir: str | Path) -> Path:
+    def save(self, out_dir: str | Path | RunDir) -> Path:
         """Write the simulation as a run directory like ``bimanual simulate``'s."""
         return self.results().save(out_dir)

@@ -13,6 +13,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from bimanual.rundir import RunDir
+
 
 class LiveBackend(Protocol):
     """A simulation stepped one control period at a time by a live device.
@@ -60,5 +62,6 @@ class LiveBackend(Protocol):
     def flag_input_lost(self) -> None:
         """Record the ``input_lost`` event at the current time."""
 
-    def save(self, out_dir: Path) -> Path:
-        """Write a run directory like ``bimanual simulate``'s and return its path."""
+    def save(self, out: RunDir) -> Path:
+        """Write a run directory like ``bimanual simulate``'s into ``out`` (its summary
+        last) and return its path."""

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from bimanual.errors import InputError
+from bimanual.rundir import RunDir
 from bimanual.teleop.backend import LiveBackend
 from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.pacing import SampleBuffer
@@ -246,13 +247,18 @@ class TeleopSession:
         return True
 
     def save(self) -> str:
-        """Write the run directory, the device trace and ``teleop.json``; return the path."""
+        """Write the run directory, the device trace and ``teleop.json``; return the path.
+
+        The trace and ``teleop.json`` first, then the backend's recording with its summary
+        last, each file renamed into place when whole (:class:`~bimanual.rundir.RunDir`).
+        """
         if self.out_dir is None:
             raise InputError("no output directory: start teleop with --out DIR to record")
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        run_dir = self.backend.save(self.out_dir / f"teleop-{stamp}-{len(self.saved):03d}")
-        self.trace.write_csv(run_dir / "operator.csv")
+        run = RunDir.open(self.out_dir / f"teleop-{stamp}-{len(self.saved):03d}")
+        run.write("operator.csv", self.trace.write_csv)
         meta = {
+            "run_id": run.run_id,
             "safety": asdict(self.safety),
             "control_period_s": self.backend.dt,
             "ticks_recorded": len(self.trace),
@@ -261,7 +267,8 @@ class TeleopSession:
             "page": self.page_stats,
             "pacing": self.timing(),
         }
-        (run_dir / "teleop.json").write_text(json.dumps(meta, indent=2))
+        run.write_text("teleop.json", json.dumps(meta, indent=2))
+        run_dir = self.backend.save(run)
         self.recording = False
         self.backend.recording = False
         self.saved.append(str(run_dir))
