@@ -78,3 +78,50 @@ def test_a_sub_directory_belongs_to_the_same_run(tmp_path: Path) -> None:
     run = RunDir.open(tmp_path)
     inner = run.sub("runs/human-1")
     assert inner.run_id == run.run_id and inner.path == tmp_path / "runs" / "human-1"
+
+
+def test_a_folder_is_renamed_into_place_whole(tmp_path: Path) -> None:
+    run = RunDir.open(tmp_path)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "runs" / "old.parquet").write_text("old")
+
+    def dataset(folder: Path) -> None:
+        (folder / "operator=a").mkdir(parents=True)
+        (folder / "operator=a" / "part-0.parquet").write_text("new")
+
+    run.write_dir("runs", dataset)
+    assert sorted(p.name for p in (tmp_path / "runs").rglob("*")) == [
+        "operator=a",
+        "part-0.parquet",
+    ]
+
+    def broken(folder: Path) -> None:
+        folder.mkdir()
+        (folder / "half").write_text("x")
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run.write_dir("other", broken)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]  # no partial folder left
+
+
+def test_a_file_out_is_checked_and_written_atomically(tmp_path: Path) -> None:
+    from bimanual.rundir import check_file_out, write_atomic
+
+    with pytest.raises(InputError, match="is a directory, not a file"):
+        check_file_out(tmp_path)
+    with pytest.raises(InputError, match="missing is not a directory"):
+        check_file_out(tmp_path / "missing" / "x.png")
+    out = check_file_out(tmp_path / "x.toml")
+    write_atomic(out, lambda p: p.write_text("a = 1\n"))
+    with pytest.raises(ValueError):
+        write_atomic(out, lambda p: (p.write_text("half"), int("x")))
+    assert out.read_text() == "a = 1\n" and [p.name for p in tmp_path.iterdir()] == ["x.toml"]
+
+
+def test_own_files_are_not_refused(tmp_path: Path) -> None:
+    (tmp_path / "tune.json").write_text("{}")
+    (tmp_path / "study.db").write_text("")
+    with pytest.raises(InputError, match=r"\(tune.json, study.db\)"):
+        RunDir.open(tmp_path)
+    RunDir.open(tmp_path, own=("tune.json", "study.db"))

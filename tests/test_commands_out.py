@@ -1,0 +1,66 @@
+"""Every command that writes results checks its --out before computing and writes through
+the run directory: another run refused unless --overwrite, the summary last with the run's
+id, a resumable study kept for the same command."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pytest
+
+from bimanual.cli import main
+from bimanual.commands.tune import open_out
+from bimanual.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_ik_check_refuses_another_run_and_overwrites_it(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    argv = ["ik-check", "--trials", "1", "--duration", "0.5", "--out", str(tmp_path)]
+    assert main(argv) == 0
+    first = json.loads((tmp_path / "summary.json").read_text())["run_id"]
+    capsys.readouterr()
+    assert main(argv) == 2
+    assert "holds another run's files (summary.json)" in capsys.readouterr().err
+    assert main([*argv, "--overwrite"]) == 0
+    second = json.loads((tmp_path / "summary.json").read_text())["run_id"]
+    assert second != first and sorted(p.name for p in tmp_path.iterdir()) == [
+        "ik_precision.png",
+        "summary.json",
+    ]
+
+
+def test_file_outputs_are_checked_before_computing(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "no" / "such"
+    assert main(["fuzzy", "calibrate", "--out", str(missing / "c.toml")]) == 2
+    assert "is not a directory" in capsys.readouterr().err  # before the training runs
+    assert main(["scenario", "schema", "--out", str(tmp_path)]) == 2
+    assert "is a directory, not a file" in capsys.readouterr().err
+    assert main(["scenario", "schema", "--out", str(tmp_path / "s.json")]) == 0
+    assert json.loads((tmp_path / "s.json").read_text())["type"] == "object"
+    assert main(["fuzzy", "surface", "paper_dkp", "--points", "5", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["paper_dkp_surface.png", "s.json"]
+
+
+def _tune_args(out: Path, overwrite: bool = False, study: str | None = None) -> argparse.Namespace:
+    return argparse.Namespace(out=out, overwrite=overwrite, study=study, controller="pd-ff")
+
+
+def test_a_tuning_resumes_its_own_study_and_refuses_another(tmp_path: Path) -> None:
+    (tmp_path / "study.db").write_text("")
+    (tmp_path / "tune.json").write_text(json.dumps({"study": "tune-pd-ff"}))
+    open_out(_tune_args(tmp_path), "tune", "tune.json", "study")  # the same command: resumed
+    assert (tmp_path / "study.db").exists()
+    with pytest.raises(InputError, match=r"another run's tune\.json, not tune's of mine"):
+        open_out(_tune_args(tmp_path, study="mine"), "tune", "tune.json", "study")
+    open_out(_tune_args(tmp_path, overwrite=True), "tune", "tune.json", "study")
+    assert list(tmp_path.iterdir()) == []  # --overwrite: afresh, the default study too
+    (tmp_path / "summary.json").write_text("{}")  # another command's run
+    with pytest.raises(InputError, match="holds another run's files"):
+        open_out(_tune_args(tmp_path), "tune", "tune.json", "study")
