@@ -132,9 +132,11 @@ def test_a_long_run_is_refused_in_memory_but_not_streamed(paper: Scenario) -> No
     with pytest.raises(InputError, match="GB of memory"):
         check_run_size(long)
     check_run_size(long, streamed=True)  # one chunk, whatever the duration
+    hundred = paper.with_overrides({"time.duration_s": 100.0})
     assert run_module.memory_need(long, streamed=True) == run_module.memory_need(
-        paper.with_overrides({"time.duration_s": 20.0}), streamed=True
+        hundred, streamed=True
     )
+    assert run_module.memory_need(hundred) > 2 * run_module.memory_need(hundred, streamed=True)
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess[str]:

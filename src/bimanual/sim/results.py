@@ -52,9 +52,11 @@ OUTCOME_OF_STATUS = {
 CAUSE_OF_STATUS = {BALL_DROPPED: "hands_apart", PALM_TILTED: "palm_tilt"}
 
 _AXES = ("x", "y", "z")
-#: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
-#: small: a 60 s run peaks ~20 MB above its recording, against ~85 MB in one group.
-_ROW_GROUP = 2_000
+#: Rows per parquet row group: 10 s at 1 kHz (10.5 MB). The writer holds one group's buffers,
+#: and until it closes the file, the metadata of every group written (~110 kB a group of 131
+#: columns, and about as much again while the footer is serialised): groups of 2,000 rows
+#: made a 1000 s recording's writer grow by ~110 MB (measured), groups of 10,000 by ~20 MB.
+_ROW_GROUP = 10_000
 
 
 def column_names() -> list[str]:
@@ -279,43 +281,49 @@ def recording_table(block: np.ndarray) -> pa.Table:
 class RecordingWriter:
     """``timeseries.parquet`` written as rows come: row groups of :data:`_ROW_GROUP` rows.
 
-    The schema carries the run's id (``bimanual.run_id``); :meth:`finish` adds the outcome to
-    the file's key-value metadata (``outcome``, read by ``pq.read_metadata``), known only at
-    the end of a streamed run. Use as a context manager: the file is closed (its footer
-    written) on leaving it.
+    Rows are copied into one column-major buffer of a row group, which Arrow reads without a
+    copy, so the writer holds one group (10.5 MB) whatever the recording's length. The schema
+    carries the run's id (``bimanual.run_id``); :meth:`finish` adds the outcome to the file's
+    key-value metadata (``outcome``, read by ``pq.read_metadata``), known only at the end of
+    a streamed run. Use as a context manager: the file is closed (its footer written) on
+    leaving it.
     """
 
     def __init__(self, path: Path, run_id: str) -> None:
-        names = column_names()
-        schema = pa.schema([(n, pa.float64()) for n in names])
+        self._names = column_names()
+        schema = pa.schema([(n, pa.float64()) for n in self._names])
         self._schema = schema.with_metadata({"bimanual.run_id": run_id})
-        self._writer = pq.ParquetWriter(path, self._schema, compression="zstd")
-        self._pending: list[np.ndarray] = []
+        # no dictionaries: float signals seldom repeat, and each column's dictionary page
+        # adds to the metadata held until the footer (and to the file)
+        self._writer = pq.ParquetWriter(
+            path, self._schema, compression="zstd", use_dictionary=False
+        )
+        self._group = np.empty((len(self._names), _ROW_GROUP))  # a column a row
         self._n_pending = 0
         self.rows = 0
 
     def add(self, block: np.ndarray) -> None:
-        """Queue rows (m, N_COLUMNS) (copied); full row groups are written."""
-        if len(block) == 0:
-            return
-        self._pending.append(np.array(block, dtype=np.float64))
-        self._n_pending += len(block)
-        self.rows += len(block)
-        while self._n_pending >= _ROW_GROUP:
-            self._flush(_ROW_GROUP)
+        """Copy rows (m, N_COLUMNS) into the group's buffer; a full group is written."""
+        while len(block):
+            take = min(len(block), _ROW_GROUP - self._n_pending)
+            self._group[:, self._n_pending : self._n_pending + take] = block[:take].T
+            self._n_pending += take
+            self.rows += take
+            block = block[take:]
+            if self._n_pending == _ROW_GROUP:
+                self._flush()
 
-    def _flush(self, n: int) -> None:
-        """Write the first ``n`` queued rows as one row group."""
-        rows = np.concatenate(self._pending) if len(self._pending) > 1 else self._pending[0]
-        self._writer.write_table(recording_table(rows[:n]).cast(self._schema))
-        rest = rows[n:]
-        self._pending = [rest] if len(rest) else []
-        self._n_pending = len(rest)
+    def _flush(self) -> None:
+        """Write the buffered rows as one row group (the buffer is free again after it)."""
+        n = self._n_pending
+        arrays = [pa.array(self._group[i, :n]) for i in range(len(self._names))]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        self._n_pending = 0
 
     def finish(self, outcome: str) -> None:
         """Write what is queued and record the run's outcome."""
         if self._n_pending:
-            self._flush(self._n_pending)
+            self._flush()
         self._writer.add_key_value_metadata({"outcome": outcome})
 
     def close(self) -> None:

@@ -305,7 +305,7 @@ CHUNK_S = 1.0
 _COLUMNS_PER_TICK = N_COLUMNS + 16
 #: Rows a streamed run holds beside its chunk: the parquet writer's queue and row group
 #: (:data:`bimanual.sim.results._ROW_GROUP` twice, rounded up).
-_STREAM_ROWS = 5_000
+_STREAM_ROWS = 25_000
 
 
 def chunk_ticks(scenario: Scenario) -> int:
