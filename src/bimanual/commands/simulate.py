@@ -117,10 +117,12 @@ def _run_analytic(
     args: argparse.Namespace, scenario: Any, source: Any, run_dir: RunDir, interrupts: Interrupts
 ) -> dict[str, Any]:
     """The compiled loop, its recording streamed into ``run_dir``; the summary written last."""
+    from bimanual.compile_stage import CompileWatch
     from bimanual.report.figures import overview
     from bimanual.sim.stream import TIMESERIES, read_results, simulate_streamed
 
-    run = simulate_streamed(scenario, run_dir, source, interrupts.requested, args.record_every)
+    with CompileWatch():  # shown on the first run only, while the tick compiles
+        run = simulate_streamed(scenario, run_dir, source, interrupts.requested, args.record_every)
     if args.plot:  # from the file (strided: a long run's figure never holds it all)
         results = read_results(run_dir.path / TIMESERIES, scenario, run.outcome)
         run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
