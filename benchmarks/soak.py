@@ -41,10 +41,12 @@ from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 KEY = "soak-benchmark-session-key"
 PAPER = ROOT / "configs" / "paper.toml"
-#: Minutes of warm-up. Measured over 60 min (results/soak.json, computed there with 2): +19 MB
-#: in the first 3 minutes (the ring's blocks, the allocator's arenas), then the latency
-#: buffer's doublings until it holds its 2^20 samples (~17 min at 1 kHz); from minute 20 on
-#: no trend (-0.15 MB/h fitted) in a 7 MB band.
+#: Minutes of warm-up: the latency buffers double until they hold their 2^20 samples (their
+#: last doubling at ~9 min, full at ~17.5 min at 1 kHz). Measured over 30 min with the
+#: operator sampled a second at a time (results/soak.json): 265.1 MB after the first minute,
+#: +9.5 MB in the buffers' doublings (minutes 2, 3, 5, 9), then 274.61 MB at every minute from
+#: 10 to 30: a band of 0.0 MB after warm-up. Sampling a minute at a time gave a 7 MB band (the
+#: sampling's temporaries in the heap, see operator_second), not a leak.
 WARMUP_MIN = 20
 
 
