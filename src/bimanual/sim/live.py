@@ -31,9 +31,9 @@ from bimanual.sim.tick import (
 )
 from bimanual.task import BALL_STATES, ball_state
 
-#: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the simulation runs.
+#: Rows per recording block: 10 s at 1 kHz (10.5 MB); blocks are added as the simulation runs.
 _BLOCK_ROWS = 10_000
-#: Blocks kept while the session does not record: a ring of the last 10-20 s (15 MB), reused
+#: Blocks kept while the session does not record: a ring of the last 10-20 s (21 MB), reused
 #: in place, so a live session's memory stays flat however long it runs (the page needs only
 #: the last row). While recording every block is kept, for the run directory.
 _RING_BLOCKS = 2
