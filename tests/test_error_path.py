@@ -66,8 +66,8 @@ CASES = [
     (["teleop", "--duration", "nan"], "argument --duration: must be a finite number > 0"),
     (["fuzzy", "surface", "paper_dkp", "--points", "100000"], "must be an integer in 2..1000"),
     # sizes refused before allocating (were OOM kills, MemoryError); simulate streams its
-    # recording, so a long run is refused for its disk, with the fix
-    (["simulate", "--scenario", PAPER, "--set", "time.duration_s=1e9"], "(--record-every N)"),
+    # recording, so a long run is refused for its footer's metadata or its disk, with the fix
+    (["simulate", "--scenario", PAPER, "--set", "time.duration_s=1e9"], "--record-every N"),
     (
         [
             "simulate",
@@ -78,7 +78,7 @@ CASES = [
             "--set",
             "operator.duration=1e6",
         ],
-        "MB of disk",
+        "--record-every N",
     ),
     # a rate that "completed" after 0 ticks
     (["simulate", "--scenario", PAPER, "--set", "time.control_rate_hz=1e-300"], "rate"),

@@ -5,6 +5,8 @@ decimated recording with the same summary, and flat memory estimates."""
 from __future__ import annotations
 
 import math
+import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -128,20 +130,23 @@ def test_an_interrupted_streamed_run_keeps_its_ticks(short: Scenario, tmp_path: 
 
 
 def test_a_long_run_is_refused_in_memory_but_not_streamed(paper: Scenario) -> None:
-    long = paper.with_overrides({"time.duration_s": 1e6, "operator.duration": 1e6})
+    long = paper.with_overrides({"time.duration_s": 1e5, "operator.duration": 1e5})
     with pytest.raises(InputError, match="GB of memory"):
         check_run_size(long)
-    check_run_size(long, streamed=True)  # one chunk, whatever the duration
+    check_run_size(long, streamed=True)  # one chunk, and each row group's metadata
     hundred = paper.with_overrides({"time.duration_s": 100.0})
-    assert run_module.memory_need(long, streamed=True) == run_module.memory_need(
-        hundred, streamed=True
-    )
     assert run_module.memory_need(hundred) > 2 * run_module.memory_need(hundred, streamed=True)
+    # the footer's metadata grows with the groups written: 10^7 s is decimated or refused
+    longest = paper.with_overrides({"time.duration_s": 1e7, "operator.duration": 1e7})
+    with pytest.raises(InputError, match="--record-every"):
+        check_run_size(longest, streamed=True)
+    check_run_size(longest, streamed=True, record_every=100)
 
 
-def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
     argv = [sys.executable, "-m", "bimanual.cli", "simulate", *args]
-    return subprocess.run(argv, capture_output=True, text=True, check=False)
+    environ = None if env is None else {**os.environ, **env}
+    return subprocess.run(argv, capture_output=True, text=True, check=False, env=environ)
 
 
 def test_record_every_and_the_disk_are_checked_in_one_line(tmp_path: Path) -> None:
@@ -149,9 +154,11 @@ def test_record_every_and_the_disk_are_checked_in_one_line(tmp_path: Path) -> No
         proc = _cli("--record-every", bad, "--out", str(tmp_path / "r"))
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
         assert "--record-every" in proc.stderr and "Traceback" not in proc.stderr
-    # 1e9 s at 1 kHz: ~1e15 bytes of recording, more than any disk here
-    proc = _cli("--set", "time.duration_s=1e9", "--set", "operator.duration=1e9",
-                "--out", str(tmp_path / "big"))  # fmt: skip
+    # twice the free disk's worth of recording at 1 kHz (memory allowed: the disk refuses it)
+    duration = 2.0 * shutil.disk_usage(tmp_path).free / (1000 * N_COLUMNS * 8)
+    proc = _cli("--set", f"time.duration_s={duration:.0f}", "--set",
+                f"operator.duration={duration:.0f}", "--out", str(tmp_path / "big"),
+                env={"BIMANUAL_MEMORY_LIMIT_GB": "1e6"})  # fmt: skip
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "MB of disk" in proc.stderr and "--record-every" in proc.stderr
     assert not (tmp_path / "big" / "summary.json").exists()

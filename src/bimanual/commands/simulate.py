@@ -84,7 +84,7 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
         raise InputError(
             "--record-every: the analytic backend's option (mujoco records every tick)"
         )
-    check_run_size(scenario, streamed=not mujoco)
+    check_run_size(scenario, streamed=not mujoco, record_every=args.record_every)
     # --out is checked (a writable directory, room for the recording, no other run's files)
     # before anything is computed.
     run_dir = RunDir.open(

@@ -56,7 +56,7 @@ _AXES = ("x", "y", "z")
 #: and until it closes the file, the metadata of every group written (~110 kB a group of 131
 #: columns, and about as much again while the footer is serialised): groups of 2,000 rows
 #: made a 1000 s recording's writer grow by ~110 MB (measured), groups of 10,000 by ~20 MB.
-_ROW_GROUP = 10_000
+_ROW_GROUP = 10_000  # bimanual.sim.run._GROUP_ROWS, its memory estimate
 
 
 def column_names() -> list[str]:

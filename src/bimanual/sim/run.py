@@ -7,6 +7,7 @@ too, so both run the same physics.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -306,6 +307,11 @@ _COLUMNS_PER_TICK = N_COLUMNS + 16
 #: Rows a streamed run holds beside its chunk: the parquet writer's queue and row group
 #: (:data:`bimanual.sim.results._ROW_GROUP` twice, rounded up).
 _STREAM_ROWS = 25_000
+#: Rows per row group of the streamed parquet, and what the writer holds per group written
+#: until it closes the file: the group's metadata, and as much again while the footer is
+#: serialised [bytes] (measured: ~110 kB a group of 131 columns, held, see RecordingWriter).
+_GROUP_ROWS = 10_000
+_GROUP_METADATA = 250e3
 
 
 def chunk_ticks(scenario: Scenario) -> int:
@@ -313,27 +319,32 @@ def chunk_ticks(scenario: Scenario) -> int:
     return max(1, round(CHUNK_S / scenario.dt))
 
 
-def memory_need(scenario: Scenario, streamed: bool = False) -> float:
+def memory_need(scenario: Scenario, streamed: bool = False, record_every: int = 1) -> float:
     """The memory a run of ``scenario`` takes, estimated from its length [bytes].
 
     A run held in memory (:func:`simulate`) keeps every tick; a streamed one
-    (:func:`bimanual.sim.stream.simulate_streamed`) one chunk and the writer's queue,
-    whatever its duration.
+    (:func:`bimanual.sim.stream.simulate_streamed`) one chunk and the writer's queue, and
+    the metadata of each row group it wrote (every ``record_every``-th tick is written):
+    ~25 MB for 1000 s at 1 kHz, 25 GB for 10^6 s undecimated.
     """
     rows = scenario.n_ticks + 1
-    if streamed:
-        rows = min(rows, chunk_ticks(scenario) + 1 + _STREAM_ROWS)
-    return rows * _COLUMNS_PER_TICK * 8.0
+    if not streamed:
+        return rows * _COLUMNS_PER_TICK * 8.0
+    held = min(rows, chunk_ticks(scenario) + 1 + _STREAM_ROWS) * _COLUMNS_PER_TICK * 8.0
+    groups = math.ceil((scenario.n_ticks // record_every + 2) / _GROUP_ROWS)
+    return held + groups * _GROUP_METADATA
 
 
-def check_run_size(scenario: Scenario, streamed: bool = False) -> None:
+def check_run_size(scenario: Scenario, streamed: bool = False, record_every: int = 1) -> None:
     """Refuse a run whose memory estimate exceeds the limit (:mod:`bimanual.resources`)."""
     time_ = scenario.config.time
     check_memory(
-        memory_need(scenario, streamed),
+        memory_need(scenario, streamed, record_every),
         f"simulate: {time_.duration_s:g} s at {time_.control_rate_hz:g} Hz "
         f"({scenario.n_ticks + 1} rows of {N_COLUMNS} columns)",
-        "shorten time.duration_s, or stream it to disk (bimanual simulate)",
+        "shorten time.duration_s, or decimate the recording (bimanual simulate --record-every N)"
+        if streamed
+        else "shorten time.duration_s, or stream it to disk (bimanual simulate)",
     )
 
 

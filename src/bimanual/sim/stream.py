@@ -137,7 +137,7 @@ def simulate_streamed(
         the limit.
     """
     check_record_every(record_every)
-    check_run_size(scenario, streamed=True)
+    check_run_size(scenario, streamed=True, record_every=record_every)
     source = scenario.operator if source is None else source
     box: list[StreamedRun] = []
     run.write(
