@@ -17,6 +17,7 @@ import numpy as np
 
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
+from bimanual.rundir import RunDir
 from bimanual.sim.loop import make_loop
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.sim.run import initial_state, law_fields, prepare
@@ -30,9 +31,9 @@ from bimanual.sim.tick import (
 )
 from bimanual.task import BALL_STATES, ball_state
 
-#: Rows per recording block: 10 s at 1 kHz (7.5 MB); blocks are added as the simulation runs.
+#: Rows per recording block: 10 s at 1 kHz (10.5 MB); blocks are added as the simulation runs.
 _BLOCK_ROWS = 10_000
-#: Blocks kept while the session does not record: a ring of the last 10-20 s (15 MB), reused
+#: Blocks kept while the session does not record: a ring of the last 10-20 s (21 MB), reused
 #: in place, so a live session's memory stays flat however long it runs (the page needs only
 #: the last row). While recording every block is kept, for the run directory.
 _RING_BLOCKS = 2
@@ -252,6 +253,6 @@ class LiveSimulation:
             events.append({"t": self.t, "event": "completed"})
         return Results(self.scenario, data, outcome, events, self._wall)
 
-    def save(self, out_dir: str | Path) -> Path:
+    def save(self, out_dir: str | Path | RunDir) -> Path:
         """Write the simulation as a run directory like ``bimanual simulate``'s."""
         return self.results().save(out_dir)

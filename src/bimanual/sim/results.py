@@ -52,9 +52,11 @@ OUTCOME_OF_STATUS = {
 CAUSE_OF_STATUS = {BALL_DROPPED: "hands_apart", PALM_TILTED: "palm_tilt"}
 
 _AXES = ("x", "y", "z")
-#: Rows per parquet row group: 2 s at 1 kHz (1.5 MB). Small groups keep the writer's buffers
-#: small: a 60 s run peaks ~20 MB above its recording, against ~85 MB in one group.
-_ROW_GROUP = 2_000
+#: Rows per parquet row group: 10 s at 1 kHz (10.5 MB). The writer holds one group's buffers,
+#: and until it closes the file, the metadata of every group written (~110 kB a group of 131
+#: columns, and about as much again while the footer is serialised): groups of 2,000 rows
+#: made a 1000 s recording's writer grow by ~110 MB (measured), groups of 10,000 by ~20 MB.
+_ROW_GROUP = 10_000  # bimanual.sim.run._GROUP_ROWS, its memory estimate
 
 
 def column_names() -> list[str]:
@@ -95,6 +97,16 @@ def outcome_event(status: int, row: np.ndarray, ball_state_of: Any) -> dict[str,
 def _finite(x: float) -> float | None:
     """JSON has no NaN: a non-finite metric is written as null."""
     return float(x) if math.isfinite(x) else None
+
+
+def nest_metrics(flat: dict[str, float | list[float]]) -> dict[str, Any]:
+    """``{"a.b": x}`` as ``{"a": {"b": x}}``, non-finite values (alone or in lists) as null."""
+    out: dict[str, Any] = {}
+    for key, value in flat.items():
+        group, name = key.split(".", 1)
+        clean = [_finite(v) for v in value] if isinstance(value, list) else _finite(value)
+        out.setdefault(group, {})[name] = clean
+    return out
 
 
 @dataclass
@@ -144,8 +156,7 @@ class Results:
 
     def to_table(self, rows: slice = slice(None)) -> pa.Table:
         """The recording (or some of its rows) as an Arrow table, one float64 column each."""
-        block = self.data[rows]
-        return pa.table({n: pa.array(block[:, i]) for i, n in enumerate(column_names())})
+        return recording_table(self.data[rows])
 
     def to_pandas(self) -> Any:
         """The recording as a pandas DataFrame (needs pandas)."""
@@ -198,22 +209,17 @@ class Results:
             "torque": {"max_abs_nm": [_finite(float(x)) for x in np.max(np.abs(self["tau"]), 0)]},
         }
 
+    @property
+    def ticks(self) -> int:
+        """Ticks run (the recording's rows but the initial one)."""
+        return len(self.data) - 1
+
     def summary(self) -> dict[str, Any]:
         """Everything ``summary.json`` holds."""
-        sim = self.duration_s
-        return {
-            "outcome": self.outcome,
-            "controller": self.controller,
-            "duration_s": sim,
-            "planned_duration_s": self.scenario.config.time.duration_s,
-            **self.metrics(),
-            "events": self.events,
-            "wall_time_s": self.wall_time_s,
-            "real_time_factor": sim / self.wall_time_s if self.wall_time_s > 0 else None,
-            "ticks": len(self.data) - 1,
-            "software": software_versions(),
-            "scenario": self.scenario.raw,
-        }
+        return summary_fields(
+            self.scenario, self.outcome, self.duration_s, self.metrics(), self.events,
+            self.wall_time_s, self.ticks,
+        )  # fmt: skip
 
     def save(self, out: str | Path | RunDir) -> Path:
         """Write ``timeseries.parquet``, any :meth:`extra_files`, then ``summary.json``.
@@ -236,9 +242,96 @@ class Results:
     def _write_parquet(self, path: Path, run_id: str) -> None:
         """The recording in row groups, so that saving never holds a second copy of it (a
         60 s run is ~45 MB)."""
-        first = self.to_table(slice(0, _ROW_GROUP))
-        schema = first.schema.with_metadata({"bimanual.run_id": run_id, "outcome": self.outcome})
-        with pq.ParquetWriter(path, schema, compression="zstd") as w:
-            w.write_table(first.cast(schema))
-            for start in range(_ROW_GROUP, len(self.data), _ROW_GROUP):
-                w.write_table(self.to_table(slice(start, start + _ROW_GROUP)).cast(schema))
+        with RecordingWriter(path, run_id) as writer:
+            for start in range(0, len(self.data), _ROW_GROUP):
+                writer.add(self.data[start : start + _ROW_GROUP])
+            writer.finish(self.outcome)
+
+
+def summary_fields(
+    scenario: Scenario,
+    outcome: str,
+    duration_s: float,
+    metrics: dict[str, Any],
+    events: list[dict[str, Any]],
+    wall_time_s: float,
+    ticks: int,
+) -> dict[str, Any]:
+    """``summary.json``'s fields, in their order (``metrics`` from :meth:`Results.metrics`)."""
+    return {
+        "outcome": outcome,
+        "controller": scenario.config.controller.name,
+        "duration_s": duration_s,
+        "planned_duration_s": scenario.config.time.duration_s,
+        **metrics,
+        "events": events,
+        "wall_time_s": wall_time_s,
+        "real_time_factor": duration_s / wall_time_s if wall_time_s > 0 else None,
+        "ticks": ticks,
+        "software": software_versions(),
+        "scenario": scenario.raw,
+    }
+
+
+def recording_table(block: np.ndarray) -> pa.Table:
+    """Rows of a recording (m, N_COLUMNS) as an Arrow table, one float64 column each."""
+    return pa.table({n: pa.array(block[:, i]) for i, n in enumerate(column_names())})
+
+
+class RecordingWriter:
+    """``timeseries.parquet`` written as rows come: row groups of :data:`_ROW_GROUP` rows.
+
+    Rows are copied into one column-major buffer of a row group, which Arrow reads without a
+    copy, so the writer holds one group (10.5 MB) whatever the recording's length. The schema
+    carries the run's id (``bimanual.run_id``); :meth:`finish` adds the outcome to the file's
+    key-value metadata (``outcome``, read by ``pq.read_metadata``), known only at the end of
+    a streamed run. Use as a context manager: the file is closed (its footer written) on
+    leaving it.
+    """
+
+    def __init__(self, path: Path, run_id: str) -> None:
+        self._names = column_names()
+        schema = pa.schema([(n, pa.float64()) for n in self._names])
+        self._schema = schema.with_metadata({"bimanual.run_id": run_id})
+        # no dictionaries: float signals seldom repeat, and each column's dictionary page
+        # adds to the metadata held until the footer (and to the file)
+        self._writer = pq.ParquetWriter(
+            path, self._schema, compression="zstd", use_dictionary=False
+        )
+        self._group = np.empty((len(self._names), _ROW_GROUP))  # a column a row
+        self._n_pending = 0
+        self.rows = 0
+
+    def add(self, block: np.ndarray) -> None:
+        """Copy rows (m, N_COLUMNS) into the group's buffer; a full group is written."""
+        while len(block):
+            take = min(len(block), _ROW_GROUP - self._n_pending)
+            self._group[:, self._n_pending : self._n_pending + take] = block[:take].T
+            self._n_pending += take
+            self.rows += take
+            block = block[take:]
+            if self._n_pending == _ROW_GROUP:
+                self._flush()
+
+    def _flush(self) -> None:
+        """Write the buffered rows as one row group (the buffer is free again after it)."""
+        n = self._n_pending
+        arrays = [pa.array(self._group[i, :n]) for i in range(len(self._names))]
+        self._writer.write_table(pa.Table.from_arrays(arrays, schema=self._schema))
+        self._n_pending = 0
+
+    def finish(self, outcome: str) -> None:
+        """Write what is queued and record the run's outcome."""
+        if self._n_pending:
+            self._flush()
+        self._writer.add_key_value_metadata({"outcome": outcome})
+
+    def close(self) -> None:
+        """Close the file (its footer)."""
+        self._writer.close()
+
+    def __enter__(self) -> RecordingWriter:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
