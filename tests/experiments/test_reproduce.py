@@ -1,11 +1,21 @@
-"""``bimanual reproduce --quick`` end to end: report, figures and summary, all finite."""
+"""``bimanual reproduce --quick`` end to end: report, figures and summary, all finite.
+
+The one quick reproduction of the suite is first started in a subprocess and SIGKILLed
+mid-run: no worker may outlive it (``die_with_parent``), and the folder may hold nothing that
+reads as complete; the fixture's run is then the rerun with ``--overwrite``, which completes.
+"""
 
 from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import pytest
 
@@ -26,12 +36,94 @@ def _numbers(node: Any) -> list[float]:
     return []
 
 
+def _children(pid: int) -> set[int]:
+    """The live (not zombie) processes whose parent is ``pid`` (Linux /proc)."""
+    found = set()
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:
+            continue
+        state, ppid = stat.rsplit(")", 1)[1].split()[:2]
+        if int(ppid) == pid and state != "Z":
+            found.add(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie has ended)."""
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+class Killed(NamedTuple):
+    """What a SIGKILL of ``reproduce`` mid-run left: workers still alive, files in --out."""
+
+    workers: set[int]
+    survivors: list[int]
+    names: set[str]
+    sub_summaries: list[dict[str, Any]]
+
+
+def _kill_mid_run(args: list[str], out: Path) -> Killed:
+    """Start ``bimanual ARGS`` in a subprocess, SIGKILL it once its pool's workers run."""
+    argv = [sys.executable, "-m", "bimanual.cli", *args]
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    workers: set[int] = set()
+    deadline = time.monotonic() + 300
+    while len(workers) < 2:  # the pool's workers are running (after the --out check)
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no worker started"
+        workers |= _children(proc.pid)
+        time.sleep(0.02)
+    time.sleep(1.0)  # mid-run: the workers compile or simulate
+    workers |= _children(proc.pid)
+    proc.send_signal(signal.SIGKILL)
+    proc.communicate(timeout=60)
+    end = time.monotonic() + 10
+    while any(_alive(w) for w in workers) and time.monotonic() < end:
+        time.sleep(0.05)
+    survivors = [w for w in workers if _alive(w)]
+    for w in survivors:  # do not leave them running whatever the outcome
+        os.kill(w, signal.SIGKILL)
+    subs = [json.loads(p.read_text()) for p in out.glob("*/summary.json")]
+    return Killed(workers, survivors, {p.name for p in out.iterdir()}, subs)
+
+
+#: The SIGKILLed first attempt of each quick run, by its folder.
+_KILLED: dict[Path, Killed] = {}
+
+
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("reproduce")
+    # an earlier reproduction: --overwrite clears it before any work
+    (out / "summary.json").write_text(json.dumps({"run_id": "earlier"}))
+    (out / "report.html").write_text("<html>earlier</html>")
     scenario = ROOT / "configs" / "paper.toml"
-    assert main(["reproduce", "--quick", "--scenario", str(scenario), "--out", str(out)]) == 0
+    args = ["reproduce", "--quick", "--scenario", str(scenario), "--out", str(out), "--overwrite"]
+    _KILLED[out] = _kill_mid_run(args, out)
+    assert main(args) == 0  # the rerun, with --overwrite, completes
     return out
+
+
+def test_a_sigkilled_reproduce_leaves_no_worker_and_no_false_complete_run(
+    quick_run: Path,
+) -> None:
+    killed = _KILLED[quick_run]
+    assert len(killed.workers) >= 2
+    assert not killed.survivors, f"workers outlived the SIGKILL: {killed.survivors}"
+    # nothing that reads as a complete reproduction: no summary, no report (the earlier
+    # one was cleared first, the new one comes last); partial data only, or hidden files
+    assert not killed.names & {"summary.json", "report.html", "report.md"}, killed.names
+    assert all(sub["run_id"] for sub in killed.sub_summaries)  # a sub-run's names its files
+    summary = json.loads((quick_run / "summary.json").read_text())
+    assert summary["run_id"] != "earlier" and (quick_run / "report.html").stat().st_size > 10_000
 
 
 def test_report_and_figures_exist(quick_run: Path) -> None:
