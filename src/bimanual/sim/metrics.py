@@ -67,6 +67,8 @@ RAMP_HARMONICS = 2
 #: The windows, in the order their names appear.
 WINDOWS = ("all", "startup", "steady")
 _N_COLUMNS = sum(width for _, width in SIGNALS)
+#: Column slices of the recording's signals (its layout is fixed at import).
+_SLICES = signal_slices()
 
 _NAN = float("nan")
 
@@ -79,24 +81,58 @@ def _finite_samples(x: Array) -> bool:
     return x.size > 0 and bool(np.all(np.isfinite(x)))
 
 
-def _mean(x: Array) -> float:
+# Each statistic takes ``ok``, :func:`_finite_samples` of ``x`` when the caller knows it
+# already (a window's metrics share their signals' checks), or None to check here.
+
+
+def _ok(x: Array, ok: bool | None) -> bool:
+    return _finite_samples(x) if ok is None else ok
+
+
+def _mean(x: Array, ok: bool | None = None) -> float:
     """:math:`\\frac1n \\sum x_k`; NaN when empty or non-finite."""
-    return float(np.mean(x)) if _finite_samples(x) else _NAN
+    return float(np.mean(x)) if _ok(x, ok) else _NAN
 
 
-def _var(x: Array) -> float:
+def _var(x: Array, ok: bool | None = None) -> float:
     """:math:`\\frac1n \\sum (x_k - \\bar x)^2`; NaN when empty or non-finite."""
-    return float(np.var(x)) if _finite_samples(x) else _NAN
+    return float(np.var(x)) if _ok(x, ok) else _NAN
 
 
-def _rms(x: Array) -> float:
+def _rms(x: Array, ok: bool | None = None) -> float:
     """:math:`\\sqrt{\\frac1n \\sum x_k^2}` over every element; NaN when empty or non-finite."""
-    return math.sqrt(float(np.mean(np.square(x)))) if _finite_samples(x) else _NAN
+    return math.sqrt(float(np.mean(np.square(x)))) if _ok(x, ok) else _NAN
 
 
-def _max_abs(x: Array) -> float:
+def _max_abs(x: Array, ok: bool | None = None) -> float:
     """:math:`\\max_k |x_k|`; NaN when empty or non-finite."""
-    return float(np.max(np.abs(x))) if _finite_samples(x) else _NAN
+    return float(np.max(np.abs(x))) if _ok(x, ok) else _NAN
+
+
+def _column_rms(x: Array, finite: bool = False) -> tuple[float, Array]:
+    """:func:`_rms` of all of ``x`` (n, m) and of each of its columns, shape (m,).
+
+    A column with no samples or a non-finite one is NaN, and so is the pooled value if any
+    column is (``finite``: the caller knows every value is finite). Each column's squares
+    are summed contiguous and in row order, as :func:`_rms` sums one column alone, and the
+    pooled squares in ``x``'s row-major order as :func:`_rms` sums ``x``: the values are the
+    same to the bit, for one numpy call per step instead of one per joint.
+    """
+    if x.shape[0] == 0:
+        return _NAN, np.full(x.shape[1], _NAN)
+    squares = np.square(x)
+    columns = np.sqrt(np.mean(np.ascontiguousarray(squares.T), axis=1))
+    if finite:
+        return math.sqrt(float(np.mean(squares))), columns
+    finite_columns = np.isfinite(x).all(axis=0)
+    columns[~finite_columns] = _NAN
+    pooled = math.sqrt(float(np.mean(squares))) if finite_columns.all() else _NAN
+    return pooled, columns
+
+
+def _relative(value: float, mean_abs: float) -> float:
+    """``value / mean_abs``; NaN unless ``mean_abs > 0`` (the drift and ramp ratios)."""
+    return value / mean_abs if mean_abs > 0.0 else _NAN
 
 
 # ------------------------------------------------------------------ distance error (Fig. 7)
@@ -176,6 +212,11 @@ def distance_error_drift(t: Array, d: Array) -> float:
     """
     if not (_finite_samples(t) and _finite_samples(d)):
         return _NAN
+    return _drift(t, d)
+
+
+def _drift(t: Array, d: Array) -> float:
+    """:func:`distance_error_drift` of finite, non-empty ``t`` and ``d``."""
     tc = t - np.mean(t)
     sxx = float(np.dot(tc, tc))
     if sxx == 0.0:
@@ -192,10 +233,7 @@ def distance_error_drift_ratio(t: Array, d: Array) -> float:
     Issue 12's done-criterion for the default reference form is :math:`|\rho| < 0.01` over the
     steady window. NaN when :math:`\overline{|d|} = 0` or either is NaN.
     """
-    mean_abs = mean_abs_distance_error(d)
-    if not mean_abs > 0.0:
-        return _NAN
-    return distance_error_drift(t, d) / mean_abs
+    return _relative(distance_error_drift(t, d), mean_abs_distance_error(d))
 
 
 def distance_error_ramp(
@@ -248,10 +286,7 @@ def distance_error_ramp_ratio(
 
     Issue 12's done-criterion for the default reference form: :math:`< 0.01` in magnitude.
     """
-    mean_abs = mean_abs_distance_error(d)
-    if not mean_abs > 0.0:
-        return _NAN
-    return distance_error_ramp(t, d, period_s, harmonics) / mean_abs
+    return _relative(distance_error_ramp(t, d, period_s, harmonics), mean_abs_distance_error(d))
 
 
 def fig7_mean_error(d: Array) -> float:
@@ -353,7 +388,7 @@ def joint_rms_error(e: Array) -> Array:
 
     NaN for a joint with no samples or a non-finite one.
     """
-    return np.array([_rms(e[:, i]) for i in range(e.shape[1])])
+    return _column_rms(e)[1]
 
 
 def pooled_rms(x: Array) -> float:
@@ -370,7 +405,7 @@ def torque_rms(tau: Array) -> Array:
 
     .. math:: \tau^{(i)}_{rms} = \sqrt{\frac{1}{n} \sum_k \left(\tau^{(i)}_k\right)^2}
     """
-    return np.array([_rms(tau[:, i]) for i in range(tau.shape[1])])
+    return _column_rms(tau)[1]
 
 
 def torque_rate(tau: Array, dt: float) -> Array:
@@ -393,7 +428,7 @@ def torque_rate_rms(rate: Array) -> Array:
 
     .. math:: \dot\tau^{(i)}_{rms} = \sqrt{\frac{1}{m} \sum_k \left(\dot\tau^{(i)}_k\right)^2}
     """
-    return np.array([_rms(rate[:, i]) for i in range(rate.shape[1])])
+    return _column_rms(rate)[1]
 
 
 # --------------------------------------------------------------------------- entry point
@@ -419,7 +454,7 @@ class Initial:
         """Row 0 of a recording (NaN values for an empty one)."""
         if len(data) == 0:
             return cls(np.full(3, _NAN), _NAN)
-        sl = signal_slices()
+        sl = _SLICES
         row = data[0]
         rel = row[sl["hand_f"]] - row[sl["hand_l"]]
         return cls(np.asarray(rel, dtype=np.float64), float(row[sl["contact_force"]][0]))
@@ -427,7 +462,7 @@ class Initial:
 
 def _columns(data: Array, name: str) -> Array:
     """Signal ``name`` of ``data``: (n,) for a scalar signal, (n, width) otherwise."""
-    block = data[:, signal_slices()[name]]
+    block = data[:, _SLICES[name]]
     return block[:, 0] if block.shape[1] == 1 else block
 
 
@@ -437,46 +472,146 @@ def _window_rows(t: Array, dt: float, startup_s: float) -> dict[str, NDArray[np.
     return {"all": np.ones_like(early), "startup": early, "steady": ~early}
 
 
-def _distance_metrics(t: Array, d: Array) -> dict[str, float]:
+@dataclass(frozen=True)
+class _Signals:
+    """The signals the metrics read, one value per row of a recording (or of a window).
+
+    The errors against the initial values are evaluated once for the whole run and the rows
+    of each window taken from them: both are row by row, so the values are those of the
+    window's rows evaluated alone. ``finite``: every value of every signal is finite (a run
+    that did not diverge), so that no window's metric needs to check its samples again.
+    """
+
+    t: Array  # (n,) [s]
+    d: Array  # (n,) distance error [m]
+    eps: Array  # (n,) 3-D hand-to-hand error [m]
+    phi: Array  # (n,) squeeze-force error [N]
+    e: Array  # (n, 7) joint error [rad]
+    tau: Array  # (n, 7) applied torque [N m]; row 0 holds none (see :meth:`window`)
+    rate: Array  # (n - 1, 7) torque rate [N m/s]; rate j belongs to row j + 1
+    finite: bool
+
+    @classmethod
+    def of(cls, data: Array, dt: float, initial: Initial) -> _Signals:
+        """The signals of a whole recording, each a contiguous copy of its columns."""
+        tau = np.ascontiguousarray(_columns(data, "tau"))
+        signals = {
+            "t": np.ascontiguousarray(_columns(data, "t")),
+            "d": np.ascontiguousarray(_columns(data, "distance_error")),
+            "eps": hand_to_hand_error(
+                _columns(data, "hand_l"), _columns(data, "hand_f"), initial.relative_position_m
+            ),
+            "phi": force_error(_columns(data, "contact_force"), initial.contact_force_n),
+            "e": np.ascontiguousarray(_columns(data, "e")),
+            "tau": tau,
+            "rate": torque_rate(tau, dt),
+        }
+        finite = all(bool(np.isfinite(x).all()) for x in signals.values())
+        return cls(**signals, finite=finite)
+
+    def ok(self, x: Array) -> bool:
+        """:func:`_finite_samples` of one of the signals (or of a function of them)."""
+        return x.size > 0 if self.finite else _finite_samples(x)
+
+    def window(self, rows: NDArray[np.bool_]) -> _Signals:
+        """The window's rows: torques of rows >= 1, and the rates whose later row is in it.
+
+        A window of consecutive rows (every window of :func:`run_metrics`) is taken as views.
+        """
+        applied = rows.copy()
+        applied[:1] = False
+        # rate j is (tau[j + 1] - tau[j]) / dt, counted in the window of its later row j + 1;
+        # rate 0 (from row 0, which holds no applied torque) never
+        later = rows[1:].copy()
+        later[:1] = False
+        at, at_tau, at_rate = _index(rows), _index(applied), _index(later)
+        return _Signals(
+            t=self.t[at],
+            d=self.d[at],
+            eps=self.eps[at],
+            phi=self.phi[at],
+            e=self.e[at],
+            tau=self.tau[at_tau],
+            rate=self.rate[at_rate],
+            finite=self.finite,
+        )
+
+
+def _index(rows: NDArray[np.bool_]) -> slice | NDArray[np.bool_]:
+    """``rows`` as a slice when its rows are consecutive (or none), else the mask itself."""
+    where = np.flatnonzero(rows)
+    if where.size == 0:
+        return slice(0, 0)
+    first, last = int(where[0]), int(where[-1])
+    return slice(first, last + 1) if last - first + 1 == where.size else rows
+
+
+def _distance_metrics(w: _Signals) -> dict[str, float]:
+    """The distance error's metrics; each equal to its function's above (one check of d)."""
+    t, d = w.t, w.d
+    ok = w.ok(d)
+    abs_d = np.abs(d)
+    mean_abs = _mean(abs_d, ok)
+    drift = _drift(t, d) if ok and w.ok(t) else _NAN
     return {
-        "mean_distance_error_m": mean_distance_error(d),
-        "var_distance_error_m2": var_distance_error(d),
-        "mean_abs_distance_error_m": mean_abs_distance_error(d),
-        "var_abs_distance_error_m2": var_abs_distance_error(d),
-        "rms_distance_error_m": rms_distance_error(d),
-        "max_abs_distance_error_m": max_abs_distance_error(d),
-        "distance_error_drift_m": distance_error_drift(t, d),
-        "distance_error_drift_ratio": distance_error_drift_ratio(t, d),
+        "mean_distance_error_m": _mean(d, ok),
+        "var_distance_error_m2": _var(d, ok),
+        "mean_abs_distance_error_m": mean_abs,
+        "var_abs_distance_error_m2": _var(abs_d, ok),
+        "rms_distance_error_m": _rms(d, ok),
+        "max_abs_distance_error_m": _max_abs(abs_d, ok),
+        "distance_error_drift_m": drift,
+        "distance_error_drift_ratio": _relative(drift, mean_abs),
     }
 
 
-def _hand_and_force_metrics(eps: Array, phi: Array) -> dict[str, float]:
+def _hand_and_force_metrics(w: _Signals) -> dict[str, float]:
+    eps, phi = w.eps, w.phi
+    ok_eps, ok_phi = w.ok(eps), w.ok(phi)
     return {
-        "mean_hand_to_hand_error_m": mean_hand_to_hand_error(eps),
-        "rms_hand_to_hand_error_m": rms_hand_to_hand_error(eps),
-        "max_hand_to_hand_error_m": max_hand_to_hand_error(eps),
-        "mean_force_error_n": mean_force_error(phi),
-        "rms_force_error_n": rms_force_error(phi),
-        "max_abs_force_error_n": max_abs_force_error(phi),
+        "mean_hand_to_hand_error_m": _mean(eps, ok_eps),
+        "rms_hand_to_hand_error_m": _rms(eps, ok_eps),
+        "max_hand_to_hand_error_m": _max_abs(eps, ok_eps),
+        "mean_force_error_n": _mean(phi, ok_phi),
+        "rms_force_error_n": _rms(phi, ok_phi),
+        "max_abs_force_error_n": _max_abs(phi, ok_phi),
     }
 
 
-def _per_joint(pooled_name: str, name: str, pooled: float, values: Array) -> dict[str, float]:
-    """``pooled_name`` (all joints pooled) and ``joint<i>_<name>`` for each joint."""
+def _per_joint(pooled_name: str, name: str, x: Array, finite: bool) -> dict[str, float]:
+    """``pooled_name``, the RMS of all joints pooled, and ``joint<i>_<name>`` of each."""
+    pooled, columns = _column_rms(x, finite)
     out = {pooled_name: pooled}
-    out.update({f"joint{i}_{name}": float(v) for i, v in enumerate(values)})
+    out.update({f"joint{i}_{name}": float(v) for i, v in enumerate(columns)})
     return out
 
 
-def _joint_and_torque_metrics(e: Array, tau: Array, rate: Array) -> dict[str, float]:
+def _joint_and_torque_metrics(w: _Signals) -> dict[str, float]:
     return {
-        **_per_joint("joint_rms_error_rad", "rms_error_rad", pooled_rms(e), joint_rms_error(e)),
-        **_per_joint("torque_rms_nm", "torque_rms_nm", pooled_rms(tau), torque_rms(tau)),
-        **_per_joint(
-            "torque_rate_rms_nm_per_s",
-            "torque_rate_rms_nm_per_s",
-            pooled_rms(rate),
-            torque_rate_rms(rate),
+        **_per_joint("joint_rms_error_rad", "rms_error_rad", w.e, w.finite),
+        **_per_joint("torque_rms_nm", "torque_rms_nm", w.tau, w.finite),
+        **_per_joint("torque_rate_rms_nm_per_s", "torque_rate_rms_nm_per_s", w.rate, w.finite),
+    }
+
+
+def _ramp_metrics(t: Array, d: Array, period_s: float, mean_abs: float) -> dict[str, float]:
+    ramp = distance_error_ramp(t, d, period_s)
+    return {"distance_error_ramp_m": ramp, "distance_error_ramp_ratio": _relative(ramp, mean_abs)}
+
+
+def _metrics_of(w: _Signals, period_s: float | None) -> dict[str, float]:
+    """Every per-window metric of the window's signals ``w`` (see :func:`window_metrics`)."""
+    distance = _distance_metrics(w)
+    return {
+        "n_samples": float(w.t.size),
+        "duration_s": float(w.t[-1] - w.t[0]) if w.t.size else _NAN,
+        **distance,
+        **_hand_and_force_metrics(w),
+        **_joint_and_torque_metrics(w),
+        **(
+            {}
+            if period_s is None
+            else _ramp_metrics(w.t, w.d, period_s, distance["mean_abs_distance_error_m"])
         ),
     }
 
@@ -503,32 +638,7 @@ def window_metrics(
     period_s : float, optional
         The operator's period [s]: adds the :data:`RAMP_NAMES` (none without it).
     """
-    index = np.arange(len(data))
-    t = _columns(data, "t")[rows]
-    d = _columns(data, "distance_error")[rows]
-    eps = hand_to_hand_error(
-        _columns(data, "hand_l")[rows], _columns(data, "hand_f")[rows], initial.relative_position_m
-    )
-    phi = force_error(_columns(data, "contact_force")[rows], initial.contact_force_n)
-    tau_all = _columns(data, "tau")
-    applied = rows & (index >= 1)
-    # rate j is (tau[j + 2] - tau[j + 1]) / dt: it belongs to row j + 2
-    rate = torque_rate(tau_all[1:], dt)[rows[2:]]
-    return {
-        "n_samples": float(np.count_nonzero(rows)),
-        "duration_s": float(t[-1] - t[0]) if t.size else _NAN,
-        **_distance_metrics(t, d),
-        **_hand_and_force_metrics(eps, phi),
-        **_joint_and_torque_metrics(_columns(data, "e")[rows], tau_all[applied], rate),
-        **(
-            {}
-            if period_s is None
-            else {
-                "distance_error_ramp_m": distance_error_ramp(t, d, period_s),
-                "distance_error_ramp_ratio": distance_error_ramp_ratio(t, d, period_s),
-            }
-        ),
-    }
+    return _metrics_of(_Signals.of(data, dt, initial).window(rows), period_s)
 
 
 def run_metrics(
@@ -575,8 +685,9 @@ def run_metrics(
     init = Initial.from_recording(data) if initial is None else initial
     d = _columns(data, "distance_error")
     out = {"fig7.mean_error_m": fig7_mean_error(d), "fig7.variance_m2": fig7_variance(d)}
-    for window, rows in _window_rows(_columns(data, "t"), dt, startup_s).items():
-        for name, value in window_metrics(data, dt, rows, init, period_s).items():
+    signals = _Signals.of(data, dt, init)
+    for window, rows in _window_rows(signals.t, dt, startup_s).items():
+        for name, value in _metrics_of(signals.window(rows), period_s).items():
             out[f"{window}.{name}"] = value
     return out
 
