@@ -30,10 +30,11 @@ failed simulation) is a row with its outcome, never the sweep's end.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -53,6 +54,7 @@ from bimanual.experiments.space import (
     overrides_of,
     source_label,
 )
+from bimanual.operator import Source
 from bimanual.report import sweep_figures
 from bimanual.sim.metrics import METRIC_NAMES, RAMP_NAMES, WINDOWS
 from bimanual.sim.overrides import DEFAULT_SCENARIO
@@ -235,13 +237,35 @@ def run_job(scenario: Scenario | str, job: Job) -> tuple[dict[str, Any], int, fl
         return {**row, "controller": None, "outcome": INVALID, "error": scenario}, 0, 0.0
     row["controller"] = scenario.config.controller.name
     try:
-        results = simulate(scenario, cmp.operator_source(scenario, source_label(job.operator)))
+        source = shared_source(cmp.operator_source(scenario, source_label(job.operator)))
+        results = simulate(scenario, source)
         metrics = results.flat_metrics()
     except Exception as exc:  # a failed run is a row with its outcome, never the sweep's end
         return {**row, "outcome": FAILED, "error": f"{type(exc).__name__}: {exc}"}, 0, 0.0
     row.update(outcome=results.outcome, error=None, duration_s=results.duration_s)
     row.update({m: metrics.get(m) for m in METRIC_COLUMNS})
     return row, len(results.data) - 1, results.wall_time_s
+
+
+def shared_source(source: Source) -> Source:
+    """The first source equal to ``source`` this process has run, or ``source`` itself.
+
+    Every point of a sweep runs the same operators: with one instance per operator, the
+    positions it keeps (:meth:`~bimanual.operator.synthetic.HumanOperator.positions`) serve
+    every point a worker runs, instead of being evaluated again each run. A source that
+    cannot be hashed is its own.
+    """
+    if not isinstance(source, Hashable):
+        return source
+    try:
+        return _shared(source)
+    except TypeError:  # hashable by type, not by value (an unhashable field)
+        return source
+
+
+@functools.lru_cache(maxsize=256)
+def _shared(source: Hashable) -> Any:
+    return source
 
 
 def schema(sweep: Sweep) -> pa.Schema:

@@ -241,6 +241,10 @@ class HumanOperator:
     start: str = START_STEP
     ramp_s: float = RAMP_S
     _plan: dict[str, np.ndarray] = field(init=False, repr=False, compare=False)
+    #: The last ``(times, positions)`` evaluated (see :meth:`positions`).
+    _last: tuple[np.ndarray, np.ndarray] | None = field(
+        init=False, repr=False, compare=False, default=None
+    )
 
     def __post_init__(self) -> None:
         require(self.seed >= 0, f"human: seed must be >= 0, got {self.seed}")
@@ -320,8 +324,22 @@ class HumanOperator:
         return tremor
 
     def positions(self, t: np.ndarray) -> np.ndarray:
-        """Device-frame positions [m], ``(n, 3)``, at times ``t`` [s]."""
+        """Device-frame positions [m], ``(n, 3)``, at times ``t`` [s].
+
+        The last evaluation is kept and a call at the same times returns a copy of it: a
+        sweep runs one operator at the same instants for every point (the tremor's sines are
+        most of a 2 s run's set-up otherwise).
+        """
         tt = np.clip(as_times(t), 0.0, self.duration)
+        last = self._last
+        if last is not None and np.array_equal(last[0], tt):
+            return last[1].copy()
+        out = self._positions(tt)
+        object.__setattr__(self, "_last", (tt, out.copy()))
+        return out
+
+    def _positions(self, tt: np.ndarray) -> np.ndarray:
+        """:meth:`positions` at clipped times ``tt``, evaluated."""
         plan = self._plan
         out = np.zeros((tt.size, 3))
         if plan["starts"].size:
