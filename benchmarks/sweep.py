@@ -1,37 +1,49 @@
 """Throughput of the distributed engine: 1,000 runs of 2 s on 2 workers against the ideal.
 
-Run ``.venv/bin/python benchmarks/sweep.py [--workers 2]`` (kernels cached: run any
-``bimanual`` command once first). Prints a table and writes ``benchmarks/results/sweep.json``.
+Run ``.venv/bin/python benchmarks/sweep.py [--workers 2] [--repeats 3]`` (kernels cached: run
+any ``bimanual`` command once first). Prints a table and writes
+``benchmarks/results/sweep.json``.
 
 The sweep is ``configs/sweeps/benchmark.toml``: 100 seeded gain scales of pd-ff on the
 paper's scenario, over 10 seeded human operators, 2 s each (2,000 ticks, 2 million in all).
 
 - **Serial, one core**: ``SERIAL_RUNS`` of its runs in this process, one after the other, with
-  nothing else: the single-core tick time (loop wall time per tick) and the single-core time
-  per run (everything: the point's scenario, the operator, the loop, the metrics, the row).
-- **Local default**: ``bimanual sweep``'s engine, a LocalCluster of ``--workers`` processes.
+  nothing else, at the start and again at the end: the single-core tick time (loop wall time
+  per tick) and the single-core time per run (everything: the point's scenario, the operator,
+  the loop, the metrics, the row). The ideal takes the mean of the two measurements.
+- **Plain processes**: ``--workers`` processes started here, each running its share of the
+  sweep's runs in one batch, no Dask, started together: what the cores give two processes at
+  once, the hardware's share of the loss.
+- **Local default**: ``bimanual sweep``'s engine, a LocalCluster of ``--workers`` processes,
+  the batch size ``bimanual sweep`` chooses (:func:`bimanual.experiments.cluster.batch_size`).
 - **Started cluster**: the same sweep on a ``dask scheduler`` and ``--workers`` ``dask worker``
   processes started beside it (localhost).
+- **Batch sizes**: the local default again with each batch size of ``--batches``, the
+  measurement the default batch size is chosen from.
 
-For each: wall time of the sweep (workers warm), the parallel efficiency against the ideal
-*single-core tick time x ticks / workers* (what the issue asks: only the ticks count as
-work, so the per-run Python around them counts as loss) and against *single-core run time
-x runs / workers* (the usual speed-up over the serial program), the Dask overhead per task
-(worker time outside any batch, ``workers x wall - sum of batch times``, per task) and the
-batch size. The load average of the machine before and after is recorded: on a shared
-machine the efficiency is only as good as the cores the sweep gets.
+Each distributed row is run ``--repeats`` times (workers warm) and reports the median wall
+time. Efficiency is against the ideal *single-core tick time x ticks / workers* (what the issue
+asks: only the ticks count as work, so the per-run Python around them counts as loss) and
+against *single-core run time x runs / workers* (the usual speed-up over the serial program);
+also the Dask overhead per task (worker time outside any batch, ``workers x wall - sum of
+batch times``, per task: the scheduling, the transfers and the last batches' tail) and the
+tick time inside the workers. The load average of the machine before and after is recorded:
+on a shared machine the efficiency is only as good as the cores the sweep gets.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import platform
 import socket
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +55,8 @@ from bimanual.experiments import sweep as sw
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "configs" / "sweeps" / "benchmark.toml"
 OUT = ROOT / "benchmarks" / "results" / "sweep.json"
-SERIAL_RUNS = 100  # a tenth of the sweep: ~2 s on one core
+SERIAL_RUNS = 100  # a tenth of the sweep: ~1.4 s on one core
+BARRIER_S = 8.0  # the plain processes start together this long after launch (imports, warm-up)
 
 
 def serial(work: sw.Sweep) -> dict[str, float]:
@@ -62,13 +75,62 @@ def serial(work: sw.Sweep) -> dict[str, float]:
     }
 
 
-def distributed_run(work: sw.Sweep, client: Client, workers: int) -> dict[str, Any]:
-    """The whole sweep on ``client``'s cluster (warm): wall, ticks, batch time, tasks."""
-    sw.warm_workers(work, client)
-    batch = cluster.batch_size(work.n_runs, workers)
+def load(points: int | None) -> sw.Sweep:
+    """The benchmark's sweep, or its first ``points`` points (a quick check of this script)."""
+    work = sw.load_sweep(SPEC)
+    return work if points is None else dataclasses.replace(work, points=work.points[:points])
+
+
+def plain_part(part: int, parts: int, start_at: float, points: int | None) -> None:
+    """One plain process's share (``--part``): warm, wait for ``start_at``, run, print JSON."""
+    work = load(points)
+    sw.warm(sw.warm_scenarios(work))
+    jobs = cluster.batches(work.jobs(), -(-work.n_runs // parts))[part]
+    time.sleep(max(0.0, start_at - time.time()))
+    start = time.perf_counter()
+    result = sw.run_batch(work.base, jobs)
+    wall = time.perf_counter() - start
+    print(json.dumps({"wall_s": wall, "ticks": result.ticks, "loop_s": result.loop_s}))
+
+
+def plain_processes(work: sw.Sweep, workers: int, points: int | None) -> dict[str, Any]:
+    """The sweep split over ``workers`` plain processes started together (no Dask)."""
+    start_at = time.time() + BARRIER_S
+    command = [sys.executable, __file__, "--part", "{i}", "--parts", str(workers)]
+    command += [] if points is None else ["--points", str(points)]
+    procs = [
+        subprocess.Popen(
+            [c.format(i=i) for c in command] + ["--start-at", repr(start_at)],
+            stdout=subprocess.PIPE,
+            text=True,
+        )
+        for i in range(workers)
+    ]
+    parts = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+    return {
+        "wall_s": max(p["wall_s"] for p in parts),
+        "batch_size": -(-work.n_runs // workers),
+        "tasks": workers,
+        "ticks": sum(p["ticks"] for p in parts),
+        "loop_s": sum(p["loop_s"] for p in parts),
+        "worker_batch_s": sum(p["wall_s"] for p in parts),
+        "runs": work.n_runs,
+        "part_walls_s": [p["wall_s"] for p in parts],
+    }
+
+
+def distributed_run(work: sw.Sweep, client: Client, batch: int) -> dict[str, Any]:
+    """The whole sweep on ``client``'s cluster (warm) in batches of ``batch``."""
     results, timing = sw.run_sweep(work, client, batch)
     outcomes = sorted(set(results.column("outcome").to_pylist()))
     return {**timing, "runs": results.num_rows, "outcomes": outcomes}
+
+
+def repeated(run: Callable[[], dict[str, Any]], repeats: int) -> dict[str, Any]:
+    """``run()`` ``repeats`` times: the median-wall run, with every wall time."""
+    runs = sorted((run() for _ in range(repeats)), key=lambda r: r["wall_s"])
+    median = runs[(len(runs) - 1) // 2]
+    return {**median, "walls_s": sorted(r["wall_s"] for r in runs)}
 
 
 def figures(run: dict[str, Any], base: dict[str, float], workers: int) -> dict[str, Any]:
@@ -84,6 +146,7 @@ def figures(run: dict[str, Any], base: dict[str, float], workers: int) -> dict[s
         "efficiency_vs_serial_runs": ideal_runs / run["wall_s"],
         "overhead_per_task_s": idle / run["tasks"],
         "tick_s_in_workers": run["loop_s"] / run["ticks"],
+        "batch_s_per_run": run["worker_batch_s"] / run["runs"],
     }
 
 
@@ -97,82 +160,122 @@ def started_cluster(workers: int) -> tuple[str, list[subprocess.Popen[bytes]]]:
     """A ``dask scheduler`` and ``workers`` single-thread ``dask worker`` processes."""
     dask = str(Path(sys.executable).with_name("dask"))
     port = _free_port()
-    quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-    procs = [
-        subprocess.Popen(
-            [
-                dask,
-                "scheduler",
-                "--host",
-                "127.0.0.1",
-                "--port",
-                str(port),
-                "--dashboard-address",
-                ":0",
-            ],
-            **quiet,
-        )
-    ]  # type: ignore[call-overload]
     address = f"tcp://127.0.0.1:{port}"
-    for _ in range(workers):
-        procs.append(subprocess.Popen([dask, "worker", address, "--nthreads", "1"], **quiet))  # type: ignore[call-overload]
+    scheduler = [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port)]
+    commands = [[*scheduler, "--dashboard-address", ":0"]]
+    commands += [[dask, "worker", address, "--nthreads", "1"] for _ in range(workers)]
+    procs = [
+        subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for c in commands
+    ]
     return address, procs
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--workers", type=int, default=2)
-    args = parser.parse_args()
-    load_before = os.getloadavg()
-    work = sw.load_sweep(SPEC)
-    base = serial(work)
-    rows: dict[str, Any] = {}
+def local_rows(work: sw.Sweep, args: argparse.Namespace) -> tuple[dict, dict]:
+    """The local default (median of ``--repeats``) and one run of each ``--batches`` size."""
+    default = cluster.batch_size(work.n_runs, args.workers)
     with cluster.dask_client(args.workers) as client:
-        rows["local default (LocalCluster)"] = figures(
-            distributed_run(work, client, args.workers), base, args.workers
-        )
+        sw.warm_workers(work, client)
+        row = repeated(lambda: distributed_run(work, client, default), args.repeats)
+        scan = {b: distributed_run(work, client, b) for b in args.batches}
+    return row, scan
+
+
+def started_row(work: sw.Sweep, args: argparse.Namespace) -> dict[str, Any]:
+    """The sweep on a separately started scheduler and workers (median of ``--repeats``)."""
     address, procs = started_cluster(args.workers)
     try:
         with Client(address, timeout="30s") as client:
             client.wait_for_workers(args.workers, timeout=60)
-            rows["started scheduler + workers"] = figures(
-                distributed_run(work, client, args.workers), base, args.workers
-            )
+            sw.warm_workers(work, client)
+            batch = cluster.batch_size(work.n_runs, args.workers)
+            return repeated(lambda: distributed_run(work, client, batch), args.repeats)
     finally:
         for p in procs:
             p.terminate()
             p.wait()
+
+
+def report(result: dict[str, Any]) -> None:
+    """The table."""
+    base = result["serial"]
+    print(
+        f"serial, one core: {base['tick_s'] * 1e6:.2f} us/tick, {base['run_s'] * 1e3:.2f} ms/run "
+        f"(mean of {len(result['serial_measurements'])} x {base['runs']:.0f} runs)"
+    )
+    print(
+        "| engine | runs | wall [s] (median of) | ideal (ticks) [s] | eff. vs ticks "
+        "| eff. vs serial runs | tick in workers [us] | overhead/task [ms] | batch | tasks |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for name, r in result["runs"].items():
+        walls = r.get("walls_s", [r["wall_s"]])
+        print(
+            f"| {name} | {r['runs']} | {r['wall_s']:.2f} ({len(walls)}) | "
+            f"{r['ideal_ticks_s']:.2f} | {r['efficiency_vs_ticks']:.0%} | "
+            f"{r['efficiency_vs_serial_runs']:.0%} | {r['tick_s_in_workers'] * 1e6:.2f} | "
+            f"{r['overhead_per_task_s'] * 1e3:.1f} | {r['batch_size']} | {r['tasks']} |"
+        )
+    print(
+        f"load average before {result['load_average_before'][0]:.2f}, after "
+        f"{result['load_average_after'][0]:.2f} ({os.cpu_count()} cores)"
+    )
+
+
+def parse() -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--repeats", type=int, default=3, help="runs of each engine (median)")
+    parser.add_argument(
+        "--batches",
+        type=lambda s: [int(b) for b in s.split(",") if b],
+        default=[4, 8, 16, 32, 64],
+        help="batch sizes to scan on the local cluster, comma-separated ('' for none)",
+    )
+    parser.add_argument("--points", type=int, help=argparse.SUPPRESS)  # a quick check
+    parser.add_argument("--part", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--parts", type=int, help=argparse.SUPPRESS)
+    parser.add_argument("--start-at", type=float, help=argparse.SUPPRESS)
+    return parser.parse_args()
+
+
+def main() -> None:
+    args = parse()
+    if args.part is not None:
+        plain_part(args.part, args.parts, args.start_at, args.points)
+        return
+    load_before = os.getloadavg()
+    work = load(args.points)
+    serials = [serial(work)]
+    plain = plain_processes(work, args.workers, args.points)
+    local, scan = local_rows(work, args)
+    started = started_row(work, args)
+    serials.append(serial(work))
+    base = {k: statistics.fmean(s[k] for s in serials) for k in serials[0]}
+    w = args.workers
+    rows = {
+        "plain processes (no Dask)": figures(plain, base, w),
+        "local default (LocalCluster)": figures(local, base, w),
+        "started scheduler + workers": figures(started, base, w),
+        **{f"local, batches of {b}": figures(r, base, w) for b, r in scan.items()},
+    }
     result = {
         "sweep": str(SPEC.relative_to(ROOT)),
-        "workers": args.workers,
+        "workers": w,
+        "repeats": args.repeats,
         "serial": base,
+        "serial_measurements": serials,
         "runs": rows,
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    OUT.write_text(json.dumps(result, indent=2) + "\n")
-    print(
-        f"serial, one core: {base['tick_s'] * 1e6:.2f} us/tick, {base['run_s'] * 1e3:.2f} ms/run "
-        f"({base['runs']} runs)"
-    )
-    print(
-        "| engine | runs | wall [s] | ideal (ticks) [s] | eff. vs ticks | eff. vs serial runs "
-        "| overhead/task [ms] | batch | tasks |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
-    for name, r in rows.items():
-        print(
-            f"| {name} | {r['runs']} | {r['wall_s']:.2f} | {r['ideal_ticks_s']:.2f} | "
-            f"{r['efficiency_vs_ticks']:.0%} | {r['efficiency_vs_serial_runs']:.0%} | "
-            f"{r['overhead_per_task_s'] * 1e3:.1f} | {r['batch_size']} | {r['tasks']} |"
-        )
-    print(
-        f"load average before {load_before[0]:.2f}, after {os.getloadavg()[0]:.2f} "
-        f"({os.cpu_count()} cores); wrote {OUT.relative_to(ROOT)}"
-    )
+    if args.points is None:
+        OUT.parent.mkdir(parents=True, exist_ok=True)
+        OUT.write_text(json.dumps(result, indent=2) + "\n")
+    report(result)
+    if args.points is None:
+        print(f"wrote {OUT.relative_to(ROOT)}")
 
 
 if __name__ == "__main__":
