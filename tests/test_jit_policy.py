@@ -24,6 +24,7 @@ from numba.core.registry import CPUDispatcher
 
 import bimanual
 from bimanual._cache import compiled_sources
+from bimanual.compile_stage import cached_kernels
 from bimanual.robot import icub_arm
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import load_scenario
@@ -126,8 +127,13 @@ def test_nothing_compiles_in_an_inherited_mode_and_no_kernel_returns_an_array(
 ) -> None:
     # A fresh process and an empty numba cache: every function the runs reach is compiled
     # here, with the flags it was really compiled with (a cached load shows none of them).
+    # When the suite's own cache is still empty (a fresh clone, CI), this test runs first
+    # (tests/conftest.py) and compiles into it: the suite's one first compilation, not a
+    # second one; otherwise into an empty folder of its own.
+    shared = Path(os.environ["NUMBA_CACHE_DIR"])  # set by importing bimanual (its _cache)
+    cache = shared if not cached_kernels(shared) else tmp_path
     path = os.pathsep.join([str(HERE), *filter(None, [os.environ.get("PYTHONPATH")])])
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path), "PYTHONPATH": path}
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": path}
     out = subprocess.run(
         [sys.executable, "-c", _AUDIT, str(PAPER)], env=env, capture_output=True, text=True
     )

@@ -10,6 +10,9 @@ from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.fuzzy.defuzz import centroid, centroid_scratch
 
 N_INPUTS = 1000
+#: Inputs per random system: scikit-fuzzy evaluates each in Python (~15 ms); 300 uniform
+#: draws clipped to the universe still put ~25 on each edge.
+N_RANDOM_INPUTS = 300
 TOL_SKFUZZY = 1e-5
 
 
@@ -37,7 +40,7 @@ def test_random_systems_match_skfuzzy(kinds: list[str], and_method: str) -> None
     """Random 2-input 2-output systems with weights, OR and NOT rules, inputs at the edges."""
     seed = len(kinds) + 7 * len(set(kinds)) + len(and_method)
     system = random_system(seed=seed, kinds=kinds, and_method=and_method)
-    x = np.random.default_rng(5).uniform(-0.1, 1.1, (N_INPUTS, 2)).clip(0.0, 1.0)
+    x = np.random.default_rng(5).uniform(-0.1, 1.1, (N_RANDOM_INPUTS, 2)).clip(0.0, 1.0)
     err = np.abs(system.evaluate(x) - skf_centroid(system, x))
     assert err.max() < TOL_SKFUZZY, err.max()
 
