@@ -11,6 +11,7 @@ arrays inside would cost ~100 us a call: that is what lets the live session call
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -155,8 +156,8 @@ def _shape_key(value: Any) -> Any:
     return None
 
 
-def _compiled_entry(builder: Any, values: tuple[Any, ...], key: Any) -> Any:
-    """The entry point of ``builder`` compiled for ``values``' types, remembered by ``key``.
+def _compiled_entry(builder: Any, arg_types: Callable[[], tuple[Any, ...]], key: Any) -> Any:
+    """The entry point of ``builder`` compiled for ``arg_types()``, remembered by ``key``.
 
     Remembered by the values' :func:`_shape_key`: typing the ~200 arrays of a run's
     parameters and state and hashing their types cost ~7 ms a run, more than half the
@@ -164,10 +165,10 @@ def _compiled_entry(builder: Any, values: tuple[Any, ...], key: Any) -> Any:
     """
     entry = _ENTRIES.get((builder, key)) if key is not None else None
     if entry is None:
-        arg_types = tuple(typeof(v) for v in values)
-        if arg_types not in builder.overloads:
-            builder.compile(arg_types)
-        entry = builder.overloads[arg_types].entry_point
+        types_ = arg_types()
+        if types_ not in builder.overloads:
+            builder.compile(types_)
+        entry = builder.overloads[types_].entry_point
         if key is not None:
             _ENTRIES[(builder, key)] = entry
     return entry
@@ -175,7 +176,7 @@ def _compiled_entry(builder: Any, values: tuple[Any, ...], key: Any) -> Any:
 
 def _record(builder: Any, value: tuple[Any, ...]) -> Any:
     """``value`` (a NamedTuple) as the record ``builder`` makes: the same arrays, shared."""
-    return _compiled_entry(builder, (value,), _shape_key(value))(value)
+    return _compiled_entry(builder, lambda: (typeof(value),), _shape_key(value))(value)
 
 
 def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
@@ -199,18 +200,15 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     p, st, s, buf = records
     fields = (p, law, st, s, buf, tick_loop)
     key = _shape_key((params, state, scratch, buffers))
-    # The overload's own entry point, typed with the law and the loop as function pointers:
-    # a plain call would type the law as this one dispatcher, not as the function pointer,
-    # and compile a new, uncacheable loop type.
-    entry = _ENTRIES.get((_build, key)) if key is not None else None
-    if entry is None:
+
+    def arg_types() -> tuple[Any, ...]:
         run_type = _run_type(p, st, s, buf)
-        arg_types = (*run_type.signature.args[:5], run_type)
-        if arg_types not in _build.overloads:
-            _build.compile(arg_types)
-        entry = _build.overloads[arg_types].entry_point
-        if key is not None:
-            _ENTRIES[(_build, key)] = entry
+        return (*run_type.signature.args[:5], run_type)
+
+    # Typed with the law and the loop as function pointers: a plain call would type the law
+    # as this one dispatcher, not as the function pointer, and compile a new, uncacheable
+    # loop type.
+    entry = _compiled_entry(_build, arg_types, key)
     loop: Loop = entry(*fields)
     loop.held = LoopFields(params, state, scratch, buffers)
     return loop
