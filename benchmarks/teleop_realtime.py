@@ -1,14 +1,17 @@
 """Real-time figures of ``bimanual teleop``: tick lateness, device-to-command latency, page rate.
 
-One session per configuration: the paced 1 kHz loop runs for ``--seconds``, the reference
-network client streams a recorded trace over UDP at 1 kHz, and a headless Chromium page watches
-(WebGL on SwiftShader, the CPU renderer of a machine without a GPU). The configurations: the
-page drawing the iCub's meshes, the same with stick figures (``--no-meshes``; the tick's
-lateness should not depend on which), and the meshes with a 200 us spin. The page's updates
-(frames drawn, each from a new state) and state messages per second are sampled every second of
-the session. Prints a table and writes ``benchmarks/results/teleop_realtime.json``, with the
-machine's 1-minute load average before and after each session (the machine is shared: compare
-runs made under about the same load).
+In each session the paced 1 kHz loop runs for ``--seconds``, the reference network client
+streams a recorded trace over UDP at 1 kHz, and a headless Chromium page watches, drawing the
+iCub's meshes (WebGL on SwiftShader, the CPU renderer of a machine without a GPU). Compared, in
+one run, interleaved, ``--sessions`` times each: today's design (the loop a thread beside the
+server's, sharing its GIL) and the loop in its own process
+(:mod:`bimanual.teleop.loop_process`, with its default schedule: ``SCHED_FIFO`` 50 where the
+OS allows it). Then once each: the loop process on the normal scheduler (what the priority
+buys), and the floor, the loop process with no page at all, on either scheduler (what the
+machine gives when nothing else runs). The page's updates (frames drawn, each from a new state)
+are sampled every second of the session. Prints a table and the medians, and writes
+``benchmarks/results/teleop_realtime.json``, with the machine's 1-minute load average before
+and after each session (the machine is shared: compare runs made under about the same load).
 
 Backend: the compiled simulation (``bimanual.sim.live.LiveSimulation``), or with ``--fake`` the
 test double (``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
@@ -19,9 +22,11 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bimanual.teleop.app import AppConfig, TeleopApp  # noqa: E402
+from bimanual.teleop.loop_process import LoopProcess, RealtimeOptions  # noqa: E402
 from bimanual.teleop.safety import SafetyConfig  # noqa: E402
 from bimanual.teleop.simulation import open_backend  # noqa: E402
 
@@ -55,41 +61,56 @@ def _rates(samples: list[float]) -> dict:
     }
 
 
-def session(seconds: float, spin_us: float, tmp: Path, fake: bool, meshes: bool = True) -> dict:
+def session(
+    seconds: float,
+    tmp: Path,
+    fake: bool,
+    loop: str,
+    priority: int | None = None,
+    page: str | None = "meshes",
+    spin_us: float = 0.0,
+) -> dict:
+    """One live session: the loop (``loop``, ``priority``), the network client streaming, and a
+    headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page)."""
     be, name = backend(fake)
     # Load the compiled loop (numba's cache, or a compile on a fresh machine) before the
     # session: its first tick would otherwise stall the paced loop for seconds.
     be.step(np.zeros(3), 1)
     be.reset()
-    config = AppConfig(device="network", port=0, spin_s=spin_us * 1e-6, meshes=meshes)
+    config = AppConfig(
+        device="network", port=0, spin_s=spin_us * 1e-6, meshes=page == "meshes", loop=loop,
+        realtime=RealtimeOptions(priority=priority),
+    )  # fmt: skip
     app = TeleopApp(be, config, SafetyConfig())
     t = np.arange(round(seconds * 1000)) * 1e-3
     trace = np.column_stack([t, 0 * t, 0.01 * np.sin(2 * np.pi * t / 1.5), 0 * t])
     path = tmp / "trace.csv"
     np.savetxt(path, trace, delimiter=",", header="t,x,y,z", comments="", fmt="%.9g")
     load_before = os.getloadavg()
-    app.start(duration_s=seconds + 3.0)
+    app.start(duration_s=seconds + 30.0)
+    schedule = app.loop.schedule if isinstance(app.loop, LoopProcess) else "thread, shares the GIL"
     app.session.control("start").result(timeout=5)
-    page_hz = None
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as pw:
-        ctx = pw.chromium.launch_persistent_context(
-            tempfile.mkdtemp(dir=tmp), executable_path="/usr/bin/chromium", headless=True,
-            args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                  "--no-first-run", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync",
-                  "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
-            viewport={"width": 1280, "height": 800},
-        )  # fmt: skip
-        page = ctx.new_page()
-        page.goto(app.url)
-        page.wait_for_function("window.liveView !== undefined", timeout=15_000)
-        if meshes:
-            page.wait_for_function(
-                "liveView.meshesTotal > 0 && liveView.meshesLoaded === liveView.meshesTotal",
-                timeout=15_000,
-            )
+        ctx = page_view = None
+        if page is not None:
+            ctx = pw.chromium.launch_persistent_context(
+                tempfile.mkdtemp(dir=tmp), executable_path="/usr/bin/chromium", headless=True,
+                args=["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                      "--no-first-run", "--disable-background-networking",
+                      "--disable-component-update", "--disable-sync",
+                      "--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+                viewport={"width": 1280, "height": 800},
+            )  # fmt: skip
+            page_view = ctx.new_page()
+            page_view.goto(app.url)
+            page_view.wait_for_function("window.liveView !== undefined", timeout=15_000)
+            if page == "meshes":
+                page_view.wait_for_function(
+                    "liveView.meshesTotal > 0 && liveView.meshesLoaded === liveView.meshesTotal",
+                    timeout=15_000,
+                )
         app.loop.lateness.clear()  # measure the streamed session only, not the start-up
         client = subprocess.Popen(
             [sys.executable, str(ROOT / "scripts" / "falcon_bridge_client.py"), str(path),
@@ -97,28 +118,30 @@ def session(seconds: float, spin_us: float, tmp: Path, fake: bool, meshes: bool 
             stdout=subprocess.PIPE, text=True,
         )  # fmt: skip
         draws, states = [], []
-        page.wait_for_timeout(2000)  # the page's first full second of the stream
+        time.sleep(2.0)  # the page's first full second of the stream
         while client.poll() is None:
-            draw_hz, state_hz = page.evaluate("[window.drawHz, window.stateHz]")
-            draws.append(draw_hz)
-            states.append(state_hz)
-            page.wait_for_timeout(1000)
+            if page_view is not None:
+                draw_hz, state_hz = page_view.evaluate("[window.drawHz, window.stateHz]")
+                draws.append(draw_hz)
+                states.append(state_hz)
+            time.sleep(1.0)
         out, _ = client.communicate()
         if client.returncode != 0:
             raise RuntimeError(f"the network client failed ({client.returncode})")
-        page_hz = page.evaluate("stateHz")
-        drawn_with = page.evaluate("liveView.usesMeshes('1') ? 'meshes' : 'stick figures'")
         timing = app.loop.stats()
         end = app.session.state()
-        ctx.close()
+        if ctx is not None:
+            ctx.close()
     app.stop()
     rtt = json.loads(out)["rtt_ms"]
     lat = app.session.latency_stats()
     return {
         "backend": name,
+        "loop": loop,
+        "schedule": schedule,
         "seconds": seconds,
         "spin_us": spin_us,
-        "page_draws": drawn_with,
+        "page_draws": page or "no page",
         "outcome": end.get("outcome"),  # a session whose ball fell measures a paused loop
         "input_lost_episodes": end.get("input_lost_episodes"),
         "page_updates_hz": _rates(draws[:-1]),  # the last second is cut by the stream's end
@@ -127,46 +150,78 @@ def session(seconds: float, spin_us: float, tmp: Path, fake: bool, meshes: bool 
         "send_to_command_ms": lat["send_to_command_ms"],
         "receive_to_command_ms": lat["receive_to_command_ms"],
         "client_round_trip_ms": rtt,
-        "page_state_hz": page_hz,
-        "page_stats": app.session.page_stats,
         "drops": app.session.drops.as_dict(),
         # The machine is shared: its 1-minute load average before and after the session.
         "load_1min": [load_before[0], os.getloadavg()[0]],
     }
 
 
+#: The sessions of one repetition: (label, loop, priority, page). The first two are measured
+#: ``--sessions`` times, interleaved, for the medians the issue asks; the others once.
+DESIGNS = [
+    ("today: loop thread beside the server", "thread", None, "meshes"),
+    ("loop process (default schedule)", "process", None, "meshes"),
+]
+ONCE = [
+    ("loop process, normal scheduler", "process", 0, "meshes"),
+    ("floor: loop process, no page", "process", None, None),
+    ("floor: loop process, normal scheduler, no page", "process", 0, None),
+]
+
+
+def _row(label: str, r: dict) -> str:
+    p, s, c = r["pacing"], r["send_to_command_ms"], r["client_round_trip_ms"]
+    u = r["page_updates_hz"]
+    page = f"{u['median']:.0f}" if u["median"] is not None else "-"
+    return (
+        f"| {label} | {r['schedule']} | {r['page_draws']} | {p['ticks']} | "
+        f"{p['lateness_median_ms']:.3f} / {p['lateness_p99_ms']:.3f} / "
+        f"{p['lateness_max_ms']:.2f} | {p['batched_periods']} | "
+        f"{s['median']:.3f} / {s['p99']:.3f} / {s['max']:.2f} | "
+        f"{c['median']:.3f} / {c['p99']:.3f} | {page} | "
+        f"{r['load_1min'][0]:.1f} / {r['load_1min'][1]:.1f} |"
+    )
+
+
+def _medians(runs: list[dict]) -> dict:
+    return {
+        "sessions": len(runs),
+        "lateness_p99_ms": statistics.median(r["pacing"]["lateness_p99_ms"] for r in runs),
+        "command_latency_p99_ms": statistics.median(r["send_to_command_ms"]["p99"] for r in runs),
+    }
+
+
 def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument("--seconds", type=float, default=60.0)
-    parser.add_argument("--peer-seconds", type=float, default=20.0)
+    parser.add_argument("--sessions", type=int, default=3, help="of each compared design")
     parser.add_argument("--fake", action="store_true", help="use the test double as backend")
     args = parser.parse_args()
-    runs = []
+    rows: list[tuple[str, dict]] = []
+    plan = [design for _ in range(args.sessions) for design in DESIGNS] + ONCE
     with tempfile.TemporaryDirectory() as tmp:
-        runs.append(session(args.seconds, 0.0, Path(tmp), args.fake, meshes=True))
-        runs.append(session(args.seconds, 0.0, Path(tmp), args.fake, meshes=False))
-        runs.append(session(args.peer_seconds, 200.0, Path(tmp), args.fake, meshes=True))
-    print(f"backend: {runs[0]['backend']}")
+        for label, loop, priority, page in plan:
+            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page)
+            rows.append((label, r))
+    print(f"backend: {rows[0][1]['backend']}, {args.seconds:.0f} s sessions")
     print(
-        "| page draws | spin [us] | s | ticks | lateness median / p99 / max [ms] | batched | "
-        "send->cmd median / p99 / max [ms] | UDP RTT median / p99 [ms] | "
-        "page updates median / p5 / min [Hz] | state msgs median [Hz] | load before / after |"
+        "| design | schedule | page | ticks | lateness median / p99 / max [ms] | batched | "
+        "send->cmd median / p99 / max [ms] | UDP RTT median / p99 [ms] | page updates [Hz] | "
+        "load before / after |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
-    for r in runs:
-        p, s, c = r["pacing"], r["send_to_command_ms"], r["client_round_trip_ms"]
-        u, m = r["page_updates_hz"], r["page_state_hz_samples"]
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for label, r in rows:
+        print(_row(label, r))
+    medians = {label: _medians([r for lab, r in rows if lab == label]) for label, *_ in DESIGNS}
+    print("\nmedian of the sessions (targets: lateness p99 <= 1 ms, command latency p99 <= 2 ms)")
+    for label, m in medians.items():
         print(
-            f"| {r['page_draws']} | {r['spin_us']:.0f} | {r['seconds']:.0f} | {p['ticks']} | "
-            f"{p['lateness_median_ms']:.3f} / {p['lateness_p99_ms']:.3f} / "
-            f"{p['lateness_max_ms']:.2f} | {p['batched_periods']} | "
-            f"{s['median']:.3f} / {s['p99']:.3f} / {s['max']:.2f} | "
-            f"{c['median']:.3f} / {c['p99']:.3f} | "
-            f"{u['median']:.0f} / {u['p5']:.0f} / {u['min']:.0f} | {m['median']:.0f} | "
-            f"{r['load_1min'][0]:.1f} / {r['load_1min'][1]:.1f} |"
+            f"- {label}: lateness p99 {m['lateness_p99_ms']:.3f} ms, "
+            f"command latency p99 {m['command_latency_p99_ms']:.3f} ms ({m['sessions']} sessions)"
         )
     out = ROOT / "benchmarks" / "results" / "teleop_realtime.json"
-    out.write_text(json.dumps(runs, indent=2))
+    result = {"medians": medians, "sessions": [{"design": lab, **r} for lab, r in rows]}
+    out.write_text(json.dumps(result, indent=2))
     print(f"wrote {out}")
     return 0
 

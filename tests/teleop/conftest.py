@@ -7,17 +7,21 @@ from pathlib import Path
 
 import pytest
 
-from bimanual.teleop.app import AppConfig, TeleopApp
+from bimanual.teleop.app import DEFAULT_LOOP, AppConfig, TeleopApp
 from bimanual.teleop.safety import SafetyConfig
 
 from .fakes import FakeBackend
 
 
 def make_app(
-    tmp_path: Path, device: str = "browser", host: str = "127.0.0.1", **safety: float
+    tmp_path: Path,
+    device: str = "browser",
+    host: str = "127.0.0.1",
+    loop: str = DEFAULT_LOOP,
+    **safety: float,
 ) -> TeleopApp:
     """A TeleopApp over the fake backend on a free port (not started)."""
-    config = AppConfig(device=device, host=host, port=0, out_dir=tmp_path / "runs")
+    config = AppConfig(device=device, host=host, port=0, out_dir=tmp_path / "runs", loop=loop)
     return TeleopApp(FakeBackend(), config, SafetyConfig(**safety))
 
 
@@ -30,8 +34,10 @@ NETWORK_TIMEOUT_S = 0.3
 
 @pytest.fixture
 def network_app(tmp_path: Path) -> Iterator[TeleopApp]:
-    """A started app whose device is the UDP network device."""
-    app = make_app(tmp_path, device="network", timeout_s=NETWORK_TIMEOUT_S)
+    """A started app whose device is the UDP network device, its loop a thread of this
+    process, so that the tests can look into the session and the fake backend (the loop
+    process's own tests: test_loop_process.py)."""
+    app = make_app(tmp_path, device="network", loop="thread", timeout_s=NETWORK_TIMEOUT_S)
     app.start()
     app.session.control("start").result(timeout=5)
     yield app

@@ -77,10 +77,12 @@ def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path:
             page.mouse.up()
             time.sleep(1.0)  # the follower settles
             page.wait_for_function("document.getElementById('r-t').textContent !== '—'")
+            # Before the screenshot, which stalls a software-rendered page (and so its
+            # device messages) long enough to trip the 100 ms watchdog on a loaded machine.
+            after = app.session.state()
             ARTIFACTS.mkdir(exist_ok=True)
             page.screenshot(path=str(ARTIFACTS / "teleop.png"))
             page_rate = page.evaluate("stateHz")
-            after = app.session.state()  # before the page closes (then the input is lost)
             context.close()
     finally:
         app.stop()

@@ -55,3 +55,16 @@ def test_a_sample_buffer_keeps_the_latest_samples_within_its_bound() -> None:
     assert len(buf) == 8 and buf.total == 20
     assert sorted(buf.values()) == [float(k) for k in range(12, 20)]
     assert buf.summary()["max"] == 19.0 and buf.summary()["count"] == 8
+
+
+def test_a_full_buffer_gives_its_newest_samples_oldest_first() -> None:
+    buf = SampleBuffer(capacity=2, max_samples=8)
+    for v in range(13):  # grows 2 -> 4 -> 8, then overwrites the oldest
+        buf.append(float(v))
+    assert buf.values().tolist() == [5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 12.0]
+    assert buf.values(3).tolist() == [10.0, 11.0, 12.0]
+    assert buf.summary(last=3) == {"count": 3, "median": 11.0, "p99": 11.98, "max": 12.0}
+    short = SampleBuffer(capacity=2, max_samples=8)
+    for v in range(3):
+        short.append(float(v))
+    assert short.values(2).tolist() == [1.0, 2.0] and short.values(9).tolist() == [0.0, 1.0, 2.0]

@@ -62,6 +62,21 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--dead-zone", type=arguments.nonnegative, default=0.08, help="gamepad dead zone [0..1)"
     )
+    p.add_argument(
+        "--loop",
+        choices=("process", "thread"),
+        default=None,
+        help="where the paced loop runs (default: its own process on Linux)",
+    )
+    p.add_argument(
+        "--rt-priority",
+        type=arguments.integer(0, 99),
+        default=0,
+        help="SCHED_FIFO priority 1-99 of the loop process (needs CAP_SYS_NICE; 0: normal)",
+    )
+    p.add_argument(
+        "--cpu", type=arguments.integer(0), default=None, help="pin the loop process to this CPU"
+    )
     p.add_argument("--stats-json", type=Path, default=None, help="write timing figures here")
     p.add_argument("--no-meshes", action="store_true", help="stick figures, not the iCub's meshes")
     p.set_defaults(func=run)
@@ -69,7 +84,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Open the backend, serve the page, pace the loop; Ctrl-C (or --duration) ends it."""
-    from bimanual.teleop.app import AppConfig, TeleopApp
+    from bimanual.teleop.app import DEFAULT_LOOP, AppConfig, TeleopApp
+    from bimanual.teleop.loop_process import RealtimeOptions
     from bimanual.teleop.safety import SafetyConfig
     from bimanual.teleop.simulation import open_backend
 
@@ -85,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
     if args.token is not None and args.token_file is not None:
         raise InputError("give --token or --token-file, not both")
     token = read_key_file(args.token_file) if args.token_file is not None else args.token
+    realtime = RealtimeOptions(priority=args.rt_priority, cpu=args.cpu)
     if token is not None:
         check_key(token)  # before the backend's compile: a bad token is refused at once
     backend = open_backend(args.scenario, args.controller)
@@ -97,6 +114,8 @@ def run(args: argparse.Namespace) -> int:
         token=token,
         out_dir=args.out,
         meshes=not args.no_meshes,
+        loop=args.loop or DEFAULT_LOOP,
+        realtime=realtime,
     )
     app = TeleopApp(backend, config, safety)
     if args.device == "gamepad":
@@ -118,11 +137,12 @@ def run(args: argparse.Namespace) -> int:
     with Interrupts() as interrupts:
         try:
             app.wait(until=interrupts.requested)
+            app.stop_loop()  # the session still answers: the save below
+            if args.record or app.session.recording:
+                print(f"bimanual teleop: saved {app.session.save()}", flush=True)
+            stats = app.stats()
         finally:
             app.stop()
-        if args.record or app.session.recording:
-            print(f"bimanual teleop: saved {app.session.save()}", flush=True)
-    stats = app.stats()
     text = json.dumps(stats, indent=2)
     if args.stats_json is not None:
         args.stats_json.write_text(text)

@@ -12,7 +12,7 @@ import secrets
 import sys
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -21,14 +21,20 @@ from aiohttp import web
 from bimanual.errors import InputError
 from bimanual.teleop.auth import check_key
 from bimanual.teleop.backend import LiveBackend
+from bimanual.teleop.loop_process import LoopProcess, RealtimeOptions
 from bimanual.teleop.network import DeviceDatagramProtocol
 from bimanual.teleop.pacing import PacedLoop
 from bimanual.teleop.page import PageScene, open_scene
 from bimanual.teleop.safety import SafetyConfig
 from bimanual.teleop.server import ServerConfig, build_app
-from bimanual.teleop.session import TeleopSession
+from bimanual.teleop.session import SessionPort, TeleopSession
 
 DEVICES = ("browser", "gamepad", "network")
+LOOPS = ("process", "thread")
+"""Where the paced loop runs: a process of its own (:mod:`bimanual.teleop.loop_process`), or
+a thread beside the server's, sharing its GIL (the first design, kept for comparison)."""
+DEFAULT_LOOP = "process" if sys.platform.startswith("linux") else "thread"
+"""A forked loop process needs Linux (fork is unsafe on macOS, absent on Windows)."""
 
 
 def is_loopback(host: str) -> bool:
@@ -78,6 +84,10 @@ class AppConfig:
         server thread delay a 1 ms tick by up to 5 ms; 0.2 ms bounds that wait.
     meshes : bool
         Draw the iCub's meshes (converted once into the cache); False: stick figures.
+    loop : str
+        ``process`` (the loop in its own process) or ``thread`` (see :data:`LOOPS`).
+    realtime : RealtimeOptions
+        CPU pinning and real-time priority of the loop process (``loop="process"`` only).
     """
 
     device: str = "browser"
@@ -89,6 +99,8 @@ class AppConfig:
     out_dir: Path | None = None
     switch_interval_s: float = 2e-4
     meshes: bool = True
+    loop: str = DEFAULT_LOOP
+    realtime: RealtimeOptions = field(default_factory=RealtimeOptions)
 
 
 class TeleopApp:
@@ -99,17 +111,25 @@ class TeleopApp:
     ) -> None:
         if config.device not in DEVICES:
             raise InputError(f"unknown device {config.device!r}; known: {', '.join(DEVICES)}")
+        if config.loop not in LOOPS:
+            raise InputError(f"unknown loop {config.loop!r}; known: {', '.join(LOOPS)}")
         if not 1.0 <= config.stream_hz <= 1000.0:
             raise InputError(f"stream rate must be in 1..1000 Hz, got {config.stream_hz}")
         self.config = config
         self.token = control_token(config.host, config.token)
         # The network device gets a fresh force every period; a page needs one per frame.
         publish_every = 1 if config.device == "network" else round(1 / (backend.dt * 240))
-        self.session = TeleopSession(
+        session = TeleopSession(
             backend, safety or SafetyConfig(), publish_every=publish_every, out_dir=config.out_dir
         )
-        self.loop = PacedLoop(backend.dt, self.session.tick, spin_s=config.spin_s)
-        self.session.timing = self.loop.stats
+        self.session: SessionPort
+        self.loop: PacedLoop | LoopProcess
+        if config.loop == "process":
+            process = LoopProcess(session, backend.dt, config.spin_s, config.realtime)
+            self.session, self.loop = process, process
+        else:
+            self.session, self.loop = session, PacedLoop(backend.dt, session.tick, config.spin_s)
+            session.timing = self.loop.stats
         # Before any thread starts: a first conversion of the meshes takes a few seconds.
         self.scene: PageScene = open_scene(config.meshes)
         self.port = config.port
@@ -133,6 +153,8 @@ class TeleopApp:
     def start(self, duration_s: float | None = None) -> None:
         """Start the server and the paced loop (which ends after ``duration_s`` if given)."""
         self._duration = duration_s
+        if isinstance(self.loop, LoopProcess):
+            self.loop.fork()  # before any thread of ours exists (see LoopProcess.fork)
         self._switch_interval = sys.getswitchinterval()
         sys.setswitchinterval(self.config.switch_interval_s)
         self._server_thread.start()
@@ -151,15 +173,19 @@ class TeleopApp:
 
     @property
     def failure(self) -> str | None:
-        """Why the loop thread died (``"ValueError: ..."``), None while it has not failed."""
+        """Why the loop died (``"ValueError: ..."``), None while it has not failed."""
         exc = self._failure
         return None if exc is None else f"{type(exc).__name__}: {exc}"
 
-    def stop(self) -> None:
-        """Stop the loop, the devices and the server."""
+    def stop_loop(self) -> None:
+        """Stop the paced loop; the session still answers (a save, the last state)."""
         self._stop.set()
         if self._loop_thread.is_alive():
             self._loop_thread.join()
+
+    def stop(self) -> None:
+        """Stop the loop, the devices and the server, and end the loop's process."""
+        self.stop_loop()
         for thread in self.extra_threads:
             thread.join(timeout=2.0)
         if self._aio is not None and self._server_thread.is_alive():
@@ -167,6 +193,8 @@ class TeleopApp:
             self._server_thread.join(timeout=5.0)
         if hasattr(self, "_switch_interval"):
             sys.setswitchinterval(self._switch_interval)
+        if isinstance(self.loop, LoopProcess):
+            self.loop.close()
 
     @property
     def stopping(self) -> threading.Event:
@@ -221,7 +249,9 @@ class TeleopApp:
         site = web.TCPSite(runner, self.config.host, self.config.port)
         await site.start()
         self.port = int(runner.addresses[0][1])
-        if self.config.device == "network":
+        if self.config.device == "network" and isinstance(self.loop, LoopProcess):
+            self.loop.open_device(self.config.host, self.port, self.token)
+        elif self.config.device == "network":
             await aio.create_datagram_endpoint(
                 lambda: DeviceDatagramProtocol(self.session, self.token),
                 local_addr=(self.config.host, self.port),

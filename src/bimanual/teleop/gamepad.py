@@ -26,7 +26,7 @@ from typing import Any
 from bimanual.errors import InputError
 from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.safety import Vec3
-from bimanual.teleop.session import TeleopSession
+from bimanual.teleop.session import SessionPort
 
 
 @dataclass(frozen=True)
@@ -111,7 +111,7 @@ def integrate_velocity(
 class GamepadDevice:
     """Read an SDL joystick and submit device commands to a session."""
 
-    def __init__(self, session: TeleopSession, config: GamepadConfig) -> None:
+    def __init__(self, session: SessionPort, config: GamepadConfig) -> None:
         self.session = session
         self.config = config
         self.position: Vec3 = (0.0, 0.0, 0.0)

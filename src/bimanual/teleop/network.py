@@ -20,11 +20,11 @@ from bimanual.teleop.messages import (
     force_reply,
     parse_device_command,
 )
-from bimanual.teleop.session import TeleopSession
+from bimanual.teleop.session import SessionPort
 
 
 def handle_device_datagram(
-    session: TeleopSession,
+    session: SessionPort,
     data: bytes,
     token: str | None,
     recv_ns: int,
@@ -66,7 +66,7 @@ class DeviceDatagramProtocol(asyncio.DatagramProtocol):
     """asyncio UDP endpoint feeding :func:`handle_device_datagram`, with its device's
     sequence window."""
 
-    def __init__(self, session: TeleopSession, token: str | None) -> None:
+    def __init__(self, session: SessionPort, token: str | None) -> None:
         self.session = session
         self.token = token
         self.window = SequenceWindow()

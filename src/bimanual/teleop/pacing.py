@@ -47,10 +47,15 @@ class SampleBuffer:
     def __len__(self) -> int:
         return self._n
 
-    def values(self) -> np.ndarray:
-        """A copy of the samples."""
+    def values(self, last: int | None = None) -> np.ndarray:
+        """A copy of the samples, or of the newest ``last`` of them, oldest first."""
         with self._lock:
-            return self._data[: self._n].copy()
+            n, total = self._n, self.total
+            k = n if last is None else min(last, n)
+            if n < self._data.size or total <= n:  # not wrapped: in order
+                return self._data[n - k : n].copy()
+            end = total % n  # the ring's oldest sample; the newest is just before it
+            return np.roll(self._data[:n], -end)[n - k :].copy()
 
     def clear(self) -> None:
         """Forget all samples."""
@@ -58,9 +63,10 @@ class SampleBuffer:
             self._n = 0
             self.total = 0
 
-    def summary(self, scale: float = 1.0) -> dict[str, float | int | None]:
-        """Median, 99th percentile and max of the samples times ``scale``, and their count."""
-        v = self.values() * scale
+    def summary(self, scale: float = 1.0, last: int | None = None) -> dict[str, float | int | None]:
+        """Median, 99th percentile and max of the samples (the newest ``last`` if given) times
+        ``scale``, and their count."""
+        v = self.values(last) * scale
         if v.size == 0:
             return {"count": 0, "median": None, "p99": None, "max": None}
         return {
@@ -117,11 +123,19 @@ class PacedLoop:
         while time.perf_counter_ns() < due_ns:
             pass
 
-    def stats(self) -> dict[str, float | int | None]:
-        """Lateness summary in milliseconds plus iteration and catch-up counts."""
-        out = {
-            f"lateness_{k}_ms" if k != "count" else "ticks": v
-            for k, v in self.lateness.summary(1e3).items()
-        }
-        out["batched_periods"] = self.batched_periods
-        return out
+    def stats(self, last: int | None = None) -> dict[str, float | int | None]:
+        """Lateness summary in milliseconds (of the newest ``last`` ticks if given) plus the
+        catch-up count."""
+        return pacing_stats(self.lateness, self.batched_periods, last)
+
+
+def pacing_stats(
+    lateness: SampleBuffer, batched_periods: int, last: int | None = None
+) -> dict[str, float | int | None]:
+    """The loop's figures: tick count and lateness median / p99 / max [ms], catch-ups."""
+    out = {
+        f"lateness_{k}_ms" if k != "count" else "ticks": v
+        for k, v in lateness.summary(1e3, last).items()
+    }
+    out["batched_periods"] = batched_periods
+    return out

@@ -153,6 +153,11 @@ class DropCounter:
         with self._lock:
             self._counts[reason] += 1
 
+    def replace(self, counts: dict[str, int]) -> None:
+        """Make the counts ``counts`` (another process's counter, copied in)."""
+        with self._lock:
+            self._counts = Counter(counts)
+
     def as_dict(self) -> dict[str, int]:
         """Return a copy of the counts."""
         with self._lock:

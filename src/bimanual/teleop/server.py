@@ -27,7 +27,7 @@ from bimanual.teleop.messages import (
     token_ok,
 )
 from bimanual.teleop.page import PageScene, add_page_routes
-from bimanual.teleop.session import TeleopSession
+from bimanual.teleop.session import SessionPort
 
 
 @dataclass
@@ -44,7 +44,8 @@ class ServerConfig:
     stream_hz : float
         State messages per second to each page [Hz].
     timing : callable
-        Returns the paced loop's statistics, streamed with the state.
+        ``timing(last)`` returns the paced loop's statistics over its newest ``last`` ticks,
+        streamed with the state.
     scene : PageScene
         The robot scene the page draws (none: stick figures).
     """
@@ -52,14 +53,19 @@ class ServerConfig:
     device: str = "browser"
     token: str | None = None
     stream_hz: float = 60.0
-    timing: Any = field(default=dict)
+    timing: Any = field(default=lambda last: {})
     scene: PageScene = field(default_factory=lambda: PageScene(None, "no scene loaded"))
+
+
+TIMING_WINDOW = 10_000
+"""Ticks (and commands) the page's timing figures summarise: the last 10 s at 1 kHz. Over all
+2^20 kept samples a percentile takes tens of milliseconds of the server's Python."""
 
 
 class Hub:
     """The connected pages and the state stream to them."""
 
-    def __init__(self, session: TeleopSession, config: ServerConfig) -> None:
+    def __init__(self, session: SessionPort, config: ServerConfig) -> None:
         self.session = session
         self.config = config
         self.clients: set[web.WebSocketResponse] = set()
@@ -71,7 +77,8 @@ class Hub:
         """The state as one JSON text, with the loop's timing refreshed twice a second."""
         now = time.monotonic()
         if now - self._timing_at > 0.5:
-            self._timing = {**self.config.timing(), **self.session.latency_stats()}
+            last = TIMING_WINDOW
+            self._timing = {**self.config.timing(last), **self.session.latency_stats(last)}
             self._timing_at = now
         state = self.session.state()
         state.update(
@@ -79,7 +86,7 @@ class Hub:
             device=self.config.device,
             token_required=self.config.token is not None,
             timing=self._timing,
-            controller=state.get("controller", self.session.backend.controller),
+            controller=state.get("controller"),
         )
         return json.dumps(state, separators=(",", ":"))
 
@@ -158,7 +165,7 @@ async def _on_message(hub: Hub, text: str, controls: bool) -> dict[str, Any] | N
         return {"type": "dropped", "reason": drop.reason, "detail": str(drop)}
 
 
-async def _control(session: TeleopSession, obj: dict[str, Any]) -> dict[str, Any]:
+async def _control(session: SessionPort, obj: dict[str, Any]) -> dict[str, Any]:
     action = obj.get("action")
     try:
         future = session.control(str(action), obj.get("arg"))
@@ -171,7 +178,7 @@ async def _control(session: TeleopSession, obj: dict[str, Any]) -> dict[str, Any
     return {"type": "control_done", "action": action, "result": result}
 
 
-def build_app(session: TeleopSession, config: ServerConfig) -> web.Application:
+def build_app(session: SessionPort, config: ServerConfig) -> web.Application:
     """The aiohttp application: the page (:func:`~bimanual.teleop.page.add_page_routes`),
     ``/ws`` and ``/api/state``."""
     app = web.Application()

@@ -21,11 +21,12 @@ import json
 import queue
 import threading
 import time
+from collections import Counter
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import asdict
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -37,9 +38,57 @@ from bimanual.teleop.pacing import SampleBuffer
 from bimanual.teleop.safety import DropCounter, RateLimiter, SafetyConfig, Vec3, Watchdog
 from bimanual.teleop.trace import DeviceTrace
 
+
+def latency_summary(
+    recv: SampleBuffer, send: SampleBuffer, last: int | None = None
+) -> dict[str, Any]:
+    """Receipt-to-command and send-to-command latency summaries [ms]."""
+    return {
+        "receive_to_command_ms": recv.summary(1e3, last),
+        "send_to_command_ms": send.summary(1e3, last),
+    }
+
+
 ACTIONS = ("start", "pause", "reset", "controller", "record_start", "record_stop")
 TERMINAL = ("ball_dropped", "ball_damaged", "diverged")
 """Outcomes after which the session pauses until a reset (``input_lost`` is recoverable)."""
+
+
+class SessionPort(Protocol):
+    """What the server, the devices and the app use of a session: a :class:`TeleopSession`
+    stepped in this process, or a :class:`~bimanual.teleop.loop_process.LoopProcess`
+    standing for one stepped in a process of its own."""
+
+    safety: SafetyConfig
+    drops: DropCounter
+    page_stats: dict[str, Any]
+
+    def submit(self, command: DeviceCommand) -> bool:
+        """Offer a validated device command; False if it was dropped."""
+
+    def control(self, action: str, arg: Any = None) -> Future[Any]:
+        """Queue a control action; the future resolves when it is done."""
+
+    def state(self) -> dict[str, Any]:
+        """The latest published state with the session's status."""
+
+    @property
+    def applied_seq(self) -> int:
+        """Sequence number of the command the leader last applied."""
+
+    @property
+    def running(self) -> bool:
+        """The session advances when commands arrive."""
+
+    @property
+    def recording(self) -> bool:
+        """The session keeps every tick for a save."""
+
+    def save(self) -> str:
+        """Write the recording; return its run directory."""
+
+    def latency_stats(self, last: int | None = None) -> dict[str, Any]:
+        """Command latency summaries [ms]."""
 
 
 class TeleopSession:
@@ -84,6 +133,9 @@ class TeleopSession:
         self.recording = False
         self.saved: list[str] = []
         self.page_stats: dict[str, Any] = {}
+        #: Drops counted by another process (the server's, when this session runs in the
+        #: loop process): a save writes them with this session's own.
+        self.remote_drops: dict[str, int] = {}
         self._actions: queue.SimpleQueue[tuple[str, Any, Future[Any]]] = queue.SimpleQueue()
         self._latest: DeviceCommand | None = None
         self._slot_lock = threading.Lock()
@@ -91,6 +143,8 @@ class TeleopSession:
         self._flagged_episodes = 0
         self._since_publish = 0
         self.timing: Callable[[], dict[str, Any]] = dict
+        #: Called with :meth:`state` at each publish (the loop process's shared mailbox).
+        self.published: Callable[[dict[str, Any]], None] | None = None
         self._snapshot: dict[str, Any] = backend.snapshot()
 
     # --- any thread -------------------------------------------------------------------------
@@ -142,18 +196,16 @@ class TeleopSession:
             "timeout_s": self.safety.timeout_s,
         }
 
-    def latency_stats(self) -> dict[str, Any]:
-        """Latency [ms] from receipt (and from the sender's stamp) to the leader's command."""
-        return {
-            "receive_to_command_ms": self.latency_recv.summary(1e3),
-            "send_to_command_ms": self.latency_send.summary(1e3),
-        }
+    def latency_stats(self, last: int | None = None) -> dict[str, Any]:
+        """Latency [ms] from receipt (and from the sender's stamp) to the leader's command
+        (over the newest ``last`` commands if given)."""
+        return latency_summary(self.latency_recv, self.latency_send, last)
 
     # --- loop thread ------------------------------------------------------------------------
 
     def tick(self, n_ticks: int) -> None:
         """Advance the session by ``n_ticks`` control periods (called by the paced loop)."""
-        self._run_actions()
+        self.run_actions()
         if self.running:
             self._advance(n_ticks)
         self._since_publish += n_ticks
@@ -167,6 +219,8 @@ class TeleopSession:
         self._snapshot = snap
         if self.running and snap.get("outcome") in TERMINAL:
             self.running = False
+        if self.published is not None:
+            self.published(self.state())
 
     def _advance(self, n_ticks: int) -> None:
         with self._slot_lock:
@@ -195,7 +249,8 @@ class TeleopSession:
         if command.send_ns is not None:
             self.latency_send.append((applied_ns - command.send_ns) * 1e-9)
 
-    def _run_actions(self) -> None:
+    def run_actions(self) -> None:
+        """Carry out the queued control actions (the loop thread's, or after the loop)."""
         while True:
             try:
                 action, arg, done = self._actions.get_nowait()
@@ -238,6 +293,11 @@ class TeleopSession:
         self._applied_seq = -1
         self.publish()
 
+    def _all_drops(self) -> dict[str, int]:
+        total = Counter(self.drops.as_dict())
+        total.update(self.remote_drops)
+        return dict(total)
+
     def _record_start(self) -> bool:
         # A recording starts from the scenario's initial state, so that replaying it offline
         # reproduces the session from its first tick.
@@ -262,7 +322,7 @@ class TeleopSession:
             "safety": asdict(self.safety),
             "control_period_s": self.backend.dt,
             "ticks_recorded": len(self.trace),
-            "status": self.status(),
+            "status": {**self.status(), "drops": self._all_drops()},
             "latency": self.latency_stats(),
             "page": self.page_stats,
             "pacing": self.timing(),
