@@ -1,6 +1,14 @@
 """Soak: an hour of live teleoperation, and a long offline run, with memory measured.
 
-Live part (accelerated): the compiled live simulation (``bimanual.sim.live``) under a
+Live part (real time, the default): ``bimanual teleop``'s app (:class:`~bimanual.teleop.app.
+TeleopApp`, the network device, the paced 1 kHz loop in its own process) for ``--minutes`` of
+wall-clock time, fed by a streamer process that sends HMAC-signed datagrams of a seeded
+human-like operator at 1 kHz over UDP and every 10 s a burst of garbage (random bytes, wrongly
+signed datagrams, replays, a ``seq`` 10**30). Every minute: the resident memory of the server's
+process and of the loop's, the minute's tick lateness (median, p99, max) and catch-ups, and
+the drops so far. After :data:`WARMUP_MIN` minutes the memory should stay within 5 MB.
+
+Live part with ``--accelerated``: the compiled live simulation (``bimanual.sim.live``) under a
 :class:`~bimanual.teleop.session.TeleopSession`, not recording, fed through the network
 device's own handler (:func:`bimanual.teleop.network.handle_device_datagram`) with
 HMAC-signed datagrams of a seeded human-like operator at 1 kHz, and every 10 s a burst of
@@ -26,6 +34,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,21 +66,21 @@ def rss_mb() -> float:
     return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
-def garbage(rng: np.random.Generator, seq: int, old: bytes) -> list[bytes]:
+def garbage(rng: np.random.Generator, seq: int, old: bytes, epoch: int = 1) -> list[bytes]:
     """One burst: what a broken or hostile sender throws at the port."""
-    bad_key = sign("not-the-session-key-at-all", message(seq + 1, (0.0, 0.0, 0.0)))
+    bad_key = sign("not-the-session-key-at-all", message(seq + 1, (0.0, 0.0, 0.0), epoch))
     return [
         rng.bytes(int(rng.integers(0, 1500))),
         b"not json at all",
         bad_key,
         old,  # a replay
-        sign(KEY, message(10**30, (0.0, 0.0, 0.0))),  # out of the window
+        sign(KEY, message(10**30, (0.0, 0.0, 0.0), epoch)),  # out of the window
         sign(KEY, b'{"type":"device","seq":"x"}'),
     ]
 
 
-def message(seq: int, pos: tuple[float, float, float]) -> bytes:
-    msg = {"type": "device", "epoch": 1, "seq": seq, "pos": list(pos)}
+def message(seq: int, pos: tuple[float, ...], epoch: int = 1) -> bytes:
+    msg = {"type": "device", "epoch": epoch, "seq": seq, "pos": list(pos)}
     return json.dumps(msg, separators=(",", ":")).encode()
 
 
@@ -85,6 +94,113 @@ def operator_second(human: HumanOperator, first: int, n: int, dt: float) -> np.n
     benchmark's own sampling must not be what it measures.
     """
     return human.positions((first + np.arange(n)) * dt)
+
+
+def stream(port: int, minutes: float, seed: int, result: Any) -> None:
+    """The device: 1 kHz signed datagrams, a garbage burst every 10 s (a spawned process)."""
+    import socket
+
+    human = HumanOperator(seed=seed, duration=60.0 * minutes, extent=0.02)
+    rng = np.random.default_rng(seed)
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.setblocking(False)
+    epoch = time.time_ns()
+    old = sign(KEY, message(1, (0.0, 0.0, 0.0), epoch))
+    sent = replies = late_sends = 0
+    period, per_s = 1_000_000, 1000  # [ns], datagrams per second
+    start = time.monotonic_ns()
+    for k in range(round(minutes * 60 * per_s)):
+        if k % per_s == 0:
+            positions = operator_second(human, k, per_s, 1e-3)
+        due = start + k * period
+        while (wait := due - time.monotonic_ns()) > 0:
+            time.sleep(wait * 1e-9 if wait > 200_000 else 0)
+        late_sends += time.monotonic_ns() - due > period
+        row = positions[k % per_s]
+        sock.sendto(sign(KEY, message(k + 1, tuple(map(float, row)), epoch)), ("127.0.0.1", port))
+        sent += 1
+        if k % 10_000 == 0:
+            for bad in garbage(rng, k + 1, old, epoch):
+                sock.sendto(bad, ("127.0.0.1", port))
+        while True:
+            try:
+                sock.recv(2048)
+            except BlockingIOError:
+                break
+            replies += 1
+    result.put({"sent": sent, "replies": replies, "sent_over_a_period_late": late_sends})
+
+
+def proc_rss_mb(pid: int) -> float:
+    """Resident memory of process ``pid`` [MB] (Linux /proc)."""
+    with open(f"/proc/{pid}/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def live_realtime(minutes: float, seed: int) -> dict:
+    import multiprocessing
+
+    from bimanual.teleop.app import AppConfig, TeleopApp
+    from bimanual.teleop.loop_process import LoopProcess
+
+    backend = open_backend(PAPER, None)
+    backend.step(np.zeros(3), 1)  # the kernels loaded before the paced loop starts
+    backend.reset()
+    config = AppConfig(device="network", port=0, meshes=False, token=KEY)
+    app = TeleopApp(backend, config, SafetyConfig())
+    app.start()
+    assert isinstance(app.loop, LoopProcess) and app.loop._process is not None
+    loop_pid = app.loop._process.pid
+    assert loop_pid is not None
+    app.session.control("start").result(timeout=5)
+    ctx = multiprocessing.get_context("spawn")
+    result = ctx.Queue()
+    streamer = ctx.Process(target=stream, args=(app.port, minutes, seed, result), daemon=True)
+    streamer.start()
+    per_minute, began = [], time.monotonic()
+    for minute in range(1, round(minutes) + 1):
+        time.sleep(max(0.0, began + 60.0 * minute - time.monotonic()))
+        pacing = app.loop.stats(last=60_000)  # this minute's ticks
+        state = app.session.state()
+        per_minute.append(
+            {
+                "minute": minute,
+                "t_sim_s": round(state["t"], 3),
+                "rss_mb_server": round(rss_mb(), 2),
+                "rss_mb_loop": round(proc_rss_mb(loop_pid), 2),
+                "lateness_ms": [pacing[f"lateness_{k}_ms"] for k in ("median", "p99", "max")],
+                "batched_periods_total": pacing["batched_periods"],
+                "input_lost_episodes": state["input_lost_episodes"],
+                "outcome": state["outcome"],
+            }
+        )
+        print(json.dumps(per_minute[-1]), flush=True)
+    counts = result.get(timeout=120)
+    streamer.join()
+    app.stop_loop()
+    overall = app.loop.stats()
+    latency = app.session.latency_stats()["send_to_command_ms"]
+    drops = app.session.drops.as_dict()
+    schedule = app.loop.schedule
+    app.stop()
+    after = per_minute[WARMUP_MIN:] or per_minute[-1:]
+    band = {
+        k: round(max(m[k] for m in after) - min(m[k] for m in after), 2)
+        for k in ("rss_mb_server", "rss_mb_loop")
+    }
+    return {
+        "mode": "real time: TeleopApp, network device over UDP, loop process",
+        "schedule": schedule,
+        "minutes": round(minutes),
+        "device": counts,
+        "datagrams_accepted": counts["replies"],
+        "drops": drops,
+        "pacing_overall": overall,
+        "send_to_command_ms": latency,
+        "warmup_minutes": WARMUP_MIN,
+        "rss_mb_range_after_warmup": band,
+        "per_minute": per_minute,
+    }
 
 
 def live(minutes: float, seed: int) -> dict:
@@ -159,8 +275,12 @@ def main() -> int:
     parser.add_argument("--minutes", type=float, default=60.0, help="simulated live minutes")
     parser.add_argument("--seed", type=int, default=19)
     parser.add_argument("--no-offline", action="store_true")
+    parser.add_argument(
+        "--accelerated", action="store_true", help="the live part as fast as it runs, in-process"
+    )
     args = parser.parse_args()
-    result: dict = {"live": live(args.minutes, args.seed)}
+    run_live = live if args.accelerated else live_realtime
+    result: dict = {"live": run_live(args.minutes, args.seed)}
     if not args.no_offline:
         result["offline_peak_rss_mb"] = {
             "20 s": offline_peak_mb(20.0),
