@@ -140,7 +140,7 @@ def test_a_refused_priority_stops_the_start_and_auto_falls_back(
         auto.stop()
     assert isinstance(auto.loop, LoopProcess)
     assert auto.loop.schedule == "normal scheduler (SCHED_FIFO refused: Operation not permitted)"
-    with pytest.raises(InputError, match="real-time priority must be in 0..99"):
+    with pytest.raises(InputError, match=r"real-time priority must be in 0\.\.99"):
         RealtimeOptions(priority=120)
     with pytest.raises(InputError, match="cpu 4096 is not one"):
         RealtimeOptions(cpu=4096)

@@ -71,8 +71,8 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--rt-priority",
         type=arguments.integer(0, 99),
-        default=0,
-        help="SCHED_FIFO priority 1-99 of the loop process (needs CAP_SYS_NICE; 0: normal)",
+        default=None,
+        help="SCHED_FIFO priority of the loop process (default: 50 where allowed; 0: normal)",
     )
     p.add_argument(
         "--cpu", type=arguments.integer(0), default=None, help="pin the loop process to this CPU"
@@ -126,6 +126,7 @@ def run(args: argparse.Namespace) -> int:
         if args.record:
             app.session.control("start").result(timeout=5)
     print(f"bimanual teleop: open {app.url}  (device: {args.device})", flush=True)
+    print(f"bimanual teleop: loop: {app.loop_schedule}", flush=True)
     if app.scene.reason and not args.no_meshes:
         print(f"bimanual teleop: stick figures: {app.scene.reason}", flush=True)
     if args.token_file is not None:

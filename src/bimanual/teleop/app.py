@@ -201,9 +201,17 @@ class TeleopApp:
         """Set when the app stops; device threads poll it."""
         return self._stop
 
+    @property
+    def loop_schedule(self) -> str:
+        """Where the loop runs and how it is scheduled."""
+        if isinstance(self.loop, LoopProcess):
+            return f"its own process, {self.loop.schedule}"
+        return "a thread beside the server's (shares its GIL)"
+
     def stats(self) -> dict[str, Any]:
         """Pacing, latency and drop figures of the session so far."""
         return {
+            "loop": self.loop_schedule,
             "pacing": self.loop.stats(),
             "latency": self.session.latency_stats(),
             "drops": self.session.drops.as_dict(),
