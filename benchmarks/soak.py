@@ -6,7 +6,9 @@ wall-clock time, fed by a streamer process that sends HMAC-signed datagrams of a
 human-like operator at 1 kHz over UDP and every 10 s a burst of garbage (random bytes, wrongly
 signed datagrams, replays, a ``seq`` 10**30). Every minute: the resident memory of the server's
 process and of the loop's, the minute's tick lateness (median, p99, max) and catch-ups, and
-the drops so far. After :data:`WARMUP_MIN` minutes the memory should stay within 5 MB.
+the drops so far. A ball lost pauses a session: the soak notes how and starts it over, as the
+operator's Reset and Start would. After :data:`WARMUP_MIN` minutes the memory should stay
+within 5 MB.
 
 Live part with ``--accelerated``: the compiled live simulation (``bimanual.sim.live``) under a
 :class:`~bimanual.teleop.session.TeleopSession`, not recording, fed through the network
@@ -137,6 +139,17 @@ def proc_rss_mb(pid: int) -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
+def restart_if_lost(app: Any) -> list[dict]:
+    """When the ball was lost (the session pauses), note how and start over, as an operator
+    presses Reset and Start: an hour of session, not an hour of a paused loop."""
+    state = app.session.state()
+    if state["outcome"] not in ("ball_dropped", "ball_damaged", "diverged"):
+        return []
+    app.session.control("reset").result(timeout=5)
+    app.session.control("start").result(timeout=5)
+    return [{"wall_s": round(time.monotonic(), 1), "t_sim_s": state["t"], "end": state["end"]}]
+
+
 def live_realtime(minutes: float, seed: int) -> dict:
     import multiprocessing
 
@@ -157,9 +170,11 @@ def live_realtime(minutes: float, seed: int) -> dict:
     result = ctx.Queue()
     streamer = ctx.Process(target=stream, args=(app.port, minutes, seed, result), daemon=True)
     streamer.start()
-    per_minute, began = [], time.monotonic()
+    per_minute, losses, began = [], [], time.monotonic()
     for minute in range(1, round(minutes) + 1):
-        time.sleep(max(0.0, began + 60.0 * minute - time.monotonic()))
+        while (left := began + 60.0 * minute - time.monotonic()) > 0:
+            time.sleep(min(1.0, left))
+            losses += restart_if_lost(app)
         pacing = app.loop.stats(last=60_000)  # this minute's ticks
         state = app.session.state()
         per_minute.append(
@@ -171,7 +186,7 @@ def live_realtime(minutes: float, seed: int) -> dict:
                 "lateness_ms": [pacing[f"lateness_{k}_ms"] for k in ("median", "p99", "max")],
                 "batched_periods_total": pacing["batched_periods"],
                 "input_lost_episodes": state["input_lost_episodes"],
-                "outcome": state["outcome"],
+                "balls_lost_so_far": len(losses),
             }
         )
         print(json.dumps(per_minute[-1]), flush=True)
@@ -197,6 +212,7 @@ def live_realtime(minutes: float, seed: int) -> dict:
         "drops": drops,
         "pacing_overall": overall,
         "send_to_command_ms": latency,
+        "balls_lost": losses,
         "warmup_minutes": WARMUP_MIN,
         "rss_mb_range_after_warmup": band,
         "per_minute": per_minute,
