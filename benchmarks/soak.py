@@ -139,7 +139,7 @@ def proc_rss_mb(pid: int) -> float:
         return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
-def restart_if_lost(app: Any) -> list[dict]:
+def restart_if_lost(app: Any, began: float) -> list[dict]:
     """When the ball was lost (the session pauses), note how and start over, as an operator
     presses Reset and Start: an hour of session, not an hour of a paused loop."""
     state = app.session.state()
@@ -147,7 +147,9 @@ def restart_if_lost(app: Any) -> list[dict]:
         return []
     app.session.control("reset").result(timeout=5)
     app.session.control("start").result(timeout=5)
-    return [{"wall_s": round(time.monotonic(), 1), "t_sim_s": state["t"], "end": state["end"]}]
+    return [
+        {"wall_s": round(time.monotonic() - began, 1), "t_sim_s": state["t"], "end": state["end"]}
+    ]
 
 
 def live_realtime(minutes: float, seed: int) -> dict:
@@ -174,7 +176,7 @@ def live_realtime(minutes: float, seed: int) -> dict:
     for minute in range(1, round(minutes) + 1):
         while (left := began + 60.0 * minute - time.monotonic()) > 0:
             time.sleep(min(1.0, left))
-            losses += restart_if_lost(app)
+            losses += restart_if_lost(app, began)
         pacing = app.loop.stats(last=60_000)  # this minute's ticks
         state = app.session.state()
         per_minute.append(
