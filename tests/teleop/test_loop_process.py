@@ -198,3 +198,21 @@ def test_the_shared_slot_mailbox_and_rings_carry_what_was_written() -> None:
     for last in (None, 1, 5, 8, 20):
         assert np.array_equal(ring.values(last), plain.values(last))
     assert ring.total == 13 and len(ring) == 8
+
+
+def test_a_killed_loop_process_ends_the_session_with_a_reason(tmp_path: Path) -> None:
+    app = make_app(tmp_path, device="network", loop="process")
+    app.start(duration_s=30.0)
+    try:
+        assert isinstance(app.loop, LoopProcess) and app.loop._process is not None
+        pid = app.loop._process.pid
+        assert pid is not None
+        os.kill(pid, 9)
+        started = time.monotonic()
+        app.wait()
+        assert time.monotonic() - started < 5.0
+    finally:
+        app.stop()
+    assert app.failure is not None and "the loop process ended unexpectedly" in app.failure
+    with pytest.raises(InputError, match="the loop process"):
+        app.session.control("start").result(timeout=5)

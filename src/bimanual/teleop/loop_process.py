@@ -148,6 +148,7 @@ class LoopProcess:
         self._ready = threading.Event()
         self._ended = threading.Event()
         self._failure: str | None = None
+        self._closing = False
         self.schedule = "not started"
         """How the loop process is scheduled (``SCHED_FIFO 50``, ``normal scheduler``...)."""
         self._conn: Connection | None = None
@@ -175,12 +176,13 @@ class LoopProcess:
     def run(self, stop: threading.Event, duration_s: float | None = None) -> None:
         """Tick for ``duration_s`` [s] (or until ``stop``): what :meth:`PacedLoop.run` does,
         in the child; returns when its loop has ended, raising if it failed."""
-        self._send(("run", duration_s))
-        while not stop.is_set() and not self._ended.is_set():
-            stop.wait(0.05)
-        if not self._ended.is_set():
-            self._send(("stop",))
-            self._ended.wait(10.0)
+        with contextlib.suppress(OSError):  # a child gone already: its reader says why
+            self._send(("run", duration_s))
+            while not stop.is_set() and not self._ended.is_set():
+                stop.wait(0.05)
+            if not self._ended.is_set():
+                self._send(("stop",))
+        self._ended.wait(10.0)
         if self._failure is not None:
             raise RuntimeError(self._failure)
 
@@ -188,6 +190,7 @@ class LoopProcess:
         """End the child (after any last request such as a save) and reap it."""
         if self._process is None:
             return
+        self._closing = True
         with contextlib.suppress(OSError):  # the child may be gone already
             self._send(("exit",))
         self._process.join(timeout=10.0)
@@ -310,6 +313,9 @@ class LoopProcess:
                 self._failure = self._failure or rest[0]
                 self._ended.set()
                 self._ready.set()
+        if not self._ended.is_set() and not self._closing:
+            code = None if self._process is None else self._process.exitcode
+            self._failure = f"the loop process ended unexpectedly (exit code {code})"
         self._ended.set()
         self._ready.set()
         for future in self._pending.values():  # the child died: nobody will answer
