@@ -91,6 +91,10 @@ class SharedState:
         ring_bytes = 16 + 8 * max_samples
         size = 8 * _HEADER_WORDS + 24 + MAILBOX_BYTES + len(RINGS) * ring_bytes
         self._map = mmap.mmap(-1, size)  # anonymous, MAP_SHARED: inherited by a fork
+        # Touch every page now: the loop then never takes a page fault on its first write to
+        # a ring's page (the usual real-time practice), and the processes' resident memory
+        # holds the rings whole from the start instead of growing for the first ~17 min.
+        np.frombuffer(self._map, np.uint8)[:: mmap.PAGESIZE] = 0
         self._words = np.frombuffer(self._map, np.int64, _HEADER_WORDS, 0)
         self._position = np.frombuffer(self._map, np.float64, 3, 8 * _HEADER_WORDS)
         start = 8 * _HEADER_WORDS + 24
