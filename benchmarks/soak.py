@@ -114,10 +114,13 @@ def stream(port: int, minutes: float, seed: int, result: Any) -> None:
     for k in range(round(minutes * 60 * per_s)):
         if k % per_s == 0:
             positions = operator_second(human, k, per_s, 1e-3)
-        due = start + k * period
-        while (wait := due - time.monotonic_ns()) > 0:
-            time.sleep(wait * 1e-9 if wait > 200_000 else 0)
-        late_sends += time.monotonic_ns() - due > period
+        # Sleep to the due time, no spinning: a spinning sender on a loaded 2-core machine is
+        # the first process starved, and its stalls then read as the device's (a first hour
+        # with a 200 us spin saw 252 input-lost episodes in 20 min).
+        wait = start + k * period - time.monotonic_ns()
+        if wait > 0:
+            time.sleep(wait * 1e-9)
+        late_sends += -wait > period
         row = positions[k % per_s]
         sock.sendto(sign(KEY, message(k + 1, tuple(map(float, row)), epoch)), ("127.0.0.1", port))
         sent += 1
@@ -305,6 +308,9 @@ def main() -> int:
             "1000 s": offline_peak_mb(1000.0),
         }
     result["machine"] = {"cpus": os.cpu_count(), "python": sys.version.split()[0]}
+    result["commit"] = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
     result["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
     out = ROOT / "benchmarks" / "results" / "soak.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
