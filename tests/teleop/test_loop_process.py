@@ -216,3 +216,18 @@ def test_a_killed_loop_process_ends_the_session_with_a_reason(tmp_path: Path) ->
     assert app.failure is not None and "the loop process ended unexpectedly" in app.failure
     with pytest.raises(InputError, match="the loop process"):
         app.session.control("start").result(timeout=5)
+
+
+def test_the_loop_process_maps_the_shared_pages_at_start(tmp_path: Path) -> None:
+    # A fork does not copy a shared mapping's page table: unless the child maps the pages at
+    # start, its resident memory grows by the rings' size while they fill (the soak saw it).
+    app = make_app(tmp_path, device="network", loop="process")
+    app.start()
+    try:
+        assert isinstance(app.loop, LoopProcess) and app.loop._process is not None
+        rollup = Path(f"/proc/{app.loop._process.pid}/smaps_rollup").read_text()
+    finally:
+        app.stop()
+    shmem_kb = int(next(x for x in rollup.splitlines() if x.startswith("Pss_Shmem:")).split()[1])
+    rings_kb = 3 * 8 * 2**20 / 1024  # three rings of 2^20 float64
+    assert shmem_kb > 0.45 * rings_kb  # Pss halves a page mapped by both processes

@@ -347,6 +347,7 @@ class _ChildLoop:
     def __init__(self, owner: LoopProcess, conn: Connection) -> None:
         self.conn = conn
         self.shared = owner._shared
+        self.shared.map_pages()
         self.session = session = owner._session
         rings = self.shared.rings
         session.latency_recv = rings["latency_recv"]

@@ -91,9 +91,8 @@ class SharedState:
         ring_bytes = 16 + 8 * max_samples
         size = 8 * _HEADER_WORDS + 24 + MAILBOX_BYTES + len(RINGS) * ring_bytes
         self._map = mmap.mmap(-1, size)  # anonymous, MAP_SHARED: inherited by a fork
-        # Touch every page now: the loop then never takes a page fault on its first write to
-        # a ring's page (the usual real-time practice), and the processes' resident memory
-        # holds the rings whole from the start instead of growing for the first ~17 min.
+        # Touch every page now (the usual real-time practice): memory is given to the mapping
+        # here, not at the loop's first write to each page of a ring.
         np.frombuffer(self._map, np.uint8)[:: mmap.PAGESIZE] = 0
         self._words = np.frombuffer(self._map, np.int64, _HEADER_WORDS, 0)
         self._position = np.frombuffer(self._map, np.float64, 3, 8 * _HEADER_WORDS)
@@ -110,6 +109,13 @@ class SharedState:
         self._last_read = 0
         self._last_version = 0
         self._last_state: dict[str, Any] = {}
+
+    def map_pages(self) -> int:
+        """Read one byte of every page (in the forked loop process: a fork does not copy a
+        shared mapping's page table, so each page would otherwise be mapped, a minor fault,
+        at its first use in the loop, and the process's resident memory grow by the rings'
+        24 MB over their first ~17 min, as the soak measured)."""
+        return int(np.frombuffer(self._map, np.uint8)[:: mmap.PAGESIZE].sum())
 
     # --- the command slot: written by the server, read by the loop --------------------------
 
