@@ -80,6 +80,23 @@ CASES = [
         ],
         "--record-every N",
     ),
+    # compare holds each run in memory: refused before its progress bar (was after it)
+    (
+        [
+            "compare",
+            "--scenario",
+            PAPER,
+            "--variant",
+            "pd-ff",
+            "--variant",
+            "fuzzy-pd-ff",
+            "--set",
+            "time.duration_s=1e9",
+            "--out",
+            "{d}/cmp",
+        ],
+        "shorten time.duration_s",
+    ),
     # a rate that "completed" after 0 ticks
     (["simulate", "--scenario", PAPER, "--set", "time.control_rate_hz=1e-300"], "rate"),
 ]

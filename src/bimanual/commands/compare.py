@@ -76,6 +76,7 @@ def run(args: argparse.Namespace) -> int:
         parse_variant,
         write,
     )
+    from bimanual.sim.run import check_run_size
     from bimanual.sim.scenario import load_scenario
 
     if args.humans < 2:
@@ -95,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
         tuple(args.save_runs),
     )
     n_runs = len(config.scenarios) * len(config.operators())  # checks every variant first
+    for scenario in config.scenarios.values():  # a run too big is refused before the bar
+        check_run_size(scenario)
     # --out is checked (a writable folder, no other run's files) before any run.
     run_dir = RunDir.open(args.out, args.overwrite)
     saved: list[Path] = []
