@@ -54,8 +54,13 @@ class SampleBuffer:
             k = n if last is None else min(last, n)
             if n < self._data.size or total <= n:  # not wrapped: in order
                 return self._data[n - k : n].copy()
-            end = total % n  # the ring's oldest sample; the newest is just before it
-            return np.roll(self._data[:n], -end)[n - k :].copy()
+            # Wrapped: the newest sample is just before index total % n. Copy only the k
+            # asked for (a roll of the whole ring is 8 MB of temporaries a call, which the
+            # C allocator then keeps: the soak saw the server's memory step up by as much).
+            first = (total - k) % n
+            if first + k <= n:
+                return self._data[first : first + k].copy()
+            return np.concatenate([self._data[first:n], self._data[: first + k - n]])
 
     def clear(self) -> None:
         """Forget all samples."""
