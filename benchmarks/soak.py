@@ -300,6 +300,10 @@ def main() -> int:
         "--accelerated", action="store_true", help="the live part as fast as it runs, in-process"
     )
     args = parser.parse_args()
+    # The commit the live part runs (read now: an hour later the tree may have moved on).
+    commit = subprocess.run(
+        ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
+    ).stdout.strip()
     run_live = live if args.accelerated else live_realtime
     result: dict = {"live": run_live(args.minutes, args.seed)}
     if not args.no_offline:
@@ -308,9 +312,7 @@ def main() -> int:
             "1000 s": offline_peak_mb(1000.0),
         }
     result["machine"] = {"cpus": os.cpu_count(), "python": sys.version.split()[0]}
-    result["commit"] = subprocess.run(
-        ["git", "-C", str(ROOT), "rev-parse", "HEAD"], capture_output=True, text=True
-    ).stdout.strip()
+    result["commit"] = commit
     result["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
     out = ROOT / "benchmarks" / "results" / "soak.json"
     out.write_text(json.dumps(result, indent=2) + "\n")
