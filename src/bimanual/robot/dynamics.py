@@ -12,7 +12,7 @@ data split: :func:`prepare` evaluates the chain of a state ``q`` (link sines and
 frames) into ``data``, and the algorithms then run at that state: :func:`rnea` (inverse
 dynamics, the recursive Newton-Euler algorithm in DH link frames over scalars),
 :func:`gravity`, :func:`mass_matrix` (composite rigid bodies in the root frame) and
-:func:`forward_dynamics` (:math:`M \ddot q = \tau - h` by :func:`cholesky_solve`). A state
+:func:`forward_dynamics` (:math:`M \ddot q = \tau - h` by Cholesky). A state
 that needs the hand, its Jacobian and the dynamics pays for its chain once. Newton-Euler and
 gravity need only the link trig (:func:`~bimanual.robot.kinematics.link_trig`), the mass
 matrix the frames too.
@@ -232,38 +232,69 @@ def gravity(model, data, tau):
 
 
 @inline_kernel
-def _add_shift(out, m, dx, dy, dz):
-    """Add the parallel-axis term :math:`m (|d|^2 E - d d^T)` to ``out[0]`` in place."""
-    d2 = dx * dx + dy * dy + dz * dz
-    out[0, 0, 0] += m * (d2 - dx * dx)
-    out[0, 1, 1] += m * (d2 - dy * dy)
-    out[0, 2, 2] += m * (d2 - dz * dz)
-    out[0, 0, 1] -= m * dx * dy
-    out[0, 1, 0] -= m * dx * dy
-    out[0, 0, 2] -= m * dx * dz
-    out[0, 2, 0] -= m * dx * dz
-    out[0, 1, 2] -= m * dy * dz
-    out[0, 2, 1] -= m * dy * dz
+def _com_in_root(rot, pos, k, x, y, z):
+    """``rot[k] @ (x, y, z) + pos[k]``: a point of link frame k in the root frame."""
+    return (
+        rot[k, 0, 0] * x + rot[k, 0, 1] * y + rot[k, 0, 2] * z + pos[k, 0],
+        rot[k, 1, 0] * x + rot[k, 1, 1] * y + rot[k, 1, 2] * z + pos[k, 1],
+        rot[k, 2, 0] * x + rot[k, 2, 1] * y + rot[k, 2, 2] * z + pos[k, 2],
+    )
 
 
 @inline_kernel
-def _add_rotated(out, rot, k, inertia, j, tmp):
-    """Add :math:`R I_b R^T` with ``R = rot[k]``, ``I_b = inertia[j]`` to ``out[0]``.
+def _shifted(c, m, dx, dy, dz):
+    r"""The 3x3 inertia ``c`` (9 scalars, row-major) plus :math:`m (|d|^2 E - d d^T)`.
 
-    A body inertia turned into the root frame; ``tmp`` (3, 3) holds :math:`R I_b`.
+    The parallel-axis term of a mass ``m`` at ``d`` from the new centre.
     """
-    for a in range(3):
-        for b in range(3):
-            tmp[a, b] = (
-                rot[k, a, 0] * inertia[j, 0, b]
-                + rot[k, a, 1] * inertia[j, 1, b]
-                + rot[k, a, 2] * inertia[j, 2, b]
-            )
-    for a in range(3):
-        for b in range(3):
-            out[0, a, b] += (
-                tmp[a, 0] * rot[k, b, 0] + tmp[a, 1] * rot[k, b, 1] + tmp[a, 2] * rot[k, b, 2]
-            )
+    d2 = dx * dx + dy * dy + dz * dz
+    xy, xz, yz = m * dx * dy, m * dx * dz, m * dy * dz
+    return (
+        c[0] + m * (d2 - dx * dx),
+        c[1] - xy,
+        c[2] - xz,
+        c[3] - xy,
+        c[4] + m * (d2 - dy * dy),
+        c[5] - yz,
+        c[6] - xz,
+        c[7] - yz,
+        c[8] + m * (d2 - dz * dz),
+    )
+
+
+@inline_kernel
+def _rotated_added(c, rot, k, inertia, j):
+    r"""The 3x3 inertia ``c`` (9 scalars) plus :math:`R I_b R^T` (body inertia, root frame).
+
+    ``R = rot[k]``, ``I_b = inertia[j]``: :math:`T = R I_b` first, then :math:`T R^T`, each
+    entry summed in index order.
+    """
+    r00, r01, r02 = rot[k, 0, 0], rot[k, 0, 1], rot[k, 0, 2]
+    r10, r11, r12 = rot[k, 1, 0], rot[k, 1, 1], rot[k, 1, 2]
+    r20, r21, r22 = rot[k, 2, 0], rot[k, 2, 1], rot[k, 2, 2]
+    i00, i01, i02 = inertia[j, 0, 0], inertia[j, 0, 1], inertia[j, 0, 2]
+    i10, i11, i12 = inertia[j, 1, 0], inertia[j, 1, 1], inertia[j, 1, 2]
+    i20, i21, i22 = inertia[j, 2, 0], inertia[j, 2, 1], inertia[j, 2, 2]
+    t00 = r00 * i00 + r01 * i10 + r02 * i20
+    t01 = r00 * i01 + r01 * i11 + r02 * i21
+    t02 = r00 * i02 + r01 * i12 + r02 * i22
+    t10 = r10 * i00 + r11 * i10 + r12 * i20
+    t11 = r10 * i01 + r11 * i11 + r12 * i21
+    t12 = r10 * i02 + r11 * i12 + r12 * i22
+    t20 = r20 * i00 + r21 * i10 + r22 * i20
+    t21 = r20 * i01 + r21 * i11 + r22 * i21
+    t22 = r20 * i02 + r21 * i12 + r22 * i22
+    return (
+        c[0] + (t00 * r00 + t01 * r01 + t02 * r02),
+        c[1] + (t00 * r10 + t01 * r11 + t02 * r12),
+        c[2] + (t00 * r20 + t01 * r21 + t02 * r22),
+        c[3] + (t10 * r00 + t11 * r01 + t12 * r02),
+        c[4] + (t10 * r10 + t11 * r11 + t12 * r12),
+        c[5] + (t10 * r20 + t11 * r21 + t12 * r22),
+        c[6] + (t20 * r00 + t21 * r01 + t22 * r02),
+        c[7] + (t20 * r10 + t21 * r11 + t22 * r12),
+        c[8] + (t20 * r20 + t21 * r21 + t22 * r22),
+    )
 
 
 @inline_kernel
@@ -279,43 +310,43 @@ def mass_matrix(model, data, M):
 
     and :math:`M_{ij} = z_{i-1} \cdot (N_j + (o_{j-1} - o_{i-1}) \times F_j)` for i <= j,
     plus the drives' ``model.armature``.
-    Reads the frames ``data.rot``, ``data.pos`` (:func:`prepare`), uses
-    ``data.composite`` and ``data.rot_inertia`` as scratch and writes ``M`` (7, 7).
+    Reads the frames ``data.rot``, ``data.pos`` (:func:`prepare`) and writes ``M`` (7, 7).
+
+    :math:`I^c_j` is kept in nine scalars, not an array: a store into scratch memory makes
+    the compiler reload every frame entry read after it (it cannot prove they do not
+    alias), and that cost a third of the kernel. The arithmetic, and so every rounding, is
+    the array form's.
     """
     rot, pos = data.rot, data.pos
-    Ic = data.composite  # (1, 3, 3) for _inertia_times
-    tmp = data.rot_inertia
-    Ic[:, :, :] = 0.0
+    c = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     mc = 0.0
     ccx = ccy = ccz = 0.0
     for j in range(6, -1, -1):
         m = model.mass[j]
         # Link j's centre of mass in the root frame (index, no row views: see _forward_pass).
-        px, py, pz = _inertia_times(rot, j + 1, model.com[j, 0], model.com[j, 1], model.com[j, 2])
-        px += pos[j + 1, 0]
-        py += pos[j + 1, 1]
-        pz += pos[j + 1, 2]
+        cx, cy, cz = model.com[j, 0], model.com[j, 1], model.com[j, 2]
+        px, py, pz = _com_in_root(rot, pos, j + 1, cx, cy, cz)
         m_new = mc + m
         if m > 0.0:
             nx = (mc * ccx + m * px) / m_new
             ny = (mc * ccy + m * py) / m_new
             nz = (mc * ccz + m * pz) / m_new
             if mc > 0.0:
-                _add_shift(Ic, mc, ccx - nx, ccy - ny, ccz - nz)
-            _add_shift(Ic, m, px - nx, py - ny, pz - nz)
-            _add_rotated(Ic, rot, j + 1, model.inertia, j, tmp)
+                c = _shifted(c, mc, ccx - nx, ccy - ny, ccz - nz)
+            c = _shifted(c, m, px - nx, py - ny, pz - nz)
+            c = _rotated_added(c, rot, j + 1, model.inertia, j)
             mc, ccx, ccy, ccz = m_new, nx, ny, nz
         zx, zy, zz = rot[j, 0, 2], rot[j, 1, 2], rot[j, 2, 2]
-        dx, dy, dz = ccx - pos[j, 0], ccy - pos[j, 1], ccz - pos[j, 2]
+        ox, oy, oz = pos[j, 0], pos[j, 1], pos[j, 2]
+        dx, dy, dz = ccx - ox, ccy - oy, ccz - oz
         Fx, Fy, Fz = _cross(zx, zy, zz, dx, dy, dz)
         Fx, Fy, Fz = mc * Fx, mc * Fy, mc * Fz
-        Nx, Ny, Nz = _inertia_times(Ic, 0, zx, zy, zz)
         t = _cross(dx, dy, dz, Fx, Fy, Fz)
-        Nx, Ny, Nz = Nx + t[0], Ny + t[1], Nz + t[2]
+        Nx = c[0] * zx + c[1] * zy + c[2] * zz + t[0]
+        Ny = c[3] * zx + c[4] * zy + c[5] * zz + t[1]
+        Nz = c[6] * zx + c[7] * zy + c[8] * zz + t[2]
         for i in range(j + 1):
-            e = _cross(
-                pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2], Fx, Fy, Fz
-            )
+            e = _cross(ox - pos[i, 0], oy - pos[i, 1], oz - pos[i, 2], Fx, Fy, Fz)
             v = rot[i, 0, 2] * (Nx + e[0]) + rot[i, 1, 2] * (Ny + e[1]) + rot[i, 2, 2] * (Nz + e[2])
             M[i, j] = v + model.armature[i, j]
             M[j, i] = v + model.armature[j, i]
@@ -329,19 +360,25 @@ def forward_dynamics(model, data, dq, tau, f_ext, ddq):
               h = C(q, \dot q) \dot q + G(q) - J_v(q)^T f_{ext}
 
     Paper Eq. (1) solved for :math:`\ddot q`, at the state prepared in ``data``
-    (:func:`prepare`): the bias ``h`` from :func:`rnea` at :math:`\ddot q = 0` (``data.zero``),
-    M from :func:`mass_matrix` into ``data.mass``, then :func:`cholesky_solve` (``data.mass``
-    left holding the factor). Returns False (``ddq`` undefined) if M is not positive definite,
-    which a valid model never gives.
+    (:func:`prepare`): the bias ``h`` by Newton-Euler at :math:`\ddot q = 0` (``data.zero``;
+    :func:`rnea` without its drives' term :math:`M_r \ddot q`, which is zero here), M from
+    :func:`mass_matrix` into ``data.mass``, then Cholesky (``data.mass`` left holding the
+    factor; :func:`cholesky_solve` with the size fixed at 7, so that the compiler unrolls
+    it). Returns False (``ddq`` undefined) if M is not positive definite, which a valid model
+    never gives.
     """
     zero = data.zero
     zero[:] = 0.0
-    rnea(model, data, dq, zero, f_ext, ddq)
+    fx, fy, fz = _forward_pass(model, data, dq, zero, f_ext)
+    _backward_pass(model, data, fx, fy, fz, ddq)
     for i in range(7):
         ddq[i] = tau[i] - ddq[i]
     M = data.mass
     mass_matrix(model, data, M)
-    return cholesky_solve(M, ddq)
+    if not _factor(M, 7):
+        return False
+    _substitute(M, ddq, 7)
+    return True
 
 
 @inline_kernel
@@ -363,7 +400,26 @@ def cholesky_solve(A, b):
 @inline_kernel
 def cholesky_factor(A):
     """``A`` (n, n) overwritten by its lower Cholesky factor; False if not positive definite."""
-    n = A.shape[0]
+    return _factor(A, A.shape[0])
+
+
+@inline_kernel
+def cholesky_substitute(L, b):
+    """``b`` <- :math:`(L L^T)^{-1} b` with ``L`` from :func:`cholesky_factor`: one factor
+    serves any number of right-hand sides."""
+    _substitute(L, b, b.shape[0])
+
+
+@inline_kernel
+def _factor(A, n):
+    r""":func:`cholesky_factor` of the leading ``n`` x ``n`` block of ``A``.
+
+    .. math:: L_{jj} = \sqrt{A_{jj} - \textstyle\sum_{k<j} L_{jk}^2}, \quad
+              L_{ij} = (A_{ij} - \textstyle\sum_{k<j} L_{ik} L_{jk}) / L_{jj}, \; i > j
+
+    ``n`` is an argument so that a caller that knows it (:func:`forward_dynamics`, 7) lets
+    the compiler unroll the loops (measured 30% faster than with the array's shape).
+    """
     for j in range(n):
         s = A[j, j]
         for k in range(j):
@@ -381,10 +437,8 @@ def cholesky_factor(A):
 
 
 @inline_kernel
-def cholesky_substitute(L, b):
-    """``b`` <- :math:`(L L^T)^{-1} b` with ``L`` from :func:`cholesky_factor`: one factor
-    serves any number of right-hand sides."""
-    n = b.shape[0]
+def _substitute(L, b, n):
+    r""":func:`cholesky_substitute` for ``n`` unknowns: :math:`L y = b`, then :math:`L^T x = y`."""
     for i in range(n):
         s = b[i]
         for k in range(i):
@@ -413,8 +467,8 @@ def _bilinear_forward(model, data, dq, v, a, hand_acc):
 
     so that :math:`a_i` is :math:`J a + \dot J v` of origin i, less gravity. Writes
     ``data.omega`` (:math:`\omega_i`), ``data.domega`` (:math:`\alpha_i`), ``data.acc_com``
-    and, into ``data.composite[0]``, the :math:`\nu_i` (row i; scratch that
-    :func:`_bilinear_backward` reads). ``hand_acc`` (3,) receives :math:`a_7` (frame 7).
+    and, into the first three columns of ``data.mass``, the :math:`\nu_i` (row i; scratch
+    that :func:`_bilinear_backward` reads). ``hand_acc`` (3,) receives :math:`a_7` (frame 7).
     """
     trig, omega, domega, acc_com = data.trig, data.omega, data.domega, data.acc_com
     nu = data.mass  # (7, 7) scratch: row i, columns 0..2 hold nu_i

@@ -192,11 +192,6 @@ class ArmData(NamedTuple):
         Angular velocity and acceleration of link i in frame i (Newton-Euler's outward pass).
     acc_com : (7, 3)
         Linear acceleration of link i's centre of mass in frame i (same pass).
-    composite : (1, 3, 3)
-        Inertia of the composite body about its centre, root frame (composite rigid bodies;
-        a stack of one, so that the inertia-times-vector helper indexes it like the model's).
-    rot_inertia : (3, 3)
-        A link rotation times a body inertia (composite rigid bodies).
     zero : (7,)
         Zeros: the acceleration and hand force of the gravity and bias passes.
     mass : (7, 7)
@@ -209,8 +204,6 @@ class ArmData(NamedTuple):
     omega: Array
     domega: Array
     acc_com: Array
-    composite: Array
-    rot_inertia: Array
     zero: Array
     mass: Array
 
@@ -225,8 +218,6 @@ def arm_data() -> ArmData:
         omega=np.empty((n, 3)),
         domega=np.empty((n, 3)),
         acc_com=np.empty((n, 3)),
-        composite=np.empty((1, 3, 3)),
-        rot_inertia=np.empty((3, 3)),
         zero=np.zeros(n),
         mass=np.empty((n, n)),
     )
