@@ -140,6 +140,42 @@ def hand_jacobian_at(model, data, q, hand, J_v):
 
 
 @inline_kernel
+def _jacobian_link(model, T, out, i, ct, st):
+    """Step ``i`` of :func:`jacobian`: keep :math:`z_{i-1}`, :math:`o_{i-1}`, apply link ``i``.
+
+    :math:`z_{i-1}` goes into the angular rows of column ``i`` and :math:`o_{i-1}` into its
+    linear rows, for :func:`_jacobian_columns`.
+    """
+    for k in range(3):
+        out[3 + k, i] = T[k, 2]
+        out[k, i] = T[k, 3]
+    apply_link(T, ct, st, model.cos_alpha[i], model.sin_alpha[i], model.dh[i, 0], model.dh[i, 1])
+
+
+@inline_kernel
+def _jacobian_columns(T, out):
+    """The linear rows of :func:`jacobian`: :math:`z_{i-1} \\times (o_7 - o_{i-1})`."""
+    for i in range(7):
+        rx = T[0, 3] - out[0, i]
+        ry = T[1, 3] - out[1, i]
+        rz = T[2, 3] - out[2, i]
+        zx = out[3, i]
+        zy = out[4, i]
+        zz = out[5, i]
+        out[0, i] = zy * rz - zz * ry
+        out[1, i] = zz * rx - zx * rz
+        out[2, i] = zx * ry - zy * rx
+
+
+@inline_kernel
+def _jacobian_start(model, T):
+    """``T`` <- the top rows of the base transform, the chain's start."""
+    for r in range(3):
+        for c in range(4):
+            T[r, c] = model.base[r, c]
+
+
+@inline_kernel
 def jacobian(model, q, T, out):
     r"""Geometric Jacobian of the hand origin into ``out`` (6, 7), and the hand pose into ``T``.
 
@@ -152,32 +188,23 @@ def jacobian(model, q, T, out):
     (4, 4) receives the top rows of :math:`T_7^{root}(q)`, the same numbers as
     :func:`fk`: an IK step that needs both pays for one pass over the chain.
     """
-    for r in range(3):
-        for c in range(4):
-            T[r, c] = model.base[r, c]
-    dh = model.dh
+    _jacobian_start(model, T)
     for i in range(7):
-        # Keep z_{i-1} in the angular rows and o_{i-1} in the linear rows for now.
-        for k in range(3):
-            out[3 + k, i] = T[k, 2]
-            out[k, i] = T[k, 3]
-        theta = dh[i, 3] + q[i]
-        apply_link(
-            T,
-            np.cos(theta),
-            np.sin(theta),
-            model.cos_alpha[i],
-            model.sin_alpha[i],
-            dh[i, 0],
-            dh[i, 1],
-        )
+        theta = model.dh[i, 3] + q[i]
+        _jacobian_link(model, T, out, i, np.cos(theta), np.sin(theta))
+    _jacobian_columns(T, out)
+
+
+@kernel
+def jacobian_from_trig(model, data, T, out):
+    """:func:`jacobian` at the state whose link trig is in ``data.trig`` (:func:`link_trig`).
+
+    The same numbers as :func:`jacobian` at that ``q`` (the same operations in the same
+    order; :func:`frames` and :func:`hand_and_jacobian` sum the origins in another order and
+    differ in the last bits), for a caller that needs the link trig of ``q`` for the
+    dynamics too. Called, not inlined: it has one caller, the tick's follower reference.
+    """
+    _jacobian_start(model, T)
     for i in range(7):
-        rx = T[0, 3] - out[0, i]
-        ry = T[1, 3] - out[1, i]
-        rz = T[2, 3] - out[2, i]
-        zx = out[3, i]
-        zy = out[4, i]
-        zz = out[5, i]
-        out[0, i] = zy * rz - zz * ry
-        out[1, i] = zz * rx - zx * rz
-        out[2, i] = zx * ry - zy * rx
+        _jacobian_link(model, T, out, i, data.trig[i, 0], data.trig[i, 1])
+    _jacobian_columns(T, out)

@@ -61,11 +61,11 @@ from bimanual.control.model_terms import (
 )
 from bimanual.control.view import fill_view
 from bimanual.ik.clik import ClikParams, ClikScratch, clik_scratch, clik_step
-from bimanual.ik.dls import DlsScratch, dls_scratch, pinv_velocity
+from bimanual.ik.dls import DlsScratch, dls_into, dls_scratch, pinv_velocity
 from bimanual.ik.paper import PinvScratch, pinv_scratch, pinv_start, pinv_step
 from bimanual.robot.drive import Friction
 from bimanual.robot.dynamics import rnea
-from bimanual.robot.kinematics import hand_jacobian_at, link_trig
+from bimanual.robot.kinematics import hand_jacobian_at, jacobian_from_trig, link_trig
 from bimanual.robot.model import ArmData, ArmModel, arm_data
 from bimanual.sim.board import TorqueLoop, board_torque, integrate_torque_error
 from bimanual.sim.plant import (
@@ -492,10 +492,7 @@ def _reference_step(p, st, s):
     exactly as the Euler form's are. ``s.q_ref`` keeps the reference at the tick's start.
     """
     if p.reference == REFERENCE_PAPER_EULER:
-        pinv_velocity(
-            s.view_jac, s.view_v_l, p.reference_damping_max, p.reference_sigma_threshold, s.dls,
-            s.dq_new,
-        )  # fmt: skip
+        _pinv_rate(p, s, s.view_jac, s.view_v_l)
         _advance_by_rate(p, st, s)
     elif p.reference == REFERENCE_CLOSED_EULER:
         _closed_euler_rate(p, st, s)
@@ -552,14 +549,37 @@ def _closed_euler_rate(p, st, s):
 
     :math:`X^l(t)` is the leader's hand at the tick's start (``s.hand_l0``), where
     :math:`q_d` is; the pseudo-inverse is damped as the Euler form's (``reference_damping_max``).
+
+    The Jacobian and the hand at :math:`q_d` (``s.pinv_f``, the numbers of
+    :func:`~bimanual.ik.paper.pinv_start`) come from the link trig of :math:`q_d` in
+    ``s.data``, which the feed-forward of :func:`_control`, evaluated at this :math:`q_d`
+    too, then reuses rather than computing it again.
     """
-    pinv_start(p.follower, st.q_d, s.pinv_f)
+    link_trig(p.follower, s.data, st.q_d)
+    jacobian_from_trig(p.follower, s.data, s.pinv_f.T, s.pinv_f.J)
+    for i in range(3):
+        for j in range(7):
+            s.pinv_f.J0[i, j] = s.pinv_f.J[i, j]
     for r in range(3):
         target = s.view_hand_l0[r] + p.reference_offset[r]
         s.x_f[r] = s.view_v_l[r] + p.reference_gain * (target - s.pinv_f.T[r, 3])
-    pinv_velocity(
-        s.pinv_f.J0, s.x_f, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
-    )
+    _pinv_rate(p, s, s.pinv_f.J0, s.x_f)
+
+
+@ir_inline_kernel
+def _pinv_rate(p, s, J, xdot):
+    r"""``s.dq_new`` = :math:`J^{\#} \dot X`, damped by the rule of :mod:`bimanual.ik.dls`.
+
+    Undamped (``reference_damping_max = 0``, the paper's) it goes straight to
+    :func:`~bimanual.ik.dls.dls_into` with :math:`\lambda^2 = 0`: the rule's smallest
+    eigenvalue (an ``acos`` and a ``cos``) could only give that :math:`\lambda^2`.
+    """
+    if p.reference_damping_max == 0.0:
+        dls_into(J, xdot, 0.0, s.dls.G, s.dls.w, s.dq_new)
+    else:
+        pinv_velocity(
+            J, xdot, p.reference_damping_max, p.reference_sigma_threshold, s.dls, s.dq_new
+        )
 
 
 @ir_inline_kernel
@@ -586,7 +606,8 @@ def _control(p, law, st, s):
     _model_view(p, st, s)
     law(p.law_params, st.memory, s.e, s.de, s.law_view, p.controller_dt, s.kp, s.kd, s.tau_x)
     if p.structure == STRUCTURE_FEEDFORWARD:
-        link_trig(p.follower, s.data, s.q_ref)
+        if p.reference != REFERENCE_CLOSED_EULER:  # that form left q_ref's link trig in s.data
+            link_trig(p.follower, s.data, s.q_ref)
         rnea(p.follower, s.data, st.dq_d, st.ddq_d, s.zero3, s.tau_ff)
     elif p.structure == STRUCTURE_INVERSE_DYNAMICS:
         inverse_dynamics_torque(
