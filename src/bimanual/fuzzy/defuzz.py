@@ -482,7 +482,7 @@ def _right_slope(c: float, w: float, y: float) -> int:
     return 1
 
 
-@kernel
+@inline_kernel
 def equal_gauss_centroid(
     pars: NDArray[np.float64],
     h: NDArray[np.float64],
@@ -593,7 +593,7 @@ def _equal_gaussians(kinds: NDArray[np.int64], pars: NDArray[np.float64]) -> boo
     return True
 
 
-@kernel
+@inline_kernel
 def centroid(
     kinds: NDArray[np.int64],
     pars: NDArray[np.float64],
