@@ -16,7 +16,10 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
+from numba.np.arrayobj import make_array, populate_array
 
 from bimanual._jit import NO_NRT
 
@@ -103,11 +106,47 @@ def float1(p: np.ndarray, base: int, k: int) -> np.ndarray:
     return p[off : off + d0]
 
 
+def _matrix_view(typingctx: Any, flat: Any, d0: Any, d1: Any) -> Any:
+    """``flat`` (1-D, C-contiguous) seen as a C-contiguous ``(d0, d1)`` array: a view.
+
+    What ``flat.reshape((d0, d1))`` gives for a contiguous ``flat`` of ``d0 * d1`` items,
+    without the runtime call numba's reshape makes to check that it needs no copy (14 of
+    them per evaluation of the fuzzy law, whose rule bases are unpacked on every call).
+    """
+    if not (isinstance(flat, types.Array) and flat.ndim == 1 and flat.layout == "C"):
+        return None
+    matrix = types.Array(flat.dtype, 2, "C")
+
+    def codegen(context: Any, builder: Any, sig: Any, args: Any) -> Any:
+        src = make_array(sig.args[0])(context, builder, args[0])
+        out = make_array(matrix)(context, builder)
+        n0 = context.cast(builder, args[1], sig.args[1], types.intp)
+        n1 = context.cast(builder, args[2], sig.args[2], types.intp)
+        row = builder.mul(n1, src.itemsize)
+        populate_array(
+            out,
+            data=src.data,
+            shape=cgutils.pack_array(builder, [n0, n1]),
+            strides=cgutils.pack_array(builder, [row, src.itemsize]),
+            itemsize=src.itemsize,
+            meminfo=src.meminfo,
+            parent=src.parent,
+        )
+        return out._getvalue()
+
+    return matrix(flat, d0, d1), codegen
+
+
+#: ``_as_matrix(flat, d0, d1)`` in compiled code: :func:`_matrix_view` (typed ``Any``: the
+#: intrinsic's call takes no typing context, which its stubs do not say).
+_as_matrix: Any = intrinsic(_matrix_view)
+
+
 @njit(**_VIEW_FLAGS)
 def float2(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (2-D float64)."""
     off, d0, d1 = _record(p, base, k)
-    return p[off : off + d0 * d1].reshape((d0, d1))
+    return _as_matrix(p[off : off + d0 * d1], d0, d1)
 
 
 @njit(**_VIEW_FLAGS)
@@ -121,4 +160,4 @@ def int1(p: np.ndarray, base: int, k: int) -> np.ndarray:
 def int2(p: np.ndarray, base: int, k: int) -> np.ndarray:
     """View of packed array ``k`` (2-D int64, stored bit for bit)."""
     off, d0, d1 = _record(p, base, k)
-    return p[off : off + d0 * d1].view(np.int64).reshape((d0, d1))
+    return _as_matrix(p[off : off + d0 * d1].view(np.int64), d0, d1)
