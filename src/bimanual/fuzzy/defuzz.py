@@ -400,10 +400,40 @@ def _active(
 ) -> int:
     """List the sets with a positive level in ``act``; store their log levels and, for
     Gaussians, the plateau half-width :math:`w_j = \\sigma_j\\sqrt{-2\\log h_j}`."""
+    return _active_known(kinds, pars, h, logh, half, act, h, logh, 0)
+
+
+@inline_kernel
+def _active_known(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    logh: NDArray[np.float64],
+    half: NDArray[np.float64],
+    act: NDArray[np.int64],
+    h0: NDArray[np.float64],
+    logh0: NDArray[np.float64],
+    n0: int,
+) -> int:
+    """:func:`_active`, taking :math:`\\log h_j` from ``logh0[k]`` where ``h0[k]`` (k < ``n0``)
+    is the same number: the log levels of another output just defuzzified.
+
+    With min-max inference and unit weights every level is one of the input memberships,
+    so two rule bases over the same inputs share most of their levels (the paper's dKp and
+    dKd share three of four); the same number has the same log, so nothing changes but the
+    ``log`` calls saved.
+    """
     n_act = 0
     for j in range(h.shape[0]):
         if h[j] > 0.0:
-            logh[j] = math.log(h[j])
+            known = False
+            for k in range(n0):
+                if h0[k] == h[j]:
+                    logh[j] = logh0[k]
+                    known = True
+                    break
+            if not known:
+                logh[j] = math.log(h[j])
             half[j] = math.sqrt(-logh[j]) / pars[j, 3] if kinds[j] == GAUSS else 0.0
             act[n_act] = j
             n_act += 1
@@ -612,13 +642,32 @@ def centroid(
     2.7x faster than :func:`general_centroid` in the scheduler; levels above 1 (never
     produced by inference) and a sweep that does not close fall back to the general method.
     """
+    return centroid_after(kinds, pars, h, lo, hi, scr, h, scr.logh, 0)
+
+
+@inline_kernel
+def centroid_after(
+    kinds: NDArray[np.int64],
+    pars: NDArray[np.float64],
+    h: NDArray[np.float64],
+    lo: float,
+    hi: float,
+    scr: CentroidScratch,
+    h0: NDArray[np.float64],
+    logh0: NDArray[np.float64],
+    n0: int,
+) -> float:
+    """:func:`centroid`, right after another output's: its levels ``h0[:n0]`` and their logs
+    ``logh0`` (that centroid's ``scr.logh``) spare the logs of equal levels
+    (:func:`_active_known`); the same result, bit for bit. ``n0 = 0``: :func:`centroid`.
+    """
     if _equal_gaussians(kinds, pars):
         n_act = 0
         top = 0.0
         for j in range(h.shape[0]):
             top = max(top, h[j])
         if top <= 1.0:
-            n_act = active_sets(kinds, pars, h, scr)
+            n_act = _active_known(kinds, pars, h, scr.logh, scr.half, scr.act, h0, logh0, n0)
             if n_act == 0:
                 return 0.5 * (lo + hi)
             y = equal_gauss_centroid(pars, h, lo, hi, scr, n_act)

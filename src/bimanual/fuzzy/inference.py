@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bimanual._jit import inline_kernel, kernel
-from bimanual.fuzzy.defuzz import CentroidScratch, centre_of_sets, centroid, sampled_centroid
+from bimanual.fuzzy.defuzz import CentroidScratch, centre_of_sets, centroid_after, sampled_centroid
 from bimanual.fuzzy.membership import mf_value
 
 # CompiledFIS.options = [and, or, defuzz, n_samples, all-AND flag, all-weights-1 flag].
@@ -180,6 +180,16 @@ def _fire(f: CompiledFIS, mu_in: NDArray[np.float64]) -> None:
 
 @inline_kernel
 def _defuzz(f: CompiledFIS, o: int) -> float:
+    """Step 4 for output ``o``, by the system's method."""
+    return _defuzz_after(f, o, f.level, f.logh, 0)
+
+
+@inline_kernel
+def _defuzz_after(
+    f: CompiledFIS, o: int, h0: NDArray[np.float64], logh0: NDArray[np.float64], n0: int
+) -> float:
+    """:func:`_defuzz`; a centroid reuses the logs of equal levels among ``h0[:n0]``
+    (:func:`~bimanual.fuzzy.defuzz.centroid_after`)."""
     s0, s1 = f.out_start[o], f.out_start[o + 1]
     lo, hi = f.out_range[o, 0], f.out_range[o, 1]
     method = f.options[2]
@@ -190,7 +200,7 @@ def _defuzz(f: CompiledFIS, o: int) -> float:
     if method == SAMPLED_CENTROID:
         return sampled_centroid(kind, par, level, lo, hi, f.options[3])
     scr = CentroidScratch(buf=f.buf, own=f.own, logh=f.logh, half=f.half, act=f.act)
-    return centroid(kind, par, level, lo, hi, scr)
+    return centroid_after(kind, par, level, lo, hi, scr, h0, logh0, n0)
 
 
 @inline_kernel
@@ -218,6 +228,20 @@ def infer_output(f: CompiledFIS, mu_in: NDArray[np.float64]) -> float:
     system's with the same input sets)."""
     _fire(f, mu_in)
     return _defuzz(f, 0)
+
+
+@inline_kernel
+def infer_output_after(f: CompiledFIS, mu_in: NDArray[np.float64], prior: CompiledFIS) -> float:
+    """:func:`infer_output` right after ``prior``'s, on the same inputs.
+
+    Where ``prior``'s output 0 was defuzzified by its centroid, its levels and their logs
+    are still in its record, and equal levels of ``f`` take their logs from there
+    (:func:`~bimanual.fuzzy.defuzz.centroid_after`): bit-identical to :func:`infer_output`.
+    """
+    _fire(f, mu_in)
+    s0, s1 = prior.out_start[0], prior.out_start[1]
+    n0 = s1 - s0 if prior.options[2] == CENTROID else 0
+    return _defuzz_after(f, 0, prior.level[s0:s1], prior.logh, n0)
 
 
 @inline_kernel

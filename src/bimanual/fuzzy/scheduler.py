@@ -33,7 +33,7 @@ from pydantic import Field, field_validator
 from bimanual._jit import inline_kernel, kernel
 from bimanual.errors import InputError
 from bimanual.fuzzy.fis_io import read_fis, resolve_fis
-from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output
+from bimanual.fuzzy.inference import CompiledFIS, fuzzify_pair, infer_output, infer_output_after
 from bimanual.fuzzy.system import DEFUZZ_METHODS, FuzzySystem
 from bimanual.validation import NonNegative, Positive, StrictModel, Text, joints, validate
 
@@ -169,4 +169,5 @@ def fuzzy_gains(
                 _universe(dkd, 0, abs_e[i], e_scale[i]),
                 _universe(dkd, 1, abs_de[i], de_scale[i]),
             )
-        kd_out[i] = kd0[i] + dkd_max[i] * infer_output(dkd, mu_d)
+        # dKd right after dKp: equal output levels share their logs (bit-identical).
+        kd_out[i] = kd0[i] + dkd_max[i] * infer_output_after(dkd, mu_d, dkp)
