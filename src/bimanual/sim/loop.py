@@ -11,7 +11,9 @@ arrays inside would cost ~100 us a call: that is what lets the live session call
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -133,6 +135,10 @@ def _run_type(params: Any, state: Any, scratch: Any, buffers: Any) -> types.Func
 
 #: The compiled builders' entry points, by builder and their fields' :func:`_shape_key`.
 _ENTRIES: dict[Any, Any] = {}
+#: The bits of an array's ``flags.num`` numba types it by (its layout, whether it is aligned
+#: and writeable: NPY_ARRAY_C_CONTIGUOUS, _F_CONTIGUOUS, _ALIGNED, _WRITEABLE); the others
+#: (owning its data, ...) do not change its type.
+_TYPED_FLAGS = 0x0001 | 0x0002 | 0x0100 | 0x0400
 
 
 def _shape_key(value: Any) -> Any:
@@ -143,9 +149,8 @@ def _shape_key(value: Any) -> Any:
     is its class, an int's its class and whether it fits int64. Anything else: None.
     """
     if isinstance(value, np.ndarray):
-        flags = value.flags
-        return (value.dtype.str, value.ndim, flags.c_contiguous, flags.f_contiguous,
-                flags.writeable, flags.aligned)  # fmt: skip
+        # one flags word instead of four flag attributes: this runs for ~100 arrays a run
+        return (value.dtype, value.ndim, value.flags.num & _TYPED_FLAGS)
     if isinstance(value, tuple):
         items = tuple(_shape_key(v) for v in value)
         return None if None in items else (type(value), items)
@@ -174,32 +179,75 @@ def _compiled_entry(builder: Any, arg_types: Callable[[], tuple[Any, ...]], key:
     return entry
 
 
-def _record(builder: Any, value: tuple[Any, ...]) -> Any:
+def _record(builder: Any, value: tuple[Any, ...], key: Any) -> Any:
     """``value`` (a NamedTuple) as the record ``builder`` makes: the same arrays, shared."""
-    return _compiled_entry(builder, lambda: (typeof(value),), _shape_key(value))(value)
+    return _compiled_entry(builder, lambda: (typeof(value),), key)(value)
 
 
-def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
-    """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
+@dataclass(frozen=True)
+class LoopParams:
+    """A run's :class:`~bimanual.sim.tick.TickParams` with their record, for many loops.
 
-    The parameters, state and scratch are held as records (:mod:`bimanual._records`), each
-    one pointer in the compiled loop. The law is stored as a typed function pointer
-    (``LAW_TYPE``), so the compiled loop does not depend on which controller it is and keeps
-    one on-disk cache entry for all of them; the loop itself
-    (:func:`~bimanual.sim.tick.tick_loop`) as one too, so that
-    :func:`~bimanual.sim.tick.run_ticks` calls it without a copy of its code. The Python
-    objects stay reachable as ``loop.held`` (:class:`LoopFields`).
+    The parameters are the same for every run of one scenario and no run writes them, so
+    the loops of those runs can share one record (:func:`loop_params`) instead of packing
+    the ~100 arrays again for each (``bimanual sweep`` runs each point with every operator).
     """
-    scratch, buffers = tick_scratch(), plant_buffers(7)
-    records = (
-        _record(_params_record, params),
-        _record(_state_record, state),
-        _record(_scratch_record, scratch),
-        _record(_buffers_record, buffers),
+
+    params: TickParams
+    record: ParamsRecord
+    key: Any  #: the parameters' :func:`_shape_key`
+
+
+def loop_params(params: TickParams) -> LoopParams:
+    """``params`` and their record, to hand to :func:`make_loop` for one run or many."""
+    key = _shape_key(params)
+    return LoopParams(params, _record(_params_record, params, key), key)
+
+
+@functools.cache
+def _fresh_key(kind: str) -> Any:
+    """The :func:`_shape_key` of a fresh scratch (``"scratch"``) or plant buffers.
+
+    Both are built here with no argument from the run (:func:`make_loop`), so every one a
+    process builds has the same types: their ~60 arrays are looked at once, not every run.
+    """
+    return _shape_key(tick_scratch() if kind == "scratch" else plant_buffers(7))
+
+
+#: The first loop made for each law and field types: the one whose law and tick loop (as
+#: function pointers) later loops of those types copy (:func:`_assemble`).
+_FIRST_LOOPS: dict[Any, Loop] = {}
+
+
+@compiled
+def _assemble(like, params, state, scratch, buffers):
+    """A :class:`Loop` of these fields, with the law and the tick loop of the loop ``like``.
+
+    One compiled call packs the state, scratch and buffers into their records and the loop.
+    The function pointers are copied from ``like`` in compiled code: passed from Python,
+    each would be unboxed through numba's function-type protocol (a dispatcher lookup and
+    the signature unpickled, ~60 us a pointer).
+    """
+    return Loop(
+        params,
+        like.law,
+        StateRecord(*state),
+        ScratchRecord(*scratch),
+        BuffersRecord(*buffers),
+        like.run,
     )
-    p, st, s, buf = records
-    fields = (p, law, st, s, buf, tick_loop)
-    key = _shape_key((params, state, scratch, buffers))
+
+
+def _first_loop(params: LoopParams, law: Any, fields: LoopFields, key: Any) -> Loop:
+    """A :class:`Loop` built from Python objects alone: the law and tick loop unboxed.
+
+    ``key``: the fields' :func:`_shape_key` (the state's second, then the scratch's and the
+    buffers'), or None.
+    """
+    p = params.record
+    st = _record(_state_record, fields.state, None if key is None else key[1])
+    s = _record(_scratch_record, fields.scratch, _fresh_key("scratch"))
+    buf = _record(_buffers_record, fields.buffers, _fresh_key("buffers"))
 
     def arg_types() -> tuple[Any, ...]:
         run_type = _run_type(p, st, s, buf)
@@ -209,6 +257,47 @@ def make_loop(params: TickParams, law: Any, state: TickState) -> Loop:
     # as this one dispatcher, not as the function pointer, and compile a new, uncacheable
     # loop type.
     entry = _compiled_entry(_build, arg_types, key)
-    loop: Loop = entry(*fields)
-    loop.held = LoopFields(params, state, scratch, buffers)
+    loop: Loop = entry(p, law, st, s, buf, tick_loop)
+    return loop
+
+
+def make_loop(params: TickParams | LoopParams, law: Any, state: TickState) -> Loop:
+    """A :class:`Loop` holding ``params``, the controller ``law`` and ``state`` (shared).
+
+    The parameters, state and scratch are held as records (:mod:`bimanual._records`), each
+    one pointer in the compiled loop. The law is stored as a typed function pointer
+    (``LAW_TYPE``), so the compiled loop does not depend on which controller it is and keeps
+    one on-disk cache entry for all of them; the loop itself
+    (:func:`~bimanual.sim.tick.tick_loop`) as one too, so that
+    :func:`~bimanual.sim.tick.run_ticks` calls it without a copy of its code. The Python
+    objects stay reachable as ``loop.held`` (:class:`LoopFields`).
+
+    ``params`` may come with their record already built (:func:`loop_params`): the runs of
+    one scenario then share it. The first loop of a law and field types is built from the
+    Python objects; the later ones in one compiled call that copies its function pointers
+    (:func:`_assemble`), ~5 times faster.
+    """
+    handle = params if isinstance(params, LoopParams) else loop_params(params)
+    fields = LoopFields(handle.params, state, tick_scratch(), plant_buffers(7))
+    parts = (handle.key, _shape_key(state), _fresh_key("scratch"), _fresh_key("buffers"))
+    key = None if None in parts else parts
+    like = _FIRST_LOOPS.get((law, key)) if key is not None else None
+    if like is None:
+        loop = _first_loop(handle, law, fields, key)
+        if key is not None:
+            _FIRST_LOOPS[(law, key)] = loop
+    else:
+        loop = _assembled(like, handle, fields, key)
+    loop.held = fields
+    return loop
+
+
+def _assembled(like: Loop, params: LoopParams, fields: LoopFields, key: Any) -> Loop:
+    """:func:`_assemble` of ``fields`` with the pointers of ``like`` (fields' key ``key``)."""
+    record, state, scratch, buffers = params.record, fields.state, fields.scratch, fields.buffers
+
+    def arg_types() -> tuple[Any, ...]:
+        return (typeof(like), typeof(record), typeof(state), typeof(scratch), typeof(buffers))
+
+    loop: Loop = _compiled_entry(_assemble, arg_types, key)(like, record, state, scratch, buffers)
     return loop
