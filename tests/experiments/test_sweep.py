@@ -101,3 +101,13 @@ def test_one_and_two_workers_give_the_same_dataset(tmp_path: Path) -> None:
     done = next(r for r in rows if r["point"] == 0 and r["operator"] == "paper")
     assert done["steady.mean_abs_distance_error_m"] > 0 and done["duration_s"] == pytest.approx(1.2)
     assert done["seed"] == sw.run_seed(7, 0)
+
+
+def test_a_batch_gives_each_run_the_row_it_gets_alone(tmp_path: Path) -> None:
+    """run_batch shares a point's set-up and one recording buffer between its runs."""
+    work = sw.load_sweep(_write(tmp_path, SPEC))
+    jobs = work.jobs()
+    alone = [sw.run_job(sw._point_scenario(work.base, j), j)[0] for j in jobs]
+    batch = sw.run_batch(work.base, jobs).rows
+    assert {r["outcome"] for r in batch} == {"completed", "invalid", "diverged"}
+    assert [repr(r) for r in batch] == [repr(r) for r in alone]  # repr: NaN equals NaN

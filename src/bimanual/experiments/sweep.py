@@ -58,8 +58,9 @@ from bimanual.operator import Source
 from bimanual.report import sweep_figures
 from bimanual.sim.metrics import METRIC_NAMES, RAMP_NAMES, WINDOWS
 from bimanual.sim.overrides import DEFAULT_SCENARIO
-from bimanual.sim.run import simulate
+from bimanual.sim.run import ScenarioRuns, simulate
 from bimanual.sim.scenario import Scenario, load_scenario
+from bimanual.sim.tick import N_COLUMNS
 from bimanual.validation import Integer, KeyedError, StrictModel, Text, read_toml, validate
 
 #: Every metric column of a run's row: :data:`~bimanual.sim.metrics.METRIC_NAMES` and the
@@ -199,14 +200,20 @@ def _grids(spec: SweepSpec) -> list[list[Any]]:
 
 
 def run_batch(base: Scenario, jobs: Sequence[Job]) -> BatchResult:
-    """Run ``jobs`` here, one after the other (a task of the cluster); one row per run."""
+    """Run ``jobs`` here, one after the other (a task of the cluster); one row per run.
+
+    The runs of one point share its scenario and set-up (:class:`~bimanual.sim.run
+    .ScenarioRuns`), and every run records into the batch's one buffer (its metrics are
+    taken before the next run): the rows are those of :func:`run_job` to the bit.
+    """
     start = time.perf_counter()
     out = BatchResult([])
-    scenarios: dict[int, Scenario | str] = {}
+    points: dict[int, ScenarioRuns | _SetUpFailed | str] = {}
+    buffers = _Buffers()
     for job in jobs:
-        if job.point not in scenarios:
-            scenarios[job.point] = _point_scenario(base, job)
-        row, ticks, loop_s = run_job(scenarios[job.point], job)
+        if job.point not in points:
+            points[job.point] = _point_runs(base, job)
+        row, ticks, loop_s = _run(points[job.point], job, buffers)
         out.rows.append(row)
         out.ticks += ticks
         out.loop_s += loop_s
@@ -225,20 +232,69 @@ def _point_scenario(base: Scenario, job: Job) -> Scenario | str:
         return str(exc)
 
 
+def _point_runs(base: Scenario, job: Job) -> ScenarioRuns | _SetUpFailed | str:
+    """The runs of the point's scenario, or why the scenario (or its size) is refused."""
+    scenario = _point_scenario(base, job)
+    if isinstance(scenario, str):
+        return scenario
+    try:
+        return ScenarioRuns(scenario)
+    except Exception as exc:  # its runs fail, each a row with the reason, as run_job's would
+        return _SetUpFailed(scenario, f"{type(exc).__name__}: {exc}")
+
+
+@dataclass(frozen=True)
+class _SetUpFailed:
+    """A point whose scenario is valid but whose runs could not be set up (e.g. too long)."""
+
+    scenario: Scenario
+    error: str
+
+
+class _Buffers:
+    """One recording buffer per run length, for every run of a batch (see run_batch)."""
+
+    def __init__(self) -> None:
+        self._by_ticks: dict[int, np.ndarray] = {}
+
+    def get(self, n_ticks: int) -> np.ndarray:
+        """The buffer of ``n_ticks``-tick runs (its contents: whatever the last run left)."""
+        if n_ticks not in self._by_ticks:
+            self._by_ticks[n_ticks] = np.empty((n_ticks + 1, N_COLUMNS))
+        return self._by_ticks[n_ticks]
+
+
 def run_job(scenario: Scenario | str, job: Job) -> tuple[dict[str, Any], int, float]:
     """One run's row (its outcome, every metric), its ticks and its loop's wall time."""
+    if isinstance(scenario, str):
+        return _run(scenario, job, None)
+    try:
+        runs: ScenarioRuns | _SetUpFailed = ScenarioRuns(scenario)
+    except Exception as exc:  # a failed run is a row with its outcome, never the sweep's end
+        runs = _SetUpFailed(scenario, f"{type(exc).__name__}: {exc}")
+    return _run(runs, job, None)
+
+
+def _run(
+    runs: ScenarioRuns | _SetUpFailed | str, job: Job, buffers: _Buffers | None
+) -> tuple[dict[str, Any], int, float]:
+    """:func:`run_job` on the point's runs, recording into ``buffers`` if given."""
     row: dict[str, Any] = {
         "point": job.point,
         **job.values,
         "operator": job.operator,
         "seed": job.seed,
     }
-    if isinstance(scenario, str):
-        return {**row, "controller": None, "outcome": INVALID, "error": scenario}, 0, 0.0
+    if isinstance(runs, str):
+        return {**row, "controller": None, "outcome": INVALID, "error": runs}, 0, 0.0
+    scenario = runs.scenario
     row["controller"] = scenario.config.controller.name
     try:
         source = shared_source(cmp.operator_source(scenario, source_label(job.operator)))
-        results = simulate(scenario, source)
+        if isinstance(runs, _SetUpFailed):  # what simulate raises, after the source is made
+            return {**row, "outcome": FAILED, "error": runs.error}, 0, 0.0
+        out = None if buffers is None else buffers.get(scenario.n_ticks)
+        results = runs.simulate(source, out=out)
         metrics = results.flat_metrics()
     except Exception as exc:  # a failed run is a row with its outcome, never the sweep's end
         return {**row, "outcome": FAILED, "error": f"{type(exc).__name__}: {exc}"}, 0, 0.0

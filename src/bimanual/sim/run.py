@@ -22,7 +22,7 @@ from bimanual.resources import check_memory
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
 from bimanual.sim import hardware
-from bimanual.sim.loop import make_loop
+from bimanual.sim.loop import loop_params, make_loop
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.sim.scenario import PALM_NORMAL_SIGN, Scenario
 from bimanual.sim.sensors import link_torque, read_encoders, rotor_counts
@@ -398,37 +398,94 @@ def simulate(
     ``ball_damaged``, ``diverged``, or ``interrupted`` when ``stop()`` (polled every
     :data:`CHUNK_S` of simulated time) returned true, with the data up to that instant.
     The whole recording is held in memory; ``bimanual simulate`` streams it to disk instead
-    (:func:`bimanual.sim.stream.simulate_streamed`).
+    (:func:`bimanual.sim.stream.simulate_streamed`). Several runs of one scenario (other
+    operators) share their set-up through :class:`ScenarioRuns`.
 
     Raises
     ------
     InputError
         If the run would need more memory than the limit (:func:`check_run_size`).
     """
-    check_run_size(scenario)
-    source = scenario.operator if source is None else source
-    n = scenario.n_ticks
-    targets, n_clipped = operator_targets(scenario, source, n)
-    prep = prepare(scenario)
-    loop = make_loop(prep.params, prep.law, prep.state)
-    rec = np.zeros((n + 1, N_COLUMNS))
-    record_start(loop, targets[0], rec)
-    run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
+    return ScenarioRuns(scenario).simulate(source, stop)
 
-    def step(done: int, m: int) -> int:
-        return int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
 
-    start = time.perf_counter()
-    status = prep.state.status
-    done, interrupted = run_in_chunks(
-        n, chunk_ticks(scenario), step, stop, lambda: bool(status[0] == RUNNING)
-    )
-    wall = time.perf_counter() - start
-    code = int(status[0])
-    outcome, events = end_events(scenario, rec[done], code, interrupted, n_clipped)
-    # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
-    data = rec if done == n else rec[: done + 1].copy()
-    return Results(scenario, data, outcome, events, wall, operator_period(source))
+class ScenarioRuns:
+    """Runs of one scenario, each with its own operator: what they share is built once.
+
+    The loop's parameters (and their record, :func:`~bimanual.sim.loop.loop_params`), the
+    initial state and the law depend on the scenario only, and no run writes the parameters:
+    a sweep runs every point with each of its operators, and here those runs take them from
+    the first instead of building them again (``prepare`` and packing the parameters were
+    ~0.3 ms of a 2 s run's ~4 ms outside its ticks). Each run starts from its own copy of
+    the initial state; its results are those of :func:`simulate` to the bit (tested).
+
+    Raises
+    ------
+    InputError
+        If a run would need more memory than the limit (:func:`check_run_size`).
+    """
+
+    def __init__(self, scenario: Scenario) -> None:
+        check_run_size(scenario)
+        prep = prepare(scenario)
+        self.scenario = scenario
+        self._params = loop_params(prep.params)
+        self._state = prep.state  # never run: each run copies it (fresh_state)
+        self._law = prep.law
+
+    def simulate(
+        self,
+        source: Source | None = None,
+        stop: Callable[[], bool] | None = None,
+        out: np.ndarray | None = None,
+    ) -> Results:
+        """One run with ``source`` (default: the scenario's operator), as :func:`simulate`.
+
+        ``out``: a float64 ``(n_ticks + 1, N_COLUMNS)`` C-contiguous buffer to record into
+        (zeroed here): the results' data is then a view of it, valid until the caller writes
+        it again (a sweep's batch records every run into one, a fresh ~2 MB array a run
+        being a page fault per 4 kB under Dask's malloc settings, :mod:`bimanual.experiments
+        .cluster`). Default: a new array.
+        """
+        scenario = self.scenario
+        source = scenario.operator if source is None else source
+        n = scenario.n_ticks
+        targets, n_clipped = operator_targets(scenario, source, n)
+        state = fresh_state(self._state)
+        loop = make_loop(self._params, self._law, state)
+        rec = _recording(n, out)
+        record_start(loop, targets[0], rec)
+        run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
+
+        def step(done: int, m: int) -> int:
+            return int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
+
+        start = time.perf_counter()
+        status = state.status
+        done, interrupted = run_in_chunks(
+            n, chunk_ticks(scenario), step, stop, lambda: bool(status[0] == RUNNING)
+        )
+        wall = time.perf_counter() - start
+        code = int(status[0])
+        outcome, events = end_events(scenario, rec[done], code, interrupted, n_clipped)
+        # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
+        data = rec if done == n else rec[: done + 1].copy()
+        return Results(scenario, data, outcome, events, wall, operator_period(source))
+
+
+def fresh_state(state: TickState) -> TickState:
+    """A copy of ``state`` to run from: every array copied, so no run changes another's."""
+    return TickState(*(np.copy(v) if isinstance(v, np.ndarray) else v for v in state))
+
+
+def _recording(n: int, out: np.ndarray | None) -> np.ndarray:
+    """The zeroed recording of an ``n``-tick run: ``out`` if given, else a new array."""
+    if out is None:
+        return np.zeros((n + 1, N_COLUMNS))
+    if out.shape != (n + 1, N_COLUMNS) or out.dtype != np.float64 or not out.flags.c_contiguous:
+        raise ValueError(f"recording buffer: need ({n + 1}, {N_COLUMNS}) float64, C order")
+    out.fill(0.0)
+    return out
 
 
 def operator_period(source: Source) -> float | None:
