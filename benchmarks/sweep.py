@@ -17,7 +17,9 @@ paper's scenario, over 10 seeded human operators, 2 s each (2,000 ticks, 2 milli
 - **Local default**: ``bimanual sweep``'s engine, a LocalCluster of ``--workers`` processes,
   the batch size ``bimanual sweep`` chooses (:func:`bimanual.experiments.cluster.batch_size`).
 - **Started cluster**: the same sweep on a ``dask scheduler`` and ``--workers`` ``dask worker``
-  processes started beside it (localhost).
+  processes started beside it (localhost), with the workers' settings docs/sweeps.md gives
+  (:func:`bimanual.experiments.cluster.worker_environment`, the local cluster's
+  :data:`~bimanual.experiments.cluster.WORKER_CONFIG`).
 - **Batch sizes**: the local default again with each batch size of ``--batches``, the
   measurement the default batch size is chosen from.
 
@@ -164,8 +166,10 @@ def started_cluster(workers: int) -> tuple[str, list[subprocess.Popen[bytes]]]:
     scheduler = [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port)]
     commands = [[*scheduler, "--dashboard-address", ":0"]]
     commands += [[dask, "worker", address, "--nthreads", "1"] for _ in range(workers)]
+    env = {**os.environ, **cluster.worker_environment()}  # the workers' settings of docs/sweeps.md
     procs = [
-        subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for c in commands
+        subprocess.Popen(c, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        for c in commands
     ]
     return address, procs
 
@@ -267,6 +271,7 @@ def main() -> None:
         "runs": rows,
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),
+        "worker_config": cluster.WORKER_CONFIG,
         "cpu_count": os.cpu_count(),
         "python": platform.python_version(),
     }

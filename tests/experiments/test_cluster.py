@@ -142,3 +142,21 @@ def test_batches_cover_the_work_in_order() -> None:
     assert cluster.batches(list(range(7)), 3) == [[0, 1, 2], [3, 4, 5], [6]]
     assert cluster.batch_size(1000, 2) == 32 and cluster.batch_size(5, 2) == 1
     assert cluster.batch_size(10**6, 2) == cluster.MAX_BATCH
+
+
+def test_the_worker_environment_is_the_local_clusters_worker_config() -> None:
+    """What docs/sweeps.md tells ``dask worker`` to use: dask reads it as WORKER_CONFIG."""
+    import dask
+
+    read = dask.config.collect_env(cluster.worker_environment())
+    with dask.config.set(read):
+        for key, value in cluster.WORKER_CONFIG.items():
+            assert dask.config.get(key) == value, key
+    with dask.config.set(cluster.WORKER_CONFIG):
+        assert "MALLOC_TRIM_THRESHOLD_" not in _nanny_environment()
+
+
+def _nanny_environment() -> dict[str, str]:
+    from distributed.nanny import _get_env_variables
+
+    return _get_env_variables("distributed.nanny.pre-spawn-environ")

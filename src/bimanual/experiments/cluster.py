@@ -21,12 +21,43 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any, TypeVar
 
+import dask
 from distributed import Client, LocalCluster, as_completed
 
 from bimanual.errors import InputError
 
 T = TypeVar("T")
 R = TypeVar("R")
+
+#: Dask settings of the workers this engine starts (:func:`dask_client`), for CPU-bound tasks
+#: of compiled rollouts. The nanny sets ``MALLOC_TRIM_THRESHOLD_`` in its workers, which
+#: also fixes glibc's mmap threshold at 128 kB: every larger array (a 2 s run's recording is
+#: 2 MB, its metrics' temporaries ~100 kB) became fresh pages, ~300-700 page faults a run
+#: inside the ticks (measured: 720 a run before the sweep reused its buffers, ~280 after; 0-14
+#: unset). The statistical profiler wakes every 10 ms and, to walk the task's stack, waits
+#: for the GIL that the compiled loop holds; nothing reads its profiles here. A cluster
+#: started with ``dask worker`` takes the same from its own configuration (docs/sweeps.md).
+WORKER_CONFIG: dict[str, Any] = {
+    "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,  # None: not set
+    "distributed.worker.profile.enabled": False,
+}
+
+#: :data:`WORKER_CONFIG` as the environment variables ``dask worker`` reads its configuration
+#: from (:func:`worker_environment`); a dict in one variable keeps its keys' case.
+_WORKER_ENVIRONMENT = {
+    "DASK_DISTRIBUTED__NANNY__PRE_SPAWN_ENVIRON": repr({"MALLOC_TRIM_THRESHOLD_": None}),
+    "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": "False",
+}
+
+
+def worker_environment() -> dict[str, str]:
+    """:data:`WORKER_CONFIG` for workers started by ``dask worker``: its environment variables.
+
+    ``env $(...) dask worker ADDRESS --nthreads 1`` (docs/sweeps.md); the benchmark's started
+    cluster uses them too (``benchmarks/sweep.py``).
+    """
+    return dict(_WORKER_ENVIRONMENT)
+
 
 #: Tasks per worker a batch size aims at: enough for the last tasks to balance the load
 #: (the tail is at most one batch), few enough that the ~1 ms a task costs stays small.
@@ -71,6 +102,7 @@ def dask_client(
         raise InputError(f"--workers must be >= 1, got {workers}")
     n = workers or os.cpu_count() or 1
     with (
+        dask.config.set(WORKER_CONFIG),  # read by the nannies as they start their workers
         LocalCluster(
             n_workers=n,
             threads_per_worker=1,
