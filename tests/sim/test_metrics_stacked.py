@@ -76,7 +76,7 @@ def test_the_norm_of_the_3d_error_is_numpys() -> None:
     signals = m._Stacked.of(data, 1e-3, np.zeros((1, 3)), np.zeros(1))
     sl = m._SLICES
     want = np.linalg.norm(data[0, :, sl["hand_f"]] - data[0, :, sl["hand_l"]], axis=1)
-    np.testing.assert_array_equal(signals.eps[0], want)
+    np.testing.assert_array_equal(signals.scalars[0, 2], want)  # rows d, |d|, eps, phi
 
 
 def test_bad_shapes_are_refused() -> None:

@@ -850,20 +850,24 @@ _AT = _gathered_at()
 
 @dataclass(frozen=True)
 class _Stacked:
-    """:class:`_Signals` of ``R`` recordings of one length, one signal component a row.
+    """:class:`_Signals` of ``R`` recordings of one length, as the statistics read them.
 
-    ``t``, ``d``, ``eps``, ``phi`` are ``(R, n)``; ``e``, ``tau`` ``(R, 7, n)`` and ``rate``
-    ``(R, 7, n - 1)``: each row one run's component over its rows, contiguous, as numpy
-    reduces it. ``finite``: per recording, every value of every signal is finite.
+    Each signal component is a contiguous row over the recording's rows, squared and taken
+    in magnitude once for the whole run: a window is then slices of them, and its statistics
+    only reductions along the rows (the squares of a window's rows are those of the run's).
+    ``t``, ``d`` are ``(R, n)``; ``scalars`` ``(R, 4, n)``, the rows ``d``, ``|d|``, ``eps``,
+    ``phi`` (their ``squares`` and ``magnitudes`` alike); ``joints`` the squares of ``e``,
+    ``tau`` and ``rate`` in the recording's row-major order ``(R, rows, 7)`` (the pooled RMS
+    sums them so) and by joint ``(R, 7, rows)``. ``finite``: per recording, every value of
+    every signal is finite.
     """
 
     t: Array
     d: Array
-    eps: Array
-    phi: Array
-    e: Array
-    tau: Array
-    rate: Array
+    scalars: Array
+    squares: Array
+    magnitudes: Array
+    joints: dict[str, tuple[Array, Array]]
     finite: NDArray[np.bool_]
 
     @classmethod
@@ -882,20 +886,24 @@ class _Stacked:
             return rows[:, _AT[name]]
 
         x = (block("hand_f") - block("hand_l")) - rel0[:, :, None]
+        t, d = block("t")[:, 0], block("distance_error")[:, 0]
+        eps = np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1]) + x[:, 2] * x[:, 2])
+        phi = block("contact_force")[:, 0] - force0[:, None]
         tau = block("tau")
-        signals = {
-            "t": block("t")[:, 0],
-            "d": block("distance_error")[:, 0],
-            "eps": np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1]) + x[:, 2] * x[:, 2]),
-            "phi": block("contact_force")[:, 0] - force0[:, None],
-            "e": block("e"),
-            "tau": tau,
-            "rate": np.diff(tau, axis=2) / dt,
-        }
+        joints = {"e": block("e"), "tau": tau, "rate": np.diff(tau, axis=2) / dt}
         finite = np.ones(len(data), dtype=bool)
-        for value in signals.values():
+        for value in (t, d, eps, phi, *joints.values()):
             finite &= np.isfinite(value).reshape(len(data), -1).all(axis=1)
-        return cls(**signals, finite=finite)
+        scalars = np.stack((d, np.abs(d), eps, phi), axis=1)
+        return cls(
+            t=t,
+            d=d,
+            scalars=scalars,
+            squares=np.square(scalars),
+            magnitudes=np.abs(scalars),
+            joints={k: _joint_squares(v) for k, v in joints.items()},
+            finite=finite,
+        )
 
     def window(self, rows: NDArray[np.bool_]) -> _Stacked:
         """The window's rows of every recording (:meth:`_Signals.window`'s rows)."""
@@ -903,17 +911,25 @@ class _Stacked:
         applied[:1] = False
         later = rows[1:].copy()
         later[:1] = False
-        at, at_tau, at_rate = _index(rows), _index(applied), _index(later)
+        at = _index(rows)
+        joint_at = {"e": at, "tau": _index(applied), "rate": _index(later)}
         return _Stacked(
             t=_last_axis(self.t, at),
             d=_last_axis(self.d, at),
-            eps=_last_axis(self.eps, at),
-            phi=_last_axis(self.phi, at),
-            e=_last_axis(self.e, at),
-            tau=_last_axis(self.tau, at_tau),
-            rate=_last_axis(self.rate, at_rate),
+            scalars=_last_axis(self.scalars, at),
+            squares=_last_axis(self.squares, at),
+            magnitudes=_last_axis(self.magnitudes, at),
+            joints={
+                k: (_middle_axis(by_row, joint_at[k]), _last_axis(by_joint, joint_at[k]))
+                for k, (by_row, by_joint) in self.joints.items()
+            },
             finite=self.finite,
         )
+
+
+def _joint_squares(x: Array) -> tuple[Array, Array]:
+    """The squares of ``x`` (R, 7, rows) row-major, ``(R, rows, 7)``, and as ``x`` is."""
+    return np.square(x.transpose(0, 2, 1), order="C"), np.square(x)
 
 
 def _last_axis(x: Array, at: slice | NDArray[np.bool_]) -> Array:
@@ -925,6 +941,11 @@ def _last_axis(x: Array, at: slice | NDArray[np.bool_]) -> Array:
     return x[..., at] if isinstance(at, slice) else np.ascontiguousarray(x[..., at])
 
 
+def _middle_axis(x: Array, at: slice | NDArray[np.bool_]) -> Array:
+    """``x[:, at]`` of an ``(R, rows, k)`` array, each run's rows contiguous and in order."""
+    return x[:, at] if isinstance(at, slice) else np.ascontiguousarray(x[:, at])
+
+
 def _stacked_window_values(w: _Stacked) -> list[list[float]]:
     """Each run's :func:`_metrics_of` values but the ramp's, for a window with rows.
 
@@ -933,17 +954,16 @@ def _stacked_window_values(w: _Stacked) -> list[list[float]]:
     :func:`_drift` and :func:`_column_rms` as numpy evaluates them, along the last axis of
     the stacked rows.
     """
-    t, d = w.t, w.d
+    t, rows = w.t, w.scalars  # rows: d, |d|, eps, phi
     n_runs, m = t.shape
-    rows = np.stack((d, np.abs(d), w.eps, w.phi), axis=1)  # (R, 4, m): d, |d|, eps, phi
     means = np.add.reduce(rows, axis=2) / m
     mean = means.tolist()
-    rms = np.sqrt(np.add.reduce(np.square(rows), axis=2) / m).tolist()
+    rms = np.sqrt(np.add.reduce(w.squares, axis=2) / m).tolist()
     deviation = np.subtract(rows[:, :2], means[:, :2, None], order="C")
     var = (np.add.reduce(np.square(deviation), axis=2) / m).tolist()
-    peak = np.max(np.abs(rows), axis=2).tolist()
-    drift = _stacked_drift(t[0], np.subtract(d, means[:, :1], order="C"))
-    joints = [_stacked_column_rms(x) for x in (w.e, w.tau, w.rate)]
+    peak = np.max(w.magnitudes, axis=2).tolist()
+    drift = _stacked_drift(t[0], np.subtract(w.d, means[:, :1], order="C"))
+    joints = [_stacked_column_rms(*w.joints[k]) for k in ("e", "tau", "rate")]
     duration = float(t[0, -1] - t[0, 0])
     out = []
     for r in range(n_runs):
@@ -968,16 +988,15 @@ def _stacked_drift(t: Array, centred: Array) -> list[float]:
     return [float(np.dot(tc, row)) / sxx * span for row in centred]
 
 
-def _stacked_column_rms(x: Array) -> tuple[list[float], list[list[float]]]:
-    """:func:`_column_rms` (finite) of each run's ``x[r].T`` ((m, k) as recorded): pooled
-    (R,) and per column (R, k), from ``x`` (R, k, m)."""
-    n_runs, k, m = x.shape
+def _stacked_column_rms(by_row: Array, by_joint: Array) -> tuple[list[float], list[list[float]]]:
+    """:func:`_column_rms` (finite) of each run from its window's squares: ``by_row``
+    (R, m, k) in the recording's order, ``by_joint`` (R, k, m); pooled (R,), columns (R, k)."""
+    n_runs, m, k = by_row.shape
     if m == 0:
         return [_NAN] * n_runs, [[_NAN] * k] * n_runs
     # pooled: the squares summed in the recording's (row-major) order, as _column_rms does
-    by_row = np.square(x.transpose(0, 2, 1), order="C").reshape(n_runs, m * k)
-    pooled = np.sqrt(np.add.reduce(by_row, axis=1) / (m * k))
-    columns = np.sqrt(np.add.reduce(np.square(x, order="C"), axis=2) / m)
+    pooled = np.sqrt(np.add.reduce(by_row.reshape(n_runs, m * k), axis=1) / (m * k))
+    columns = np.sqrt(np.add.reduce(by_joint, axis=2) / m)
     return pooled.tolist(), columns.tolist()
 
 
