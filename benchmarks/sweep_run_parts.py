@@ -19,7 +19,7 @@ from bimanual.experiments import comparison as cmp
 from bimanual.experiments import sweep as sw
 from bimanual.experiments.space import source_label
 from bimanual.sim import run as sim_run
-from bimanual.sim.loop import make_loop
+from bimanual.sim.loop import loop_params, make_loop
 from bimanual.sim.tick import N_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,6 +47,8 @@ def main() -> None:
     assert not isinstance(scenario, str)
     source = sw.shared_source(cmp.operator_source(scenario, source_label(job.operator)))
     prep = sim_run.prepare(scenario)
+    params = loop_params(prep.params)
+    buffer = np.zeros((scenario.n_ticks + 1, N_COLUMNS))
     results = sim_run.simulate(scenario, source)
     n = args.repeats
     parts = {
@@ -56,9 +58,20 @@ def main() -> None:
         "operator_targets": fastest(
             lambda: sim_run.operator_targets(scenario, source, scenario.n_ticks), n
         ),
+        "point's set-up, ScenarioRuns (once per point)": fastest(
+            lambda: sim_run.ScenarioRuns(scenario), max(1, n // 10)
+        ),
         "prepare (parameters, initial state)": fastest(lambda: sim_run.prepare(scenario), n),
-        "make_loop": fastest(lambda: make_loop(prep.params, prep.law, prep.state), n),
-        "recording buffer": fastest(lambda: np.zeros((scenario.n_ticks + 1, N_COLUMNS)), n),
+        "make_loop (from the TickParams)": fastest(
+            lambda: make_loop(prep.params, prep.law, prep.state), n
+        ),
+        "make_loop (the point's LoopParams, a fresh state: a sweep's run)": fastest(
+            lambda: make_loop(params, prep.law, sim_run.fresh_state(prep.state)), n
+        ),
+        "recording buffer (a new one)": fastest(
+            lambda: np.zeros((scenario.n_ticks + 1, N_COLUMNS)), n
+        ),
+        "recording buffer (the batch's, zeroed)": fastest(lambda: buffer.fill(0.0), n),
         "metrics (flat_metrics)": fastest(results.flat_metrics, n),
         "whole run (run_job)": fastest(lambda: sw.run_job(scenario, job), max(1, n // 10)),
     }
