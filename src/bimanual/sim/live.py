@@ -73,7 +73,10 @@ class LiveSimulation:
         self._anchor: np.ndarray | None = None
         self._chunk = np.zeros((1, 3))
         self._scratch = np.zeros((2, N_COLUMNS))
-        self._blocks: list[np.ndarray] = [np.zeros((_BLOCK_ROWS, N_COLUMNS))]
+        # The ring's blocks are kept and zeroed, not allocated anew: a fresh 10 MB block a
+        # reset fragments the heap (the soak's loop process grew 10.6 MB over 23 resets).
+        self._spare: list[np.ndarray] = getattr(self, "_blocks", [])[:_RING_BLOCKS]
+        self._blocks: list[np.ndarray] = [self._new_block()]
         self._rows = 1
         self._first = 0  # blocks dropped from the ring's start
         record_start(self._loop, self._target, self._blocks[0])
@@ -183,7 +186,15 @@ class LiveSimulation:
                     self._blocks.append(self._blocks.pop(0))  # the oldest, reused
                     self._first += 1
                 else:
-                    self._blocks.append(np.zeros((_BLOCK_ROWS, N_COLUMNS)))
+                    self._blocks.append(self._new_block())
+
+    def _new_block(self) -> np.ndarray:
+        """A zeroed block of rows: a spare one from before the last reset, or a new one."""
+        if self._spare:
+            block = self._spare.pop()
+            block.fill(0.0)
+            return block
+        return np.zeros((_BLOCK_ROWS, N_COLUMNS))
 
     def _last_row(self) -> np.ndarray:
         k = self._rows - 1
