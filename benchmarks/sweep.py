@@ -8,9 +8,10 @@ The sweep is ``configs/sweeps/benchmark.toml``: 100 seeded gain scales of pd-ff 
 paper's scenario, over 10 seeded human operators, 2 s each (2,000 ticks, 2 million in all).
 
 - **Serial, one core**: ``SERIAL_RUNS`` of its runs in this process, one after the other, with
-  nothing else, at the start and again at the end: the single-core tick time (loop wall time
-  per tick) and the single-core time per run (everything: the point's scenario, the operator,
-  the loop, the metrics, the row). The ideal takes the mean of the two measurements.
+  nothing else, after ``WARMUP_RUNS`` untimed ones, at the start and again at the end: the
+  single-core tick time (loop wall time per tick) and the single-core time per run
+  (everything: the point's scenario, the operator, the loop, the metrics, the row). The ideal
+  takes the mean of the two measurements.
 - **Plain processes**: ``--workers`` processes started here, each running its share of the
   sweep's runs in one batch, no Dask, started together: what the cores give two processes at
   once, the hardware's share of the loss.
@@ -58,12 +59,17 @@ ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "configs" / "sweeps" / "benchmark.toml"
 OUT = ROOT / "benchmarks" / "results" / "sweep.json"
 SERIAL_RUNS = 100  # a tenth of the sweep: ~1.4 s on one core
+WARMUP_RUNS = 20  # untimed, before each serial measurement
 BARRIER_S = 8.0  # the plain processes start together this long after launch (imports, warm-up)
 
 
 def serial(work: sw.Sweep) -> dict[str, float]:
     """Single-core tick time and run time, from the first ``SERIAL_RUNS`` jobs here."""
     sw.warm(sw.warm_scenarios(work))
+    # A first batch in a process runs slower than the next (kernels loaded on first call,
+    # buffers faulted in: 7.4 against 5.0 us a tick in one run), and the workers' first
+    # batches are not timed either: one untimed batch first.
+    sw.run_batch(work.base, work.jobs()[-WARMUP_RUNS:])
     jobs = work.jobs()[:SERIAL_RUNS]
     start = time.perf_counter()
     result = sw.run_batch(work.base, jobs)
@@ -87,6 +93,7 @@ def plain_part(part: int, parts: int, start_at: float, points: int | None) -> No
     """One plain process's share (``--part``): warm, wait for ``start_at``, run, print JSON."""
     work = load(points)
     sw.warm(sw.warm_scenarios(work))
+    sw.run_batch(work.base, work.jobs()[-WARMUP_RUNS:])  # untimed, as the serial row's
     jobs = cluster.batches(work.jobs(), -(-work.n_runs // parts))[part]
     time.sleep(max(0.0, start_at - time.time()))
     start = time.perf_counter()
