@@ -1,4 +1,5 @@
-"""A running teleoperation: the paced loop's thread, the server's asyncio thread, the device.
+"""A running teleoperation: the paced loop (in a process of its own, or a thread), the server's
+asyncio thread, the device.
 
 :class:`TeleopApp` wires a :class:`~bimanual.teleop.session.TeleopSession` to its inputs and
 viewers and runs them; the CLI (``bimanual teleop``) and the end-to-end tests both use it.
