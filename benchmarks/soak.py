@@ -47,7 +47,7 @@ from bimanual.operator import HumanOperator  # noqa: E402
 from bimanual.teleop.auth import SequenceWindow, sign  # noqa: E402
 from bimanual.teleop.network import handle_device_datagram  # noqa: E402
 from bimanual.teleop.safety import SafetyConfig  # noqa: E402
-from bimanual.teleop.session import TeleopSession  # noqa: E402
+from bimanual.teleop.session import TERMINAL, TeleopSession  # noqa: E402
 from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 KEY = "soak-benchmark-session-key"
@@ -61,11 +61,10 @@ PAPER = ROOT / "configs" / "paper.toml"
 WARMUP_MIN = 20
 
 
-def rss_mb() -> float:
-    """This process's resident memory now [MB] (Linux /proc)."""
-    with open("/proc/self/statm") as f:
-        pages = int(f.read().split()[1])
-    return pages * os.sysconf("SC_PAGE_SIZE") / 1e6
+def rss_mb(pid: int | str = "self") -> float:
+    """Resident memory of process ``pid`` (this one by default) now [MB] (Linux /proc)."""
+    with open(f"/proc/{pid}/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
 
 
 def garbage(rng: np.random.Generator, seq: int, old: bytes, epoch: int = 1) -> list[bytes]:
@@ -136,17 +135,11 @@ def stream(port: int, minutes: float, seed: int, result: Any) -> None:
     result.put({"sent": sent, "replies": replies, "sent_over_a_period_late": late_sends})
 
 
-def proc_rss_mb(pid: int) -> float:
-    """Resident memory of process ``pid`` [MB] (Linux /proc)."""
-    with open(f"/proc/{pid}/statm") as f:
-        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
-
-
 def restart_if_lost(app: Any, began: float) -> list[dict]:
     """When the ball was lost (the session pauses), note how and start over, as an operator
     presses Reset and Start: an hour of session, not an hour of a paused loop."""
     state = app.session.state()
-    if state["outcome"] not in ("ball_dropped", "ball_damaged", "diverged"):
+    if state["outcome"] not in TERMINAL:
         return []
     app.session.control("reset").result(timeout=5)
     app.session.control("start").result(timeout=5)
@@ -187,7 +180,7 @@ def live_realtime(minutes: float, seed: int) -> dict:
                 "minute": minute,
                 "t_sim_s": round(state["t"], 3),
                 "rss_mb_server": round(rss_mb(), 2),
-                "rss_mb_loop": round(proc_rss_mb(loop_pid), 2),
+                "rss_mb_loop": round(rss_mb(loop_pid), 2),
                 "lateness_ms": [pacing[f"lateness_{k}_ms"] for k in ("median", "p99", "max")],
                 "batched_periods_total": pacing["batched_periods"],
                 "input_lost_episodes": state["input_lost_episodes"],

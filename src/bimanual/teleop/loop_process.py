@@ -36,7 +36,6 @@ import signal
 import socket
 import threading
 import time
-from collections import Counter
 from concurrent.futures import Future
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
@@ -49,7 +48,7 @@ from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.network import handle_device_datagram
 from bimanual.teleop.pacing import PacedLoop, SampleBuffer, pacing_stats
 from bimanual.teleop.safety import DropCounter
-from bimanual.teleop.session import ACTIONS, TeleopSession, latency_summary
+from bimanual.teleop.session import ACTIONS, TeleopSession, is_late, latency_summary
 from bimanual.teleop.shared_state import SharedState
 
 READY_TIMEOUT_S = 30.0
@@ -104,9 +103,7 @@ class _SessionDrops(DropCounter):
 
     def as_dict(self) -> dict[str, int]:
         """All drops, both processes'."""
-        total = Counter(self.own())
-        total.update(self._shared.state().get("drops", {}))
-        return dict(total)
+        return self.plus(self._shared.state().get("drops", {}))
 
 
 class LoopProcess:
@@ -205,8 +202,7 @@ class LoopProcess:
         """Offer a command; an older ``seq`` than the latest is dropped (``late``), as in
         :meth:`TeleopSession.submit`; an accepted one goes into the shared slot."""
         with self._slot_lock:
-            last = self._last_seq
-            if last is not None and command.seq != 0 and command.seq <= last:
+            if is_late(self._last_seq, command.seq):
                 self.drops.add("late")
                 return False
             self._last_seq = command.seq
@@ -245,10 +241,7 @@ class LoopProcess:
     def state(self) -> dict[str, Any]:
         """The latest state the loop published, with the drops counted here."""
         state = self._shared.state() or dict(self._initial)
-        assert isinstance(self.drops, _SessionDrops)
-        total = Counter(self.drops.own())
-        total.update(state.get("drops", {}))
-        state["drops"] = dict(total)
+        state["drops"] = self.drops.plus(state.get("drops", {}))
         return state
 
     @property

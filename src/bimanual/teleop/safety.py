@@ -158,6 +158,13 @@ class DropCounter:
         with self._lock:
             self._counts = Counter(counts)
 
+    def plus(self, other: dict[str, int]) -> dict[str, int]:
+        """This counter's own counts plus ``other`` (another process's), by reason."""
+        with self._lock:
+            total = self._counts.copy()
+        total.update(other)
+        return dict(total)
+
     def as_dict(self) -> dict[str, int]:
         """Return a copy of the counts."""
         with self._lock:

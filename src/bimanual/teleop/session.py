@@ -21,7 +21,6 @@ import json
 import queue
 import threading
 import time
-from collections import Counter
 from collections.abc import Callable
 from concurrent.futures import Future
 from dataclasses import asdict
@@ -37,6 +36,12 @@ from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.pacing import SampleBuffer
 from bimanual.teleop.safety import DropCounter, RateLimiter, SafetyConfig, Vec3, Watchdog
 from bimanual.teleop.trace import DeviceTrace
+
+
+def is_late(last_seq: int | None, seq: int) -> bool:
+    """A command not newer than the last accepted one (``last_seq``) is late; ``seq`` 0 never
+    is: a device that restarts counts from 0 again."""
+    return last_seq is not None and seq != 0 and seq <= last_seq
 
 
 def latency_summary(
@@ -155,8 +160,7 @@ class TeleopSession:
         ``seq`` 0 is always accepted: a device that restarts counts from 0 again.
         """
         with self._slot_lock:
-            last = self._latest
-            if last is not None and command.seq != 0 and command.seq <= last.seq:
+            if is_late(None if self._latest is None else self._latest.seq, command.seq):
                 self.drops.add("late")
                 return False
             self._latest = command
@@ -293,11 +297,6 @@ class TeleopSession:
         self._applied_seq = -1
         self.publish()
 
-    def _all_drops(self) -> dict[str, int]:
-        total = Counter(self.drops.as_dict())
-        total.update(self.remote_drops)
-        return dict(total)
-
     def _record_start(self) -> bool:
         # A recording starts from the scenario's initial state, so that replaying it offline
         # reproduces the session from its first tick.
@@ -322,7 +321,7 @@ class TeleopSession:
             "safety": asdict(self.safety),
             "control_period_s": self.backend.dt,
             "ticks_recorded": len(self.trace),
-            "status": {**self.status(), "drops": self._all_drops()},
+            "status": {**self.status(), "drops": self.drops.plus(self.remote_drops)},
             "latency": self.latency_stats(),
             "page": self.page_stats,
             "pacing": self.timing(),
