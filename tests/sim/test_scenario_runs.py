@@ -26,13 +26,25 @@ def _arrays(value: object) -> list[np.ndarray]:
 def test_runs_of_one_scenario_are_the_runs_alone(short: Scenario) -> None:
     runs = ScenarioRuns(short)
     operators = [None, human_operator(short, 3), human_operator(short, 5)]
-    buffer = np.full((short.n_ticks + 1, N_COLUMNS), np.nan)  # stale contents are zeroed
+    buffer = np.full((short.n_ticks + 1, N_COLUMNS), np.nan)  # stale: every row is written
     for source in operators + operators[:1]:
         alone = simulate(short, source)
         for shared in (runs.simulate(source), runs.simulate(source, out=buffer)):
             assert shared.outcome == alone.outcome == "completed"
             np.testing.assert_array_equal(shared.data, alone.data)
     assert runs.simulate(out=buffer).data is buffer
+
+
+def test_a_run_that_ends_early_keeps_only_its_rows(short: Scenario) -> None:
+    """A dropped ball in a buffer of NaN: its rows are the run's alone, none is stale."""
+    heavy = short.with_overrides({"follower.plant.payload_kg": 0.3, "controller.name": "pd-ff"})
+    alone = simulate(heavy)
+    assert alone.outcome != "completed"
+    buffer = np.full((heavy.n_ticks + 1, N_COLUMNS), np.nan)
+    shared = ScenarioRuns(heavy).simulate(out=buffer)
+    assert shared.outcome == alone.outcome and len(shared.data) < len(buffer)
+    np.testing.assert_array_equal(shared.data, alone.data)
+    assert np.isfinite(shared.data).all()
 
 
 def test_no_run_writes_the_parameters(short: Scenario) -> None:

@@ -45,21 +45,21 @@ Conventions
   rows) is NaN: no metric silently drops samples.
 
 This module is part of :mod:`bimanual.sim` (``Results.metrics()`` writes it into every
-``summary.json``); from the package it imports only the recording's layout.
+``summary.json``); from the package it imports only the recording's layout and the
+compiled evaluation of its windows (:mod:`bimanual.sim.window_statistics`).
 """
 
 from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
-from contextlib import nullcontext
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from bimanual.sim.tick import SIGNALS, signal_slices
+from bimanual.sim.window_statistics import window_values
 
 Array = NDArray[np.float64]
 
@@ -221,10 +221,12 @@ def distance_error_drift(t: Array, d: Array) -> float:
 def _drift(t: Array, d: Array) -> float:
     """:func:`distance_error_drift` of finite, non-empty ``t`` and ``d``."""
     tc = t - np.mean(t)
-    sxx = float(np.dot(tc, tc))
+    # products summed as numpy sums (pairwise), not by BLAS's dot, whose order is the
+    # library's: the compiled window values take the same sums (bimanual.sim.window_statistics)
+    sxx = float(np.sum(tc * tc))
     if sxx == 0.0:
         return _NAN
-    slope = float(np.dot(tc, d - np.mean(d))) / sxx
+    slope = float(np.sum(tc * (d - np.mean(d)))) / sxx
     return slope * float(t[-1] - t[0])
 
 
@@ -681,72 +683,15 @@ def run_metrics(
     """
     if data.ndim != 2 or data.shape[1] != _N_COLUMNS:
         raise ValueError(f"metrics: expected a (n, {_N_COLUMNS}) recording, got {data.shape}")
-    inits = None if initial is None else [initial]
-    return _stacked(data[None], dt, startup_s, [period_s], inits)[0]
-
-
-def stacked_run_metrics(
-    data: Array,
-    dt: float,
-    *,
-    startup_s: float = STARTUP_S,
-    period_s: Sequence[float | None] | None = None,
-) -> list[dict[str, float]]:
-    """:func:`run_metrics` of each of ``R`` recordings of one length, at once, to the bit.
-
-    The statistics of all the recordings are taken in the same numpy calls, each signal's
-    rows stacked (~100 calls for the lot instead of ~100 a recording: ~1 ms of a sweep's
-    2 s run before). numpy reduces each row of a stacked array pairwise exactly as it
-    reduces that row alone, so every value is the one :func:`run_metrics` gives
-    (``tests/sim/test_metrics_stacked.py``); a recording with a non-finite sample, or
-    recordings whose instants differ, are given :func:`run_metrics`' own evaluation.
-
-    Parameters
-    ----------
-    data : ndarray, shape (R, n, N_COLUMNS)
-        ``R`` recordings (row 0 each one's initial state).
-    dt : float
-        Control period [s].
-    startup_s : float, optional
-        End of the start-up window [s] (see :func:`run_metrics`).
-    period_s : sequence of float or None, optional
-        Each recording's operator period [s] (None: no ramp), default None for all.
-
-    Returns
-    -------
-    list of dict of str to float
-        ``run_metrics(data[r], dt, startup_s=startup_s, period_s=period_s[r])`` for each ``r``.
-    """
-    if data.ndim != 3 or data.shape[2] != _N_COLUMNS:
-        raise ValueError(f"metrics: expected (R, n, {_N_COLUMNS}) recordings, got {data.shape}")
-    periods: list[float | None] = [None] * len(data) if period_s is None else list(period_s)
-    if len(periods) != len(data):
-        raise ValueError(f"metrics: {len(periods)} periods for {len(data)} recordings")
-    return _stacked(data, dt, startup_s, periods, None)
-
-
-def _stacked(
-    data: Array,
-    dt: float,
-    startup_s: float,
-    periods: list[float | None],
-    initials: list[Initial] | None,
-) -> list[dict[str, float]]:
-    """:func:`stacked_run_metrics` of checked shapes, from ``initials`` (default: row 0)."""
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"metrics: dt must be a finite number > 0 s, got {dt}")
     if not math.isfinite(startup_s):
         raise ValueError(f"metrics: startup_s must be finite, got {startup_s}")
-    inits = [Initial.from_recording(d) for d in data] if initials is None else initials
-    values = _shared_values(data, dt, startup_s, inits) if data.shape[1] else None
-    out = []
-    for r, period in enumerate(periods):
-        shared = None if values is None else values[r]
-        if shared is None:
-            out.append(_checked_run_metrics(data[r], dt, startup_s, inits[r], period))
-        else:
-            out.append(_with_ramps(shared, period))
-    return out
+    initial = Initial.from_recording(data) if initial is None else initial
+    shared = _compiled_values(data, dt, startup_s, initial) if len(data) else None
+    if shared is None:
+        return _checked_run_metrics(data, dt, startup_s, initial, period_s)
+    return _with_ramps(shared, period_s)
 
 
 def _checked_run_metrics(
@@ -791,213 +736,44 @@ class _Shared:
 def _with_ramps(shared: _Shared, period_s: float | None) -> dict[str, float]:
     """A run's flat metrics from its :class:`_Shared` values, the ramps fitted if periodic."""
     values: list[float] = []
-    for window_values, t, d in shared.windows:
-        values += window_values
+    for own, t, d in shared.windows:
+        values += own
         if period_s is not None:
-            mean_abs = window_values[_MEAN_ABS]
+            mean_abs = own[_MEAN_ABS]
             values += _ramp_metrics(t, d, period_s, mean_abs).values()
     whole = shared.windows[0][0]
     flat = [whole[_MEAN_ABS], whole[_VAR_D], *values]
     return dict(zip(_flat_names(period_s is not None), flat, strict=True))
 
 
-def _shared_values(
-    data: Array, dt: float, startup_s: float, initials: list[Initial]
-) -> list[_Shared | None] | None:
-    """Each run's window values from the stacked signals; None for a run with a non-finite
-    signal, or None for all if the runs' instants differ or a window holds no row."""
-    rel0 = np.stack([i.relative_position_m for i in initials])
-    force0 = np.array([i.contact_force_n for i in initials])
-    signals = _Stacked.of(data, dt, rel0, force0)
-    t0 = signals.t[0]
-    if not bool((signals.t == t0).all()):
-        return None
-    windows = []
-    for rows in _window_rows(t0, dt, startup_s).values():
-        w = signals.window(rows)
-        if w.t.shape[1] == 0:
-            return None
-        # a non-finite run's values are discarded below: no warning of their inf - inf
-        quiet = np.errstate(all="ignore") if not signals.finite.all() else nullcontext()
-        with quiet:
-            windows.append((_stacked_window_values(w), w.t, w.d))
-    return [
-        _Shared([(values[r], t[r], d[r]) for values, t, d in windows])
-        if signals.finite[r]
-        else None
-        for r in range(len(data))
-    ]
-
-
-#: The signals the metrics read from a recording, in the order :class:`_Stacked` gathers them.
-_READ = ("t", "distance_error", "hand_l", "hand_f", "contact_force", "e", "tau")
-#: Their columns of the recording, and where each lands in the gathered rows.
-_READ_COLUMNS = np.concatenate([np.arange(_SLICES[n].start, _SLICES[n].stop) for n in _READ])
-
-
-def _gathered_at() -> dict[str, slice]:
-    """Each signal of :data:`_READ`'s rows in the gathered block, in order."""
-    out, first = {}, 0
-    for name in _READ:
-        width = _SLICES[name].stop - _SLICES[name].start
-        out[name] = slice(first, first + width)
-        first += width
-    return out
-
-
-_AT = _gathered_at()
-
-
-@dataclass(frozen=True)
-class _Stacked:
-    """:class:`_Signals` of ``R`` recordings of one length, as the statistics read them.
-
-    Each signal component is a contiguous row over the recording's rows, squared and taken
-    in magnitude once for the whole run: a window is then slices of them, and its statistics
-    only reductions along the rows (the squares of a window's rows are those of the run's).
-    ``t``, ``d`` are ``(R, n)``; ``scalars`` ``(R, 4, n)``, the rows ``d``, ``|d|``, ``eps``,
-    ``phi`` (their ``squares`` and ``magnitudes`` alike); ``joints`` the squares of ``e``,
-    ``tau`` and ``rate`` in the recording's row-major order ``(R, rows, 7)`` (the pooled RMS
-    sums them so) and by joint ``(R, 7, rows)``. ``finite``: per recording, every value of
-    every signal is finite.
-    """
-
-    t: Array
-    d: Array
-    scalars: Array
-    squares: Array
-    magnitudes: Array
-    joints: dict[str, tuple[Array, Array]]
-    finite: NDArray[np.bool_]
-
-    @classmethod
-    def of(cls, data: Array, dt: float, rel0: Array, force0: Array) -> _Stacked:
-        """The signals of the recordings ``data`` (R, n, C), against the initial values
-        ``rel0`` (R, 3) and ``force0`` (R,): :meth:`_Signals.of`'s values to the bit.
-
-        The columns read are gathered in one pass over the recording's rows and turned
-        into rows (each signal's own copy took a pass: ~7 passes over ~2 MB a 2 s run).
-        The 3-D error's norm is summed x, y, z in that order, as ``numpy.linalg.norm``
-        reduces an axis of 3 (tested against it).
-        """
-        rows = np.ascontiguousarray(data[:, :, _READ_COLUMNS].transpose(0, 2, 1))
-
-        def block(name: str) -> Array:
-            return rows[:, _AT[name]]
-
-        x = (block("hand_f") - block("hand_l")) - rel0[:, :, None]
-        t, d = block("t")[:, 0], block("distance_error")[:, 0]
-        eps = np.sqrt((x[:, 0] * x[:, 0] + x[:, 1] * x[:, 1]) + x[:, 2] * x[:, 2])
-        phi = block("contact_force")[:, 0] - force0[:, None]
-        tau = block("tau")
-        joints = {"e": block("e"), "tau": tau, "rate": np.diff(tau, axis=2) / dt}
-        finite = np.ones(len(data), dtype=bool)
-        for value in (t, d, eps, phi, *joints.values()):
-            finite &= np.isfinite(value).reshape(len(data), -1).all(axis=1)
-        scalars = np.stack((d, np.abs(d), eps, phi), axis=1)
-        return cls(
-            t=t,
-            d=d,
-            scalars=scalars,
-            squares=np.square(scalars),
-            magnitudes=np.abs(scalars),
-            joints={k: _joint_squares(v) for k, v in joints.items()},
-            finite=finite,
-        )
-
-    def window(self, rows: NDArray[np.bool_]) -> _Stacked:
-        """The window's rows of every recording (:meth:`_Signals.window`'s rows)."""
-        applied = rows.copy()
-        applied[:1] = False
-        later = rows[1:].copy()
-        later[:1] = False
+def _compiled_values(data: Array, dt: float, startup_s: float, initial: Initial) -> _Shared | None:
+    """The run's window values from :func:`~bimanual.sim.window_statistics.window_values`, or
+    None for a run it does not evaluate (a non-finite signal, an empty window, or a window
+    whose rows are not consecutive)."""
+    t = data[:, _SLICES["t"].start]
+    bounds = []
+    for rows in _window_rows(t, dt, startup_s).values():
         at = _index(rows)
-        joint_at = {"e": at, "tau": _index(applied), "rate": _index(later)}
-        return _Stacked(
-            t=_last_axis(self.t, at),
-            d=_last_axis(self.d, at),
-            scalars=_last_axis(self.scalars, at),
-            squares=_last_axis(self.squares, at),
-            magnitudes=_last_axis(self.magnitudes, at),
-            joints={
-                k: (_middle_axis(by_row, joint_at[k]), _last_axis(by_joint, joint_at[k]))
-                for k, (by_row, by_joint) in self.joints.items()
-            },
-            finite=self.finite,
-        )
+        if not isinstance(at, slice) or at.stop <= at.start:
+            return None
+        bounds.append((at.start, at.stop))
+    values = window_values(
+        np.ascontiguousarray(data),
+        _READ_COLUMNS,
+        np.ascontiguousarray(initial.relative_position_m, dtype=np.float64),
+        float(initial.contact_force_n),
+        dt,
+        np.array(bounds, dtype=np.int64),
+    )
+    if values.shape[0] == 0:
+        return None
+    d = data[:, _SLICES["distance_error"].start]
+    return _Shared([(v, t[a:b], d[a:b]) for v, (a, b) in zip(values.tolist(), bounds, strict=True)])
 
 
-def _joint_squares(x: Array) -> tuple[Array, Array]:
-    """The squares of ``x`` (R, 7, rows) row-major, ``(R, rows, 7)``, and as ``x`` is."""
-    return np.square(x.transpose(0, 2, 1), order="C"), np.square(x)
-
-
-def _last_axis(x: Array, at: slice | NDArray[np.bool_]) -> Array:
-    """``x[..., at]`` with its last axis contiguous, as the reductions along it need.
-
-    A slice is a view that keeps it; a mask's result numpy may lay out with the last axis
-    outermost, and a reduction along a strided axis sums in another order (not pairwise).
-    """
-    return x[..., at] if isinstance(at, slice) else np.ascontiguousarray(x[..., at])
-
-
-def _middle_axis(x: Array, at: slice | NDArray[np.bool_]) -> Array:
-    """``x[:, at]`` of an ``(R, rows, k)`` array, each run's rows contiguous and in order."""
-    return x[:, at] if isinstance(at, slice) else np.ascontiguousarray(x[:, at])
-
-
-def _stacked_window_values(w: _Stacked) -> list[list[float]]:
-    """Each run's :func:`_metrics_of` values but the ramp's, for a window with rows.
-
-    Valid for the runs whose signals are finite (``_metrics_of`` with ``w.finite``): the
-    statistics are :func:`_mean`, :func:`_var`, :func:`_rms`, :func:`_max_abs`,
-    :func:`_drift` and :func:`_column_rms` as numpy evaluates them, along the last axis of
-    the stacked rows.
-    """
-    t, rows = w.t, w.scalars  # rows: d, |d|, eps, phi
-    n_runs, m = t.shape
-    means = np.add.reduce(rows, axis=2) / m
-    mean = means.tolist()
-    rms = np.sqrt(np.add.reduce(w.squares, axis=2) / m).tolist()
-    deviation = np.subtract(rows[:, :2], means[:, :2, None], order="C")
-    var = (np.add.reduce(np.square(deviation), axis=2) / m).tolist()
-    peak = np.max(w.magnitudes, axis=2).tolist()
-    drift = _stacked_drift(t[0], np.subtract(w.d, means[:, :1], order="C"))
-    joints = [_stacked_column_rms(*w.joints[k]) for k in ("e", "tau", "rate")]
-    duration = float(t[0, -1] - t[0, 0])
-    out = []
-    for r in range(n_runs):
-        mu, sd, pk = mean[r], var[r], peak[r]
-        values = [float(m), duration, mu[0], sd[0], mu[1], sd[1], rms[r][0], pk[1]]
-        values += [drift[r], _relative(drift[r], mu[1])]
-        values += [mu[2], rms[r][2], pk[2], mu[3], rms[r][3], pk[3]]
-        for pooled, columns in joints:
-            values += [pooled[r], *columns[r]]
-        out.append(values)
-    return out
-
-
-def _stacked_drift(t: Array, centred: Array) -> list[float]:
-    """:func:`_drift` of every run: instants ``t`` (m,), ``d - mean(d)`` per run (R, m)."""
-    tc = t - np.mean(t)
-    sxx = float(np.dot(tc, tc))
-    if sxx == 0.0:
-        return [_NAN] * len(centred)
-    span = float(t[-1] - t[0])
-    # one dot product a run, as _drift takes it (a matrix product would sum in another order)
-    return [float(np.dot(tc, row)) / sxx * span for row in centred]
-
-
-def _stacked_column_rms(by_row: Array, by_joint: Array) -> tuple[list[float], list[list[float]]]:
-    """:func:`_column_rms` (finite) of each run from its window's squares: ``by_row``
-    (R, m, k) in the recording's order, ``by_joint`` (R, k, m); pooled (R,), columns (R, k)."""
-    n_runs, m, k = by_row.shape
-    if m == 0:
-        return [_NAN] * n_runs, [[_NAN] * k] * n_runs
-    # pooled: the squares summed in the recording's (row-major) order, as _column_rms does
-    pooled = np.sqrt(np.add.reduce(by_row.reshape(n_runs, m * k), axis=1) / (m * k))
-    columns = np.sqrt(np.add.reduce(by_joint, axis=2) / m)
-    return pooled.tolist(), columns.tolist()
+#: First columns of the signals :func:`~bimanual.sim.window_statistics.window_values` reads.
+_READ = ("t", "distance_error", "hand_l", "hand_f", "contact_force", "e", "tau")
+_READ_COLUMNS = np.array([_SLICES[name].start for name in _READ], dtype=np.int64)
 
 
 def _window_names(periodic: bool) -> tuple[str, ...]:
@@ -1014,7 +790,8 @@ def _flat_names(periodic: bool) -> tuple[str, ...]:
     return ("fig7.mean_error_m", "fig7.variance_m2", *names)
 
 
-#: A window's names but the ramp's: the order of :func:`_stacked_window_values`' values.
+#: A window's names but the ramp's: the order of :func:`~bimanual.sim.window_statistics
+#: .window_values`' values.
 _WINDOW_NAMES = _window_names(False)
 #: Positions there of the mean |d| and of the variance of d (the ramp's ratio, Fig. 7's pair).
 _MEAN_ABS = _WINDOW_NAMES.index("mean_abs_distance_error_m")

@@ -441,11 +441,12 @@ class ScenarioRuns:
     ) -> Results:
         """One run with ``source`` (default: the scenario's operator), as :func:`simulate`.
 
-        ``out``: a float64 ``(n_ticks + 1, N_COLUMNS)`` C-contiguous buffer to record into
-        (zeroed here): the results' data is then a view of it, valid until the caller writes
-        it again (a sweep's batch records every run into one, a fresh ~2 MB array a run
-        being a page fault per 4 kB under Dask's malloc settings, :mod:`bimanual.experiments
-        .cluster`). Default: a new array.
+        ``out``: a float64 ``(n_ticks + 1, N_COLUMNS)`` C-contiguous buffer to record into,
+        whatever it holds (every row the run reaches is written whole, and a run that ends
+        early keeps only those rows): the results' data is then a view of it, valid until
+        the caller writes it again (a sweep's batch records every run into one, a fresh
+        ~2 MB array a run being a page fault per 4 kB under Dask's malloc settings,
+        :mod:`bimanual.experiments.cluster`). Default: a new array.
         """
         scenario = self.scenario
         source = scenario.operator if source is None else source
@@ -479,12 +480,17 @@ def fresh_state(state: TickState) -> TickState:
 
 
 def _recording(n: int, out: np.ndarray | None) -> np.ndarray:
-    """The zeroed recording of an ``n``-tick run: ``out`` if given, else a new array."""
+    """The recording of an ``n``-tick run: ``out`` if given (as it is), else a new array.
+
+    ``out`` is not cleared: the recorder writes every column of every row up to the last
+    tick run (:func:`~bimanual.sim.tick.record_start`, then a row a tick), and
+    :meth:`ScenarioRuns.simulate` keeps no row past that one. Clearing it was a pass over its
+    ~2 MB every run of a sweep (~0.26 ms of a 2 s run's ~1.7 ms outside its ticks).
+    """
     if out is None:
         return np.zeros((n + 1, N_COLUMNS))
     if out.shape != (n + 1, N_COLUMNS) or out.dtype != np.float64 or not out.flags.c_contiguous:
         raise ValueError(f"recording buffer: need ({n + 1}, {N_COLUMNS}) float64, C order")
-    out.fill(0.0)
     return out
 
 
