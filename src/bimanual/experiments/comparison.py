@@ -13,6 +13,7 @@ fixed gains or only lower ones.
 
 from __future__ import annotations
 
+import functools
 import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -66,9 +67,15 @@ def human_operator(base: Scenario, seed: int) -> HumanOperator:
     table = base.config.operator
     start = getattr(table, "start", START_STEP)
     ramp_s = getattr(table, "ramp_s", RAMP_S)
-    return HumanOperator(
-        seed=seed, duration=base.config.time.duration_s, start=start, ramp_s=ramp_s
-    )
+    return _human(seed, base.config.time.duration_s, start, ramp_s)
+
+
+@functools.lru_cache(maxsize=256)
+def _human(seed: int, duration: float, start: str, ramp_s: float) -> HumanOperator:
+    """One operator per parameters in a process: a sweep's points share their operators' drawn
+    plans and evaluated positions (~0.2 ms a run to draw again, :func:`~bimanual.experiments
+    .sweep.shared_source`)."""
+    return HumanOperator(seed=seed, duration=duration, start=start, ramp_s=ramp_s)
 
 
 def operator_source(base: Scenario, label: str) -> Source:
