@@ -7,11 +7,14 @@ any ``bimanual`` command once first). Prints a table and writes
 The sweep is ``configs/sweeps/benchmark.toml``: 100 seeded gain scales of pd-ff on the
 paper's scenario, over 10 seeded human operators, 2 s each (2,000 ticks, 2 million in all).
 
-- **Serial, one core**: ``SERIAL_RUNS`` of its runs in this process, one after the other, with
-  nothing else, after ``WARMUP_RUNS`` untimed ones, at the start and again at the end: the
-  single-core tick time (loop wall time per tick) and the single-core time per run
-  (everything: the point's scenario, the operator, the loop, the metrics, the row). The ideal
-  takes the mean of the two measurements.
+- **Serial, one core**: the runs of every ``SERIAL_STRIDE``-th point (every operator, points
+  across the sweep's range) in this process, one after the other, with nothing else, after
+  ``WARMUP_RUNS`` untimed ones: the single-core tick time (loop wall time per tick) and the
+  single-core time per run (everything: the point's scenario, the operator, the loop, the
+  metrics, the row).
+  It is measured again right before every parallel run, and each parallel run is judged
+  against the serial measurement next to it: on this shared machine the same batch's tick
+  time wanders by 10-20% from one minute to the next (5.4-7.4 us seen for one batch).
 - **Plain processes**: ``--workers`` processes started here, each running its share of the
   sweep's runs in one batch, no Dask, started together: what the cores give two processes at
   once, the hardware's share of the loss.
@@ -24,12 +27,13 @@ paper's scenario, over 10 seeded human operators, 2 s each (2,000 ticks, 2 milli
 - **Batch sizes**: the local default again with each batch size of ``--batches``, the
   measurement the default batch size is chosen from.
 
-Each distributed row is run ``--repeats`` times (workers warm) and reports the median wall
-time. Efficiency is against the ideal *single-core tick time x ticks / workers* (what the issue
-asks: only the ticks count as work, so the per-run Python around them counts as loss) and
-against *single-core run time x runs / workers* (the usual speed-up over the serial program);
-also the Dask overhead per task (worker time outside any batch, ``workers x wall - sum of
-batch times``, per task: the scheduling, the transfers and the last batches' tail) and the
+Each row is run ``--repeats`` times (workers warm), each run beside its own serial
+measurement, and reports the run of median efficiency with every run's. Efficiency is against
+the ideal *single-core tick time x ticks / workers* (what the issue asks: only the ticks count
+as work, so the per-run Python around them counts as loss) and against *single-core run time x
+runs / workers* (the usual speed-up over the serial program); also the Dask overhead per task
+(worker time outside any batch, ``workers x wall - sum of batch times``, per task: the
+scheduling, the transfers and the last batches' tail) and the
 tick time inside the workers. The load average of the machine before and after is recorded:
 on a shared machine the efficiency is only as good as the cores the sweep gets.
 """
@@ -58,19 +62,21 @@ from bimanual.experiments import sweep as sw
 ROOT = Path(__file__).resolve().parents[1]
 SPEC = ROOT / "configs" / "sweeps" / "benchmark.toml"
 OUT = ROOT / "benchmarks" / "results" / "sweep.json"
-SERIAL_RUNS = 100  # a tenth of the sweep: ~1.4 s on one core
+#: The serial sample: every ``SERIAL_STRIDE``-th point with all its operators (100 runs, ~1.3 s
+#: on one core), so that its runs share their point's set-up as the sweep's batches do.
+SERIAL_STRIDE = 10
 WARMUP_RUNS = 20  # untimed, before each serial measurement
 BARRIER_S = 8.0  # the plain processes start together this long after launch (imports, warm-up)
 
 
 def serial(work: sw.Sweep) -> dict[str, float]:
-    """Single-core tick time and run time, from the first ``SERIAL_RUNS`` jobs here."""
+    """Single-core tick time and run time, from the runs of every ``SERIAL_STRIDE``-th point."""
     sw.warm(sw.warm_scenarios(work))
     # A first batch in a process runs slower than the next (kernels loaded on first call,
     # buffers faulted in: 7.4 against 5.0 us a tick in one run), and the workers' first
     # batches are not timed either: one untimed batch first.
     sw.run_batch(work.base, work.jobs()[-WARMUP_RUNS:])
-    jobs = work.jobs()[:SERIAL_RUNS]
+    jobs = [job for job in work.jobs() if job.point % SERIAL_STRIDE == 0]
     start = time.perf_counter()
     result = sw.run_batch(work.base, jobs)
     wall = time.perf_counter() - start
@@ -135,11 +141,24 @@ def distributed_run(work: sw.Sweep, client: Client, batch: int) -> dict[str, Any
     return {**timing, "runs": results.num_rows, "outcomes": outcomes}
 
 
-def repeated(run: Callable[[], dict[str, Any]], repeats: int) -> dict[str, Any]:
-    """``run()`` ``repeats`` times: the median-wall run, with every wall time."""
-    runs = sorted((run() for _ in range(repeats)), key=lambda r: r["wall_s"])
+def paired(
+    run: Callable[[], dict[str, Any]], work: sw.Sweep, repeats: int, workers: int
+) -> dict[str, Any]:
+    """``run()`` ``repeats`` times, each right after a serial measurement and judged against
+    it (:func:`figures`): the run of median efficiency, with every run's wall time,
+    efficiency and serial tick time."""
+    runs = []
+    for _ in range(repeats):
+        base = serial(work)
+        runs.append(figures(run(), base, workers))
+    runs.sort(key=lambda r: r["efficiency_vs_ticks"])
     median = runs[(len(runs) - 1) // 2]
-    return {**median, "walls_s": sorted(r["wall_s"] for r in runs)}
+    return {
+        **median,
+        "walls_s": [r["wall_s"] for r in runs],
+        "efficiencies_vs_ticks": [r["efficiency_vs_ticks"] for r in runs],
+        "serial_ticks_s": [r["serial"]["tick_s"] for r in runs],
+    }
 
 
 def figures(run: dict[str, Any], base: dict[str, float], workers: int) -> dict[str, Any]:
@@ -149,6 +168,7 @@ def figures(run: dict[str, Any], base: dict[str, float], workers: int) -> dict[s
     idle = workers * run["wall_s"] - run["worker_batch_s"]
     return {
         **run,
+        "serial": base,
         "ideal_ticks_s": ideal_ticks,
         "efficiency_vs_ticks": ideal_ticks / run["wall_s"],
         "ideal_runs_s": ideal_runs,
@@ -184,10 +204,14 @@ def started_cluster(workers: int) -> tuple[str, list[subprocess.Popen[bytes]]]:
 def local_rows(work: sw.Sweep, args: argparse.Namespace) -> tuple[dict, dict]:
     """The local default (median of ``--repeats``) and one run of each ``--batches`` size."""
     default = cluster.batch_size(work.n_runs, args.workers)
-    with cluster.dask_client(args.workers) as client:
+    w = args.workers
+    with cluster.dask_client(w) as client:
         sw.warm_workers(work, client)
-        row = repeated(lambda: distributed_run(work, client, default), args.repeats)
-        scan = {b: distributed_run(work, client, b) for b in args.batches}
+        row = paired(lambda: distributed_run(work, client, default), work, args.repeats, w)
+        scan = {
+            b: paired(lambda b=b: distributed_run(work, client, b), work, 1, w)
+            for b in args.batches
+        }
     return row, scan
 
 
@@ -199,7 +223,8 @@ def started_row(work: sw.Sweep, args: argparse.Namespace) -> dict[str, Any]:
             client.wait_for_workers(args.workers, timeout=60)
             sw.warm_workers(work, client)
             batch = cluster.batch_size(work.n_runs, args.workers)
-            return repeated(lambda: distributed_run(work, client, batch), args.repeats)
+            run = lambda: distributed_run(work, client, batch)  # noqa: E731
+            return paired(run, work, args.repeats, args.workers)
     finally:
         for p in procs:
             p.terminate()
@@ -211,18 +236,19 @@ def report(result: dict[str, Any]) -> None:
     base = result["serial"]
     print(
         f"serial, one core: {base['tick_s'] * 1e6:.2f} us/tick, {base['run_s'] * 1e3:.2f} ms/run "
-        f"(mean of {len(result['serial_measurements'])} x {base['runs']:.0f} runs)"
+        f"(median of the rows' measurements, {base['runs']:.0f} runs each)"
     )
     print(
-        "| engine | runs | wall [s] (median of) | ideal (ticks) [s] | eff. vs ticks "
-        "| eff. vs serial runs | tick in workers [us] | overhead/task [ms] | batch | tasks |"
+        "| engine | runs | wall [s] | serial tick [us] | ideal (ticks) [s] | eff. vs ticks "
+        "(all runs) | eff. vs serial runs | tick in workers [us] | overhead/task [ms] | batch "
+        "| tasks |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for name, r in result["runs"].items():
-        walls = r.get("walls_s", [r["wall_s"]])
+        effs = ", ".join(f"{e:.0%}" for e in r["efficiencies_vs_ticks"])
         print(
-            f"| {name} | {r['runs']} | {r['wall_s']:.2f} ({len(walls)}) | "
-            f"{r['ideal_ticks_s']:.2f} | {r['efficiency_vs_ticks']:.0%} | "
+            f"| {name} | {r['runs']} | {r['wall_s']:.2f} | {r['serial']['tick_s'] * 1e6:.2f} | "
+            f"{r['ideal_ticks_s']:.2f} | {r['efficiency_vs_ticks']:.0%} ({effs}) | "
             f"{r['efficiency_vs_serial_runs']:.0%} | {r['tick_s_in_workers'] * 1e6:.2f} | "
             f"{r['overhead_per_task_s'] * 1e3:.1f} | {r['batch_size']} | {r['tasks']} |"
         )
@@ -256,25 +282,24 @@ def main() -> None:
         return
     load_before = os.getloadavg()
     work = load(args.points)
-    serials = [serial(work)]
-    plain = plain_processes(work, args.workers, args.points)
+    w = args.workers
+    plain = paired(lambda: plain_processes(work, w, args.points), work, args.repeats, w)
     local, scan = local_rows(work, args)
     started = started_row(work, args)
-    serials.append(serial(work))
-    base = {k: statistics.fmean(s[k] for s in serials) for k in serials[0]}
-    w = args.workers
     rows = {
-        "plain processes (no Dask)": figures(plain, base, w),
-        "local default (LocalCluster)": figures(local, base, w),
-        "started scheduler + workers": figures(started, base, w),
-        **{f"local, batches of {b}": figures(r, base, w) for b, r in scan.items()},
+        "plain processes (no Dask)": plain,
+        "local default (LocalCluster)": local,
+        "started scheduler + workers": started,
+        **{f"local, batches of {b}": r for b, r in scan.items()},
     }
+    serials = [r["serial"] for r in rows.values()]
+    base = {k: statistics.median(s[k] for s in serials) for k in serials[0]}
     result = {
         "sweep": str(SPEC.relative_to(ROOT)),
         "workers": w,
         "repeats": args.repeats,
         "serial": base,
-        "serial_measurements": serials,
+        "serial_measurements": serials,  # each row's (its median run's) serial measurement
         "runs": rows,
         "load_average_before": load_before,
         "load_average_after": os.getloadavg(),

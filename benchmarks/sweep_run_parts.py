@@ -71,7 +71,10 @@ def main() -> None:
         "recording buffer (a new one)": fastest(
             lambda: np.zeros((scenario.n_ticks + 1, N_COLUMNS)), n
         ),
-        "recording buffer (the batch's, zeroed)": fastest(lambda: buffer.fill(0.0), n),
+        # the batch's buffer is reused as it is (ScenarioRuns.simulate writes every row it keeps)
+        "recording buffer (the batch's, reused)": fastest(
+            lambda: sim_run._recording(scenario.n_ticks, buffer), n
+        ),
         "metrics (flat_metrics)": fastest(results.flat_metrics, n),
         "whole run (run_job)": fastest(lambda: sw.run_job(scenario, job), max(1, n // 10)),
     }
