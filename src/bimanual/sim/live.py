@@ -151,8 +151,17 @@ class LiveSimulation:
             return
         if self._chunk.shape[0] != n_ticks + 1:
             self._chunk = np.empty((n_ticks + 1, 3))
+        # Tick j moves the leader from row j to row j + 1. Periods caught up after a stall
+        # share the move evenly, as the device made it over them: in one step the leader was
+        # asked for n times the operator's speed in a single tick, and sessions diverged
+        # after stalls of ~18 ms (the soak's losses, tests/sim/test_live_catch_up.py).
         self._chunk[0] = self._target
-        self._chunk[1:] = target
+        if n_ticks == 1:
+            self._chunk[1] = target
+        else:
+            share = np.arange(1, n_ticks + 1)[:, None] / n_ticks
+            self._chunk[1:] = self._target + share * (target - self._target)
+            self._chunk[-1] = target  # exactly, whatever the rounding of the shares
         rec = self._rows_for(n_ticks)
         start = time.perf_counter()
         done = int(run_ticks(self._loop, self._chunk, rec, n_ticks))
