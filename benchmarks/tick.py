@@ -5,10 +5,13 @@ table and writes ``benchmarks/results/tick.json``.
 
 Rows ("ours"): the compiled loop (:func:`bimanual.sim.tick.run_ticks`) over the whole paper
 scenario (``configs/paper.toml``, 20 s, 20,000 ticks at 1 kHz) with each registered
-controller and each follower servo. Each figure is the median over ``REPEATS`` runs after a
-warm-up run (JIT compilation or cache load excluded), each run from a fresh loop; wall time
-(``time.perf_counter``) and CPU time of this process (``time.process_time``) are both kept.
-The machine is shared and noisy (2 cores, other jobs): medians, and CPU time beside wall.
+controller and each follower servo, each run from a fresh loop after a warm-up run (JIT
+compilation or cache load excluded); wall time (``time.perf_counter``) and CPU time of this
+process (``time.process_time``) are both kept. The machine is shared and noisy (2 cores, other
+jobs; the same tick's time wanders by 10-20% from one minute to the next), so the runs are
+interleaved: ``REPEATS`` rounds, each timing the peer once and then every case once, and a
+case's ratio to the peer is the median over the rounds of the round's peer time over the
+round's case time (its time per tick the median of its rounds).
 
 Peer: the same tick written in plain Python over Pinocchio calls, the way a user would
 write it with the field's standard library: leader IK by RK4 of ``pinv(J_v) Xd_d`` (4
@@ -20,7 +23,7 @@ integrator as the digital servo), then the measured hand, Jacobian and force. It
 fixed-gain ``pd-ff`` controller (a Python user would not call a Mamdani engine 14 times a
 tick), over the first ``PEER_TICKS`` ticks of the same scenario, per tick. Its distance-error
 trace is checked against ours on those ticks ("max |diff|"). Ratio columns: peer time per
-tick over ours.
+tick over ours, per round as above.
 
 Memory: a child process runs a 60 s paper scenario with full recording (every signal every
 tick, :class:`~bimanual.sim.results.Results`, saved as a run directory) and reports its peak
@@ -52,8 +55,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "robot"))
 from robot_reference import pinocchio_from_tables  # the tests' Pinocchio model of our tables
 
 ROOT = Path(__file__).resolve().parents[1]
-REPEATS = 7
-PEER_REPEATS = 5
+REPEATS = 7  # interleaved rounds: the peer once, then every case once
 PEER_TICKS = 1_000
 MEMORY_DURATION_S = 60.0
 SCENARIO = ROOT / "configs" / "paper.toml"
@@ -93,34 +95,58 @@ BASELINE_TARGET = 2.0
 TARGETS = {"fuzzy_20s_wall_s": 0.2, "real_time_factor": 100.0, "vs_peer": 20.0, "memory_mb": 300.0}
 
 
-def _run_ours(scenario: Scenario) -> dict[str, Any]:
-    """Median wall and CPU time of the compiled loop over the whole scenario."""
-    n = scenario.n_ticks
-    targets, _ = operator_targets(scenario, scenario.operator, n)
-    rec = np.zeros((n + 1, N_COLUMNS))
-    walls, cpus, done = [], [], 0
-    for k in range(REPEATS + 1):
-        prep = prepare(scenario)
+class OurCase:
+    """One case's compiled loop over the whole scenario, timed one run per :meth:`time` call."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.targets, _ = operator_targets(scenario, scenario.operator, scenario.n_ticks)
+        self.rec = np.zeros((scenario.n_ticks + 1, N_COLUMNS))
+        self.walls: list[float] = []
+        self.cpus: list[float] = []
+        self.done = 0
+        self._run()  # the first run warms caches up, untimed
+
+    def _run(self) -> tuple[float, float]:
+        prep = prepare(self.scenario)
         loop = make_loop(prep.params, prep.law, prep.state)
-        record_start(loop, targets[0], rec)
-        run_ticks(loop, targets, rec, 0)  # compile or load outside the timing
+        record_start(loop, self.targets[0], self.rec)
+        run_ticks(loop, self.targets, self.rec, 0)  # compile or load outside the timing
         c0, w0 = time.process_time(), time.perf_counter()
-        done = int(run_ticks(loop, targets, rec, n))
-        wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-        if k > 0:  # the first run warms caches up
-            walls.append(wall)
-            cpus.append(cpu)
-    wall, cpu = float(np.median(walls)), float(np.median(cpus))
-    return {
-        "ticks": done,
-        "completed": done == n,
-        "run_wall_s": wall,
-        "run_cpu_s": cpu,
-        "us_per_tick_wall": wall / done * 1e6,
-        "us_per_tick_cpu": cpu / done * 1e6,
-        "real_time_factor": done * scenario.dt / wall,
-        "distance_error": rec[: PEER_TICKS + 1, signal_slices()["distance_error"]].ravel().copy(),
-    }
+        self.done = int(run_ticks(loop, self.targets, self.rec, self.scenario.n_ticks))
+        return time.perf_counter() - w0, time.process_time() - c0
+
+    def time(self) -> None:
+        """Time one run from a fresh loop."""
+        wall, cpu = self._run()
+        self.walls.append(wall)
+        self.cpus.append(cpu)
+
+    def row(self, label: str, peer: dict[str, Any]) -> dict[str, Any]:
+        """Medians over the rounds, and the per-round ratios' medians against ``peer``."""
+        wall, cpu, done = float(np.median(self.walls)), float(np.median(self.cpus)), self.done
+        return {
+            "case": label,
+            "ticks": done,
+            "completed": done == self.scenario.n_ticks,
+            "run_wall_s": wall,
+            "run_cpu_s": cpu,
+            "us_per_tick_wall": wall / done * 1e6,
+            "us_per_tick_cpu": cpu / done * 1e6,
+            "real_time_factor": done * self.scenario.dt / wall,
+            "vs_peer_wall": _ratio(peer["walls_s"], self.walls, PEER_TICKS, done),
+            "vs_peer_cpu": _ratio(peer["cpus_s"], self.cpus, PEER_TICKS, done),
+        }
+
+    def distance_error(self) -> np.ndarray:
+        """The last run's distance error over the peer's ticks."""
+        return self.rec[: PEER_TICKS + 1, signal_slices()["distance_error"]].ravel().copy()
+
+
+def _ratio(peer: list[float], ours: list[float], peer_ticks: int, our_ticks: int) -> float:
+    """Median over the rounds of the peer's time per tick over ours, round by round."""
+    per_round = [(p / peer_ticks) / (o / our_ticks) for p, o in zip(peer, ours, strict=True)]
+    return float(np.median(per_round))
 
 
 class PinocchioTick:
@@ -210,25 +236,36 @@ class PinocchioTick:
         return float(np.linalg.norm(self.hand_f - self.hand_l)) - self.distance0
 
 
-def _run_peer(scenario: Scenario) -> dict[str, Any]:
-    """Median time per tick of :class:`PinocchioTick` over the scenario's first ticks."""
-    targets, _ = operator_targets(scenario, scenario.operator, PEER_TICKS)
-    walls, cpus, trace = [], [], np.empty(PEER_TICKS)
-    for _ in range(PEER_REPEATS):
-        peer = PinocchioTick(scenario)
+class PeerRuns:
+    """:class:`PinocchioTick` over the scenario's first ``PEER_TICKS`` ticks, a run per call."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.targets, _ = operator_targets(scenario, scenario.operator, PEER_TICKS)
+        self.trace = np.empty(PEER_TICKS)
+        self.walls: list[float] = []
+        self.cpus: list[float] = []
+
+    def time(self) -> None:
+        """Time one run of the peer from the scenario's start."""
+        peer = PinocchioTick(self.scenario)
         c0, w0 = time.process_time(), time.perf_counter()
         for j in range(PEER_TICKS):
-            trace[j] = peer.tick(targets[j], targets[j + 1])
-        walls.append(time.perf_counter() - w0)
-        cpus.append(time.process_time() - c0)
-    wall, cpu = float(np.median(walls)), float(np.median(cpus))
-    return {
-        "ticks": PEER_TICKS,
-        "us_per_tick_wall": wall / PEER_TICKS * 1e6,
-        "us_per_tick_cpu": cpu / PEER_TICKS * 1e6,
-        "real_time_factor": scenario.dt / (wall / PEER_TICKS),
-        "distance_error": trace,
-    }
+            self.trace[j] = peer.tick(self.targets[j], self.targets[j + 1])
+        self.walls.append(time.perf_counter() - w0)
+        self.cpus.append(time.process_time() - c0)
+
+    def summary(self) -> dict[str, Any]:
+        """Medians over the rounds, and every round's times."""
+        wall, cpu = float(np.median(self.walls)), float(np.median(self.cpus))
+        return {
+            "ticks": PEER_TICKS,
+            "us_per_tick_wall": wall / PEER_TICKS * 1e6,
+            "us_per_tick_cpu": cpu / PEER_TICKS * 1e6,
+            "real_time_factor": self.scenario.dt / (wall / PEER_TICKS),
+            "walls_s": self.walls,
+            "cpus_s": self.cpus,
+        }
 
 
 _MEMORY_CHILD = """
@@ -275,40 +312,33 @@ def _memory() -> dict[str, Any]:
 def main() -> None:
     """Run every case and the peer, print the table, write the JSON."""
     paper = load_scenario(SCENARIO)
-    peer = _run_peer(paper.with_controller("pd-ff"))
-    rows = []
-    for label, controller, overrides in CASES:
-        scenario = paper.with_controller(controller).with_overrides(overrides)
-        ours = _run_ours(scenario)
-        trace = ours.pop("distance_error")
-        row = {"case": label, **ours}
-        row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
-        row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
-        if label == PEER_CASE:  # the peer's tick: the traces must agree
-            diff = np.abs(trace[1:] - peer["distance_error"])
-            row["peer_max_abs_diff_m"] = float(np.max(diff))
-        rows.append(row)
-    pd_ff = rows[0]
-    for controller in BASELINES:
-        ours = _run_ours(paper.with_controller(controller))
-        ours.pop("distance_error")
-        row = {"case": f"{controller}, digital", **ours}
-        row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
-        row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
-        row["vs_pd_ff_cpu"] = ours["us_per_tick_cpu"] / pd_ff["us_per_tick_cpu"]
-        rows.append(row)
     realistic = load_scenario(REALISTIC)
-    for label, controller, overrides in REALISTIC_CASES:
-        ours = _run_ours(realistic.with_controller(controller).with_overrides(overrides))
-        ours.pop("distance_error")
-        row = {"case": label, **ours}
-        row["vs_peer_wall"] = peer["us_per_tick_wall"] / ours["us_per_tick_wall"]
-        row["vs_peer_cpu"] = peer["us_per_tick_cpu"] / ours["us_per_tick_cpu"]
-        rows.append(row)
+    cases = {label: paper.with_controller(c).with_overrides(o) for label, c, o in CASES}
+    cases.update({f"{c}, digital": paper.with_controller(c) for c in BASELINES})
+    cases.update(
+        {label: realistic.with_controller(c).with_overrides(o) for label, c, o in REALISTIC_CASES}
+    )
+    ours = {label: OurCase(scenario) for label, scenario in cases.items()}
+    peer_runs = PeerRuns(paper.with_controller("pd-ff"))
+    for _ in range(REPEATS):  # interleaved: the machine's drift hits the peer and ours alike
+        peer_runs.time()
+        for case in ours.values():
+            case.time()
+    peer = peer_runs.summary()
+    rows = [case.row(label, peer) for label, case in ours.items()]
+    peer_row = next(r for r in rows if r["case"] == PEER_CASE)
+    diff = np.abs(ours[PEER_CASE].distance_error()[1:] - peer_runs.trace)
+    peer_row["peer_max_abs_diff_m"] = float(np.max(diff))  # the peer's tick: the traces agree
+    pd_ff = rows[0]
+    for r in rows:
+        if r["case"].removesuffix(", digital") in BASELINES:
+            r["vs_pd_ff_cpu"] = r["us_per_tick_cpu"] / pd_ff["us_per_tick_cpu"]
     memory = _memory()
-    peer.pop("distance_error")
 
-    print(f"paper scenario, {paper.n_ticks} ticks at {1 / paper.dt:.0f} Hz; medians of {REPEATS}")
+    print(
+        f"paper scenario, {paper.n_ticks} ticks at {1 / paper.dt:.0f} Hz; medians of {REPEATS} "
+        "interleaved rounds (ratios: per round)"
+    )
     head = ("case", "us/tick", "(cpu)", "20 s run", "x real", "vs peer")
     print(f"{head[0]:40s} {head[1]:>8s} {head[2]:>7s} {head[3]:>9s} {head[4]:>7s} {head[5]:>8s}")
     for r in rows:
@@ -351,8 +381,7 @@ def main() -> None:
             {
                 "what": "one closed-loop tick of the paper scenario, ours vs Python+Pinocchio",
                 "scenario": str(SCENARIO.relative_to(ROOT)),
-                "repeats": REPEATS,
-                "peer_repeats": PEER_REPEATS,
+                "rounds": REPEATS,
                 "machine": {
                     "platform": platform.platform(),
                     "processor": platform.processor(),
