@@ -292,6 +292,12 @@ def main() -> int:
     parser.add_argument(
         "--accelerated", action="store_true", help="the live part as fast as it runs, in-process"
     )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=ROOT / "benchmarks" / "results" / "soak.json",
+        help="the results' JSON (default benchmarks/results/soak.json)",
+    )
     args = parser.parse_args()
     # The commit the live part runs (read now: an hour later the tree may have moved on).
     commit = subprocess.run(
@@ -307,7 +313,7 @@ def main() -> int:
     result["machine"] = {"cpus": os.cpu_count(), "python": sys.version.split()[0]}
     result["commit"] = commit
     result["self_peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
-    out = ROOT / "benchmarks" / "results" / "soak.json"
+    out = args.out
     out.write_text(json.dumps(result, indent=2) + "\n")
     live_ = result["live"]
     print(

@@ -19,12 +19,13 @@ import os
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
-from typing import Any, TypeVar
-
-import dask
-from distributed import Client, LocalCluster, as_completed
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from bimanual.errors import InputError
+
+if TYPE_CHECKING:  # dask and distributed load in ~0.35 s: imported where a cluster is used,
+    # so that registering the commands' options (every command's start) does not pay it
+    from distributed import Client
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -100,6 +101,9 @@ def dask_client(
         return
     if workers is not None and workers < 1:
         raise InputError(f"--workers must be >= 1, got {workers}")
+    import dask
+    from distributed import Client, LocalCluster
+
     n = workers or os.cpu_count() or 1
     with (
         dask.config.set(WORKER_CONFIG),  # read by the nannies as they start their workers
@@ -117,6 +121,8 @@ def dask_client(
 
 def _connect(address: str, timeout_s: float) -> Client:
     """A client of the scheduler at ``address``; one-line InputError if it does not answer."""
+    from distributed import Client
+
     try:
         return Client(address, timeout=f"{timeout_s}s")
     except (OSError, TimeoutError, ValueError) as exc:
@@ -150,6 +156,8 @@ def map_batches(
     ``shared`` is sent to every worker once (scattered); ``on_done(index, result)`` sees each
     result as it arrives (the progress bar).
     """
+    from distributed import as_completed
+
     [shared_future] = client.scatter([shared], broadcast=True, hash=False)
     futures = client.map(fn, [shared_future] * len(work), work, pure=False)
     index = {f.key: i for i, f in enumerate(futures)}

@@ -38,7 +38,6 @@ from typing import Any
 
 import optuna
 import tomlkit
-from distributed import as_completed
 from pydantic import Field
 
 from bimanual.errors import InputError
@@ -228,6 +227,8 @@ def tune(
 
     ``on_trial`` sees every trial told (the progress bar).
     """
+    from distributed import as_completed  # imported here: see bimanual.experiments.cluster
+
     study = open_study(config)
     missing = config.trials - len(completed(study))
     if missing <= 0:
