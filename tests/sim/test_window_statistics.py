@@ -25,7 +25,7 @@ def _same(got: dict, want: dict) -> None:
     assert repr(list(got.values())) == repr(list(want.values()))  # bits, NaN equal to NaN
 
 
-def _compiled(data: np.ndarray, dt: float, startup_s: float) -> m._Shared | None:
+def _compiled(data: np.ndarray, dt: float, startup_s: float) -> m._WindowValues | None:
     return m._compiled_values(data, dt, startup_s, m.Initial.from_recording(data))
 
 

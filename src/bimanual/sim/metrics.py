@@ -688,10 +688,10 @@ def run_metrics(
     if not math.isfinite(startup_s):
         raise ValueError(f"metrics: startup_s must be finite, got {startup_s}")
     initial = Initial.from_recording(data) if initial is None else initial
-    shared = _compiled_values(data, dt, startup_s, initial) if len(data) else None
-    if shared is None:
+    values = _compiled_values(data, dt, startup_s, initial) if len(data) else None
+    if values is None:
         return _checked_run_metrics(data, dt, startup_s, initial, period_s)
-    return _with_ramps(shared, period_s)
+    return _with_ramps(values, period_s)
 
 
 def _checked_run_metrics(
@@ -722,8 +722,8 @@ def _prefixed(window: str, names: tuple[str, ...]) -> tuple[str, ...]:
 
 
 @dataclass(frozen=True)
-class _Shared:
-    """The values of one run's windows taken together (:func:`_shared_values`).
+class _WindowValues:
+    """The values of one run's windows, from the compiled evaluation (:func:`_compiled_values`).
 
     ``windows``: per window (:data:`WINDOWS`' order) its values but the ramp's, in
     :data:`_WINDOW_NAMES`' order, and the window's instants and distance errors (the ramp's
@@ -733,20 +733,22 @@ class _Shared:
     windows: list[tuple[list[float], Array, Array]]
 
 
-def _with_ramps(shared: _Shared, period_s: float | None) -> dict[str, float]:
-    """A run's flat metrics from its :class:`_Shared` values, the ramps fitted if periodic."""
+def _with_ramps(computed: _WindowValues, period_s: float | None) -> dict[str, float]:
+    """A run's flat metrics from its window values, the ramps fitted if periodic."""
     values: list[float] = []
-    for own, t, d in shared.windows:
+    for own, t, d in computed.windows:
         values += own
         if period_s is not None:
             mean_abs = own[_MEAN_ABS]
             values += _ramp_metrics(t, d, period_s, mean_abs).values()
-    whole = shared.windows[0][0]
+    whole = computed.windows[0][0]
     flat = [whole[_MEAN_ABS], whole[_VAR_D], *values]
     return dict(zip(_flat_names(period_s is not None), flat, strict=True))
 
 
-def _compiled_values(data: Array, dt: float, startup_s: float, initial: Initial) -> _Shared | None:
+def _compiled_values(
+    data: Array, dt: float, startup_s: float, initial: Initial
+) -> _WindowValues | None:
     """The run's window values from :func:`~bimanual.sim.window_statistics.window_values`, or
     None for a run it does not evaluate (a non-finite signal, an empty window, or a window
     whose rows are not consecutive)."""
@@ -768,7 +770,8 @@ def _compiled_values(data: Array, dt: float, startup_s: float, initial: Initial)
     if values.shape[0] == 0:
         return None
     d = data[:, _SLICES["distance_error"].start]
-    return _Shared([(v, t[a:b], d[a:b]) for v, (a, b) in zip(values.tolist(), bounds, strict=True)])
+    per_window = zip(values.tolist(), bounds, strict=True)
+    return _WindowValues([(v, t[a:b], d[a:b]) for v, (a, b) in per_window])
 
 
 #: First columns of the signals :func:`~bimanual.sim.window_statistics.window_values` reads.
