@@ -43,6 +43,18 @@ def test_zo_and_s_cross_at_one_sixth() -> None:
     assert leaves_zero(E_SETS, x).ravel().tolist() == [False, True]
 
 
+def test_leaves_zero_is_the_zero_sets_loss_to_the_best_other() -> None:
+    # The definition over scikit-fuzzy's memberships (seeded values across the universe and
+    # beyond it, where the input saturates), on a (ticks, joints) array as the runs give.
+    x = np.random.default_rng(7).uniform(-0.3, 1.3, size=(400, 7))
+    xs = np.clip(x, *E_SETS.range)
+    mu = {mf.name: skf.gaussmf(xs, mf.params[1], mf.params[0]) for mf in E_SETS.sets}
+    zero = mu.pop("ZO")
+    expected = zero < np.max(np.stack(list(mu.values())), axis=0)
+    assert 0.1 < expected.mean() < 0.9  # both outcomes occur
+    assert (leaves_zero(E_SETS, x) == expected).all()
+
+
 def test_memberships_match_scikit_fuzzy() -> None:
     x = np.linspace(-0.2, 1.2, 57)
     assert membership_values(MembershipFunction("g", "gaussmf", (0.15, 0.4)), x) == pytest.approx(

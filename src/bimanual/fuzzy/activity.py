@@ -96,10 +96,15 @@ def memberships(variable: Variable, x: ArrayLike) -> NDArray[np.float64]:
 
 def leaves_zero(variable: Variable, x: ArrayLike, zero: str = ZERO_SET) -> NDArray[np.bool_]:
     r"""Whether ``x`` has left the zero set: :math:`\mu_{ZO}(x) < \max_{k \ne ZO} \mu_k(x)`."""
-    mu = memberships(variable, x)
+    xa = np.clip(np.asarray(x, dtype=np.float64), *variable.range)
     k = variable.index(zero) - 1
-    others = np.delete(mu, k, axis=-1)
-    out: NDArray[np.bool_] = mu[..., k] < np.max(others, axis=-1)
+    # The other sets' running maximum, one set at a time: the same values as the maximum
+    # over :func:`memberships`' last axis, without stacking every set (a third of the time).
+    top = np.full(xa.shape, -np.inf)
+    for i, mf in enumerate(variable.sets):
+        if i != k:
+            np.maximum(top, membership_values(mf, xa), out=top)
+    out: NDArray[np.bool_] = membership_values(variable.sets[k], xa) < top
     return out
 
 
