@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import pytest
 
 from bimanual.cli import main
+from bimanual.experiments.reproduction import IK_PHASE
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -165,6 +166,25 @@ def test_summary_holds_finite_numbers(quick_run: Path) -> None:
         "fixed (top of fuzzy range)",
     ]
     assert all(r["payload_kg"] == 0.1 and math.isfinite(r["mean_abs_m"]) for r in robust)
+
+
+def test_the_phases_account_for_the_wall_time(quick_run: Path) -> None:
+    summary = json.loads((quick_run / "summary.json").read_text())
+    phases = dict(summary["phase_wall_times_s"])
+    beside = phases.pop(IK_PHASE)  # on its own process, overlapping the others
+    assert list(phases) == [
+        "loading and calibration",
+        "comparison",
+        "realistic follower",
+        "paper's choices and robustness",
+        "figures",
+        "waiting for the IK experiment",
+    ]
+    assert all(t >= 0.0 for t in phases.values()) and beside > 0.0
+    # Only the statistics after the last phase are outside the phases.
+    assert 0.0 < summary["wall_time_s"] - sum(phases.values()) < 0.1 * summary["wall_time_s"]
+    md = (quick_run / "report.md").read_text()
+    assert f"{IK_PHASE} {beside:.1f} s" in md
 
 
 def test_bad_arguments_exit_2_without_traceback(capsys: pytest.CaptureFixture[str]) -> None:

@@ -50,7 +50,12 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.compile_stage import CompileWatch
     from bimanual.errors import InputError
     from bimanual.experiments import comparison as cmp
-    from bimanual.experiments.reproduction import ReproduceConfig, compile_kernels, reproduce
+    from bimanual.experiments.reproduction import (
+        ReproduceConfig,
+        compile_kernels,
+        phase_times,
+        reproduce,
+    )
 
     if args.humans is not None and args.humans < 2:
         raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
@@ -81,5 +86,6 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)
     print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")
-    print(f"wall time: {summary['wall_time_s']:.1f} s")
+    phases = phase_times(summary["phase_wall_times_s"])
+    print(f"wall time: {summary['wall_time_s']:.1f} s ({phases})")
     return 0

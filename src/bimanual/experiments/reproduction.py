@@ -201,15 +201,48 @@ def compile_kernels(config: ReproduceConfig) -> None:
         law.get()
 
 
-def _fuzzy_and_ik(jobs: list[tuple[str, int, float, Path]]) -> list[dict[str, Any]]:
+def _fuzzy_and_ik(
+    jobs: list[tuple[str, int, float, Path]],
+) -> tuple[list[dict[str, Any]], float]:
     """Load the fuzzy law, then run the IK experiments, beside :func:`_compile_loop`.
 
-    After :func:`compile_kernels` both only load numba's cache.
+    After :func:`compile_kernels` both only load numba's cache. Returns the experiments'
+    summaries and their wall time [s].
     """
     from bimanual.control import get_controller
 
     get_controller("fuzzy-pd-ff").compiled_law()
-    return [_ik_job(job) for job in jobs]
+    start = time.perf_counter()
+    done = [_ik_job(job) for job in jobs]
+    return done, time.perf_counter() - start
+
+
+#: The IK experiment's phase in ``phase_wall_times_s``: it runs on a process of its own,
+#: beside the phases before it, so its time is not added to theirs.
+IK_PHASE = "IK experiment (beside the others)"
+
+
+class _PhaseClock:
+    """Wall time of each phase of :func:`reproduce`, one after the other [s]."""
+
+    def __init__(self) -> None:
+        self.phases: dict[str, float] = {}
+        self._start = self._last = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Seconds since the clock started."""
+        return time.perf_counter() - self._start
+
+    def done(self, phase: str) -> None:
+        """``phase`` ended now: it took the time since the previous one ended."""
+        now = time.perf_counter()
+        self.phases[phase] = now - self._last
+        self._last = now
+
+
+def phase_times(timing: dict[str, float]) -> str:
+    """``summary.json``'s ``phase_wall_times_s`` as one line: ``loading and calibration 1.7 s, ...``."""
+    return ", ".join(f"{phase} {seconds:.1f} s" for phase, seconds in timing.items())
 
 
 #: The comparison's statistics across operators, each with its caption in the report: the
@@ -229,7 +262,7 @@ STATISTICS: dict[str, str] = {
 
 def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     """Run everything, write the report; return the report's numbers (``summary.json``)."""
-    start = time.perf_counter()
+    clock = _PhaseClock()
     out = config.out
     out.mkdir(parents=True, exist_ok=True)
     base_file = _scenario_file(config.scenario, config)
@@ -240,20 +273,30 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         ik_async = pool.apply_async(_fuzzy_and_ik, (ik_jobs,))
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
         calibration, base = _calibrated(base_file, config)
+        clock.done("loading and calibration")
         tick(1)
         paired = cmp.run_comparison(
             base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
             progress=lambda _r: tick(1),
         )  # fmt: skip
-        ik = {s["mode"]: s for s in ik_async.get()}
+        clock.done("comparison")
+        realistic = _realistic(config, tick)
+        clock.done("realistic follower")
+        choices = _paper_choices(base_file, base, paired, config.processes)
+        robustness = _robustness(base, config.payload_kg)
+        clock.done("paper's choices and robustness")
+        figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
+        clock.done("figures")
+        # Last: the IK experiment (one process, ~7 s of CPU) runs beside all of the above;
+        # waiting for it right after the comparison left the comparison's cores idle.
+        ik_summaries, ik_wall = ik_async.get()
+        clock.done("waiting for the IK experiment")
+        ik = {s["mode"]: s for s in ik_summaries}
         tick(2)
-    realistic = _realistic(config, tick)
-    choices = _paper_choices(base_file, base, paired, config.processes)
     runs = paired.summaries
-    robustness = _robustness(base, config.payload_kg)
-    figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
     stats = _statistics(runs)
-    wall = time.perf_counter() - start
+    wall = clock.elapsed()
+    timing = {**clock.phases, IK_PHASE: ik_wall}
     parameters = _parameters(base, config)
     summary = {
         "rows": [r.row("controller") for r in runs],  # the variants here are the controllers
@@ -265,12 +308,13 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         "realistic": realistic.summary() if realistic is not None else None,
         "paper": PAPER,
         "wall_time_s": wall,
+        "phase_wall_times_s": timing,
         "parameters": parameters,
     }
     inputs = _Inputs(
         base_file.config.controller.table("fuzzy"), calibration, base.follower.joint_names
     )
-    report = _report(parameters, figs, runs, inputs, choices, robustness, stats, ik, wall)
+    report = _report(parameters, figs, runs, inputs, choices, robustness, stats, ik, wall, timing)
     if realistic is not None:  # after the paired statistics of the paper's scenario
         sections = list(report.sections)
         report = replace(report, sections=[*sections[:4], realistic.section(), *sections[4:]])
@@ -698,6 +742,7 @@ def _report(
     stats: dict[str, Any],
     ik: dict[str, Any],
     wall: float,
+    timing: dict[str, float],
 ) -> Report:
     """Everything the HTML and Markdown documents show."""
     n = len(stats["mean_abs_m"]["operators"])
@@ -771,7 +816,7 @@ def _report(
             Section("Every run", tables=[_run_table(runs)]),
         ],
         parameters=parameters,
-        footer=f"Wall time of the whole reproduction: {wall:.1f} s.",
+        footer=f"Wall time of the whole reproduction: {wall:.1f} s ({phase_times(timing)}).",
     )
 
 
