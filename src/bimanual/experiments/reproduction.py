@@ -241,7 +241,7 @@ class _PhaseClock:
 
 
 def phase_times(timing: dict[str, float]) -> str:
-    """``summary.json``'s ``phase_wall_times_s`` as one line: ``loading and calibration 1.7 s, ...``."""
+    """``summary.json``'s ``phase_wall_times_s`` as one line (``comparison 4.8 s, ...``)."""
     return ", ".join(f"{phase} {seconds:.1f} s" for phase, seconds in timing.items())
 
 
