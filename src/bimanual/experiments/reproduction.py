@@ -517,24 +517,29 @@ class _FigureJobs:
     folder: Path
 
     def runs(self) -> dict[str, Path]:
-        """Figs. 7 and 8, the gains and the contact: the time series of the kept runs."""
+        """Figs. 7 and 8 and the contact: the time series of the kept runs."""
         pair = {k: self.kept[k] for k in (cmp.FIXED, cmp.FUZZY)}
         fig, kept = self.folder, self.kept
         return {
             "fig7": figures.fig7(pair, fig / "fig7_tracking.png"),
             "fig7_error": figures.fig7_error(kept, fig / "fig7_error.png"),
             "fig8": figures.fig8(pair, fig / "fig8_joint_errors.png"),
-            "gains": figures.gains(kept[cmp.FUZZY], fig / "fuzzy_gains.png"),
             "contact": figures.contact(kept, fig / "contact.png"),
         }
 
     def rules(self) -> dict[str, Path]:
-        """The rule activity and the control surfaces of Tables III and IV (with their data)."""
+        """The fuzzy run's gains and rule activity, and the control surfaces of Tables III and
+        IV (with their data). The gains are drawn here, not with the other time series: the
+        two halves then take about as long (measured: 1.6 and 1.7 s of CPU, against 2.3 and
+        1.1 s with the gains in the first)."""
         from bimanual.fuzzy.scheduler import load_rule_base
         from bimanual.fuzzy.surface import control_surface, save_surface
 
-        fig = self.folder
-        paths = {"rules": figures.rule_activity(self.kept[cmp.FUZZY], fig / "rule_activity.png")}
+        fig, fuzzy_run = self.folder, self.kept[cmp.FUZZY]
+        paths = {
+            "gains": figures.gains(fuzzy_run, fig / "fuzzy_gains.png"),
+            "rules": figures.rule_activity(fuzzy_run, fig / "rule_activity.png"),
+        }
         fuzzy = self.base.config.controller.table("fuzzy")
         for name in ("dkp", "dkd"):
             system = load_rule_base(getattr(fuzzy, f"{name}_fis"), fuzzy.defuzz)
