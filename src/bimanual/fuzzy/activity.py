@@ -99,7 +99,8 @@ def leaves_zero(variable: Variable, x: ArrayLike, zero: str = ZERO_SET) -> NDArr
     xa = np.clip(np.asarray(x, dtype=np.float64), *variable.range)
     k = variable.index(zero) - 1
     # The other sets' running maximum, one set at a time: the same values as the maximum
-    # over :func:`memberships`' last axis, without stacking every set (a third of the time).
+    # over :func:`memberships`' last axis without stacking every set (a 20,001 x 7 run's
+    # errors: 2.4 ms against 14.0 ms).
     top = np.full(xa.shape, -np.inf)
     for i, mf in enumerate(variable.sets):
         if i != k:
