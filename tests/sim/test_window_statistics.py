@@ -99,3 +99,15 @@ def test_the_norm_of_the_3d_error_is_numpys() -> None:
     got = m.run_metrics(data, 1e-3, startup_s=0.5)
     assert got["all.max_hand_to_hand_error_m"] == float(np.max(eps))
     assert got["all.mean_hand_to_hand_error_m"] == float(np.mean(eps))
+
+
+def test_the_compile_stage_compiles_what_a_run_evaluates(recordings: tuple) -> None:
+    # reproduce's compile stage calls compile_window_values: it must compile window_values
+    # for the types a real run's metrics pass, or the runs would compile it again after it.
+    from bimanual.sim.window_statistics import window_values
+
+    data, dt = recordings
+    assert _compiled(data[0], dt, 1.0) is not None
+    used = set(window_values.signatures)
+    m.compile_window_values()
+    assert used and set(window_values.signatures) == used

@@ -171,25 +171,27 @@ def _compile_loops(scenarios: Sequence[Scenario]) -> None:
 
 
 def _compile_law_and_ik() -> None:
-    """Compile (or load) the fuzzy law and the IK experiment's kernels.
+    """Compile (or load) the fuzzy law, the IK experiment's kernels and the runs' metrics.
 
     The IK experiment runs two half-second trials of each mode: every kernel it calls, and
     the statistics (two trials, a window past the start) are defined.
     """
     from bimanual.control import get_controller
+    from bimanual.sim.metrics import compile_window_values
 
     get_controller("fuzzy-pd-ff").compiled_law()
     for mode in ("paper", "clik"):
         run(IkPrecisionConfig(trials=2, mode=mode, duration_s=0.5))
+    compile_window_values()
 
 
 def compile_kernels(config: ReproduceConfig) -> None:
     """Compile, or load from numba's cache, every kernel the reproduction runs.
 
     On two processes at once: the tick (for the paper's scenario and the realistic one) on
-    one, the fuzzy law and the IK kernels on the other. A first run after install spends
-    most of its time here (``bimanual.compile_stage`` shows it); later runs load
-    the cache in a second or two.
+    one, the fuzzy law, the IK kernels and the metrics' window values on the other. A
+    first run after install spends most of its time here (``bimanual.compile_stage`` shows
+    it); later runs load the cache in a second or two.
     """
     scenarios = [_scenario_file(config.scenario, config)]
     if config.realistic is not None:

@@ -58,7 +58,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from bimanual.sim.tick import SIGNALS, signal_slices
+from bimanual.sim.tick import N_COLUMNS, SIGNALS, signal_slices
 from bimanual.sim.window_statistics import window_values
 
 Array = NDArray[np.float64]
@@ -777,6 +777,18 @@ def _compiled_values(
 #: First columns of the signals :func:`~bimanual.sim.window_statistics.window_values` reads.
 _READ = ("t", "distance_error", "hand_l", "hand_f", "contact_force", "e", "tau")
 _READ_COLUMNS = np.array([_SLICES[name].start for name in _READ], dtype=np.int64)
+
+
+def compile_window_values() -> None:
+    """Compile (or load from numba's cache) the runs' window values, on a 3-row recording.
+
+    ``reproduce``'s compile stage calls it: left to the first run's metrics, its compilation
+    took 11 s of CPU in each worker process that evaluated a run first, two at once, after
+    the stage had ended.
+    """
+    data = np.zeros((3, N_COLUMNS))
+    bounds = np.array([[0, 3]], dtype=np.int64)
+    window_values(data, _READ_COLUMNS, np.zeros(3), 0.0, 1e-3, bounds)
 
 
 def _window_names(periodic: bool) -> tuple[str, ...]:
