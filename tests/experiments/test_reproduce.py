@@ -187,6 +187,39 @@ def test_the_phases_account_for_the_wall_time(quick_run: Path) -> None:
     assert f"{IK_PHASE} {beside:.1f} s" in md
 
 
+#: A fresh process: reproduce's compile stage, then what its runs and figures call after it.
+_AFTER_THE_STAGE = """
+from pathlib import Path
+from bimanual.experiments import comparison as cmp, reproduction as r
+from bimanual.fuzzy import read_fis, shipped_fis
+from bimanual.fuzzy.inference import evaluate_batch
+from bimanual.fuzzy.surface import control_surface
+from bimanual.sim import loop
+from bimanual.sim.run import simulate
+from bimanual.sim.scenario import load_scenario
+
+base = load_scenario(Path("configs/paper.toml")).with_overrides({"time.duration_s": 0.01})
+r._compile_loop(base)
+r._compile_law_and_ik()
+staged = {f: set(f.signatures) for f in (loop._assemble, evaluate_batch)}
+for label in cmp.CONTROLLERS:  # a worker's runs: several loops of each law
+    for _ in range(2):
+        simulate(cmp.controller_scenario(base, label))
+control_surface(read_fis(shipped_fis("paper_dkd")))  # as the report's figures draw it
+print([bool(s) and set(f.signatures) == s for f, s in staged.items()])
+"""
+
+
+def test_the_compile_stage_compiles_what_the_runs_call_after_it() -> None:
+    # Each kernel a run or a figure compiles after the stage is compiled by every worker
+    # that calls it first, at once: the stage must leave none to them.
+    done = subprocess.run(
+        [sys.executable, "-c", _AFTER_THE_STAGE], cwd=ROOT, capture_output=True, text=True,
+        timeout=600, check=True,
+    )  # fmt: skip
+    assert done.stdout.strip().splitlines()[-1] == "[True, True]"
+
+
 def test_bad_arguments_exit_2_without_traceback(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "--humans", "1"]) == 2
     err = capsys.readouterr().err

@@ -39,6 +39,7 @@ from bimanual.experiments.calibration import (
 )
 from bimanual.experiments.comparison import RunSummary
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
+from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.interrupts import die_with_parent
 from bimanual.report import figures
 from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
@@ -158,11 +159,17 @@ def _robustness(base: Scenario, payload_kg: float) -> list[RobustnessRun]:
 
 
 def _compile_loop(base: Scenario) -> None:
-    """Compile (or load from numba's cache) the tick with its robot and IK kernels."""
+    """Compile (or load from numba's cache) the tick with its robot and IK kernels.
+
+    Two runs: a process's later loops of a law are assembled from its first one by a kernel
+    of their own (:func:`bimanual.sim.loop.make_loop`), which every worker of the runs after
+    the stage would otherwise compile (5 s of CPU each, measured).
+    """
     from bimanual.sim.run import simulate
 
-    short = cmp.controller_scenario(base, cmp.FIXED)
-    simulate(short.with_overrides({"time.duration_s": 0.002}))
+    short = cmp.controller_scenario(base, cmp.FIXED).with_overrides({"time.duration_s": 0.002})
+    simulate(short)
+    simulate(short)
 
 
 def _compile_loops(scenarios: Sequence[Scenario]) -> None:
@@ -171,7 +178,8 @@ def _compile_loops(scenarios: Sequence[Scenario]) -> None:
 
 
 def _compile_law_and_ik() -> None:
-    """Compile (or load) the fuzzy law, the IK experiment's kernels and the runs' metrics.
+    """Compile (or load) the fuzzy law, the IK experiment's kernels, the runs' metrics and
+    the control surfaces' evaluation.
 
     The IK experiment runs two half-second trials of each mode: every kernel it calls, and
     the statistics (two trials, a window past the start) are defined.
@@ -183,6 +191,8 @@ def _compile_law_and_ik() -> None:
     for mode in ("paper", "clik"):
         run(IkPrecisionConfig(trials=2, mode=mode, duration_s=0.5))
     compile_window_values()
+    # The control surfaces' batch evaluation (the same types for every rule base).
+    read_fis(shipped_fis("paper_dkp")).evaluate(np.zeros((1, 2)))
 
 
 def compile_kernels(config: ReproduceConfig) -> None:
