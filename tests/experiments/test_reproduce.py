@@ -200,7 +200,7 @@ from bimanual.sim.scenario import load_scenario
 
 base = load_scenario(Path("configs/paper.toml")).with_overrides({"time.duration_s": 0.01})
 r._compile_loop(base)
-r._compile_law_and_ik()
+r._compile_law_ik_and_analysis()
 staged = {f: set(f.signatures) for f in (loop._assemble, evaluate_batch)}
 for label in cmp.CONTROLLERS:  # a worker's runs: several loops of each law
     for _ in range(2):

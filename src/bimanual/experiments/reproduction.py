@@ -177,7 +177,7 @@ def _compile_loops(scenarios: Sequence[Scenario]) -> None:
         _compile_loop(scenario)
 
 
-def _compile_law_and_ik() -> None:
+def _compile_law_ik_and_analysis() -> None:
     """Compile (or load) the fuzzy law, the IK experiment's kernels, the runs' metrics and
     the control surfaces' evaluation.
 
@@ -208,9 +208,9 @@ def compile_kernels(config: ReproduceConfig) -> None:
         scenarios.append(_scenario_file(config.realistic, config))
     with mp.get_context("fork").Pool(2, initializer=die_with_parent) as pool:
         loops = pool.apply_async(_compile_loops, (scenarios,))
-        law = pool.apply_async(_compile_law_and_ik)
+        rest = pool.apply_async(_compile_law_ik_and_analysis)
         loops.get()
-        law.get()
+        rest.get()
 
 
 def _fuzzy_and_ik(
