@@ -541,8 +541,8 @@ def equal_gauss_centroid(
     eps = _SWEEP_BACK * (hi - lo)
     # The piece at lo: the lowest F, ties to the smallest slope (it stays lowest going right).
     j, s, best = act[0], 2, math.inf
-    for t in range(n_act):
-        k = act[t]
+    for u in range(n_act):
+        k = act[u]
         fk = max(half[k], abs(lo - pars[k, 0]))
         sk = _right_slope(pars[k, 0], half[k], lo)
         if fk < best or (fk == best and sk < s):
