@@ -5,6 +5,9 @@ two HTML comments around it, invisible in rendered Markdown and kept by MkDocs::
 
     a tick of <!-- value: tick.json#rows[case=pd-ff].us_per_tick | .1f -->10.2<!-- /value --> us
 
+A document may name a results file once, ``<!-- results: tick = benchmarks/results/tick.json -->``,
+and then write ``tick#PATH`` for ``benchmarks/results/tick.json#PATH``.
+
 A whole table is bound to a list of rows of a results file; each column is
 ``HEADER: PATH FORMAT`` (PATH inside a row, FORMAT optional), columns separated by ``|``::
 
@@ -19,7 +22,7 @@ A whole table is bound to a list of rows of a results file; each column is
     <!-- /table -->
 
 A path is dot-separated keys and list indices; ``[key=value]`` picks the row of a list whose
-``key`` is ``value``; ``[*]`` maps the rest of the path over a list, and a last segment
+``key`` is ``value``, ``[?key]`` the rows that have a ``key``; ``[*]`` maps the rest of the path over a list, and a last segment
 ``@min``, ``@max``, ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
 writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``.
@@ -45,6 +48,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
+ALIAS = re.compile(r"<!-- results: (?P<name>[\w-]+) = (?P<file>\S+) -->")
 VALUE = re.compile(r"<!-- value: (?P<spec>.*?) -->(?P<text>.*?)<!-- /value -->", re.DOTALL)
 TABLE = re.compile(
     r"(?P<open><!-- table: (?P<spec>.*?)-->\n)(?P<text>.*?)(?P<close><!-- /table -->)", re.DOTALL
@@ -100,7 +104,10 @@ def lookup(data: Any, path: str) -> Any:
 def _walk(data: Any, segments: list[str], path: str) -> Any:
     for n, seg in enumerate(segments):
         if seg == "[*]":
-            return [_walk(item, segments[n + 1 :], path) for item in _as_list(data, path)]
+            rest = segments[n + 1 :]
+            end = next((i for i, s in enumerate(rest) if s.startswith("@")), len(rest))
+            mapped = [_walk(item, rest[:end], path) for item in _as_list(data, path)]
+            return _walk(mapped, rest[end:], path)
         if seg.startswith("@"):
             if seg[1:] not in REDUCERS or n != len(segments) - 1:
                 raise BindingError(f"{path!r}: {seg} is not a last @min/@max/@median/@sum/@len")
@@ -116,6 +123,8 @@ def _as_list(data: Any, path: str) -> list[Any]:
 
 
 def _step(data: Any, seg: str, path: str) -> Any:
+    if seg.startswith("[?"):
+        return [row for row in _as_list(data, path) if row.get(seg[2:-1]) is not None]
     if seg.startswith("[") and "=" in seg:
         key, _, want = seg[1:-1].partition("=")
         rows = [row for row in _as_list(data, path) if str(row.get(key.strip())) == want.strip()]
@@ -167,15 +176,15 @@ class Renderer:
         self.root = root
         self._files: dict[str, Any] = {}
 
-    def value(self, spec: str) -> str:
+    def value(self, spec: str, aliases: dict[str, str]) -> str:
         """The text of a ``value`` marker: ``FILE#PATH | FORMAT``."""
         ref, _, fmt = spec.partition("|")
-        return formatted(self._resolve(ref.strip()), fmt.strip())
+        return formatted(self._resolve(ref.strip(), aliases), fmt.strip())
 
-    def table(self, spec: str) -> str:
+    def table(self, spec: str, aliases: dict[str, str]) -> str:
         """The Markdown table of a ``table`` marker: ``FILE#PATH | HEADER: PATH FORMAT | ...``."""
         ref, *columns = (part.strip() for part in spec.split("|"))
-        rows = self._resolve(ref)
+        rows = self._resolve(ref, aliases)
         if not isinstance(rows, list) or not columns:
             raise BindingError(f"{ref}: a table needs a list of rows and at least one column")
         parsed = [_column(c) for c in columns]
@@ -186,10 +195,11 @@ class Renderer:
         ]
         return "\n" + "\n".join(lines) + "\n\n"
 
-    def _resolve(self, ref: str) -> Any:
+    def _resolve(self, ref: str, aliases: dict[str, str]) -> Any:
         name, sep, path = ref.partition("#")
         if not sep:
             raise BindingError(f"{ref!r}: write FILE#PATH")
+        name = aliases.get(name, name)
         if name not in self._files:
             file = self.root / name
             if not file.is_file():
@@ -216,18 +226,19 @@ def render(text: str, renderer: Renderer) -> tuple[str, list[tuple[int, str, str
     Each difference is ``(line, binding, text, expected)``.
     """
     differences: list[tuple[int, str, str, str]] = []
+    aliases = {m["name"]: m["file"] for m in ALIAS.finditer(text)}
 
     def line_of(match: re.Match[str]) -> int:
         return text.count("\n", 0, match.start()) + 1
 
     def table(match: re.Match[str]) -> str:
-        expected = renderer.table(match["spec"])
+        expected = renderer.table(match["spec"], aliases)
         if match["text"] != expected:
             differences.append((line_of(match), "table", match["text"], expected))
         return match["open"] + expected + match["close"]
 
     def value(match: re.Match[str]) -> str:
-        expected = renderer.value(match["spec"])
+        expected = renderer.value(match["spec"], aliases)
         if match["text"] != expected:
             differences.append((line_of(match), match["spec"], match["text"], expected))
         return f"<!-- value: {match['spec']} -->{expected}<!-- /value -->"
