@@ -22,7 +22,8 @@ A whole table is bound to a list of rows of a results file; each column is
     <!-- /table -->
 
 A path is dot-separated keys and list indices; ``[key=value]`` picks the row of a list whose
-``key`` is ``value``, ``[?key]`` the rows that have a ``key``; ``[*]`` maps the rest of the path over a list, and a last segment
+``key`` is ``value``, ``[key~value]`` every such row,
+``[?key]`` the rows that have a ``key``; ``[*]`` maps the rest of the path over a list, and a last segment
 ``@min``, ``@max``, ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
 writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``.
@@ -125,6 +126,9 @@ def _as_list(data: Any, path: str) -> list[Any]:
 def _step(data: Any, seg: str, path: str) -> Any:
     if seg.startswith("[?"):
         return [row for row in _as_list(data, path) if row.get(seg[2:-1]) is not None]
+    if seg.startswith("[") and "~" in seg:
+        key, _, want = seg[1:-1].partition("~")
+        return [row for row in _as_list(data, path) if str(row.get(key.strip())) == want.strip()]
     if seg.startswith("[") and "=" in seg:
         key, _, want = seg[1:-1].partition("=")
         rows = [row for row in _as_list(data, path) if str(row.get(key.strip())) == want.strip()]
