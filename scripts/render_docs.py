@@ -26,7 +26,9 @@ A path is dot-separated keys and list indices; ``[key=value]`` picks the row of 
 ``[?key]`` the rows that have a ``key``; ``[*]`` maps the rest of the path over a list, and a last segment
 ``@min``, ``@max``, ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
-writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``.
+writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``,
+a list as its items, formatted, separated by commas. A table's rows may also be a dict of
+rows, its keys then the column ``_key``.
 
 ``python scripts/render_docs.py`` rewrites the text from the results files; ``--check`` rewrites
 nothing and exits 1 listing every number and table that differs from its file (CI runs it
@@ -150,6 +152,8 @@ def formatted(value: Any, fmt: str) -> str:
     spec, _, scale = fmt.partition("*")
     if value is None:
         return "-"
+    if isinstance(value, list):
+        return ", ".join(formatted(item, fmt) for item in value)
     if scale:
         value = value * float(scale)
     try:
@@ -189,6 +193,8 @@ class Renderer:
         """The Markdown table of a ``table`` marker: ``FILE#PATH | HEADER: PATH FORMAT | ...``."""
         ref, *columns = (part.strip() for part in spec.split("|"))
         rows = self._resolve(ref, aliases)
+        if isinstance(rows, dict):  # a table keyed by name: the name is the column ``_key``
+            rows = [{"_key": key, **row} for key, row in rows.items()]
         if not isinstance(rows, list) or not columns:
             raise BindingError(f"{ref}: a table needs a list of rows and at least one column")
         parsed = [_column(c) for c in columns]
