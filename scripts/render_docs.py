@@ -22,9 +22,9 @@ A whole table is bound to a list of rows of a results file; each column is
     <!-- /table -->
 
 A path is dot-separated keys and list indices; ``[key=value]`` picks the row of a list whose
-``key`` is ``value``, ``[key~value]`` every such row,
-``[?key]`` the rows that have a ``key``; ``[*]`` maps the rest of the path over a list, and a last segment
-``@min``, ``@max``, ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
+``key`` is ``value``, ``[key~value]`` every such row, ``[?key]`` the rows that have a ``key``;
+``[*]`` maps the rest of the path over a list, and a last segment ``@min``, ``@max``,
+``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
 writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``,
 a list as its items, formatted, separated by commas. A table's rows may also be a dict of

@@ -1,4 +1,6 @@
-"""The README's Quickstart is what CI runs."""
+"""The README's Quickstart is what CI runs; the controller example of docs/research.md works.
+
+tests/test_doc_commands.py runs every other command and example of the README and docs/."""
 
 from pathlib import Path
 
@@ -24,7 +26,7 @@ def test_ci_runs_the_readme_test_command() -> None:
     assert test_command in ci_lines
 
 
-def test_the_readme_controller_example_runs(tmp_path: Path) -> None:
+def test_the_docs_controller_example_registers_a_working_controller(tmp_path: Path) -> None:
     import runpy
 
     from bimanual.control import controller_names
@@ -32,7 +34,7 @@ def test_the_readme_controller_example_runs(tmp_path: Path) -> None:
     from bimanual.sim.run import simulate
     from bimanual.sim.scenario import load_scenario
 
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "research.md").read_text()
     code = text.split("```python\n", 1)[1].split("```", 1)[0]
     example = tmp_path / "readme_controller.py"  # numba's cache needs a real source file
     example.write_text(code)

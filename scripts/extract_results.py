@@ -1,0 +1,67 @@
+"""Extract the values the docs quote from a run's ``summary.json`` into a small results file.
+
+::
+
+    python scripts/extract_results.py RUN_DIR docs/results/NAME.json \\
+        --command "bimanual compare ... --out RUN_DIR" --key statistics --key outcomes
+
+The results file keeps the run's id, the command that produced the run, the commit of this
+checkout (and whether its tree had changes) and the software versions of the summary, beside
+the chosen top-level keys of the summary (``--key``, repeatable; default: all of them).
+``scripts/render_docs.py`` then renders the docs' numbers from it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _git(*args: str) -> str:
+    done = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, check=True)
+    return done.stdout.strip()
+
+
+def provenance(summary: dict[str, Any], command: str) -> dict[str, Any]:
+    """Where the values come from: the run's id, its command, this checkout's commit."""
+    return {
+        "run_id": summary.get("run_id"),
+        "command": command,
+        "commit": _git("rev-parse", "HEAD"),
+        "tree_changed": bool(_git("status", "--porcelain", "--untracked-files=no")),
+        "versions": summary.get("versions") or summary.get("software"),
+    }
+
+
+def extract(run_dir: Path, command: str, keys: list[str]) -> dict[str, Any]:
+    """The results file's content for the run in ``run_dir``."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    missing = [k for k in keys if k not in summary]
+    if missing:
+        raise SystemExit(f"{run_dir / 'summary.json'}: no key {', '.join(missing)}")
+    chosen = {k: summary[k] for k in keys} if keys else summary
+    return {"source": provenance(summary, command), **chosen}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write the results file."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run_dir", type=Path)
+    parser.add_argument("out", type=Path)
+    parser.add_argument("--command", required=True, help="the command that wrote RUN_DIR")
+    parser.add_argument("--key", action="append", default=[], help="a top-level summary key")
+    args = parser.parse_args(argv)
+    data = extract(args.run_dir, args.command, args.key)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
