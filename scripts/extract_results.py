@@ -5,8 +5,8 @@
     python scripts/extract_results.py RUN_DIR docs/results/NAME.json \\
         --command "bimanual compare ... --out RUN_DIR" --key statistics --key outcomes
 
-The results file keeps the run's id, the command that produced the run, the commit of this
-checkout (and whether its tree had changes) and the software versions of the summary, beside
+The results file keeps the run's id, the command that produced the run, the commit it ran on
+(``--commit``; by default this checkout's, and whether its tracked files had changes) and the software versions of the summary, beside
 the chosen top-level keys of the summary (``--key``, repeatable; default: all of them).
 ``scripts/render_docs.py`` then renders the docs' numbers from it.
 """
@@ -28,25 +28,27 @@ def _git(*args: str) -> str:
     return done.stdout.strip()
 
 
-def provenance(summary: dict[str, Any], command: str) -> dict[str, Any]:
-    """Where the values come from: the run's id, its command, this checkout's commit."""
+def provenance(summary: dict[str, Any], command: str, commit: str | None) -> dict[str, Any]:
+    """Where the values come from: the run's id, its command, the commit it ran on (by
+    default this checkout's, with whether its tracked files had changes) and its software."""
+    parameters = summary.get("parameters") or {}
     return {
         "run_id": summary.get("run_id"),
         "command": command,
-        "commit": _git("rev-parse", "HEAD"),
-        "tree_changed": bool(_git("status", "--porcelain", "--untracked-files=no")),
-        "versions": summary.get("versions") or summary.get("software"),
+        "commit": _git("rev-parse", commit or "HEAD"),
+        "tree_changed": None if commit else bool(_git("status", "--porcelain", "-uno")),
+        "versions": summary.get("versions") or parameters.get("software"),
     }
 
 
-def extract(run_dir: Path, command: str, keys: list[str]) -> dict[str, Any]:
+def extract(run_dir: Path, command: str, keys: list[str], commit: str | None) -> dict[str, Any]:
     """The results file's content for the run in ``run_dir``."""
     summary = json.loads((run_dir / "summary.json").read_text())
     missing = [k for k in keys if k not in summary]
     if missing:
         raise SystemExit(f"{run_dir / 'summary.json'}: no key {', '.join(missing)}")
     chosen = {k: summary[k] for k in keys} if keys else summary
-    return {"source": provenance(summary, command), **chosen}
+    return {"source": provenance(summary, command, commit), **chosen}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -56,8 +58,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("out", type=Path)
     parser.add_argument("--command", required=True, help="the command that wrote RUN_DIR")
     parser.add_argument("--key", action="append", default=[], help="a top-level summary key")
+    parser.add_argument("--commit", help="the commit the run ran on (default: HEAD)")
     args = parser.parse_args(argv)
-    data = extract(args.run_dir, args.command, args.key)
+    data = extract(args.run_dir, args.command, args.key, args.commit)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(data, indent=1, sort_keys=False) + "\n")
     return 0
