@@ -6,8 +6,9 @@
         --command "bimanual compare ... --out RUN_DIR" --key statistics --key outcomes
 
 The results file keeps the run's id, the command that produced the run, the commit it ran on
-(``--commit``; by default this checkout's, and whether its tracked files had changes) and the software versions of the summary, beside
-the chosen top-level keys of the summary (``--key``, repeatable; default: all of them).
+(``--commit``; by default this checkout's, and whether its tracked files had changes) and the
+software versions of the summary, beside the chosen top-level keys of the summary (``--key``,
+repeatable; default: all of them).
 ``scripts/render_docs.py`` then renders the docs' numbers from it.
 """
 

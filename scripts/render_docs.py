@@ -174,6 +174,13 @@ class Mismatch:
 
     def __str__(self) -> str:
         where = f"{self.document.relative_to(ROOT)}:{self.line}"
+        if self.binding == "table":  # the rows that differ, not the whole table
+            old, new = self.text.splitlines(), self.expected.splitlines()
+            pairs = [(o, n) for o, n in zip(old, new, strict=False) if o != n]
+            pairs += [(o, "") for o in old[len(new) :]] + [("", n) for n in new[len(old) :]]
+            return "\n".join(
+                f"{where}: table row: text {o!r}, results file {n!r}" for o, n in pairs
+            )
         return f"{where}: {self.binding}: text {self.text!r}, results file {self.expected!r}"
 
 

@@ -177,14 +177,14 @@ def test_every_shell_command_in_the_docs_runs(block: Block, scratch: Path) -> No
 
 
 @pytest.mark.parametrize("block", PYTHON, ids=[b.id for b in PYTHON])
-def test_every_python_example_in_the_docs_runs(block: Block, tmp_path: Path) -> None:
+def test_every_python_example_in_the_docs_runs(block: Block, tmp_path: Path, scratch: Path) -> None:
     if block.not_run is not None:
         compile(block.body, block.id, "exec")  # at least valid Python
         return
     example = tmp_path / "example.py"  # numba's cache needs a real source file
     example.write_text(block.body)
     done = subprocess.run(
-        [sys.executable, str(example)], cwd=tmp_path, capture_output=True, text=True, timeout=600
+        [sys.executable, str(example)], cwd=scratch, capture_output=True, text=True, timeout=600
     )
     assert done.returncode == 0, done.stderr[-2000:]
 
