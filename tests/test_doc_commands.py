@@ -197,3 +197,13 @@ def test_the_command_splitter() -> None:
 def test_a_changed_option_in_a_doc_command_is_caught() -> None:
     with pytest.raises(pytest.fail.Exception, match="does not take"):
         check_parses(["bimanual", "simulate", "--no-such-option"])
+
+
+LINK = re.compile(r"\]\((?!https?://|#)(?P<target>[^)\s#]+)(?:#[^)]*)?\)")
+
+
+@pytest.mark.parametrize("doc", DOCUMENTS, ids=[d.name for d in DOCUMENTS])
+def test_every_relative_link_resolves(doc: Path) -> None:
+    broken = [m["target"] for m in LINK.finditer(doc.read_text())]
+    broken = [t for t in broken if not (doc.parent / t).exists()]
+    assert not broken, f"{doc.name}: links to missing files: {broken}"

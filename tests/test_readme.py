@@ -50,3 +50,9 @@ def test_the_docs_controller_example_registers_a_working_controller(tmp_path: Pa
         assert kp[0] == 2.0 * kp0[0] and kp[5] == kp0[5]
     finally:
         unregister("stiff-shoulders")
+
+
+def test_the_readme_is_a_five_minute_read() -> None:
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 250  # issue 30: everything else lives in docs/
+    assert lines[2].startswith("![") and "docs/figures/page_live.png" in lines[2]
