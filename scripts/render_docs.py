@@ -52,9 +52,13 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 
 ALIAS = re.compile(r"<!-- results: (?P<name>[\w-]+) = (?P<file>\S+) -->")
-VALUE = re.compile(r"<!-- value: (?P<spec>.*?) -->(?P<text>.*?)<!-- /value -->", re.DOTALL)
+# A marker's spec never crosses its own ``-->``, a value's text never holds a comment: a
+# marker quoted in prose (without its closing comment) matches nothing.
+VALUE = re.compile(r"<!-- value: (?P<spec>[^\n]*?) -->(?P<text>(?:(?!<!--)[^\n])*?)<!-- /value -->")
 TABLE = re.compile(
-    r"(?P<open><!-- table: (?P<spec>.*?)-->\n)(?P<text>.*?)(?P<close><!-- /table -->)", re.DOTALL
+    r"(?P<open>^<!-- table: (?P<spec>(?:(?!-->).)*?)-->\n)(?P<text>(?:(?!<!--).)*?)"
+    r"(?P<close><!-- /table -->)",
+    re.DOTALL | re.MULTILINE,
 )
 SEGMENT = re.compile(r"\[[^\]]*\]|@\w+|[^.\[\]@]+")
 REDUCERS: dict[str, Callable[[list[Any]], Any]] = {
@@ -269,6 +273,13 @@ def misplaced_markers(text: str) -> list[int]:
     return [n for n, line in enumerate(text.splitlines(), 1) if line.startswith("<!-- value:")]
 
 
+def unclosed_markers(text: str) -> list[int]:
+    """Lines of markers that bind nothing (no closing comment), unless quoted in backticks."""
+    bound = {m.start() for pattern in (VALUE, TABLE) for m in pattern.finditer(text)}
+    opened = re.finditer(r"(?<!`)<!-- (?:value|table): ", text)
+    return [text.count("\n", 0, m.start()) + 1 for m in opened if m.start() not in bound]
+
+
 def check(root: Path = ROOT) -> list[Mismatch | str]:
     """Every mismatch between the documents and their results files, and every bad marker."""
     renderer = Renderer(root)
@@ -281,9 +292,10 @@ def check(root: Path = ROOT) -> list[Mismatch | str]:
             problems.append(f"{doc.relative_to(root)}: {exc}")
             continue
         problems += [Mismatch(doc, *d) for d in differences]
+        where = doc.relative_to(root)
+        problems += [f"{where}:{n}: a value marker opens the line" for n in misplaced_markers(text)]
         problems += [
-            f"{doc.relative_to(root)}:{n}: a value marker opens the line"
-            for n in misplaced_markers(text)
+            f"{where}:{n}: a marker without its closing comment" for n in unclosed_markers(text)
         ]
     return problems
 

@@ -112,3 +112,11 @@ def test_a_value_marker_may_not_open_a_line(tree: Path) -> None:
     readme = tree / "README.md"
     readme.write_text("<!-- value: results.json#tick_us | .1f -->10.2<!-- /value --> us\n")
     assert rd.check(tree) == ["README.md:1: a value marker opens the line"]
+
+
+def test_a_marker_without_its_closing_comment_is_refused(tree: Path) -> None:
+    readme = tree / "README.md"
+    text = readme.read_text() + "and <!-- value: results.json#tick_us | .1f -->10.2\n"
+    readme.write_text(text)
+    line = len(text.splitlines())
+    assert rd.check(tree) == [f"README.md:{line}: a marker without its closing comment"]
