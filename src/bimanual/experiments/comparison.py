@@ -6,9 +6,19 @@ Every controller runs on the same operator input from the same initial state:
 - ``n_humans`` seeded human-like operators (:class:`~bimanual.operator.HumanOperator`).
 
 The controllers are the fuzzy one, fixed gains at its initial values ``Kp0, Kd0`` (the paper's
-non-fuzzy controller), and the fairness check a reviewer asks for: fixed gains at the top of
-the fuzzy range, ``Kp0 + dKp_max, Kd0 + dKd_max``, which tells whether the fuzzy rules beat
-fixed gains or only lower ones.
+non-fuzzy controller), and the controls that tell its rules from its gain level. The fuzzy
+gains are :math:`K_p = K_{p0} + \\Delta K^{max}_p\\, y` with :math:`y` the defuzzified output
+of Table III on the saturated inputs, which never leaves :math:`[y_{min}, y_{max}]`
+(:func:`bimanual.fuzzy.output_range.scheduler_range`: with centroid defuzzification about
+[0.22, 0.86], so ``Kp0 + dKp_max`` is a gain it never reaches); likewise :math:`K_d`:
+
+- fixed gains at the fuzzy controller's floor, :math:`K_{p0} + \\Delta K^{max}_p y_{min}`;
+- fixed gains at its time-mean gains, measured on the calibration's *training* operators
+  (never the evaluated ones): the same level without the rules;
+- fixed gains at its maximum, :math:`K_{p0} + \\Delta K^{max}_p y_{max}`;
+- the rule-free ``gain-schedule`` over the same range, :math:`K_{p0} + \\Delta K^{max}_p
+  y_{min}` rising by :math:`\\Delta K^{max}_p (y_{max} - y_{min})`, with the fuzzy table's
+  (calibrated) input scales.
 """
 
 from __future__ import annotations
@@ -21,8 +31,11 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bimanual.control import get_controller
+from bimanual.fuzzy.output_range import GainRange, gain_range
+from bimanual.fuzzy.scheduler import load_rule_base
 from bimanual.interrupts import die_with_parent
 from bimanual.operator import HumanOperator, Source
 from bimanual.operator.synthetic import RAMP_S, START_STEP
@@ -31,30 +44,186 @@ from bimanual.sim.results import Results
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
 
-#: The compared controllers, in the report's order: label -> how to make its scenario.
-FUZZY, FIXED, FIXED_TOP = "fuzzy", "fixed (Kp0, Kd0)", "fixed (top of fuzzy range)"
-CONTROLLERS = (FUZZY, FIXED, FIXED_TOP)
+#: The compared controllers, in the report's order (the fuzzy one is the reference).
+FUZZY, FIXED = "fuzzy", "fixed (Kp0, Kd0)"
+FIXED_FLOOR = "fixed at the fuzzy floor"
+FIXED_MEAN = "fixed at the fuzzy time-mean (training)"
+FIXED_MAX = "fixed at the fuzzy maximum"
+SCHEDULE = "gain schedule over the fuzzy range"
+CONTROLLERS = (FUZZY, FIXED, FIXED_FLOOR, FIXED_MEAN, FIXED_MAX, SCHEDULE)
+#: What each compared controller is, for the reports.
+DESCRIPTIONS = {
+    FUZZY: "PD + feed-forward, Kp0 + dKp_max y, y from Tables III/IV (the paper's)",
+    FIXED: "PD + feed-forward at Kp0, Kd0 (the paper's non-fuzzy controller)",
+    FIXED_FLOOR: "fixed Kp0 + dKp_max y_min, Kd0 + dKd_max y_min: the lowest fuzzy gains",
+    FIXED_MEAN: "fixed at the fuzzy gains' time mean on the calibration's training operators",
+    FIXED_MAX: "fixed Kp0 + dKp_max y_max, Kd0 + dKd_max y_max: the highest fuzzy gains",
+    SCHEDULE: "gain-schedule from the fuzzy floor over its range, the fuzzy input scales",
+}
 PAPER_OPERATOR = "paper back-and-forth"
 
 
-def controller_scenario(base: Scenario, label: str) -> Scenario:
-    """``base`` with the compared controller ``label``."""
+@dataclass(frozen=True)
+class FuzzyControls:
+    """What the controls of a scenario's fuzzy controller need: its range and mean gains.
+
+    Attributes
+    ----------
+    range : GainRange
+        The output range of each rule base (:func:`~bimanual.fuzzy.output_range
+        .scheduler_range`).
+    mean_kp, mean_kd : tuple of float or None
+        Per joint, the fuzzy controller's gains averaged over time and over the training
+        operators [N m/rad], [N m s/rad] (:func:`time_mean_gains`); None: not measured.
+    training_operators : tuple of str
+        The operators they were measured on.
+    training_completed : int
+        How many of those runs completed (the others are averaged over the time they ran).
+    """
+
+    range: GainRange
+    mean_kp: tuple[float, ...] | None = None
+    mean_kd: tuple[float, ...] | None = None
+    training_operators: tuple[str, ...] = ()
+    training_completed: int = 0
+
+    def summary(self, base: Scenario) -> dict[str, Any]:
+        """As JSON values: the range of y, the gains it spans in units of Kp0, Kd0."""
+        gains, fuzzy = base.config.controller, base.config.controller.table("fuzzy")
+        kp0, kd0 = np.asarray(gains.kp0_nm_per_rad), np.asarray(gains.kd0_nm_s_per_rad)
+
+        def relative(y: float, d_max: Any, g0: Any) -> list[float]:
+            return (1.0 + np.asarray(d_max) * y / g0).tolist()
+
+        r = self.range
+        out = {
+            "y": r.as_dict(),
+            "kp_floor_over_kp0": relative(r.dkp.y_min, fuzzy.dkp_max, kp0),
+            "kp_max_over_kp0": relative(r.dkp.y_max, fuzzy.dkp_max, kp0),
+            "kd_floor_over_kd0": relative(r.dkd.y_min, fuzzy.dkd_max, kd0),
+            "kd_max_over_kd0": relative(r.dkd.y_max, fuzzy.dkd_max, kd0),
+            "training_operators": list(self.training_operators),
+            "training_completed": self.training_completed,
+        }
+        if self.mean_kp is not None and self.mean_kd is not None:
+            out["mean_kp_over_kp0"] = (np.asarray(self.mean_kp) / kp0).tolist()
+            out["mean_kd_over_kd0"] = (np.asarray(self.mean_kd) / kd0).tolist()
+        return out
+
+
+def fuzzy_range(base: Scenario) -> GainRange:
+    """The output range of ``base``'s fuzzy rule bases with its defuzzification."""
+    fuzzy = base.config.controller.table("fuzzy")
+    return _range(fuzzy.dkp_fis, fuzzy.dkd_fis, fuzzy.defuzz)
+
+
+@functools.lru_cache(maxsize=16)
+def _range(dkp_fis: str, dkd_fis: str, defuzz: str) -> GainRange:
+    """One search per rule bases and method in a process (~0.5 s each)."""
+    return gain_range(load_rule_base(dkp_fis, defuzz), load_rule_base(dkd_fis, defuzz))
+
+
+def _gains_at(base: Scenario, y_p: float, y_d: float) -> dict[str, Any]:
+    """Overrides: fixed ``pd-ff`` gains ``Kp0 + dKp_max y_p``, ``Kd0 + dKd_max y_d``."""
+    gains, fuzzy = base.config.controller, base.config.controller.table("fuzzy")
+    return {
+        "controller.name": "pd-ff",
+        "controller.kp0_nm_per_rad": (
+            np.asarray(gains.kp0_nm_per_rad) + y_p * np.asarray(fuzzy.dkp_max)
+        ).tolist(),
+        "controller.kd0_nm_s_per_rad": (
+            np.asarray(gains.kd0_nm_s_per_rad) + y_d * np.asarray(fuzzy.dkd_max)
+        ).tolist(),
+    }
+
+
+def _schedule_over_range(base: Scenario, r: GainRange) -> dict[str, Any]:
+    """Overrides: ``gain-schedule`` from the fuzzy floor over the fuzzy range, its scales."""
+    fuzzy = base.config.controller.table("fuzzy")
+    return {
+        **_gains_at(base, r.dkp.y_min, r.dkd.y_min),
+        "controller.name": "gain-schedule",
+        "controller.gain_schedule.e_scale": list(fuzzy.e_scale),
+        "controller.gain_schedule.de_scale": list(fuzzy.de_scale),
+        "controller.gain_schedule.dkp_max": (
+            np.asarray(fuzzy.dkp_max) * (r.dkp.y_max - r.dkp.y_min)
+        ).tolist(),
+        "controller.gain_schedule.dkd_max": (
+            np.asarray(fuzzy.dkd_max) * (r.dkd.y_max - r.dkd.y_min)
+        ).tolist(),
+    }
+
+
+def controller_scenario(
+    base: Scenario, label: str, controls: FuzzyControls | None = None
+) -> Scenario:
+    """``base`` with the compared controller ``label``.
+
+    The controls are built from ``controls`` (default: the range of ``base``'s rule bases,
+    computed here); the time-mean control needs ``controls`` with measured mean gains.
+    """
     if label == FUZZY:
         return base.with_controller("fuzzy-pd-ff")
     if label == FIXED:
         return base.with_controller("pd-ff")
-    if label == FIXED_TOP:
-        gains, fuzzy = base.config.controller, base.config.controller.table("fuzzy")
-        return base.with_overrides(
-            {
-                "controller.name": "pd-ff",
-                "controller.kp0_nm_per_rad": np.add(gains.kp0_nm_per_rad, fuzzy.dkp_max).tolist(),
-                "controller.kd0_nm_s_per_rad": np.add(
-                    gains.kd0_nm_s_per_rad, fuzzy.dkd_max
-                ).tolist(),
-            }
-        )
-    raise ValueError(f"unknown compared controller {label!r}")
+    if label not in CONTROLLERS:
+        raise ValueError(f"unknown compared controller {label!r}")
+    r = controls.range if controls is not None else fuzzy_range(base)
+    if label == FIXED_FLOOR:
+        return base.with_overrides(_gains_at(base, r.dkp.y_min, r.dkd.y_min))
+    if label == FIXED_MAX:
+        return base.with_overrides(_gains_at(base, r.dkp.y_max, r.dkd.y_max))
+    if label == SCHEDULE:
+        return base.with_overrides(_schedule_over_range(base, r))
+    if controls is None or controls.mean_kp is None or controls.mean_kd is None:
+        raise ValueError(f"{label!r} needs the fuzzy gains' time mean (time_mean_gains)")
+    return base.with_overrides(
+        {
+            "controller.name": "pd-ff",
+            "controller.kp0_nm_per_rad": list(controls.mean_kp),
+            "controller.kd0_nm_s_per_rad": list(controls.mean_kd),
+        }
+    )
+
+
+def _mean_gains_of(job: tuple[Scenario, str]) -> tuple[NDArray[np.float64], bool]:
+    """One training run of the fuzzy controller: its per-joint time-mean ``[kp, kd]``."""
+    scenario, operator = job
+    results = simulate(scenario, operator_source(scenario, operator))
+    kp, kd = results["kp"][1:], results["kd"][1:]
+    return np.concatenate([kp.mean(axis=0), kd.mean(axis=0)]), results.outcome == "completed"
+
+
+def time_mean_gains(
+    base: Scenario, seeds: Iterable[int], processes: int | None = None
+) -> FuzzyControls:
+    """The fuzzy controller of ``base`` run on the operators ``human-<seed>``: its gains'
+    time mean per joint, averaged over the runs (each over the ticks it ran), and its range.
+
+    .. math:: \\bar K_{p,i} = \\frac{1}{R} \\sum_r \\frac{1}{T_r} \\sum_t K_{p,i}(t)
+
+    ``seeds`` should be the calibration's training seeds, disjoint from the evaluated
+    operators', so that no evaluated run informs the control.
+    """
+    fuzzy = controller_scenario(base, FUZZY)
+    operators = [f"human-{s}" for s in seeds]
+    jobs = [(fuzzy, o) for o in operators]
+    n = min(processes or os.cpu_count() or 1, len(jobs))
+    if n <= 1:
+        done = [_mean_gains_of(j) for j in jobs]
+    else:
+        simulate(fuzzy.with_overrides({"time.duration_s": 0.002}))  # compile before the fork
+        with mp.get_context("fork").Pool(n, initializer=die_with_parent) as pool:
+            done = pool.map(_mean_gains_of, jobs)
+    mean = np.mean([g for g, _ in done], axis=0)
+    k = len(base.follower.joint_names)
+    return FuzzyControls(
+        fuzzy_range(base),
+        tuple(mean[:k].tolist()),
+        tuple(mean[k:].tolist()),
+        tuple(operators),
+        sum(ok for _, ok in done),
+    )
 
 
 def human_operator(base: Scenario, seed: int) -> HumanOperator:
@@ -165,6 +334,9 @@ class RunSummary:
         (:func:`bimanual.sim.metrics.distance_error_ramp`); None otherwise.
     max_palm_tilt_deg : float or None
         The largest tilt of either palm off the line to the other hand over the run [deg].
+    cause : str or None
+        Why a lost ball was lost (``hands_apart``, ``palm_tilt``: the event's ``cause``);
+        None for every other outcome.
 
     The nine fields from ``steady_mean_abs_distance_error_m`` to
     ``startup_max_abs_distance_error_m`` are :data:`HEADLINE_METRICS` (formulas in
@@ -194,6 +366,7 @@ class RunSummary:
     de_leaves_zero: float | None = None
     steady_distance_error_ramp_m: float | None = None
     max_palm_tilt_deg: float | None = None
+    cause: str | None = None
 
     @classmethod
     def of(cls, operator: str, variant: str, results: Results) -> RunSummary:
@@ -215,6 +388,7 @@ class RunSummary:
             **_zero_shares(results),
             steady_distance_error_ramp_m=metrics["metrics"].get("steady.distance_error_ramp_m"),
             max_palm_tilt_deg=_largest(metrics["palm_tilt"].values()),
+            cause=end_cause(results),
         )
 
     def row(self, label: str = "variant") -> dict[str, Any]:
@@ -223,6 +397,11 @@ class RunSummary:
         The paper's reproduction names its variants ``controller``: they are its controllers.
         """
         return {(label if k == "variant" else k): v for k, v in asdict(self).items()}
+
+
+def end_cause(results: Results) -> str | None:
+    """The ``cause`` of the event that ended ``results`` (a lost ball's), None if none."""
+    return next((e.get("cause") for e in results.events if e["event"] == results.outcome), None)
 
 
 def _largest(values: Iterable[float | None]) -> float | None:
@@ -336,12 +515,14 @@ def run_paired(
 def run_comparison(
     base: Scenario,
     n_humans: int,
+    controls: FuzzyControls,
     keep: Iterable[str] = (PAPER_OPERATOR,),
     processes: int | None = None,
     progress: Callable[[RunSummary], None] | None = None,
 ) -> PairedRuns:
-    """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators."""
-    variants = {label: controller_scenario(base, label) for label in CONTROLLERS}
+    """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators,
+    the controls made from ``controls`` (:func:`time_mean_gains`)."""
+    variants = {label: controller_scenario(base, label, controls) for label in CONTROLLERS}
     return run_paired(variants, operator_labels(n_humans), keep, processes, progress)
 
 

@@ -43,7 +43,13 @@ from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.interrupts import die_with_parent
 from bimanual.report import figures
 from bimanual.report.document import Figure, Report, Section, Table, write_html, write_markdown
-from bimanual.report.stats import PAPER, comparison_table
+from bimanual.report.stats import (
+    PAPER,
+    decomposition,
+    outcome_table,
+    paired_difference,
+    paired_over_completed,
+)
 from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.results import Results
 from bimanual.sim.scenario import Scenario, load_scenario
@@ -131,7 +137,9 @@ class RobustnessRun:
     max_abs_m: float | None
 
 
-def _robustness(base: Scenario, payload_kg: float) -> list[RobustnessRun]:
+def _robustness(
+    base: Scenario, payload_kg: float, controls: cmp.FuzzyControls
+) -> list[RobustnessRun]:
     """Every compared controller on the paper's operator with ``payload_kg`` the model lacks.
 
     The paper's scenario gives the feed-forward the exact arm; a mass at the hand that the
@@ -142,14 +150,14 @@ def _robustness(base: Scenario, payload_kg: float) -> list[RobustnessRun]:
     heavy = base.with_overrides({"follower.plant.payload_kg": payload_kg})
     out = []
     for label in cmp.CONTROLLERS:
-        r = simulate(cmp.controller_scenario(heavy, label))
+        r = simulate(cmp.controller_scenario(heavy, label, controls))
         d = r.metrics()["distance_error"]
         out.append(
             RobustnessRun(
                 label,
                 payload_kg,
                 r.outcome,
-                next((e.get("cause", "") for e in r.events if e["event"] == r.outcome), ""),
+                cmp.end_cause(r) or "",
                 r.duration_s,
                 d["mean_abs_m"],
                 d["max_abs_m"],
@@ -178,8 +186,8 @@ def _compile_loops(scenarios: Sequence[Scenario]) -> None:
 
 
 def _compile_law_ik_and_analysis() -> None:
-    """Compile (or load) the fuzzy law, the IK experiment's kernels, the runs' metrics and
-    the control surfaces' evaluation.
+    """Compile (or load) the fuzzy and gain-schedule laws, the IK experiment's kernels, the
+    runs' metrics and the control surfaces' evaluation.
 
     The IK experiment runs two half-second trials of each mode: every kernel it calls, and
     the statistics (two trials, a window past the start) are defined.
@@ -188,6 +196,7 @@ def _compile_law_ik_and_analysis() -> None:
     from bimanual.sim.metrics import compile_window_values
 
     get_controller("fuzzy-pd-ff").compiled_law()
+    get_controller("gain-schedule").compiled_law()  # the rule-free control's law
     for mode in ("paper", "clik"):
         run(IkPrecisionConfig(trials=2, mode=mode, duration_s=0.5))
     compile_window_values()
@@ -286,16 +295,18 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         loop.get()  # the tick is in numba's cache now: the comparison's workers load it
         calibration, base = _calibrated(base_file, config)
         clock.done("loading and calibration")
+        controls = _controls(base, config)
+        clock.done("the fuzzy controls (range, training time-mean)")
         tick(1)
         paired = cmp.run_comparison(
-            base, config.n_humans, keep=(cmp.PAPER_OPERATOR,), processes=config.processes,
-            progress=lambda _r: tick(1),
+            base, config.n_humans, controls, keep=(cmp.PAPER_OPERATOR,),
+            processes=config.processes, progress=lambda _r: tick(1),
         )  # fmt: skip
         clock.done("comparison")
         realistic = _realistic(config, tick)
         clock.done("realistic follower")
         choices = _paper_choices(base_file, base, paired, config.processes)
-        robustness = _robustness(base, config.payload_kg)
+        robustness = _robustness(base, config.payload_kg, controls)
         clock.done("paper's choices and robustness")
         figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
         clock.done("figures")
@@ -306,7 +317,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         ik = {s["mode"]: s for s in ik_summaries}
         tick(2)
     runs = paired.summaries
-    stats = _statistics(runs)
+    analysis = _analysis(runs, controls, base)
     wall = clock.elapsed()
     timing = {**clock.phases, IK_PHASE: ik_wall}
     parameters = _parameters(base, config)
@@ -315,7 +326,8 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         "calibration": _calibration_summary(calibration),
         "paper_choices": [asdict(c) for c in choices],
         "robustness": [asdict(r) for r in robustness],
-        "statistics": stats,
+        "controllers": dict(cmp.DESCRIPTIONS),
+        **analysis,
         "ik": ik,
         "realistic": realistic.summary() if realistic is not None else None,
         "paper": PAPER,
@@ -326,10 +338,13 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
     inputs = _Inputs(
         base_file.config.controller.table("fuzzy"), calibration, base.follower.joint_names
     )
-    report = _report(parameters, figs, runs, inputs, choices, robustness, stats, ik, wall, timing)
+    report = _report(
+        parameters, figs, runs, inputs, choices, robustness, analysis, ik, wall, timing
+    )
     if realistic is not None:  # after the paired statistics of the paper's scenario
         sections = list(report.sections)
-        report = replace(report, sections=[*sections[:4], realistic.section(), *sections[4:]])
+        at = _REALISTIC_AT
+        report = replace(report, sections=[*sections[:at], realistic.section(), *sections[at:]])
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
     # Last, renamed into place when complete: a summary.json means the folder is complete.
@@ -346,7 +361,13 @@ class RealisticComparison:
     scenario: str  # the file
     calibration: Calibration
     runs: Sequence[RunSummary]
-    stats: dict[str, Any]
+    analysis: dict[str, Any]  # _analysis: statistics, outcomes, fuzzy_range, level_vs_rules
+
+    @property
+    def stats(self) -> dict[str, Any]:
+        """The paired statistics of each metric (over completed runs)."""
+        stats: dict[str, Any] = self.analysis["statistics"]
+        return stats
 
     def summary(self) -> dict[str, Any]:
         """As JSON values (``summary.json``'s ``realistic``)."""
@@ -354,12 +375,11 @@ class RealisticComparison:
             "scenario": self.scenario,
             "calibration": _calibration_summary(self.calibration),
             "rows": [r.row("controller") for r in self.runs],
-            "statistics": self.stats,
+            **self.analysis,
         }
 
     def section(self) -> Section:
-        """The report's section: the rule of the gains, the verdict, the paired tables."""
-        n = len(self.stats["mean_abs_m"]["operators"])
+        """The report's section: the rule of the gains, the verdict, outcomes, paired tables."""
         return Section(
             "On a realistic iCub follower",
             text=[
@@ -371,13 +391,19 @@ class RealisticComparison:
                 "with the others free: Kp0 = m_i w^2, Kd0 = 2 m_i w, m_i = 1 / (M^-1)_ii with "
                 "the reflected inertia in M, w = 2 pi 3 rad/s; the fuzzy inputs calibrated on "
                 "the same training operators as above, on this follower.",
-                _verdict(self.stats, n),
+                _verdict(self.analysis),
+                _range_text(self.analysis["fuzzy_range"]),
             ],
             tables=[
-                _stat_table(self.stats[m], STATISTICS[m])
-                for m in ("steady_mean_abs_distance_error_m", "steady_torque_rate_rms_nm_per_s")
-            ]
-            + [_run_table([r for r in self.runs if r.operator == cmp.PAPER_OPERATOR])],
+                _outcome_counts_table(self.analysis["outcomes"]),
+                _outcome_grid(self.runs),
+                _level_table(self.analysis["level_vs_rules"]),
+                *(
+                    _stat_table(self.stats[m], STATISTICS[m])
+                    for m in ("steady_mean_abs_distance_error_m", "steady_torque_rate_rms_nm_per_s")
+                ),
+                _run_table([r for r in self.runs if r.operator == cmp.PAPER_OPERATOR]),
+            ],
         )
 
 
@@ -386,11 +412,13 @@ def _realistic(config: ReproduceConfig, tick: Any) -> RealisticComparison | None
     if config.realistic is None:
         return None
     calibration, base = _calibrated(_scenario_file(config.realistic, config), config)
+    controls = _controls(base, config)
     paired = cmp.run_comparison(
-        base, config.n_humans, keep=(), processes=config.processes, progress=lambda _r: tick(1)
-    )
-    stats = _statistics(paired.summaries)
-    return RealisticComparison(config.realistic.name, calibration, paired.summaries, stats)
+        base, config.n_humans, controls, keep=(), processes=config.processes,
+        progress=lambda _r: tick(1),
+    )  # fmt: skip
+    analysis = _analysis(paired.summaries, controls, base)
+    return RealisticComparison(config.realistic.name, calibration, paired.summaries, analysis)
 
 
 def _scenario_file(path: Path, config: ReproduceConfig) -> Scenario:
@@ -410,11 +438,101 @@ def _calibrated(scenario: Scenario, config: ReproduceConfig) -> tuple[Calibratio
     return calibration, scenario.with_overrides(calibration.overrides())
 
 
+def _controls(base: Scenario, config: ReproduceConfig) -> cmp.FuzzyControls:
+    """The fuzzy controller's range and its time-mean gains on the training operators."""
+    return cmp.time_mean_gains(base, config.training_seeds, _processes(config))
+
+
+def _outcomes(runs: Sequence[RunSummary]) -> tuple[dict[str, dict[str, str]], dict[str, Any]]:
+    """``outcomes[controller][operator]`` and the lost balls' ``causes`` alike."""
+    outcomes: dict[str, dict[str, str]] = {c: {} for c in cmp.CONTROLLERS}
+    causes: dict[str, dict[str, str | None]] = {c: {} for c in cmp.CONTROLLERS}
+    for r in runs:
+        outcomes[r.variant][r.operator] = r.outcome
+        causes[r.variant][r.operator] = r.cause
+    return outcomes, causes
+
+
 def _statistics(runs: Sequence[RunSummary]) -> dict[str, Any]:
-    """Each compared statistic, paired over the human-like operators (not the paper's)."""
+    """Each compared statistic over the human-like operators (not the paper's), each
+    controller against the fuzzy one paired over the operators on which both completed: a
+    run that ended early enters no statistic."""
+    humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
+    outcomes, _ = _outcomes(humans)
+    return {
+        m: paired_over_completed(cmp.metric_values(humans, cmp.CONTROLLERS, m), outcomes, m)
+        for m in STATISTICS
+    }
+
+
+#: The metrics whose fuzzy advantage is split into its level and its rules.
+DECOMPOSED = ("steady_mean_abs_distance_error_m", "mean_abs_m")
+
+
+def _level_vs_rules(runs: Sequence[RunSummary]) -> dict[str, Any]:
+    """The fuzzy controller's advantage over fixed Kp0 split into its gain level and its rules.
+
+    Over the human operators on which fixed (Kp0, Kd0), the matched level (fixed at the
+    fuzzy time-mean gains of the training operators) and the fuzzy controller all completed:
+
+    .. math:: \\underbrace{m_{fixed} - m_{fuzzy}}_{total} =
+              \\underbrace{m_{fixed} - m_{matched}}_{level} +
+              \\underbrace{m_{matched} - m_{fuzzy}}_{rules}
+
+    each a paired difference with its 95% t interval (positive: the second one lower); the
+    same through the fuzzy floor; and the rule-free schedule over the fuzzy range minus the
+    fuzzy controller, over the operators both completed.
+    """
+    humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
+    outcomes, _ = _outcomes(humans)
+    out: dict[str, Any] = {}
+    for m in DECOMPOSED:
+        values = {
+            c: {o: v for o, v in by.items() if v is not None and outcomes[c].get(o) == "completed"}
+            for c, by in cmp.metric_values(humans, cmp.CONTROLLERS, m).items()
+        }
+        matched = decomposition(values, (cmp.FIXED, cmp.FUZZY), cmp.FIXED_MEAN)
+        floor = decomposition(values, (cmp.FIXED, cmp.FUZZY), cmp.FIXED_FLOOR)
+        both = sorted(set(values[cmp.SCHEDULE]) & set(values[cmp.FUZZY]))
+        schedule = (
+            paired_difference(
+                [values[cmp.SCHEDULE][o] for o in both], [values[cmp.FUZZY][o] for o in both]
+            )
+            if len(both) >= 2
+            else None
+        )
+        out[m] = {
+            "matched_level": cmp.FIXED_MEAN,
+            **_renamed(matched, "level_fixed_minus_matched", "rules_matched_minus_fuzzy"),
+            "via_floor": _renamed(floor, "level_fixed_minus_floor", "rules_floor_minus_fuzzy"),
+            "schedule_minus_fuzzy": {"operators": both, "pairs": len(both), "difference": schedule},
+        }
+    return out
+
+
+def _renamed(split: dict[str, Any], first: str, second: str) -> dict[str, Any]:
+    """A :func:`~bimanual.report.stats.decomposition` with its terms named for what they are."""
+    return {
+        "operators": split["operators"],
+        "pairs": split["pairs"],
+        "total_fixed_minus_fuzzy": split["total"],
+        first: split["first"],
+        second: split["second"],
+        "level_share": split["first_share"],
+    }
+
+
+def _analysis(
+    runs: Sequence[RunSummary], controls: cmp.FuzzyControls, base: Scenario
+) -> dict[str, Any]:
+    """Outcomes first, then the paired statistics over completed runs, the fuzzy range and
+    the level-against-rules split (``summary.json``'s keys of the same names)."""
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
     return {
-        m: comparison_table(cmp.metric_values(humans, cmp.CONTROLLERS, m), m) for m in STATISTICS
+        "outcomes": outcome_table(*_outcomes(humans)),
+        "statistics": _statistics(runs),
+        "fuzzy_range": controls.summary(base),
+        "level_vs_rules": _level_vs_rules(runs),
     }
 
 
@@ -756,13 +874,14 @@ def _report(
     inputs: _Inputs,
     choices: Sequence[PaperChoice],
     robustness: Sequence[RobustnessRun],
-    stats: dict[str, Any],
+    analysis: dict[str, Any],
     ik: dict[str, Any],
     wall: float,
     timing: dict[str, float],
 ) -> Report:
     """Everything the HTML and Markdown documents show."""
-    n = len(stats["mean_abs_m"]["operators"])
+    stats = analysis["statistics"]
+    n = sum(1 for o in analysis["outcomes"]["by_operator"] if o != cmp.PAPER_OPERATOR)
     captions = {
         "fig5_paper": "Fig. 5: the paper's open-loop IK (worst trial, and every trial)",
         "fig5_clik": "Fig. 5 with closed-loop IK",
@@ -783,7 +902,7 @@ def _report(
         "inputs are calibrated on training operators that are never evaluated; every operator "
         "starts at rest. Every number below comes from this run; the parameters are listed at "
         "the end.",
-        verdict=_verdict(stats, n),
+        verdict=_verdict(analysis),
         sections=[
             Section("Against the paper", tables=[_paper_table(runs), _ik_table(ik)]),
             Section(
@@ -810,13 +929,33 @@ def _report(
                 ],
             ),
             Section(
+                f"Outcomes on {n} seeded human-like operators",
+                text=[
+                    "How often each controller kept the ball to the end, with a 95% Wilson "
+                    "interval, and the exact McNemar (sign) test of its completions against the "
+                    "fuzzy controller's, paired by operator; then every operator's outcome. "
+                    "A run that did not complete enters no statistic below."
+                ],
+                tables=[_outcome_counts_table(analysis["outcomes"]), _outcome_grid(runs)],
+            ),
+            Section(
+                "The fuzzy controller's range, and the controls that separate rules from level",
+                text=[
+                    _range_text(analysis["fuzzy_range"]),
+                    *(f"{label}: {what}." for label, what in cmp.DESCRIPTIONS.items()),
+                ],
+                tables=[_level_table(analysis["level_vs_rules"])],
+            ),
+            Section(
                 f"Across {n} seeded human-like operators",
                 text=[
                     "Paired over operators (same input, same initial state for every "
-                    "controller). Differences are fuzzy minus the other controller with a 95% t "
-                    "interval; negative favours the fuzzy controller. 'Fuzzy wins' counts the "
-                    "operators on which the fuzzy controller had the lower value. The steady "
-                    "window is t >= 1 s, the start-up window the first second."
+                    "controller), each controller against the fuzzy one only over the operators "
+                    "on which both completed ('pairs'); mean and sd over each controller's own "
+                    "completed runs ('runs'). Differences are fuzzy minus the other controller "
+                    "with a 95% t interval; negative favours the fuzzy controller. 'Fuzzy wins' "
+                    "counts the pairs in which the fuzzy controller had the lower value. The "
+                    "steady window is t >= 1 s, the start-up window the first second."
                 ],
                 tables=[_stat_table(stats[m], STATISTICS[m]) for m in stats],
             ),
@@ -837,50 +976,169 @@ def _report(
     )
 
 
+#: Where the realistic follower's section goes among the report's sections: after the paired
+#: statistics of the paper's scenario.
+_REALISTIC_AT = 6
+
+
+def _interval(d: dict[str, Any] | None, unit: str = "") -> str:
+    """A paired difference as ``mean [low, high]`` (``-`` without one)."""
+    if d is None:
+        return "-"
+    if d["ci_low"] != d["ci_low"]:  # every difference equal: no interval
+        return f"{d['mean']:+.3e}{unit} (no spread)"
+    return f"{d['mean']:+.3e}{unit} [{d['ci_low']:+.3e}, {d['ci_high']:+.3e}]"
+
+
 def _stat_table(table: dict[str, Any], caption: str) -> Table:
+    """Per controller: its completed runs' mean and sd; against the fuzzy one, paired."""
     rows = []
     for c, ms in table["per_controller"].items():
+        own = [ms["n"], ms.get("mean", "-"), ms.get("sd", "-")]
         vs = table["versus"].get(c)
         if vs is None:
-            rows.append([c, ms["mean"], ms["sd"], "-", "-", "-"])
-        else:
-            d = vs["difference"]
-            interval = f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
-            rows.append([c, ms["mean"], ms["sd"], d["mean"], interval, f"{vs['wins']} / {d['n']}"])
+            rows.append([c, *own, "-", "-", "-", "-"])
+            continue
+        d = vs["difference"]
+        if d is None:
+            rows.append([c, *own, vs["pairs"], "-", "-", "-"])
+            continue
+        interval = "-" if d["ci_low"] != d["ci_low"] else f"[{d['ci_low']:.3e}, {d['ci_high']:.3e}]"
+        rows.append([c, *own, vs["pairs"], d["mean"], interval, f"{vs['wins']} / {vs['pairs']}"])
     return Table(
-        ["controller", "mean", "sd", "fuzzy - this", "95% CI", "fuzzy wins"], rows, caption
+        ["controller", "runs", "mean", "sd", "pairs", "fuzzy - this", "95% CI", "fuzzy wins"],
+        rows,
+        caption + " (completed runs only)",
     )
 
 
-def _compared(stat: dict[str, Any], label: str) -> tuple[str, dict[str, Any], int]:
-    """How the fuzzy controller compares with ``label`` on one statistic: word, difference."""
+def _outcome_counts_table(outcomes: dict[str, Any]) -> Table:
+    """Per controller: completed with its Wilson interval, losses by cause, the McNemar test."""
+    rows = []
+    for c, o in outcomes["per_controller"].items():
+        w = o["completion"]
+        causes = ", ".join(f"{k} {n}" for k, n in o["dropped_by_cause"].items()) or "-"
+        other = ", ".join(f"{k} {n}" for k, n in o["other"].items()) or "-"
+        vs = outcomes["versus"].get(c)
+        test = "-" if vs is None else (f"{vs['only_a']} / {vs['only_b']}, p = {vs['p_value']:.3g}")
+        rows.append([
+            c, f"{o['completed']} / {o['runs']}", f"[{w['ci_low']:.2f}, {w['ci_high']:.2f}]",
+            o["ball_dropped"], causes, o["ball_damaged"], o["diverged"], other, test,
+        ])  # fmt: skip
+    return Table(
+        ["controller", "completed", "95% Wilson", "dropped", "dropped by cause", "damaged",
+         "diverged", "other", "only fuzzy / only this completed, exact McNemar"],
+        rows,
+        "Outcomes over the human-like operators",
+    )  # fmt: skip
+
+
+def _outcome_grid(runs: Sequence[RunSummary]) -> Table:
+    """Every operator's outcome for every controller (a lost ball with its cause)."""
+    cell = {(r.operator, r.variant): r.outcome + (f" ({r.cause})" if r.cause else "") for r in runs}
+    operators = list(dict.fromkeys(r.operator for r in runs))
+    return Table(
+        ["operator", *cmp.CONTROLLERS],
+        [[o, *(cell.get((o, c), "-") for c in cmp.CONTROLLERS)] for o in operators],
+        "Every operator's outcome, every controller",
+    )
+
+
+def _range_text(fuzzy_range: dict[str, Any]) -> str:
+    """The fuzzy gains' floor and maximum in units of Kp0, Kd0, and the time-mean level."""
+
+    def span(key: str) -> str:
+        lo, hi = min(fuzzy_range[key]), max(fuzzy_range[key])
+        return f"{lo:.3f}" if hi - lo < 5e-4 else f"{lo:.3f}..{hi:.3f}"
+
+    y = fuzzy_range["y"]
+    text = (
+        "Computed from the rule bases and their defuzzification over the whole (saturated) "
+        f"input box: dKp's output y in [{y['dkp']['y_min']:.4f}, {y['dkp']['y_max']:.4f}], "
+        f"dKd's in [{y['dkd']['y_min']:.4f}, {y['dkd']['y_max']:.4f}]; so the fuzzy gains never "
+        f"go below Kp = {span('kp_floor_over_kp0')} Kp0, Kd = {span('kd_floor_over_kd0')} Kd0 "
+        f"(even at zero error) nor above Kp = {span('kp_max_over_kp0')} Kp0, "
+        f"Kd = {span('kd_max_over_kd0')} Kd0."
+    )
+    if "mean_kp_over_kp0" in fuzzy_range:
+        text += (
+            f" Their time mean on the {len(fuzzy_range['training_operators'])} training "
+            f"operators ({fuzzy_range['training_completed']} completed): Kp = "
+            f"{span('mean_kp_over_kp0')} Kp0, Kd = {span('mean_kd_over_kd0')} Kd0 per joint."
+        )
+    return text
+
+
+def _level_table(level: dict[str, Any]) -> Table:
+    """The fuzzy advantage over fixed Kp0 split into level and rules, per metric."""
+    rows = []
+    for m, split in level.items():
+        for name, part, a, b in (
+            ("matched level", split, "level_fixed_minus_matched", "rules_matched_minus_fuzzy"),
+            ("floor", split["via_floor"], "level_fixed_minus_floor", "rules_floor_minus_fuzzy"),
+        ):
+            share = part["level_share"]
+            rows.append([
+                m, name, part["pairs"], _interval(part["total_fixed_minus_fuzzy"]),
+                _interval(part[a]), _interval(part[b]),
+                "-" if share is None else f"{100 * share:.0f}%",
+            ])  # fmt: skip
+        sched = split["schedule_minus_fuzzy"]
+        rows.append(
+            [m, "schedule - fuzzy", sched["pairs"], "-", "-", _interval(sched["difference"]), "-"]
+        )
+    return Table(
+        ["metric", "through", "pairs", "total: fixed Kp0 - fuzzy", "level: fixed Kp0 - control",
+         "rules: control - fuzzy", "level's share"],
+        rows,
+        "The fuzzy controller's advantage over fixed (Kp0, Kd0) = its gain level + its rules, "
+        "each a paired mean difference with its 95% t interval over the operators on which all "
+        "three completed (positive: the later one has the lower error); the control is fixed "
+        "gains at the fuzzy time-mean (training operators) or at the fuzzy floor; last, the "
+        "rule-free schedule over the fuzzy range minus the fuzzy controller",
+    )  # fmt: skip
+
+
+def _compared(stat: dict[str, Any], label: str) -> tuple[str, dict[str, Any] | None, int, int]:
+    """How the fuzzy controller compares with ``label`` on one statistic: word, difference,
+    wins and pairs (word ``cannot be compared with`` below two pairs)."""
     vs = stat["versus"][label]
     d = vs["difference"]
+    if d is None:
+        return "cannot be compared with", None, vs["wins"], vs["pairs"]
     if d["ci_high"] < 0:
         word = "beats"
     elif d["ci_low"] > 0:
         word = "loses to"
     else:
         word = "is not distinguishable from"
-    return word, d, vs["wins"]
+    return word, d, vs["wins"], vs["pairs"]
 
 
-def _verdict(stats: dict[str, Any], n: int) -> str:
-    """One sentence per comparator: tracking (steady mean |d|) and the effort it costs."""
-    track, effort = (
-        stats["steady_mean_abs_distance_error_m"],
-        stats["steady_torque_rate_rms_nm_per_s"],
+def _verdict(analysis: dict[str, Any]) -> str:
+    """Outcomes first, then per comparator: tracking (steady mean |d|) over the operators both
+    completed, and the effort it costs."""
+    outcomes = analysis["outcomes"]
+    track = analysis["statistics"]["steady_mean_abs_distance_error_m"]
+    effort = analysis["statistics"]["steady_torque_rate_rms_nm_per_s"]["per_controller"]
+    kept = ", ".join(
+        f"{c} {o['completed']} of {o['runs']}" for c, o in outcomes["per_controller"].items()
     )
     parts = []
-    for label in (cmp.FIXED, cmp.FIXED_TOP):
-        word, d, wins = _compared(track, label)
+    for label in (cmp.FIXED, cmp.FIXED_MEAN, cmp.FIXED_MAX, cmp.SCHEDULE):
+        word, d, wins, pairs = _compared(track, label)
+        if d is None:
+            parts.append(f"the fuzzy controller {word} {label} ({pairs} operators both kept it)")
+            continue
         ratio = (
-            effort["per_controller"][cmp.FUZZY]["mean"] / effort["per_controller"][label]["mean"]
+            effort[cmp.FUZZY]["mean"] / effort[label]["mean"]
+            if "mean" in effort[cmp.FUZZY] and "mean" in effort[label]
+            else float("nan")
         )
         parts.append(
             f"the fuzzy controller {word} {label} on the steady mean distance error "
-            f"(fuzzy lower on {wins} of {d['n']} operators; mean difference {d['mean']:.2e} m, "
-            f"95% CI [{d['ci_low']:.2e}, {d['ci_high']:.2e}]) at {ratio:.2f}x its torque-rate "
-            "effort"
+            f"(over the {pairs} operators both completed: fuzzy lower on {wins}; mean difference "
+            f"{d['mean']:.2e} m, 95% CI [{d['ci_low']:.2e}, {d['ci_high']:.2e}]) at {ratio:.2f}x "
+            "its torque-rate effort"
         )
-    return "Across the seeded operators, " + "; ".join(parts) + "."
+    return f"Kept the ball on the human-like operators: {kept}. " + "; ".join(parts) + "."
