@@ -13,9 +13,18 @@ from bimanual.rundir import RunDir
 from bimanual.sim.overrides import DEFAULT_SCENARIO, parse_overrides
 
 _EPILOG = """\
-variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax) or a controller's name;
-the first one is the reference. Examples:
+variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax), a controller's name, or
+a control of the scenario's fuzzy controller (its [controller.fuzzy] table):
+  fuzzy-floor           fixed gains at the fuzzy floor, Kp0 + dKp_max y_min (likewise Kd)
+  fuzzy-max             fixed gains at the fuzzy maximum, Kp0 + dKp_max y_max
+  fuzzy-mean            fixed gains at the fuzzy gains' time mean on the calibration's
+                        training operators (human-1000..1009, run first)
+  fuzzy-range-schedule  gain-schedule from the fuzzy floor over the fuzzy range
+                        (dKp_max (y_max - y_min)), with the fuzzy table's input scales
+(y_min, y_max: the rule bases' output range, computed from the rules and the
+defuzzification). The first variant is the reference. Examples:
   bimanual compare --variant fuzzy-pd-ff --variant pd-ff
+  bimanual compare --variant fuzzy-pd-ff --variant fuzzy-mean --variant fuzzy-range-schedule
   bimanual compare --variant fuzzy-pd-ff \\
       --variant 'fuzzy, centre of sets: controller.fuzzy.defuzz="centre-of-sets"' \\
       --set follower.plant.payload_kg=0.1 --humans 20

@@ -121,6 +121,7 @@ def summarise(
             for c, t in best.items()
         },
         "held_out": held_out,
+        "outcome_statistics": duel.outcome_statistics(complete) if complete else None,
         "error": error,
         "effort": effort,
         "verdict": duel.verdict(error, effort, len(test)),

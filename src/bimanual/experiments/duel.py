@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from bimanual.report.stats import comparison_table
+from bimanual.report.stats import comparison_table, outcome_table
 
 
 def paired(
@@ -30,6 +30,16 @@ def paired(
     if len(shared) < 2:
         return None
     return comparison_table({c: {o: v[o] for o in shared} for c, v in values.items()}, metric)
+
+
+def outcome_statistics(held_out: Mapping[str, Sequence[Mapping[str, Any]]]) -> dict[str, Any]:
+    """The held-out outcomes per controller (:func:`~bimanual.report.stats.outcome_table`):
+    completions with their 95% Wilson interval, lost balls by cause, each controller against
+    the first by the exact McNemar test, and every operator's outcome."""
+    return outcome_table(
+        {c: {r["operator"]: r["outcome"] for r in rows} for c, rows in held_out.items()},
+        {c: {r["operator"]: r.get("cause") for r in rows} for c, rows in held_out.items()},
+    )
 
 
 def outcomes(rows: Sequence[Mapping[str, Any]]) -> dict[str, int]:
@@ -110,6 +120,8 @@ def markdown(result: Mapping[str, Any]) -> str:
         shown = ", ".join(f"{k} = {v:.4g}" for k, v in best["params"].items())
         counts = ", ".join(f"{k} {n}" for k, n in sorted(best["outcomes"].items()))
         lines.append(f"| {c} | {best['trial']} | {best['value']:.4g} | {counts} | {shown} |")
+    if result.get("outcome_statistics"):
+        lines += ["", *_outcome_lines(result["outcome_statistics"])]
     for table in (result["error"], result["effort"]):
         if table is not None:
             lines += ["", *_paired_table(table)]
@@ -137,5 +149,28 @@ def _paired_table(table: Mapping[str, Any]) -> list[str]:
         lines.append(
             row + f" {d['mean']:+.3g} | [{d['ci_low']:+.3g}, {d['ci_high']:+.3g}] | "
             f"{vs['wins']} / {n} |"
+        )
+    return lines
+
+
+def _outcome_lines(stats: Mapping[str, Any]) -> list[str]:
+    """Held-out completions per controller (95% Wilson), the McNemar test against the first."""
+    ref = next(iter(stats["per_controller"]))
+    lines = [
+        "**Held-out outcomes** (every operator; tracking statistics below only over those all "
+        "completed):",
+        "",
+        f"| controller | completed | 95% Wilson | lost balls by cause | only {ref} / only this "
+        "completed | exact McNemar p |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c, o in stats["per_controller"].items():
+        w = o["completion"]
+        causes = ", ".join(f"{k} {n}" for k, n in o["dropped_by_cause"].items()) or "-"
+        vs = stats["versus"].get(c)
+        test = "- | -" if vs is None else f"{vs['only_a']} / {vs['only_b']} | {vs['p_value']:.3g}"
+        lines.append(
+            f"| {c} | {o['completed']} / {o['runs']} | [{w['ci_low']:.2f}, {w['ci_high']:.2f}] "
+            f"| {causes} | {test} |"
         )
     return lines

@@ -56,6 +56,7 @@ from bimanual.experiments.space import (
 )
 from bimanual.operator import Source
 from bimanual.report import sweep_figures
+from bimanual.report.stats import outcome_counts
 from bimanual.sim.metrics import METRIC_NAMES, RAMP_NAMES, WINDOWS
 from bimanual.sim.overrides import DEFAULT_SCENARIO
 from bimanual.sim.run import ScenarioRuns, simulate
@@ -299,6 +300,7 @@ def _run(
     except Exception as exc:  # a failed run is a row with its outcome, never the sweep's end
         return {**row, "outcome": FAILED, "error": f"{type(exc).__name__}: {exc}"}, 0, 0.0
     row.update(outcome=results.outcome, error=None, duration_s=results.duration_s)
+    row["cause"] = cmp.end_cause(results)
     row.update({m: metrics.get(m) for m in METRIC_COLUMNS})
     return row, len(results.data) - 1, results.wall_time_s
 
@@ -340,6 +342,7 @@ def schema(sweep: Sweep) -> pa.Schema:
             pa.field("seed", pa.int64()),
             pa.field("controller", pa.string()),
             pa.field("outcome", pa.string()),
+            pa.field("cause", pa.string()),  # why a lost ball was lost; null otherwise
             pa.field("error", pa.string()),
             pa.field("duration_s", pa.float64()),
             *(pa.field(m, pa.float64()) for m in METRIC_COLUMNS),
@@ -379,10 +382,27 @@ def read_dataset(root: Path) -> pa.Table:
 
 
 def summary(sweep: Sweep, results: pa.Table, timing: Mapping[str, Any]) -> dict[str, Any]:
-    """What ``sweep.json`` holds: the file, the base scenario, outcomes and timing."""
+    """What ``sweep.json`` holds: the file, the base scenario, outcomes and timing.
+
+    ``outcome_statistics``: the runs' outcomes with the lost balls by cause and the 95%
+    Wilson interval of the completions (:func:`~bimanual.report.stats.outcome_counts`).
+    """
     outcomes: dict[str, int] = {}
     for o in results.column("outcome").to_pylist():
         outcomes[o] = outcomes.get(o, 0) + 1
+    keys = [
+        f"{p}|{o}"
+        for p, o in zip(
+            results.column("point").to_pylist(), results.column("operator").to_pylist(), strict=True
+        )
+    ]
+    by_run = dict(zip(keys, results.column("outcome").to_pylist(), strict=True))
+    cause = (
+        results.column("cause").to_pylist()
+        if "cause" in results.column_names
+        else [None] * results.num_rows  # a dataset written before the column
+    )
+    causes = dict(zip(keys, cause, strict=True))
     return {
         "sweep": sweep.spec.model_dump(mode="json"),
         "source": sweep.source,
@@ -390,6 +410,7 @@ def summary(sweep: Sweep, results: pa.Table, timing: Mapping[str, Any]) -> dict[
         "points": len(sweep.points),
         "runs": results.num_rows,
         "outcomes": outcomes,
+        "outcome_statistics": outcome_counts(by_run, causes),
         "timing": dict(timing),
         "base_scenario": sweep.base.raw,
     }

@@ -10,8 +10,13 @@ first variant is the reference, and each other one is compared with it operator 
 
 A run that does not complete (ball dropped or damaged, diverged) has error statistics over a
 shorter time, which do not compare with a full run's: each variant is compared with the
-reference over the operators on which both completed, and the outcomes are counted per
-variant.
+reference over the operators on which both completed, and the outcomes come first: counted
+per variant (a lost ball by its cause) with a 95% Wilson interval on the completions, and
+each variant's completions against the reference's by the exact McNemar test.
+
+Named controls of the scenario's fuzzy controller (:data:`CONTROLS`) are variants too: fixed
+gains at its floor, at its maximum or at its time-mean on the calibration's training
+operators, and the rule-free schedule over its range (:mod:`bimanual.experiments.comparison`).
 """
 
 from __future__ import annotations
@@ -28,8 +33,9 @@ from typing import Any
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
+from bimanual.experiments.calibration import DEFAULT_TRAINING_SEEDS
 from bimanual.report import figures
-from bimanual.report.stats import comparison_table, mean_sd
+from bimanual.report.stats import comparison_table, mean_sd, outcome_table
 from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.overrides import parse_overrides
 from bimanual.sim.results import Results
@@ -50,23 +56,47 @@ SCENARIO_OPERATOR = cmp.PAPER_OPERATOR
 _SHARED_KEYS = ("time.duration_s", "time.control_rate_hz", "seed")
 
 
+#: The named controls of the base scenario's fuzzy controller: variant name -> the compared
+#: controller of :mod:`bimanual.experiments.comparison` it runs.
+CONTROLS = {
+    "fuzzy-floor": cmp.FIXED_FLOOR,
+    "fuzzy-max": cmp.FIXED_MAX,
+    "fuzzy-mean": cmp.FIXED_MEAN,
+    "fuzzy-range-schedule": cmp.SCHEDULE,
+}
+
+
 @dataclass(frozen=True)
 class Variant:
-    """A compared variant: its label and its overrides of the base scenario."""
+    """A compared variant: its label and its overrides of the base scenario.
+
+    ``control``: one of :data:`CONTROLS` (its scenario is made from the base scenario's
+    fuzzy controller), or None.
+    """
 
     label: str
     overrides: dict[str, Any]
+    control: str | None = None
+
+    def shown(self) -> dict[str, Any]:
+        """What the reports show of the variant: its overrides, or the control it runs."""
+        if self.control is not None:
+            return {"control": cmp.DESCRIPTIONS[CONTROLS[self.control]]}
+        return self.overrides
 
 
 def parse_variant(text: str) -> Variant:
-    """``"LABEL: KEY=VALUE; KEY=VALUE"`` (values in TOML syntax) or a controller's name."""
+    """``"LABEL: KEY=VALUE; KEY=VALUE"`` (values in TOML syntax), a controller's name or a
+    named control of the fuzzy controller (:data:`CONTROLS`)."""
     label, sep, body = text.partition(":")
     label = label.strip()
     if not sep:
+        if label in CONTROLS:
+            return Variant(label, {}, control=label)
         if label not in controller_names():
             raise InputError(
-                f"variant {text!r}: expected 'LABEL: KEY=VALUE; ...' or a controller "
-                f"({', '.join(controller_names())})"
+                f"variant {text!r}: expected 'LABEL: KEY=VALUE; ...', a controller "
+                f"({', '.join(controller_names())}) or a control ({', '.join(CONTROLS)})"
             )
         return Variant(label, {"controller.name": label})
     if not label:
@@ -82,19 +112,46 @@ def parse_variant(text: str) -> Variant:
     return Variant(label, overrides)
 
 
-def variant_scenarios(base: Scenario, variants: Sequence[Variant]) -> dict[str, Scenario]:
-    """Each variant's checked scenario, by label (refuses fewer than two or repeated labels)."""
+def variant_scenarios(
+    base: Scenario, variants: Sequence[Variant], processes: int | None = None
+) -> dict[str, Scenario]:
+    """Each variant's checked scenario, by label (refuses fewer than two or repeated labels).
+
+    A control is made from ``base``'s ``[controller.fuzzy]`` table; ``fuzzy-mean`` first runs
+    the fuzzy controller on the calibration's training operators
+    (:data:`~bimanual.experiments.calibration.DEFAULT_TRAINING_SEEDS`).
+    """
     if len(variants) < 2:
         raise InputError("compare needs at least two --variant (the first is the reference)")
     out: dict[str, Scenario] = {}
+    controls = _controls(base, variants, processes)
     for v in variants:
         if v.label in out:
             raise InputError(f"variant label {v.label!r} is used twice")
         try:
-            out[v.label] = base.with_overrides(v.overrides)
+            scenario = base.with_overrides(v.overrides)
         except InputError as exc:
             raise InputError(f"variant {v.label!r}: {exc}") from None
+        if v.control is not None:
+            scenario = cmp.controller_scenario(base, CONTROLS[v.control], controls)
+        out[v.label] = scenario
     return out
+
+
+def _controls(
+    base: Scenario, variants: Sequence[Variant], processes: int | None
+) -> cmp.FuzzyControls | None:
+    """What the variants' controls need of ``base``'s fuzzy controller (None: no control)."""
+    named = {v.control for v in variants if v.control is not None}
+    if not named:
+        return None
+    if base.config.controller.table("fuzzy") is None:
+        raise InputError(
+            f"variant {sorted(named)[0]!r}: the scenario has no [controller.fuzzy] table"
+        )
+    if "fuzzy-mean" in named:
+        return cmp.time_mean_gains(base, DEFAULT_TRAINING_SEEDS, processes)
+    return cmp.FuzzyControls(cmp.fuzzy_range(base))
 
 
 @dataclass(frozen=True)
@@ -111,7 +168,7 @@ class CompareConfig:
     @cached_property
     def scenarios(self) -> dict[str, Scenario]:
         """Each variant's checked scenario, by label (:func:`variant_scenarios`, once)."""
-        return variant_scenarios(self.base, self.variants)
+        return variant_scenarios(self.base, self.variants, self.processes)
 
     def operators(self) -> list[str]:
         """The operator labels: the scenario's own (if asked), then ``human-1..n``."""
@@ -152,11 +209,12 @@ def compare(
     labels = list(config.scenarios)
     return {
         "base_scenario": config.base.raw,  # with the command's --set applied
-        "variants": {v.label: v.overrides for v in config.variants},
+        "variants": {v.label: v.shown() for v in config.variants},
         "controllers": {label: controller_summary(sc) for label, sc in config.scenarios.items()},
         "operators": config.operators(),
         "rows": [r.row() for r in runs],
         "outcomes": _outcomes(runs, labels),
+        "outcome_statistics": outcome_statistics(runs, labels),
         "statistics": {m: _statistics(runs, labels, m) for m in METRICS},
         "software": software_versions(),
     }
@@ -196,6 +254,18 @@ def _outcomes(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> dict[str
         counts = out[r.variant]
         counts[r.outcome] = counts.get(r.outcome, 0) + 1
     return out
+
+
+def outcome_statistics(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> dict[str, Any]:
+    """:func:`~bimanual.report.stats.outcome_table` of the runs: per variant its outcomes (a
+    lost ball by cause) with the Wilson interval of its completions, each against the
+    reference by the exact McNemar test, and every operator's outcome."""
+    outcomes: dict[str, dict[str, str]] = {label: {} for label in labels}
+    causes: dict[str, dict[str, str | None]] = {label: {} for label in labels}
+    for r in runs:
+        outcomes[r.variant][r.operator] = r.outcome
+        causes[r.variant][r.operator] = r.cause
+    return outcome_table(outcomes, causes)
 
 
 def _completed(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> list[cmp.RunSummary]:
@@ -293,18 +363,53 @@ def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str
     for label, overrides in result["variants"].items():
         shown = "; ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items()) or "(base)"
         lines.append(f"- **{label}**: {shown}")
-    lines += ["", "| variant | " + " | ".join(("completed", "other outcomes")) + " |"]
-    lines.append("|---|---|---|")
-    for label in labels:
-        counts = dict(result["outcomes"][label])
-        done = counts.pop("completed", 0)
-        other = ", ".join(f"{k} {n}" for k, n in sorted(counts.items())) or "-"
-        lines.append(f"| {label} | {done} / {len(result['operators'])} | {other} |")
+    lines += ["", *outcomes_markdown(result, labels)]
     for metric in metrics:
         lines += ["", *_metric_table(metric, result["statistics"][metric], labels)]
     if "controllers" in result:
         lines += ["", *controllers_markdown(result["controllers"])]
     return "\n".join(lines) + "\n"
+
+
+def outcomes_markdown(result: Mapping[str, Any], labels: Sequence[str]) -> list[str]:
+    """The outcomes first: per variant completed (95% Wilson), the other outcomes (a lost
+    ball by cause), the exact McNemar test against the reference; then every operator's."""
+    ref = labels[0]
+    lines = [
+        f"| variant | completed | 95% Wilson | other outcomes | only {ref} / only this "
+        "completed | exact McNemar p |",
+        "|---|---|---|---|---|---|",
+    ]
+    stats = result["outcome_statistics"]
+    for label in labels:
+        counts = dict(result["outcomes"][label])
+        counts.pop("completed", 0)
+        o = stats["per_controller"][label]
+        causes = o["dropped_by_cause"]
+        other = ", ".join(
+            f"{k} {n}" + (f" ({_causes(causes)})" if k == "ball_dropped" and causes else "")
+            for k, n in sorted(counts.items())
+        )
+        w = o["completion"]
+        vs = stats["versus"].get(label)
+        test = (
+            " - | - |"
+            if vs is None
+            else f" {vs['only_a']} / {vs['only_b']} | {vs['p_value']:.3g} |"
+        )
+        lines.append(
+            f"| {label} | {o['completed']} / {o['runs']} | [{w['ci_low']:.2f}, "
+            f"{w['ci_high']:.2f}] | {other or '-'} |" + test
+        )
+    lines += ["", "| operator | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    for operator, by in stats["by_operator"].items():
+        lines.append(f"| {operator} | " + " | ".join(str(by[v]) for v in labels) + " |")
+    return lines
+
+
+def _causes(causes: Mapping[str, int]) -> str:
+    """Lost balls by cause: ``hands_apart 1, palm_tilt 2``."""
+    return ", ".join(f"{k} {n}" for k, n in causes.items())
 
 
 def paired_overview(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str:
