@@ -31,7 +31,7 @@ def test_a_variant_is_a_controller_or_a_label_with_overrides() -> None:
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ("no-such-controller", "expected 'LABEL: KEY=VALUE; ...' or a controller"),
+        ("no-such-controller", "expected 'LABEL: KEY=VALUE; ...', a controller .* or a control"),
         (": ball.radius_m=0.07", "the label before ':' is empty"),
         ("x: ball.radius_m", "expected KEY=VALUE"),
         ("x: controller.name=pd-ff", "is not a TOML value"),
@@ -75,6 +75,16 @@ def test_compare_end_to_end(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     assert summary["outcomes"]["heavy"] == {"ball_dropped": 4}
     assert summary["outcomes"]["pd-ff"] == {"completed": 4}
     assert summary["statistics"]["mean_abs_m"]["versus"]["heavy"]["difference"] is None
+    outcomes = summary["outcome_statistics"]
+    heavy_out = outcomes["per_controller"]["heavy"]
+    assert heavy_out["completed"] == 0 and sum(heavy_out["dropped_by_cause"].values()) == 4
+    assert heavy_out["completion"]["ci_high"] == pytest.approx(
+        sps.binomtest(0, 4).proportion_ci(method="wilson").high
+    )
+    # only the reference completed on all four operators: p = 2 / 2^4
+    assert outcomes["versus"]["heavy"]["only_a"] == 4
+    assert outcomes["versus"]["heavy"]["p_value"] == pytest.approx(0.125)
+    assert "exact McNemar p" in printed and "| human-3 | completed | completed |" in printed
     assert (tmp_path / "report.md").read_text().startswith("# Paired comparison")
     assert (tmp_path / "paired_mean_abs_m.png").stat().st_size > 10_000
     with open(tmp_path / "paired_mean_abs_m.csv") as f:
@@ -241,3 +251,37 @@ def test_the_report_lists_each_variant_s_controller_and_its_parameters(tmp_path:
     assert "`impedance.stiffness_n_per_m` = [300, 146, 120]" in report
     with open(tmp_path / "error_effort.csv") as f:
         assert next(csv.reader(f)) == ["pd-ff", "impedance"]
+
+
+def test_the_fuzzy_controls_are_named_variants() -> None:
+    """fuzzy-floor / fuzzy-max: fixed gains at the rule bases' computed output range;
+    fuzzy-range-schedule: the gain schedule over that range with the fuzzy input scales;
+    fuzzy-mean: fixed at the fuzzy gains' time mean on the training operators."""
+    from bimanual.experiments import comparison as cmp
+
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.5, "operator.duration": 0.5})
+    base = base.with_overrides({"controller.fuzzy.e_scale": [0.001] * 7})  # a calibrated scale
+    names = ("fuzzy-pd-ff", "fuzzy-floor", "fuzzy-max", "fuzzy-mean", "fuzzy-range-schedule")
+    config = CompareConfig(base, tuple(parse_variant(n) for n in names), n_humans=2, processes=2)
+    sc = config.scenarios
+    r = cmp.fuzzy_range(base)
+    kp0 = np.asarray(base.config.controller.kp0_nm_per_rad)
+    dkp = np.asarray(base.config.controller.table("fuzzy").dkp_max)
+    floor, top = sc["fuzzy-floor"].config.controller, sc["fuzzy-max"].config.controller
+    assert floor.name == top.name == "pd-ff"
+    assert np.allclose(floor.kp0_nm_per_rad, kp0 + r.dkp.y_min * dkp)
+    assert np.allclose(top.kp0_nm_per_rad, kp0 + r.dkp.y_max * dkp)
+    # the paper's rule bases with centroid: never Kp0 (y = 0), never Kp0 + dKp_max (y = 1)
+    assert 0.2 < r.dkp.y_min < r.dkp.y_max < 0.9
+    schedule = sc["fuzzy-range-schedule"].config.controller
+    table = schedule.table("gain_schedule")
+    assert schedule.name == "gain-schedule" and list(table.e_scale) == [0.001] * 7
+    assert np.allclose(schedule.kp0_nm_per_rad, floor.kp0_nm_per_rad)
+    assert np.allclose(table.dkp_max, (r.dkp.y_max - r.dkp.y_min) * dkp)
+    mean = sc["fuzzy-mean"].config.controller
+    assert mean.name == "pd-ff"
+    assert np.all(np.asarray(mean.kp0_nm_per_rad) >= np.asarray(floor.kp0_nm_per_rad) - 1e-12)
+    assert np.all(np.asarray(mean.kp0_nm_per_rad) <= np.asarray(top.kp0_nm_per_rad) + 1e-12)
+    result = compare(config)
+    assert result["variants"]["fuzzy-mean"] == {"control": cmp.DESCRIPTIONS[cmp.FIXED_MEAN]}
+    assert set(result["outcome_statistics"]["per_controller"]) == set(names)

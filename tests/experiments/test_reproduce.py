@@ -20,6 +20,7 @@ from typing import Any, NamedTuple
 import pytest
 
 from bimanual.cli import main
+from bimanual.experiments import comparison as cmp
 from bimanual.experiments.reproduction import IK_PHASE
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -150,8 +151,8 @@ def test_report_and_figures_exist(quick_run: Path) -> None:
 
 def test_summary_holds_finite_numbers(quick_run: Path) -> None:
     summary = json.loads((quick_run / "summary.json").read_text())
-    # 3 controllers x (paper operator + 2 humans), every one holding the ball
-    assert len(summary["rows"]) == 9
+    # 6 controllers x (paper operator + 2 humans), every one holding the ball
+    assert len(summary["rows"]) == 18
     assert {r["outcome"] for r in summary["rows"]} == {"completed"}
     numbers = _numbers({k: summary[k] for k in ("rows", "ik", "wall_time_s")})
     assert numbers and all(math.isfinite(x) for x in numbers)
@@ -160,11 +161,7 @@ def test_summary_holds_finite_numbers(quick_run: Path) -> None:
     assert math.isfinite(stats["versus"]["fixed (Kp0, Kd0)"]["difference"]["ci_low"])
     assert summary["ik"]["clik"]["max_error_m"] < summary["ik"]["paper"]["max_error_m"]
     robust = summary["robustness"]
-    assert [r["controller"] for r in robust] == [
-        "fuzzy",
-        "fixed (Kp0, Kd0)",
-        "fixed (top of fuzzy range)",
-    ]
+    assert [r["controller"] for r in robust] == list(cmp.CONTROLLERS)
     assert all(r["payload_kg"] == 0.1 and math.isfinite(r["mean_abs_m"]) for r in robust)
 
 
@@ -174,6 +171,7 @@ def test_the_phases_account_for_the_wall_time(quick_run: Path) -> None:
     beside = phases.pop(IK_PHASE)  # on its own process, overlapping the others
     assert list(phases) == [
         "loading and calibration",
+        "the fuzzy controls (range, training time-mean)",
         "comparison",
         "realistic follower",
         "paper's choices and robustness",
@@ -202,9 +200,10 @@ base = load_scenario(Path("configs/paper.toml")).with_overrides({"time.duration_
 r._compile_loop(base)
 r._compile_law_ik_and_analysis()
 staged = {f: set(f.signatures) for f in (loop._assemble, evaluate_batch)}
+controls = cmp.time_mean_gains(base, (1000,), processes=1)  # the range, a training run
 for label in cmp.CONTROLLERS:  # a worker's runs: several loops of each law
     for _ in range(2):
-        simulate(cmp.controller_scenario(base, label))
+        simulate(cmp.controller_scenario(base, label, controls))
 control_surface(read_fis(shipped_fis("paper_dkd")))  # as the report's figures draw it
 print([bool(s) and set(f.signatures) == s for f, s in staged.items()])
 """
@@ -232,11 +231,41 @@ def test_the_realistic_follower_is_compared_the_same_way(quick_run: Path) -> Non
     real = summary["realistic"]
     assert real["scenario"] == "icub-realistic.toml"
     stat = real["statistics"]["steady_mean_abs_distance_error_m"]
-    assert set(stat["per_controller"]) == {
-        "fuzzy",
-        "fixed (Kp0, Kd0)",
-        "fixed (top of fuzzy range)",
-    }
-    assert stat["versus"]["fixed (top of fuzzy range)"]["difference"]["n"] == 2
-    assert len(real["rows"]) == 9  # 3 controllers x (the paper's + 2 human operators)
+    assert set(stat["per_controller"]) == set(cmp.CONTROLLERS)
+    assert len(real["rows"]) == 18  # 6 controllers x (the paper's + 2 human operators)
     assert "## On a realistic iCub follower" in (quick_run / "report.md").read_text()
+
+
+@pytest.mark.parametrize("section", ["main", "realistic"])
+def test_outcomes_come_first_and_no_statistic_pairs_an_incomplete_run(
+    quick_run: Path, section: str
+) -> None:
+    summary = json.loads((quick_run / "summary.json").read_text())
+    part = summary if section == "main" else summary["realistic"]
+    humans = [r for r in part["rows"] if r["operator"] != cmp.PAPER_OPERATOR]
+    done = {(r["operator"], r["controller"]) for r in humans if r["outcome"] == "completed"}
+    for c, o in part["outcomes"]["per_controller"].items():
+        assert o["completed"] == sum(1 for _, v in done if v == c) and o["runs"] == 2
+        w = o["completion"]
+        assert 0.0 <= w["ci_low"] <= o["completed"] / 2 <= w["ci_high"] <= 1.0
+    for table in part["statistics"].values():
+        for c, vs in table["versus"].items():
+            both = sorted(o for o, v in done if v == c and (o, cmp.FUZZY) in done)
+            assert vs["operators"] == both and vs["pairs"] == len(both)
+    split = part["level_vs_rules"]["steady_mean_abs_distance_error_m"]
+    every = {
+        o for o, _ in done if all((o, c) in done for c in (cmp.FIXED, cmp.FIXED_MEAN, cmp.FUZZY))
+    }
+    assert split["operators"] == sorted(every) and split["pairs"] == len(every)
+    # the floor and maximum, computed from the rule bases: strictly inside (1, 2) x Kp0
+    r = part["fuzzy_range"]
+    assert 1.0 < min(r["kp_floor_over_kp0"]) < max(r["kp_max_over_kp0"]) < 2.0
+    assert r["training_operators"] == [f"human-{s}" for s in (1000, 1001)]
+
+
+def test_the_report_shows_every_operators_outcome_and_the_controls(quick_run: Path) -> None:
+    md = (quick_run / "report.md").read_text()
+    assert md.count("**Every operator's outcome, every controller**") == 2  # main, realistic
+    assert md.count("| human-2 | ") >= 2 and "95% Wilson" in md and "exact McNemar" in md
+    assert "the fuzzy gains never go below Kp = 1.2" in md and "level's share" in md
+    assert "top of fuzzy range" not in md
