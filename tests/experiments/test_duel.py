@@ -68,6 +68,16 @@ def test_a_short_duel_reports_paired_held_out_statistics(tmp_path: Path) -> None
     assert summary["test_operators"] == ["human-1", "human-2", "human-3"]
     for c in ("pd-ff", "fuzzy-pd-ff"):
         assert {r["operator"] for r in summary["held_out"][c]} == set(summary["test_operators"])
+    outcomes = summary["outcome_statistics"]  # outcomes first: every held-out run counted
+    for c in ("pd-ff", "fuzzy-pd-ff"):
+        held = summary["held_out"][c]
+        own = outcomes["per_controller"][c]
+        assert own["runs"] == 3
+        assert own["completed"] == sum(r["outcome"] == "completed" for r in held)
+    assert (
+        "fuzzy-pd-ff" in outcomes["versus"]
+        and "**Held-out outcomes**" in (out / "report.md").read_text()
+    )
     error = summary["error"]
     assert error is not None and error["metric"] == "steady.mean_abs_distance_error_m"
     d = error["versus"]["fuzzy-pd-ff"]["difference"]

@@ -3,9 +3,11 @@ not depend on the number of workers."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
+from scipy import stats as sps
 
 from bimanual.cli import main
 from bimanual.experiments import sweep as sw
@@ -101,6 +103,14 @@ def test_one_and_two_workers_give_the_same_dataset(tmp_path: Path) -> None:
     done = next(r for r in rows if r["point"] == 0 and r["operator"] == "paper")
     assert done["steady.mean_abs_distance_error_m"] > 0 and done["duration_s"] == pytest.approx(1.2)
     assert done["seed"] == sw.run_seed(7, 0)
+    # sweep.json: the outcomes with the completions' Wilson interval
+    counts = json.loads((tmp_path / "w1" / "sweep.json").read_text())["outcome_statistics"]
+    completed = sum(r["outcome"] == "completed" for r in rows)
+    assert (counts["completed"], counts["runs"]) == (completed, 12) and completed >= 3
+    assert counts["diverged"] == sum(r["outcome"] == "diverged" for r in rows) >= 3
+    assert counts["other"]["invalid"] == sum(r["outcome"] == "invalid" for r in rows)
+    wilson = sps.binomtest(completed, 12).proportion_ci(method="wilson")
+    assert counts["completion"]["ci_low"] == pytest.approx(wilson.low)
 
 
 def test_a_batch_gives_each_run_the_row_it_gets_alone(tmp_path: Path) -> None:
