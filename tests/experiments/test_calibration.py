@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
+import tomlkit
 
 from bimanual.cli import main
 from bimanual.errors import InputError
 from bimanual.experiments.calibration import (
     Calibration,
     calibrate,
+    calibrated_toml,
     format_seeds,
     parse_seeds,
     training_inputs,
@@ -116,12 +119,52 @@ def test_cli_writes_a_scenario_with_its_comments(
         load_scenario(PAPER).with_overrides({"time.duration_s": 2.0}), (1000, 1001), 90.0
     )
     assert list(fuzzy.e_scale) == cal.rounded()[0] and list(fuzzy.de_scale) == cal.rounded()[1]
+    assert list(scenario.config.controller.table("gain_schedule").e_scale) == cal.rounded()[0]
+    assert list(scenario.config.controller.table("gain_schedule").de_scale) == cal.rounded()[1]
     text = out.read_text()
     assert "--training-seeds 1000-1001 --percentile 90 --duration 2" in text.splitlines()[1]
-    assert "# Table III" in text and "# [s] a calm human back-and-forth" in text  # kept
     assert "# [rad] calibrated: 90th percentile of |e| per joint, pd-ff" in text
     assert scenario.config.time.duration_s == 20.0  # the file's own, not the training's
     assert scenario.config.name == "paper-calibrated"
+    # Only the differences: extends, name, description and the two tables' scales.
+    own = tomllib.loads(text)
+    assert sorted(own) == ["controller", "description", "extends", "name"]
+    assert {k: sorted(v) for k, v in own["controller"].items()} == {
+        "fuzzy": ["de_scale", "e_scale"],
+        "gain_schedule": ["de_scale", "e_scale"],
+    }
+    assert (out.parent / own["extends"]).resolve() == PAPER.resolve()
+    # Everything else is paper.toml's, as resolved.
+    paper = load_scenario(PAPER).with_overrides({"name": "paper-calibrated", **cal.overrides()})
+    assert {**scenario.raw, "description": ""} == {**paper.raw, "description": ""}
+
+
+def test_a_gain_schedule_the_base_lacks_is_written_whole(
+    tmp_path: Path, calibrated: Calibration
+) -> None:
+    raw = tomllib.loads(PAPER.read_text())
+    del raw["controller"]["gain_schedule"]
+    base = tmp_path / "base.toml"
+    base.write_text(tomlkit.dumps(raw))
+    out = tmp_path / "out" / "cal.toml"
+    out.parent.mkdir()
+    out.write_text(calibrated_toml(base, out, calibrated, load_scenario(base)))
+    assert tomllib.loads(out.read_text())["extends"] == "../base.toml"
+    schedule = load_scenario(out).with_controller("gain-schedule").config.controller
+    fuzzy = schedule.table("fuzzy")
+    table = schedule.table("gain_schedule")
+    assert table.dkp_max == fuzzy.dkp_max and table.dkd_max == fuzzy.dkd_max
+    assert list(table.e_scale) == calibrated.rounded()[0] == list(fuzzy.e_scale)
+
+
+def test_overrides_set_every_table_that_judges_the_same_errors(
+    short: Scenario, calibrated: Calibration
+) -> None:
+    variant = short.with_overrides(calibrated.overrides())
+    e, de = calibrated.rounded()
+    for key in ("fuzzy", "gain_schedule"):
+        table = variant.config.controller.table(key)
+        assert list(table.e_scale) == e and list(table.de_scale) == de
 
 
 @pytest.mark.parametrize(

@@ -12,6 +12,7 @@ import jsonschema
 import pytest
 
 from bimanual.cli import main
+from bimanual.sim.scenario import resolve_file
 from bimanual.sim.scenario_model import scenario_schema
 
 CONFIGS = sorted((Path(__file__).resolve().parents[2] / "configs").glob("*.toml"))
@@ -29,7 +30,13 @@ def validator() -> jsonschema.Draft202012Validator:
 def test_every_shipped_scenario_satisfies_the_schema(
     path: Path, validator: jsonschema.Draft202012Validator
 ) -> None:
-    validator.validate(tomllib.loads(path.read_text()))
+    """Resolved: a file that ``extends`` another holds only its differences."""
+    validator.validate(resolve_file(path))
+    own = tomllib.loads(path.read_text())
+    if "extends" in own:  # its own keys are the schema's too
+        validator.validate(
+            {**resolve_file(path.parent / own["extends"]), "extends": own["extends"]}
+        )
 
 
 def _edited(dotted: str, value: Any) -> dict[str, Any]:

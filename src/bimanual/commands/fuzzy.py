@@ -52,7 +52,9 @@ def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]
         "calibrate",
         help="set e_scale/de_scale per joint from a baseline run's errors; write a scenario",
         description="Run pd-ff at Kp0/Kd0 on seeded human-like training operators and set "
-        "controller.fuzzy.e_scale and de_scale per joint at a percentile of |e| and |de|.",
+        "e_scale and de_scale per joint at a percentile of |e| and |de|, in controller.fuzzy "
+        "and controller.gain_schedule; write a scenario file that extends the given one and "
+        "holds only these differences.",
     )
     cal.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     cal.add_argument(
@@ -115,7 +117,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_file_out(out)  # before the training runs
     result = cal.calibrate(scenario, seeds, args.percentile)
     _print_calibration(result, scenario.follower.joint_names)
-    text = cal.calibrated_toml(args.scenario.read_text(), result, _header(args, seeds, out, result))
+    header = _header(args, seeds, out, result)
+    text = cal.calibrated_toml(args.scenario, out, result, scenario, header)
 
     def write(path: Path) -> None:
         path.write_text(text, encoding="utf-8")
@@ -142,9 +145,11 @@ def _header(
 ) -> list[str]:
     e, de = float(np.mean(result.e_leaves_zero)), float(np.mean(result.de_leaves_zero))
     return [
-        f"{args.scenario.name} with the fuzzy inputs' scales calibrated, written by",
+        f"{args.scenario.name} with the input scales calibrated, written by",
         f"  {_command(args, seeds, out)}",
-        "Only name, controller.fuzzy.e_scale and controller.fuzzy.de_scale differ from it.",
+        "It extends that file and holds only its differences: name, description and the",
+        "scales of every table that judges the same errors (controller.fuzzy and",
+        "controller.gain_schedule: e_scale, de_scale). `bimanual scenario show` resolves it.",
         f"Training ticks outside ZO (joint mean): |e| {e:.0%}, |de| {de:.0%}.",
         "",
     ]

@@ -1,4 +1,5 @@
-"""``bimanual scenario``: the scenario file's JSON Schema, and checking a file against it."""
+"""``bimanual scenario``: the scenario file's JSON Schema, checking a file against it, and a
+file shown resolved (the chain of files it ``extends`` merged in)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,10 @@ from pathlib import Path
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    """Add ``scenario schema`` and ``scenario check``."""
-    parser = subparsers.add_parser("scenario", help="scenario files: JSON Schema, checking")
+    """Add ``scenario schema``, ``scenario check`` and ``scenario show``."""
+    parser = subparsers.add_parser(
+        "scenario", help="scenario files: JSON Schema, checking, the resolved file"
+    )
     sub = parser.add_subparsers(dest="scenario_command", metavar="SUBCOMMAND", required=True)
     schema = sub.add_parser(
         "schema",
@@ -25,6 +28,15 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
     )
     check.add_argument("files", nargs="+", type=Path, help="TOML scenario files")
     check.set_defaults(func=run_check)
+    show = sub.add_parser(
+        "show",
+        help="print a scenario file resolved: the files it extends merged in, validated",
+        description="Print the scenario as every command sees it: the chain of files it "
+        "extends merged (tables deep-merged, the extending file's keys winning, arrays "
+        "replaced whole), as TOML without comments, after checking it.",
+    )
+    show.add_argument("file", type=Path, help="a TOML scenario file")
+    show.set_defaults(func=run_show)
 
 
 def run_schema(args: argparse.Namespace) -> int:
@@ -50,4 +62,16 @@ def run_check(args: argparse.Namespace) -> int:
     for path in args.files:
         load_scenario(path)  # an InputError is the CLI's one-line message, exit status 2
         print(f"{path}: ok")
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    """Print the resolved, validated scenario as TOML, under a one-line comment naming it."""
+    import tomlkit
+
+    from bimanual.sim.scenario import load_scenario
+
+    scenario = load_scenario(args.file)  # an InputError: one line, exit status 2
+    print(f"# {args.file}, resolved (bimanual scenario show)")
+    print(tomlkit.dumps(dict(scenario.raw)), end="")
     return 0

@@ -52,14 +52,17 @@ measured), less than a process pool costs to start.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import partial
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import tomlkit
 from numpy.typing import NDArray
+from tomlkit.items import Table
 
 from bimanual.errors import InputError
 from bimanual.experiments.comparison import human_operator
@@ -69,6 +72,7 @@ from bimanual.interrupts import die_with_parent
 from bimanual.sim.fuzzy_activity import scheduler_inputs, scheduler_systems
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario
+from bimanual.sim.scenario_model import EXTENDS
 
 #: The percentile of |e| and |de| that becomes the scale (module docstring: why 90).
 DEFAULT_PERCENTILE = 90.0
@@ -87,6 +91,15 @@ E_FLOOR_RAD = 1e-6
 DE_FLOOR_RAD_S = 1e-5
 #: Significant digits of the scales written into a scenario file.
 DIGITS = 3
+#: The ``[controller]`` sub-tables whose ``e_scale``, ``de_scale`` judge the errors the
+#: calibration measures: the fuzzy scheduler's and the gain schedule's (which shares the fuzzy
+#: table's scales and ranges, so that comparing the two takes away only the rules).
+SCALE_TABLES = ("fuzzy", "gain_schedule")
+#: The comment on each of :data:`SCALE_TABLES` in a calibrated file.
+_TABLE_NOTES = {
+    "fuzzy": "the scheduler's inputs: |e| / e_scale, |de| / de_scale onto the rules' [0, 1]",
+    "gain_schedule": "the fuzzy table's scales, so that only the rules are taken away",
+}
 
 
 @dataclass(frozen=True)
@@ -133,9 +146,14 @@ class Calibration:
         return _round(self.e_scale_rad), _round(self.de_scale_rad_s)
 
     def overrides(self) -> dict[str, Any]:
-        """The rounded scales as ``Scenario.with_overrides`` keys."""
+        """The rounded scales as ``Scenario.with_overrides`` keys, in every table that judges
+        the same errors (:data:`SCALE_TABLES`)."""
         e, de = self.rounded()
-        return {"controller.fuzzy.e_scale": e, "controller.fuzzy.de_scale": de}
+        out: dict[str, Any] = {}
+        for key in SCALE_TABLES:
+            out[f"controller.{key}.e_scale"] = e
+            out[f"controller.{key}.de_scale"] = de
+        return out
 
     def how(self, signal: str = "|e| and |de|") -> str:
         """How the scales of ``signal`` were calibrated, in one line (the file's comments)."""
@@ -299,21 +317,60 @@ def _share_out(
     return share
 
 
-def calibrated_toml(text: str, calibration: Calibration, header: Sequence[str] = ()) -> str:
-    """The scenario file ``text`` with the calibrated scales, its comments and order kept.
+def calibrated_toml(
+    base: Path,
+    out: Path,
+    calibration: Calibration,
+    scenario: Scenario,
+    header: Sequence[str] = (),
+) -> str:
+    """A scenario file that ``extends`` ``base`` and holds only the calibrated scales.
 
-    ``controller.fuzzy.e_scale`` and ``de_scale`` are replaced (rounded to :data:`DIGITS`
-    significant digits), each with a comment saying how it was calibrated; ``name`` gets a
-    ``-calibrated`` suffix; ``header`` lines are put on top as comments.
+    Written to ``out``: ``extends`` is ``base``'s path relative to ``out``'s folder; ``name``
+    gets a ``-calibrated`` suffix and ``description`` a note; every table that judges the same
+    errors gets the scales (:data:`SCALE_TABLES`: the fuzzy table's and the gain schedule's),
+    rounded to :data:`DIGITS` significant digits, each with a comment saying how they were
+    calibrated. A gain schedule that ``base`` lacks is written whole, with the fuzzy table's
+    ranges ``dkp_max``, ``dkd_max`` (it shares them). ``header`` lines go on top as comments.
+
+    Parameters
+    ----------
+    base, out : Path
+        The calibrated scenario file and the file to write.
+    calibration : Calibration
+        The scales.
+    scenario : Scenario
+        ``base`` loaded (its resolved name, description and controller tables).
+    header : sequence of str
+        Comment lines for the top of the file ("" for an empty comment line).
     """
-    doc = tomlkit.parse(text)
-    fuzzy = doc["controller"]["fuzzy"]
+    doc = tomlkit.document()
+    for line in header:
+        doc.add(tomlkit.comment(line) if line else tomlkit.nl())
+    relative = Path(os.path.relpath(base.resolve(), out.resolve().parent)).as_posix()
+    doc[EXTENDS] = tomlkit.item(relative).comment("relative to this file")
+    name, description = scenario.config.name, scenario.config.description
+    doc["name"] = tomlkit.item(f"{name}-calibrated").comment(f"{name} with calibrated input scales")
+    doc["description"] = f"{description}; input scales calibrated"
+    controller = tomlkit.table(is_super_table=True)
+    for key in SCALE_TABLES:
+        controller[key] = _scales_table(key, calibration, scenario)
+    doc["controller"] = controller
+    return tomlkit.dumps(doc)
+
+
+def _scales_table(key: str, calibration: Calibration, scenario: Scenario) -> Table:
+    """``[controller.<key>]`` with the calibrated scales (and the fuzzy table's ranges for a
+    gain schedule the scenario lacks)."""
     e, de = calibration.rounded()
-    fuzzy["e_scale"] = tomlkit.item(e).comment(f"[rad] {calibration.how('|e|')}")
-    fuzzy["de_scale"] = tomlkit.item(de).comment(f"[rad/s] {calibration.how('|de|')}")
-    name = str(doc.get("name", "scenario"))
-    doc["name"] = tomlkit.item(f"{name}-calibrated").comment(
-        f"{name} with calibrated fuzzy input scales"
-    )
-    top = "".join(f"# {line}\n" if line else "#\n" for line in header)
-    return top + tomlkit.dumps(doc)
+    table = tomlkit.table()
+    table.comment(_TABLE_NOTES[key])
+    table["e_scale"] = tomlkit.item(e).comment(f"[rad] {calibration.how('|e|')}")
+    table["de_scale"] = tomlkit.item(de).comment(f"[rad/s] {calibration.how('|de|')}")
+    if key != "fuzzy" and scenario.config.controller.table(key) is None:
+        fuzzy = scenario.config.controller.table("fuzzy")
+        table["dkp_max"] = tomlkit.item(list(fuzzy.dkp_max)).comment("[N m/rad] the fuzzy table's")
+        table["dkd_max"] = tomlkit.item(list(fuzzy.dkd_max)).comment(
+            "[N m s/rad] the fuzzy table's"
+        )
+    return table

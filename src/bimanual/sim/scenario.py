@@ -10,6 +10,11 @@ A :class:`Scenario` is that validated model, :attr:`Scenario.config`, whose fiel
 file's keys (``scenario.config.follower.reference_damping_max``), plus the objects the run
 derives from it once: the arms, the initial poses in radians, the ball, the device map and
 sampler, the operator, the two CLIK parameter records and the controller's packed parameters.
+
+A file may hold only its differences from another: ``extends = "paper.toml"`` (a path relative
+to the file) names its base, and :func:`resolve_file` merges the chain (:func:`merged`: the
+tables deep-merged, this file's keys winning, arrays replaced whole). The resolved scenario,
+without ``extends``, is what every consumer sees (:attr:`Scenario.raw`, a run's summary).
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ from bimanual.operator import DeviceMap, DeviceSampler, Source
 from bimanual.operator.spec import source_from_table
 from bimanual.robot import Arm
 from bimanual.sim.scenario_model import (
+    EXTENDS,
     PALM_NORMAL_SIGN,
     ScenarioTables,
     scenario_model,
@@ -39,9 +45,12 @@ from bimanual.task import Ball
 from bimanual.validation import read_toml, validate
 
 __all__ = [
+    "EXTENDS",
     "PALM_NORMAL_SIGN",
     "Scenario",
     "load_scenario",
+    "merged",
+    "resolve_file",
     "scenario_from_mapping",
 ]
 
@@ -149,8 +158,64 @@ class Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file; InputError names the file and the key at fault."""
-    return scenario_from_mapping(read_toml(path, "scenario"), Path(path).name)
+    """Read and validate a scenario file; InputError names the file and the key at fault.
+
+    A file that ``extends`` another is resolved first (:func:`resolve_file`).
+    """
+    return scenario_from_mapping(resolve_file(path), Path(path).name)
+
+
+def resolve_file(path: str | Path) -> dict[str, Any]:
+    """The scenario file at ``path`` with the chain of files it ``extends`` merged in.
+
+    Each file's ``extends`` names its base by a path relative to that file; the base's own
+    base is merged first, so several levels merge in order, the outermost file winning
+    (:func:`merged`). The result has no ``extends`` key.
+
+    Raises
+    ------
+    InputError
+        Naming the file at fault: a base that is not a file, an ``extends`` that is not a
+        path, or a cycle (a file extending itself, directly or through others).
+    """
+    return _resolved(Path(path), ())
+
+
+def _resolved(path: Path, chain: tuple[Path, ...]) -> dict[str, Any]:
+    """``path`` resolved; ``chain``: the files (absolute) that extend it, outermost first."""
+    raw = read_toml(path, "scenario")
+    base = raw.pop(EXTENDS, None)
+    if base is None:
+        return raw
+    if not isinstance(base, str) or not base.strip():
+        raise InputError(
+            f"{path.name}: {EXTENDS}: expected the path of a scenario file, got {base!r}"
+        )
+    base_path = path.parent / base
+    here = (*chain, path.resolve())
+    if base_path.resolve() in here:
+        cycle = " -> ".join(p.name for p in here[here.index(base_path.resolve()) :])
+        raise InputError(
+            f"{path.name}: {EXTENDS}: {base!r} closes a cycle ({cycle} -> {base_path.name})"
+        )
+    if not base_path.is_file():
+        raise InputError(f"{path.name}: {EXTENDS}: no scenario file {base!r} (at {base_path})")
+    return merged(_resolved(base_path, here), raw)
+
+
+def merged(base: Mapping[str, Any], child: Mapping[str, Any]) -> dict[str, Any]:
+    """``base`` with ``child`` laid over it: tables merged key by key, the child's keys winning.
+
+    A table present in both is merged recursively; any other value of ``child`` (a number, a
+    string, an array, an array of tables) replaces the base's whole. Neither input changes.
+    """
+    out = copy.deepcopy(dict(base))
+    for key, value in child.items():
+        if isinstance(value, Mapping) and isinstance(out.get(key), Mapping):
+            out[key] = merged(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
 
 
 def scenario_from_mapping(
@@ -161,6 +226,10 @@ def scenario_from_mapping(
     ``reuse``: a scenario whose controller parameters serve again if its ``[controller]``
     table is the same.
     """
+    if EXTENDS in raw:
+        raise InputError(
+            f"{where}: {EXTENDS}: a mapping cannot extend a file (load_scenario resolves it)"
+        )
     config: ScenarioTables = validate(scenario_model(), raw, where)
     grasp = config.grasp
     controller = config.controller

@@ -362,13 +362,33 @@ def scenario_model() -> type[ScenarioTables]:
     return model
 
 
+#: The key by which a scenario file names the file it extends (its base).
+EXTENDS = "extends"
+#: The schema of a file's ``extends`` key (resolved on load, so not a field of the model).
+EXTENDS_SCHEMA = {
+    "type": "string",
+    "minLength": 1,
+    "title": "Extends",
+    "description": "[-] the scenario file this one extends, by a path relative to it: its "
+    "tables are deep-merged under this file's (this file's keys win, arrays are replaced "
+    "whole), so this file holds only its differences; the schema's other keys apply to the "
+    "resolved file (`bimanual scenario show FILE`)",
+}
+
+
 def scenario_schema() -> dict[str, Any]:
-    """The JSON Schema (draft 2020-12) of a scenario file, for editors and checkers."""
+    """The JSON Schema (draft 2020-12) of a scenario file, for editors and checkers.
+
+    The model's schema, plus the ``extends`` key (:data:`EXTENDS_SCHEMA`).
+    """
     schema = scenario_model().model_json_schema()
+    schema["properties"] = {EXTENDS: EXTENDS_SCHEMA, **schema["properties"]}
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema}
 
 
 __all__ = [
+    "EXTENDS",
+    "EXTENDS_SCHEMA",
     "PALM_NORMAL_SIGN",
     "BallTable",
     "DeviceTable",
