@@ -9,12 +9,14 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import optuna
 import pytest
 
 from bimanual.cli import main
+from bimanual.experiments.tuning import rebase_extends
 from bimanual.sim.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -145,3 +147,25 @@ def test_a_failed_trial_ranks_below_every_completed_one_and_by_the_time_kept() -
     early = objective.values([row("completed", 6.0), row("ball_dropped", 1.5)], 6.0)[0][0]
     assert late == pytest.approx(1.0 * (1 + 0.25 / 2)) and early == pytest.approx(1 + 0.75 / 2)
     assert done[0] < 1.0 < late < early
+
+
+def test_a_tuned_scenario_keeps_the_base_its_input_extends(tmp_path: Path) -> None:
+    """Tuning configs/paper-calibrated.toml (which extends paper.toml) writes best.toml in
+    another folder: its ``extends`` names the same base from there."""
+    calibrated = ROOT / "configs" / "paper-calibrated.toml"
+    out = tmp_path / "tune"
+    assert main(_argv(out, 2, "--scenario", str(calibrated))) == 0
+    text = (out / "best.toml").read_text()
+    assert tomllib.loads(text)["extends"] == os.path.relpath(PAPER, out)
+    best, base = load_scenario(out / "best.toml"), load_scenario(calibrated)
+    assert best.config.controller.table("fuzzy") == base.config.controller.table("fuzzy")
+    assert best.config.name == base.config.name == "paper-calibrated"
+
+
+def test_rebase_extends() -> None:
+    text = '# top\nextends = "paper.toml" # base\nname = "x"\n'
+    moved = rebase_extends(text, ROOT / "configs" / "c.toml", ROOT / "runs" / "t" / "best.toml")
+    assert tomllib.loads(moved) == {"extends": "../../configs/paper.toml", "name": "x"}
+    assert moved.startswith("# top\n")
+    plain = 'name = "x"\n'
+    assert rebase_extends(plain, ROOT / "a.toml", ROOT / "b" / "c.toml") == plain

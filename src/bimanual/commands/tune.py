@@ -215,7 +215,8 @@ def write(
     text = tuning.scenario_toml(text, _set_overrides(args), "--set of the tuning command")
     names = ["best.toml" if t is best[0] else f"pareto/trial-{t.number}.toml" for t in best]
     for t, name in zip(best, names, strict=True):
-        run_dir.write_text(name, _tuned_toml(config, t, text))
+        own = tuning.rebase_extends(text, Path(args.scenario), args.out / name)
+        run_dir.write_text(name, _tuned_toml(config, t, own))
     for stale in sorted((args.out / "pareto").glob("trial-*.toml")):
         if f"pareto/{stale.name}" not in names:
             stale.unlink()

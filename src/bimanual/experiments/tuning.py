@@ -31,6 +31,7 @@ study, so a resumed study is as repeatable as a fresh one.
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,6 +46,7 @@ from bimanual.experiments import cluster
 from bimanual.experiments.space import Param, check_params, overrides_of
 from bimanual.experiments.sweep import BatchResult, Job, check_metric, run_batch, warm
 from bimanual.sim.scenario import Scenario
+from bimanual.sim.scenario_model import EXTENDS
 from bimanual.validation import StrictModel, Text, read_toml, validate
 
 #: Trial states in the storage.
@@ -318,6 +320,22 @@ def scenario_toml(
         node[last] = tomlkit.item(value).comment(note)
     if name is not None:
         doc["name"] = tomlkit.item(name).comment(note)
+    return tomlkit.dumps(doc)
+
+
+def rebase_extends(text: str, source: Path, dest: Path) -> str:
+    """The scenario file ``text`` read from ``source``, made to be written at ``dest``.
+
+    A file that ``extends`` another names it relative to itself, so a copy written elsewhere
+    (a tuned scenario in a run folder) gets the same base by a path relative to ``dest``'s
+    folder. A file without ``extends`` is returned unchanged.
+    """
+    doc = tomlkit.parse(text)
+    if EXTENDS not in doc:
+        return text
+    base = (source.parent / str(doc[EXTENDS])).resolve()
+    relative = Path(os.path.relpath(base, dest.resolve().parent)).as_posix()
+    doc[EXTENDS] = tomlkit.item(relative).comment(f"{source.name}'s base, relative to this file")
     return tomlkit.dumps(doc)
 
 

@@ -64,7 +64,8 @@ class Scenario:
     config : ScenarioTables
         The validated file, table by table (:func:`~bimanual.sim.scenario_model.scenario_model`).
     raw : mapping
-        The TOML content it was read from (what a run's summary records).
+        The TOML content it was read from, resolved (the files it ``extends`` merged in, no
+        ``extends`` key): what a run's summary records.
     source : str
         The file's name, for error messages.
     leader, follower : Arm
