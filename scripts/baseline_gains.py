@@ -52,8 +52,6 @@ from bimanual.experiments.comparison import human_operator
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import Scenario, load_scenario
 
-GRAVITY = np.array([0.0, 0.0, -9.81])  # [m/s^2] root frame (z up)
-
 
 def model_torque_bound(scenario: Scenario, seeds: tuple[int, ...]) -> np.ndarray:
     """Per joint, max over the training runs of |M qdd + C dq + G| [N m] (model, no payload)."""
@@ -86,8 +84,9 @@ def gravity_columns(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     arm, q = scenario.follower, scenario.q0_follower
     jac = arm.jacobian(q)
     rot = arm.fk(q)[:3, :3]
-    y_m = jac[:3].T @ -GRAVITY
-    y_h = np.stack([jac[3:].T @ np.cross(rot[:, p], -GRAVITY) for p in range(3)], axis=1)
+    lift = -arm.model.gravity  # [m/s^2] root frame: what holding a mass against gravity takes
+    y_m = jac[:3].T @ lift
+    y_h = np.stack([jac[3:].T @ np.cross(rot[:, p], lift) for p in range(3)], axis=1)
     return y_m, y_h
 
 
