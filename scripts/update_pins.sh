@@ -13,7 +13,7 @@ cd "$(dirname "$0")/.."
 venv="$(mktemp -d)/venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q 'torch==2.13.0'
-"$venv/bin/pip" install -q -e '.[test,learn,gamepad,mujoco]'
+"$venv/bin/pip" install -q -e '.[test,learn,gamepad,mujoco,docs]'
 {
     echo "# Every package's version as the test suite last passed with it (pip constraints)."
     echo "# Written by scripts/update_pins.sh on $(date -u +%Y-%m-%d) with $("$venv/bin/python" --version)."
