@@ -10,20 +10,25 @@ docstring of the package (mkdocs.yml loads it into mkdocstrings' Python handler)
 - ``:func:``, ``:class:``, ``:mod:``, ``:meth:``, ``:attr:``, ``:data:``, ``:obj:``, ``:exc:``
   and ``:const:`` into a link to the object's page, resolved as Sphinx does (an absolute dotted
   path, a name relative to the docstring's own module, class or package, or a name imported
-  there; ``~`` shows the last component only). A target outside the package (``format``,
-  ``numpy.ndarray``) or in a private module is not rendered on the site: it stays inline code.
-  A target inside the package that does not exist is reported as a warning, so that
-  ``mkdocs build --strict`` fails on it;
+  there, else the one object of the docstring's module, or of the package, whose path ends
+  with it; ``~`` shows the last component only). A target in the standard library, the
+  builtins or a library of :data:`EXTERNAL`, or in a private module, is not on the site: it
+  stays inline code. Any other target is reported as a warning, so that
+  ``mkdocs build --strict`` fails on a reference that names nothing;
 - a paragraph after the last item of a Parameters or Attributes section (numpydoc has no way
   to end a section but a new heading) into a Notes section, instead of being read as items;
-- the literal-block marker ``::`` at the end of a paragraph into ``:``.
+- the literal-block marker ``::`` at the end of a paragraph into ``:``, a citation
+  ``.. [1] text`` into a paragraph ``[1] text`` and its references ``[1]_`` into ``[1]``.
 
 The source files are never changed. Only the standard library and griffe are used.
 """
 
 from __future__ import annotations
 
+import builtins
 import re
+import sys
+from collections import defaultdict
 from collections.abc import Iterator
 from html import escape
 
@@ -42,7 +47,16 @@ SECTION_UNDERLINE = re.compile(r"^\s*-{3,}\s*$")
 ITEM_SECTIONS = {"parameters", "other parameters", "attributes"}
 ITEM = re.compile(r"^\s*\*{0,2}[\w.]+(?:\s*,\s*\*{0,2}[\w.]+)*\s*(?::.*)?$")
 LITERAL_MARKER = re.compile(r"(?<=\S)(?P<space>\s?)::$")
+CITATION = re.compile(r"^(?P<indent>\s*)\.\. \[(?P<label>[\w-]+)\]\s")
+CITATION_REFERENCE = re.compile(r"\[(?P<label>[\w-]+)\]_")
 PACKAGE = "bimanual"
+# The libraries outside the standard library that the docstrings cite (their own sites hold
+# their documentation): a reference into one stays inline code, without a warning.
+EXTERNAL = {
+    "dask", "distributed", "gymnasium", "matplotlib", "mujoco", "numba", "numpy", "optuna",
+    "pinocchio", "pydantic", "pygame", "scipy", "skfuzzy", "stable_baselines3", "torch",
+    "trimesh",
+}  # fmt: skip
 
 
 class SphinxRoles(griffe.Extension):
@@ -52,9 +66,13 @@ class SphinxRoles(griffe.Extension):
         """Rewrite the docstrings of ``pkg`` and of every object under it."""
         if pkg.path != PACKAGE:
             return
-        for obj in _walk(pkg):
+        objects = list(_walk(pkg))
+        by_name: dict[str, list[str]] = defaultdict(list)
+        for obj in objects:
+            by_name[obj.name].append(obj.path)
+        for obj in objects:
             if obj.docstring is not None:
-                obj.docstring.value = rewrite(obj.docstring.value, obj, pkg)
+                obj.docstring.value = rewrite(obj.docstring.value, obj, pkg, by_name)
 
 
 def _walk(obj: griffe.Object) -> Iterator[griffe.Object]:
@@ -65,12 +83,16 @@ def _walk(obj: griffe.Object) -> Iterator[griffe.Object]:
             yield from _walk(member)
 
 
-def rewrite(text: str, obj: griffe.Object, pkg: griffe.Module) -> str:
-    """One docstring's text with its Sphinx markup in Markdown (see the module's docstring)."""
+def rewrite(
+    text: str, obj: griffe.Object, pkg: griffe.Module, by_name: dict[str, list[str]]
+) -> str:
+    """One docstring's text with its Sphinx markup in Markdown (see the module's docstring);
+    ``by_name`` lists the paths of the package's objects by their last name."""
     lines = _end_item_sections(_math_blocks(text.splitlines()))
-    text = "\n".join(_literal_markers(lines))
+    text = "\n".join(_citations(_literal_markers(lines)))
+    text = CITATION_REFERENCE.sub(lambda m: f"&#91;{m['label']}&#93;", text)
     text = MATH_ROLE.sub(lambda m: f"\\({m['tex'].strip()}\\)", text)
-    return XREF_ROLE.sub(lambda m: _reference(m["body"], obj, pkg), text)
+    return XREF_ROLE.sub(lambda m: _reference(m["body"], obj, pkg, by_name), text)
 
 
 def _math_blocks(lines: list[str]) -> list[str]:
@@ -134,7 +156,23 @@ def _literal_markers(lines: list[str]) -> list[str]:
     return out
 
 
-def _reference(body: str, obj: griffe.Object, pkg: griffe.Module) -> str:
+def _citations(lines: list[str]) -> list[str]:
+    """``.. [1] text`` as a paragraph of its own, ``[1] text`` (the brackets as HTML entities:
+    neither a Markdown link nor arithmatex's ``\\[``)."""
+    out: list[str] = []
+    for line in lines:
+        m = CITATION.match(line)
+        if m:
+            if out and out[-1].strip():
+                out.append("")
+            line = f"{m['indent']}&#91;{m['label']}&#93; {line[m.end() :]}"
+        out.append(line)
+    return out
+
+
+def _reference(
+    body: str, obj: griffe.Object, pkg: griffe.Module, by_name: dict[str, list[str]]
+) -> str:
     """One cross-reference role's body as a link to its target's page, or inline code."""
     explicit = EXPLICIT_TITLE.match(body)
     # A target may be wrapped across lines of the docstring: its whitespace is dropped.
@@ -149,10 +187,20 @@ def _reference(body: str, obj: griffe.Object, pkg: griffe.Module) -> str:
     code = f"<code>{escape(title)}</code>"
     if no_link:
         return code
-    found = _resolve(target, obj, pkg)
+    found = _resolve(target, obj, pkg) or _by_suffix(target, obj, pkg, by_name)
     if found is None:
-        if target.startswith(f"{PACKAGE}."):
-            _log.warning("%s: cross-reference to %s, which does not exist", obj.path, target)
+        head = target.lstrip(".").split(".", 1)[0]
+        if (
+            head not in EXTERNAL
+            and head not in sys.stdlib_module_names
+            and not hasattr(builtins, head)
+        ):
+            _log.warning(
+                "%s: cross-reference to %s, which names nothing in the package (a library's "
+                "name belongs in EXTERNAL of scripts/griffe_sphinx_roles.py)",
+                obj.path,
+                target,
+            )
         return code
     if any(part.startswith("_") and not part.startswith("__") for part in found.split(".")):
         return code  # a private module's or name's object: not on the site
@@ -178,6 +226,20 @@ def _resolve(target: str, obj: griffe.Object, pkg: griffe.Module) -> str | None:
         found = _lookup(path, pkg)
         if found is not None:
             return found
+    return None
+
+
+def _by_suffix(
+    target: str, obj: griffe.Object, pkg: griffe.Module, by_name: dict[str, list[str]]
+) -> str | None:
+    """The one object whose path ends with ``target``, in the docstring's module first, then
+    in the package (Sphinx's search for a name it cannot resolve in scope), or None."""
+    name = target.lstrip(".")
+    paths = [p for p in by_name.get(name.rsplit(".", 1)[-1], []) if p.endswith(f".{name}")]
+    module = obj.module.path
+    for group in ([p for p in paths if p.startswith(f"{module}.")], paths):
+        if len(group) == 1:
+            return _lookup(group[0], pkg)
     return None
 
 

@@ -9,6 +9,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from types import ModuleType
 
 import pytest
 
@@ -92,8 +93,46 @@ def test_api_math_and_references_are_rendered(site: Path) -> None:
     html = (site / "api" / "robot" / "index.html").read_text()
     assert 'class="arithmatex"' in html
     assert 'class="autorefs autorefs-internal"' in html
-    for role in (":math:`", ":func:`", ":class:`", ":mod:`", ".. math::"):
+    for role in (":math:`", ":func:`", ":class:`", ":mod:`", ".. math::", ".. ["):
         assert role not in html, f"api/robot: {role} left as text"
+
+
+def _roles() -> ModuleType:
+    pytest.importorskip("griffe", reason="the docs extra is not installed (griffe missing)")
+    spec = importlib.util.spec_from_file_location(
+        "griffe_sphinx_roles", ROOT / "scripts" / "griffe_sphinx_roles.py"
+    )
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_sphinx_markup_becomes_markdown(tmp_path: Path) -> None:
+    """The griffe extension on a package of two modules, written here: math, a reference
+    relative to the module, one through an import, one outside the package, a citation."""
+    roles = _roles()
+    import griffe
+
+    pkg_dir = tmp_path / "bimanual"
+    pkg_dir.mkdir()
+    (pkg_dir / "__init__.py").write_text('"""Top."""\n')
+    (pkg_dir / "b.py").write_text('def g():\n    """G."""\n')
+    (pkg_dir / "a.py").write_text(
+        "from bimanual.b import g\n\n\ndef f():\n"
+        '    """F.\n\n    .. math:: x = 1\n\n    Uses :math:`y^2`, :func:`g`, :func:`~.f`,\n'
+        '    :func:`numpy.var` and [1]_.\n\n    .. [1] A book.\n    """\n'
+    )
+    pkg = griffe.load("bimanual", search_paths=[tmp_path])
+    f = pkg["a.f"]
+    by_name = {"f": ["bimanual.a.f"], "g": ["bimanual.b.g"]}
+    text = roles.rewrite(f.docstring.value, f, pkg, by_name)
+    assert "\\[\nx = 1\n\\]" in text
+    assert "\\(y^2\\)" in text
+    assert '<autoref identifier="bimanual.b.g"><code>g</code></autoref>' in text
+    assert '<autoref identifier="bimanual.a.f"><code>f</code></autoref>' in text
+    assert "<code>numpy.var</code>" in text and "numpy.var</autoref>" not in text
+    assert "&#91;1&#93;." in text and "&#91;1&#93; A book." in text
 
 
 def _public_top_level() -> set[str]:
