@@ -27,7 +27,7 @@ def _missing_site_packages() -> list[str]:
     for name in SITE_MODULES:
         try:
             found = importlib.util.find_spec(name) is not None
-        except ModuleNotFoundError:
+        except (ModuleNotFoundError, ValueError):
             found = False
         if not found:
             missing.append(name)
