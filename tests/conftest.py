@@ -1,9 +1,19 @@
-"""Suite-wide order: the compile-mode audit first.
+"""Suite-wide order and tiers.
 
-``tests/test_jit_policy.py``'s audit compiles every kernel of the package in a fresh process.
-With the suite's numba cache still empty (a fresh clone, CI) it compiles into that cache, so
-it must run before any test compiles: it is then the suite's first compilation, which every
-later test loads, instead of a second one of its own (~110 s on 2 cores).
+Order: the compile-mode audit first. ``tests/test_jit_policy.py``'s audit compiles every kernel
+of the package in a fresh process. With the suite's numba cache still empty (a fresh clone, CI)
+it compiles into that cache, so it must run before any test compiles: it is then the suite's
+first compilation, which every later test loads, instead of a second one of its own (~110 s on
+2 cores). Under pytest-xdist (``-n 2``) each worker keeps this order for its own share.
+
+Tiers (markers registered in pyproject.toml): ``browser`` (Debian's chromium through
+Playwright), ``mujoco`` (the MuJoCo backend), ``learn`` (Stable-Baselines3 and torch) by file,
+and ``slow`` by name: the tests that took 4 s or more (``pytest -n 2 --durations=60`` on this
+2-core machine). The fast tier a developer runs after every change::
+
+    pytest -n 2 -m "not slow and not browser and not mujoco and not learn"
+
+CI runs everything.
 """
 
 from __future__ import annotations
@@ -14,8 +24,69 @@ AUDIT = (
     "test_jit_policy.py::test_nothing_compiles_in_an_inherited_mode_and_no_kernel_returns_an_array"
 )
 
+#: Marker of every test in a file (paths relative to the repository).
+FILE_MARKERS = {
+    "tests/teleop/test_browser_e2e.py": "browser",
+    "tests/teleop/test_page_e2e.py": "browser",
+    "tests/teleop/test_page_pacing.py": "browser",
+    "tests/engine/": "mujoco",
+    "tests/envs/test_learn.py": "learn",
+}
+
+#: Tests (``file::function``, every parametrisation) of 4 s or more: the ``slow`` tier.
+SLOW = frozenset(
+    {
+        "tests/test_jit_policy.py::" + AUDIT.split("::")[1],
+        "tests/experiments/test_tune.py::test_a_seeded_study_with_trials_in_flight_repeats_exactly",
+        "tests/experiments/test_tune.py::test_a_killed_tuning_resumes_where_it_stopped",
+        "tests/experiments/test_tune.py::test_a_tuned_scenario_keeps_the_base_its_input_extends",
+        "tests/experiments/test_reproduce.py::"
+        "test_a_sigkilled_reproduce_leaves_no_worker_and_no_false_complete_run",
+        "tests/experiments/test_reproduce.py::"
+        "test_the_compile_stage_compiles_what_the_runs_call_after_it",
+        "tests/experiments/test_sweep.py::test_one_and_two_workers_give_the_same_dataset",
+        "tests/experiments/test_compare_kill.py::"
+        "test_a_sigkill_never_leaves_a_false_complete_comparison",
+        "tests/experiments/test_cluster.py::"
+        "test_a_sweep_on_a_started_cluster_equals_the_local_one_and_survives_a_killed_worker",
+        "tests/experiments/test_duel.py::test_a_short_duel_reports_paired_held_out_statistics",
+        "tests/sim/test_simulate_cli.py::test_bad_input_is_one_line_and_exit_2",
+        "tests/sim/test_simulate_interrupts.py::"
+        "test_a_sigkill_at_any_moment_leaves_no_false_complete_run",
+        "tests/sim/test_simulate_interrupts.py::test_a_real_signal_saves_the_run_so_far",
+        "tests/sim/test_stream.py::test_record_every_and_the_disk_are_checked_in_one_line",
+        "tests/sim/test_realistic.py::test_a_bad_hardware_value_is_one_line_naming_the_key",
+        "tests/test_docs_site.py::test_every_page_is_built",
+        "tests/test_doc_commands.py::test_every_shell_command_in_the_docs_runs",
+        "tests/fuzzy/test_fuzzy_output_range.py::"
+        "test_the_range_bounds_skfuzzy_on_a_grid_and_is_reached",
+        "tests/fuzzy/test_fuzzy_centroid.py::test_random_systems_match_skfuzzy",
+        "tests/fuzzy/test_fuzzy_centroid.py::test_paper_systems_match_skfuzzy",
+        "tests/fuzzy/test_fuzzy_centroid.py::test_centroid_matches_fine_integral",
+        "tests/test_interrupts.py::test_a_worker_dies_when_its_parent_is_killed",
+        "tests/teleop/test_signals.py::test_a_signal_saves_the_recording",
+        "tests/test_fuzz_parsers.py::test_scenario_files",
+        "tests/test_fuzz_parsers.py::test_operator_csv",
+        "tests/test_fuzz_parsers.py::test_websocket_device_messages",
+        "tests/test_fuzz_parsers.py::test_udp_datagrams",
+        "tests/scene/test_scene.py::test_decimated_meshes_keep_the_models_shape",
+        "tests/teleop/test_cli.py::test_the_start_line_says_where_the_loop_runs",
+    }
+)
+
+
+def _function_id(item: pytest.Item) -> str:
+    """``tests/x.py::test_name`` of an item, without its parametrisation."""
+    return item.nodeid.split("[", 1)[0]
+
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Move the audit to the front of the run (if it was collected)."""
+    """Mark the tiers, then move the audit to the front of the run (if it was collected)."""
+    for item in items:
+        for prefix, marker in FILE_MARKERS.items():
+            if item.nodeid.startswith(prefix):
+                item.add_marker(marker)
+        if _function_id(item) in SLOW:
+            item.add_marker("slow")
     first = [item for item in items if item.nodeid.endswith(AUDIT)]
     items[:] = first + [item for item in items if item not in first]

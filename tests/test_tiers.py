@@ -1,0 +1,43 @@
+"""The suite's tiers name real tests: a renamed slow test cannot drift into the fast tier."""
+
+from __future__ import annotations
+
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+# The suite's own conftest, by path: each test folder has a conftest of that module name.
+_spec = importlib.util.spec_from_file_location("suite_conftest", ROOT / "tests" / "conftest.py")
+assert _spec is not None and _spec.loader is not None
+_suite = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_suite)
+FILE_MARKERS, SLOW = _suite.FILE_MARKERS, _suite.SLOW
+
+
+def _collected() -> set[str]:
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    return {line.split("[", 1)[0] for line in out.stdout.splitlines() if "::" in line}
+
+
+def test_every_slow_name_and_marked_file_is_collected() -> None:
+    collected = _collected()
+    missing = sorted(SLOW - collected)
+    assert not missing, f"tests/conftest.py SLOW names tests that do not exist: {missing}"
+    for prefix in FILE_MARKERS:
+        assert any(c.startswith(prefix) for c in collected), f"no test under {prefix}"
+
+
+def test_the_fast_tier_leaves_out_the_slow_and_the_heavy() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "pytest", "--collect-only", "-q", "-p", "no:cacheprovider",
+         "-m", "not slow and not browser and not mujoco and not learn"],
+        cwd=ROOT, capture_output=True, text=True, check=True,
+    )  # fmt: skip
+    fast = {line.split("[", 1)[0] for line in out.stdout.splitlines() if "::" in line}
+    assert fast and not fast & SLOW
+    assert not any(t.startswith(tuple(FILE_MARKERS)) for t in fast)
