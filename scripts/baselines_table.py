@@ -6,7 +6,9 @@ Each DIR is the ``--out`` of one ``bimanual compare`` with the baselines as vari
 README gives the commands). One Markdown table: per scenario and controller, the completed
 runs, the steady window's mean distance error |d| (mean over the completed runs), its paired
 difference from the reference variant (mean and 95% interval, over the operators both
-completed), the squeeze-force error (RMS) and the effort (RMS torque and torque rate).
+completed), the squeeze-force error (RMS) and the effort: the RMS torque and torque rate,
+each beside its feedback part alone (the command less its structure's feed-forward: gravity
+and the model terms, which dominate the total, left out).
 """
 
 from __future__ import annotations
@@ -20,7 +22,9 @@ DISTANCE = "steady_mean_abs_distance_error_m"
 COLUMNS = (
     ("steady_rms_force_error_n", "force err. [mN]", 1e3),
     ("steady_torque_rms_nm", "torque [N m]", 1.0),
+    ("steady_feedback_torque_rms_nm", "feedback torque [N m]", 1.0),
     ("steady_torque_rate_rms_nm_per_s", "torque rate [N m/s]", 1.0),
+    ("steady_feedback_torque_rate_rms_nm_per_s", "feedback rate [N m/s]", 1.0),
 )
 
 

@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bimanual._jit import compiled
+from bimanual._jit import compiled, inline_kernel
 
 #: Ball states, as stored in the recorder and the summary.
 HELD, DROPPED, DAMAGED = 0, 1, 2
@@ -100,3 +100,43 @@ def ball_state(ball: Ball, delta: float) -> int:
     if delta > ball.damage_compression:
         return DAMAGED
     return HELD
+
+
+@inline_kernel
+def friction_margin(mu, sign, R, squeeze, n, half_load):
+    r"""Coulomb margin [N] of a palm's force on the pinched ball: held while it is >= 0.
+
+    .. math:: F = N n + \tfrac12 L, \quad \nu = \sigma R_{:,2}, \quad f_n = F \cdot \nu,
+              \quad f_t = \lVert F - f_n \nu \rVert, \qquad
+              \text{margin} = \mu f_n - f_t
+
+    the force the palm exerts on the ball, its squeeze :math:`N n` (``squeeze`` :math:`N`
+    signed: positive for the leader's palm, pushing along :math:`n` from the leader's hand
+    to the follower's, negative for the follower's) plus its share ``half_load`` (3,) of the
+    ball's load; :math:`\nu` the palm's unit normal into the ball, ``sign`` times column 2
+    (the z axis) of the hand's rotation ``R``. A palm that would have to pull
+    (:math:`f_n < 0`) has a negative margin. See :func:`bimanual.sim.tick._grip` for the
+    load and the worked cases.
+
+    Parameters
+    ----------
+    mu : float
+        Friction coefficient :math:`\mu` [-].
+    sign : float
+        :math:`\sigma`, the sign of the hand's z axis out of its palm.
+    R : ndarray, shape (3, 3) or (4, 4)
+        The hand's rotation (or pose) in the root frame.
+    squeeze : float
+        :math:`\pm N` [N].
+    n : ndarray, shape (3,)
+        Unit vector of the hands' line, leader to follower.
+    half_load : ndarray, shape (3,)
+        :math:`L/2 = m (a - g)/2` [N].
+    """
+    f0 = squeeze * n[0] + half_load[0]
+    f1 = squeeze * n[1] + half_load[1]
+    f2 = squeeze * n[2] + half_load[2]
+    u0, u1, u2 = sign * R[0, 2], sign * R[1, 2], sign * R[2, 2]
+    f_n = f0 * u0 + f1 * u1 + f2 * u2
+    t0, t1, t2 = f0 - f_n * u0, f1 - f_n * u1, f2 - f_n * u2
+    return mu * f_n - np.sqrt(t0 * t0 + t1 * t1 + t2 * t2)

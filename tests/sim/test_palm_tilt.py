@@ -1,4 +1,5 @@
-"""Palm orientation over time: a palm tilted beyond ``ball.max_palm_tilt_deg`` loses the ball."""
+"""Palm orientation over time: with the angle rule (``ball.loss_criterion = "palm-tilt"``), a
+palm tilted beyond ``ball.max_palm_tilt_deg`` loses the ball."""
 
 from __future__ import annotations
 
@@ -34,7 +35,11 @@ def test_a_palm_tilted_past_the_limit_drops_the_ball(short: Scenario) -> None:
     # both palms start 17.2 deg off the line and tilt further as the leader moves along Y
     limit_deg = 18.0
     tilting = short.with_overrides(
-        {"ball.max_palm_tilt_deg": limit_deg, "ball.drop_on_palm_tilt": True}
+        {
+            "ball.max_palm_tilt_deg": limit_deg,
+            "ball.drop_on_palm_tilt": True,
+            "ball.loss_criterion": "palm-tilt",
+        }
     )
     assert simulate(tilting.with_overrides({"ball.drop_on_palm_tilt": False})).outcome == (
         "completed"

@@ -30,6 +30,31 @@ def inverse_dynamics_torque(model, data, q, dq, ddq_d, e, de, kp, kd, acc, zero3
 
 
 @kernel
+def inverse_dynamics_feedforward(model, data, dq, ddq_d, zero3, tau):
+    r"""``"inverse-dynamics"``'s feed-forward, after :func:`inverse_dynamics_torque`.
+
+    .. math:: \tau = M(q)\ddot q_d + C(q, \dot q)\dot q + G(q)
+
+    One Newton-Euler pass on the frames of :math:`q` that :func:`inverse_dynamics_torque`
+    left in ``data``: the structure's torque without its gains.
+    """
+    rnea(model, data, dq, ddq_d, zero3, tau)
+
+
+@kernel
+def passivity_feedforward(model, data, dq, dq_d, ddq_d, tau, hand_acc):
+    r"""``"passivity"``'s feed-forward, after :func:`passivity_torque`.
+
+    .. math:: \tau = M(q)\ddot q_d + C(q, \dot q)\dot q_d + G(q)
+
+    :func:`~bimanual.robot.dynamics.rnea_bilinear` with :math:`\dot q_r = \dot q_d`,
+    :math:`\ddot q_r = \ddot q_d`, on the frames :func:`passivity_torque` prepared in
+    ``data`` (``hand_acc`` (3,) written: the hand's acceleration of that pass).
+    """
+    rnea_bilinear(model, data, dq, dq_d, ddq_d, tau, hand_acc)
+
+
+@kernel
 def passivity_torque(
     model, data, q, dq, dq_d, ddq_d, e, de, lam, v_r, a_r, hand_acc, terms, view, tau
 ):

@@ -93,8 +93,9 @@ def operator_labels(n_humans: int) -> list[str]:
 #: The headline metrics of a run (names of :func:`bimanual.sim.metrics.run_metrics`, formulas
 #: there) that a :class:`RunSummary` carries, each as a field named by :func:`field_name`:
 #: the steady window's distance error (mean magnitude, variance of the signed error, drift),
-#: 3-D hand-to-hand error, squeeze-force error, joint error and effort (torque and its rate),
-#: and the start-up window's largest distance error (the transient from rest).
+#: 3-D hand-to-hand error, squeeze-force error, joint error and effort (torque and its rate,
+#: the total and the feedback part alone), and the start-up window's largest distance error
+#: (the transient from rest).
 HEADLINE_METRICS = (
     "steady.mean_abs_distance_error_m",
     "steady.var_distance_error_m2",
@@ -104,6 +105,8 @@ HEADLINE_METRICS = (
     "steady.joint_rms_error_rad",
     "steady.torque_rms_nm",
     "steady.torque_rate_rms_nm_per_s",
+    "steady.feedback_torque_rms_nm",
+    "steady.feedback_torque_rate_rms_nm_per_s",
     "startup.max_abs_distance_error_m",
 )
 
@@ -152,6 +155,9 @@ class RunSummary:
     steady_torque_rms_nm, steady_torque_rate_rms_nm_per_s : float or None
         Effort over the steady window: RMS of the applied torques [N m] and of their rate
         [N m/s], pooled over joints.
+    steady_feedback_torque_rms_nm, steady_feedback_torque_rate_rms_nm_per_s : float or None
+        The same of the feedback torque alone, the command less its structure's feed-forward
+        (``tau_fb``, :func:`bimanual.sim.tick._feedback`): the controller's own effort.
     startup_max_abs_distance_error_m : float or None
         Largest :math:`|d|` in the start-up window (:math:`t <` 1 s) [m].
     e_leaves_zero, de_leaves_zero : float or None
@@ -166,7 +172,7 @@ class RunSummary:
     max_palm_tilt_deg : float or None
         The largest tilt of either palm off the line to the other hand over the run [deg].
 
-    The nine fields from ``steady_mean_abs_distance_error_m`` to
+    The eleven fields from ``steady_mean_abs_distance_error_m`` to
     ``startup_max_abs_distance_error_m`` are :data:`HEADLINE_METRICS` (formulas in
     :mod:`bimanual.sim.metrics`); every metric is None where not finite, e.g. the steady
     window of a run that ended within its first second.
@@ -189,6 +195,8 @@ class RunSummary:
     steady_joint_rms_error_rad: float | None
     steady_torque_rms_nm: float | None
     steady_torque_rate_rms_nm_per_s: float | None
+    steady_feedback_torque_rms_nm: float | None
+    steady_feedback_torque_rate_rms_nm_per_s: float | None
     startup_max_abs_distance_error_m: float | None
     e_leaves_zero: float | None = None
     de_leaves_zero: float | None = None

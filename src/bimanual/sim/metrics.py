@@ -27,8 +27,12 @@ first); the distance error's ``mean_``/``var_distance_error`` (signed :math:`d`)
 operator's harmonics, which an oscillation at that period does not bias); the 3-D
 ``*_hand_to_hand_error_m``; the squeeze force's ``*_force_error_n``; ``joint_rms_error_rad``
 (pooled) and ``joint<i>_rms_error_rad``; ``torque_rms_nm`` and ``torque_rate_rms_nm_per_s``,
-pooled and per joint. Units: ``_m``, ``_m2``, ``_n`` (newton), ``_rad``, ``_nm`` (newton
-metre), ``_nm_per_s``, ``_s``; ``_ratio`` and ``n_samples`` are dimensionless.
+pooled and per joint; the same two of the feedback torque, ``feedback_torque_rms_nm`` and
+``feedback_torque_rate_rms_nm_per_s`` (the ``tau_fb`` column: the commanded torque less its
+structure's feed-forward, :func:`bimanual.sim.tick._feedback`; what the controller's own
+law costs, which gravity and the model terms hide in the total). Units: ``_m``, ``_m2``,
+``_n`` (newton), ``_rad``, ``_nm`` (newton metre), ``_nm_per_s``, ``_s``; ``_ratio`` and
+``n_samples`` are dimensionless.
 
 Conventions
 -----------
@@ -36,7 +40,8 @@ Conventions
 - Means and variances are over a window's samples (instants), variances the population
   variance (:math:`1/n`, as :func:`numpy.var`).
 - The torque in row :math:`k \ge 1` is the one applied over tick :math:`k`; row 0 holds no
-  applied torque (the recorder writes zeros), so torque metrics use rows :math:`k \ge 1` and
+  applied torque (the recorder writes zeros), so torque metrics (the feedback torque's too)
+  use rows :math:`k \ge 1` and
   torque rates the differences of rows :math:`k - 1, k` with :math:`k \ge 2`, each rate
   counted in the window of its later row.
 - A window with no samples (a run that ended early, before or at :math:`T_s`), or with too
@@ -428,6 +433,19 @@ def torque_rate(tau: Array, dt: float) -> Array:
     return np.diff(tau, axis=0) / dt
 
 
+def feedback_torque(tau_cmd: Array, tau_ff: Array) -> Array:
+    r"""The feedback torque [N m], shape (n, 7): the command less its feed-forward.
+
+    .. math:: \tau_{fb} = \tau^{ref} - \tau_{ff}
+
+    e.g. for Eq. (15), :math:`\tau_{ff} = M(q_d)\ddot q_d + C(q_d, \dot q_d)\dot q_d
+    + G(q_d) + J^T F^f` and :math:`\tau_{fb} = K_p e + K_d \dot e`; the recording's
+    ``tau_fb`` column holds it for every structure (:func:`bimanual.sim.tick._feedback`).
+    Its RMS and its rate's RMS are :func:`torque_rms` and :func:`torque_rate_rms` of it.
+    """
+    return np.asarray(tau_cmd, dtype=np.float64) - np.asarray(tau_ff, dtype=np.float64)
+
+
 def torque_rate_rms(rate: Array) -> Array:
     r"""RMS torque rate of each joint [N m/s], shape (7,): the chatter a real motor pays for.
 
@@ -494,12 +512,15 @@ class _Signals:
     e: Array  # (n, 7) joint error [rad]
     tau: Array  # (n, 7) applied torque [N m]; row 0 holds none (see :meth:`window`)
     rate: Array  # (n - 1, 7) torque rate [N m/s]; rate j belongs to row j + 1
+    fb: Array  # (n, 7) feedback torque [N m], rows as tau's
+    fb_rate: Array  # (n - 1, 7) its rate [N m/s], as rate
     finite: bool
 
     @classmethod
     def of(cls, data: Array, dt: float, initial: Initial) -> _Signals:
         """The signals of a whole recording, each a contiguous copy of its columns."""
         tau = np.ascontiguousarray(_columns(data, "tau"))
+        fb = np.ascontiguousarray(_columns(data, "tau_fb"))
         signals = {
             "t": np.ascontiguousarray(_columns(data, "t")),
             "d": np.ascontiguousarray(_columns(data, "distance_error")),
@@ -510,6 +531,8 @@ class _Signals:
             "e": np.ascontiguousarray(_columns(data, "e")),
             "tau": tau,
             "rate": torque_rate(tau, dt),
+            "fb": fb,
+            "fb_rate": torque_rate(fb, dt),
         }
         finite = all(bool(np.isfinite(x).all()) for x in signals.values())
         return cls(**signals, finite=finite)
@@ -538,6 +561,8 @@ class _Signals:
             e=self.e[at],
             tau=self.tau[at_tau],
             rate=self.rate[at_rate],
+            fb=self.fb[at_tau],
+            fb_rate=self.fb_rate[at_rate],
             finite=self.finite,
         )
 
@@ -596,6 +621,13 @@ def _joint_and_torque_metrics(w: _Signals) -> dict[str, float]:
         **_per_joint("joint_rms_error_rad", "rms_error_rad", w.e, w.finite),
         **_per_joint("torque_rms_nm", "torque_rms_nm", w.tau, w.finite),
         **_per_joint("torque_rate_rms_nm_per_s", "torque_rate_rms_nm_per_s", w.rate, w.finite),
+        **_per_joint("feedback_torque_rms_nm", "feedback_torque_rms_nm", w.fb, w.finite),
+        **_per_joint(
+            "feedback_torque_rate_rms_nm_per_s",
+            "feedback_torque_rate_rms_nm_per_s",
+            w.fb_rate,
+            w.finite,
+        ),
     }
 
 
@@ -775,7 +807,7 @@ def _compiled_values(
 
 
 #: First columns of the signals :func:`~bimanual.sim.window_statistics.window_values` reads.
-_READ = ("t", "distance_error", "hand_l", "hand_f", "contact_force", "e", "tau")
+_READ = ("t", "distance_error", "hand_l", "hand_f", "contact_force", "e", "tau", "tau_fb")
 _READ_COLUMNS = np.array([_SLICES[name].start for name in _READ], dtype=np.int64)
 
 
@@ -794,7 +826,8 @@ def compile_window_values() -> None:
 def _window_names(periodic: bool) -> tuple[str, ...]:
     """:func:`_metrics_of`'s names, in order, with the ramp's (``periodic``) or not."""
     z = np.zeros(3)
-    signals = _Signals(z, z, z, z, np.zeros((3, 7)), np.zeros((3, 7)), np.zeros((2, 7)), True)
+    j3, j2 = np.zeros((3, 7)), np.zeros((2, 7))
+    signals = _Signals(z, z, z, z, j3, j3, j2, j3, j2, True)
     return tuple(_metrics_of(signals, 1.0 if periodic else None))
 
 

@@ -25,6 +25,7 @@ from bimanual.sim.tick import (
     BALL_DAMAGED,
     BALL_DROPPED,
     DIVERGED,
+    FRICTION_SLIPPED,
     PALM_TILTED,
     RUNNING,
     SIGNALS,
@@ -46,10 +47,16 @@ OUTCOME_OF_STATUS = {
     BALL_DAMAGED: "ball_damaged",
     DIVERGED: "diverged",
     PALM_TILTED: "ball_dropped",
+    FRICTION_SLIPPED: "ball_dropped",
 }
-#: Why the ball was lost, by status code: the hands parted (no compression left), or a palm
-#: tilted beyond ``ball.max_palm_tilt_deg`` and the ball slipped off it.
-CAUSE_OF_STATUS = {BALL_DROPPED: "hands_apart", PALM_TILTED: "palm_tilt"}
+#: Why the ball was lost, by status code: the hands parted (no compression left), a palm's
+#: contact force left its friction cone (``ball.loss_criterion = "friction-cone"``), or a palm
+#: tilted beyond ``ball.max_palm_tilt_deg`` (``"palm-tilt"``) and the ball slipped off it.
+CAUSE_OF_STATUS = {
+    BALL_DROPPED: "hands_apart",
+    PALM_TILTED: "palm_tilt",
+    FRICTION_SLIPPED: "friction_cone",
+}
 
 _AXES = ("x", "y", "z")
 #: Rows per parquet row group: 10 s at 1 kHz (10.5 MB). The writer holds one group's buffers,
@@ -80,7 +87,7 @@ def outcome_event(status: int, row: np.ndarray, ball_state_of: Any) -> dict[str,
     """
     cols = signal_slices()
     event: dict[str, Any] = {"t": float(row[0]), "event": OUTCOME_OF_STATUS[status]}
-    if status in (BALL_DROPPED, BALL_DAMAGED, PALM_TILTED):
+    if status in (BALL_DROPPED, BALL_DAMAGED, PALM_TILTED, FRICTION_SLIPPED):
         delta = float(row[cols["compression"]][0])
         event["compression_m"] = delta
         event["ball_state"] = int(ball_state_of(delta))
@@ -91,6 +98,13 @@ def outcome_event(status: int, row: np.ndarray, ball_state_of: Any) -> dict[str,
         tilt_f = float(row[cols["palm_tilt_f"]][0])
         event["palm"] = "leader" if tilt_l >= tilt_f else "follower"
         event["palm_tilt_deg"] = math.degrees(max(tilt_l, tilt_f))
+    if status == FRICTION_SLIPPED:
+        margin_l = float(row[cols["grip_margin_l"]][0])
+        margin_f = float(row[cols["grip_margin_f"]][0])
+        event["palm"] = "leader" if margin_l <= margin_f else "follower"
+        event["grip_margin_n"] = min(margin_l, margin_f)
+        tilt = cols["palm_tilt_l"] if margin_l <= margin_f else cols["palm_tilt_f"]
+        event["palm_tilt_deg"] = math.degrees(float(row[tilt][0]))
     return event
 
 

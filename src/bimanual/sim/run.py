@@ -29,6 +29,8 @@ from bimanual.sim.sensors import link_torque, read_encoders, rotor_counts
 from bimanual.sim.tick import (
     IK_CLIK,
     IK_PAPER,
+    LOSS_FRICTION_CONE,
+    LOSS_PALM_TILT,
     N_COLUMNS,
     REFERENCE_CLIK,
     REFERENCE_CLOSED_EULER,
@@ -46,6 +48,8 @@ from bimanual.task import ball_state, contact_force
 
 #: ``step(done, m)``: run ``m`` ticks from tick ``done``, return how many ran.
 StepFn = Callable[[int, int], int]
+#: Tick codes of the scenario's ``ball.loss_criterion``.
+LOSS_CRITERIA = {"friction-cone": LOSS_FRICTION_CONE, "palm-tilt": LOSS_PALM_TILT}
 #: Tick codes of the scenario's ``follower.reference`` forms.
 REFERENCE_CODES = {
     "paper-euler": REFERENCE_PAPER_EULER,
@@ -102,6 +106,9 @@ def prepare(scenario: Scenario) -> Prepared:
         distance0=scenario.distance0,
         max_palm_tilt=float(np.deg2rad(config.ball.max_palm_tilt_deg)),
         drop_on_palm_tilt=config.ball.drop_on_palm_tilt,
+        loss_criterion=LOSS_CRITERIA[config.ball.loss_criterion],
+        palm_friction=config.ball.palm_friction_coefficient,
+        ball_mass=config.ball.mass_kg,
         palm_sign_l=PALM_NORMAL_SIGN[scenario.leader.side],
         palm_sign_f=PALM_NORMAL_SIGN[scenario.follower.side],
         torque_limit=np.ascontiguousarray(follower.torque_limit_nm, dtype=np.float64),
@@ -190,6 +197,8 @@ def initial_state(scenario: Scenario) -> TickState:
         memory=get_controller(config.controller.name).memory(config.controller),
         status=np.zeros(2, dtype=np.int64),
         tau_cmd=np.zeros(7),
+        tau_fb=np.zeros(7),
+        ball_motion=np.vstack([0.5 * (hand_l + hand_f), np.zeros(3)]),  # the ball at rest
         torque_integral=np.zeros(7),
         tau_est=sensed.tau_est,
         q_meas=sensed.q_meas,

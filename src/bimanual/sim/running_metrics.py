@@ -165,6 +165,8 @@ class Window:
         self.e = Moments(7)
         self.tau = Moments(7)
         self.rate = Moments(7)
+        self.fb = Moments(7)
+        self.fb_rate = Moments(7)
 
     def add(self, rows: dict[str, NDArray[Any]], keep: NDArray[np.bool_]) -> None:
         """Merge the chunk's rows selected by ``keep`` (``rows`` of ``_signals``)."""
@@ -184,6 +186,8 @@ class Window:
         self.e.add(rows["e"][keep])
         self.tau.add(rows["tau"][keep & rows["applied"]])
         self.rate.add(rows["rate"][keep & rows["has_rate"]])
+        self.fb.add(rows["fb"][keep & rows["applied"]])
+        self.fb_rate.add(rows["fb_rate"][keep & rows["has_rate"]])
 
     def metrics(self) -> dict[str, float]:
         """The window's metrics under :func:`~bimanual.sim.metrics.window_metrics`' names."""
@@ -210,6 +214,12 @@ class Window:
             ("joint_rms_error_rad", "rms_error_rad", self.e),
             ("torque_rms_nm", "torque_rms_nm", self.tau),
             ("torque_rate_rms_nm_per_s", "torque_rate_rms_nm_per_s", self.rate),
+            ("feedback_torque_rms_nm", "feedback_torque_rms_nm", self.fb),
+            (
+                "feedback_torque_rate_rms_nm_per_s",
+                "feedback_torque_rate_rms_nm_per_s",
+                self.fb_rate,
+            ),
         ):
             out[pooled] = m.pooled_rms()
             out.update({f"joint{i}_{name}": v for i, v in enumerate(m.rms_each())})
@@ -255,6 +265,7 @@ class RunningMetrics:
         self.rows_seen = 0
         self.initial: Initial | None = None
         self.prev_tau = np.full(7, np.nan)
+        self.prev_fb = np.full(7, np.nan)
         self.windows = {w: Window(period_s) for w in WINDOWS}
         self.peaks = np.full(11, -np.inf)  # max of compression, force, tilts, |tau|
         self.compression_min = np.inf
@@ -296,6 +307,9 @@ class RunningMetrics:
         tau = block[:, sl["tau"]]
         rate = np.diff(np.vstack([self.prev_tau, tau]), axis=0) / self.dt
         self.prev_tau = tau[-1].copy()
+        fb = block[:, sl["tau_fb"]]
+        fb_rate = np.diff(np.vstack([self.prev_fb, fb]), axis=0) / self.dt
+        self.prev_fb = fb[-1].copy()
         rel = (block[:, sl["hand_f"]] - block[:, sl["hand_l"]]) - self.initial.relative_position_m
         return {
             "t": block[:, 0],
@@ -305,6 +319,8 @@ class RunningMetrics:
             "e": block[:, sl["e"]],
             "tau": tau,
             "rate": rate,
+            "fb": fb,
+            "fb_rate": fb_rate,
             "applied": index >= 1,
             "has_rate": index >= 2,
         }

@@ -184,8 +184,20 @@ class BallTable(StrictModel):
         description="[deg] largest angle of a palm off the line to the other hand"
     )
     drop_on_palm_tilt: Flag = Field(
-        description="[-] true: a palm tilted beyond max_palm_tilt_deg at any tick loses the ball "
-        "(ball_dropped, cause palm_tilt); false: the tilt is checked at t = 0 only"
+        description="[-] true: the grip is checked every tick by loss_criterion (ball_dropped, "
+        "cause friction_cone or palm_tilt); false: only the hands parting loses the ball (the "
+        "tilt is checked at t = 0 only)"
+    )
+    loss_criterion: Literal["friction-cone", "palm-tilt"] = Field(
+        description='[-] "friction-cone": the ball slips when a palm\'s contact force (squeeze, '
+        'weight, acceleration) leaves its Coulomb cone; "palm-tilt": when a palm tilts beyond '
+        "max_palm_tilt_deg"
+    )
+    palm_friction_coefficient: Positive = Field(
+        description="[-] mu, Coulomb friction of the palms on the ball (> 0)"
+    )
+    mass_kg: NonNegative = Field(
+        description="[kg] the ball's mass in the grip criterion (>= 0; the contact stays massless)"
     )
 
     @model_validator(mode="after")

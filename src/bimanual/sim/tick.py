@@ -30,10 +30,13 @@ the plant) does, in order:
    each step (:mod:`bimanual.sim.plant`).
 7. **Sensors** (:func:`_sense`, :mod:`bimanual.sim.sensors`): encoders, the F/T sensor and
    the torque estimate, or the exact state.
-8. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, slips off a palm tilted more
-   than ``max_palm_tilt`` off the hands' line (with ``drop_on_palm_tilt``; the tilts are
-   recorded every tick, ``palm_tilt_l`` and ``palm_tilt_f``), or the state diverges; each
-   ends the run with its time recorded.
+8. **Outcome**: the ball falls (:math:`\Delta \le 0`), breaks, slips (with
+   ``drop_on_palm_tilt``) when a palm's contact force leaves its friction cone under the
+   squeeze, the ball's weight and its acceleration (:func:`_grip`, the default
+   ``loss_criterion``) or, the angle rule, when a palm tilts more than ``max_palm_tilt`` off
+   the hands' line (the tilts and the friction margins are recorded every tick,
+   ``palm_tilt_l``, ``palm_tilt_f``, ``grip_margin_l``, ``grip_margin_f``), or the state
+   diverges; each ends the run with its time recorded.
 
 Everything runs inside :func:`run_ticks` with no Python per tick, for offline batches and for
 the paced live loop alike; :mod:`bimanual.sim.loop` holds its arguments.
@@ -56,7 +59,9 @@ from bimanual._jit import compiled, internal_kernel, ir_inline_kernel
 from bimanual.control import view as slots
 from bimanual.control.model_terms import (
     cartesian_terms,
+    inverse_dynamics_feedforward,
     inverse_dynamics_torque,
+    passivity_feedforward,
     passivity_torque,
 )
 from bimanual.control.view import fill_view
@@ -86,10 +91,15 @@ from bimanual.sim.sensors import (
     ring_row,
     sample_ft,
 )
-from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression
+from bimanual.task import DAMAGED, DROPPED, Ball, ball_state, compression, friction_margin
 
 #: Run status codes, kept in ``TickState.status[0]``.
 RUNNING, BALL_DROPPED, BALL_DAMAGED, DIVERGED, PALM_TILTED = 0, 1, 2, 3, 4
+#: Status: a palm's contact force left its friction cone and the ball slipped (:func:`_grip`).
+FRICTION_SLIPPED = 5
+
+#: The ball's loss criteria (``ball.loss_criterion``): the palms' friction cones, or the tilt.
+LOSS_FRICTION_CONE, LOSS_PALM_TILT = 0, 1
 
 #: Leader IK modes.
 IK_PAPER, IK_CLIK = 0, 1
@@ -136,6 +146,12 @@ SIGNALS: tuple[tuple[str, int], ...] = (
     # the controller's recorded estimates (slotine-li: the payload's mass [kg] and first
     # moment in the hand frame [kg m]), zeros for a controller without
     ("estimate", 4),
+    # [N m] the feedback part of tau_cmd: tau_cmd less the feed-forward of the controller's
+    # torque structure (:func:`_feedback`), held between its updates
+    ("tau_fb", 7),
+    # [N] each palm's friction margin mu f_n - f_t on the ball (:func:`_grip`): held while >= 0
+    ("grip_margin_l", 1),
+    ("grip_margin_f", 1),
 )
 N_COLUMNS = sum(w for _, w in SIGNALS)
 
@@ -161,7 +177,8 @@ _C_DERR, _C_BALL = _COLUMN["distance_error"], _COLUMN["ball_state"]
 _C_TILT_L, _C_TILT_F = _COLUMN["palm_tilt_l"], _COLUMN["palm_tilt_f"]
 _C_TCMD, _C_TEST = _COLUMN["tau_cmd"], _COLUMN["tau_est"]
 _C_QM, _C_FM, _C_QS = _COLUMN["q_meas"], _COLUMN["force_meas"], _COLUMN["q_seen"]
-_C_EST = _COLUMN["estimate"]
+_C_EST, _C_TFB = _COLUMN["estimate"], _COLUMN["tau_fb"]
+_C_GRIP_L, _C_GRIP_F = _COLUMN["grip_margin_l"], _COLUMN["grip_margin_f"]
 
 
 class TickParams(NamedTuple):
@@ -198,7 +215,10 @@ class TickParams(NamedTuple):
     max_joint_speed: float  # |dq| beyond this is a runaway [rad/s]
     distance0: float  # initial hand distance p [m]
     max_palm_tilt: float  # ball.max_palm_tilt_deg: a palm tilted beyond loses the ball [rad]
-    drop_on_palm_tilt: bool  # ball.drop_on_palm_tilt: check the tilt every tick (else t = 0)
+    drop_on_palm_tilt: bool  # ball.drop_on_palm_tilt: check the grip every tick (else t = 0)
+    loss_criterion: int  # ball.loss_criterion: LOSS_FRICTION_CONE or LOSS_PALM_TILT
+    palm_friction: float  # ball.palm_friction_coefficient: mu of the palms on the ball [-]
+    ball_mass: float  # ball.mass_kg: the ball's mass in the grip criterion (not the contact) [kg]
     palm_sign_l: float  # sign of the leader hand's z axis out of its palm (PALM_NORMAL_SIGN)
     palm_sign_f: float  # the same for the follower's hand
     torque_limit: np.ndarray  # follower torque limits [N m]
@@ -222,6 +242,8 @@ class TickState(NamedTuple):
     memory: np.ndarray  # the controller law's state
     status: np.ndarray  # int64 (2,): run status, ticks done
     tau_cmd: np.ndarray  # (7,) the controller's torque reference, held [N m]
+    tau_fb: np.ndarray  # (7,) its feedback part (:func:`_feedback`), held [N m]
+    ball_motion: np.ndarray  # (2, 3) the hands' midpoint [m] and its velocity [m/s], last tick
     torque_integral: np.ndarray  # (7,) the boards' torque-loop integral z [N m]
     tau_est: np.ndarray  # (7,) the boards' joint torque estimate [N m]
     q_meas: np.ndarray  # (7,) the joints as sensed now [rad]
@@ -261,6 +283,11 @@ class TickScratch(NamedTuple):
     hand_l0: np.ndarray  # (3,) leader hand at the tick's start
     zero3: np.ndarray  # (3,) zeros
     tilt: np.ndarray  # (2,) palm tilts of the leader and the follower [rad]
+    grip: np.ndarray  # (2,) friction margins of the leader's and the follower's palm [N]
+    grip_n: np.ndarray  # (3,) the hands' line, leader to follower (_grip)
+    grip_load: np.ndarray  # (3,) half the ball's load m (a - g) [N]
+    tau_model: np.ndarray  # (7,) a structure's model torque along the reference (_feedback)
+    tau_contact: np.ndarray  # (7,) the contact compensation J^T F^f the tick adds
     data: ArmData  # the follower model's chain and scratch, for the feed-forward
     view_q: np.ndarray  # (7,) what the controller sees: joints
     view_dq: np.ndarray  # (7,) joint velocities
@@ -306,6 +333,11 @@ def tick_scratch() -> TickScratch:
         hand_l0=np.zeros(3),
         zero3=np.zeros(3),
         tilt=np.zeros(2),
+        grip=np.zeros(2),
+        grip_n=np.zeros(3),
+        grip_load=np.zeros(3),
+        tau_model=np.zeros(7),
+        tau_contact=np.zeros(7),
         data=arm_data(),
         view_q=np.zeros(7),
         view_dq=np.zeros(7),
@@ -377,6 +409,10 @@ def _record(rec, k, t, x_cmd, p, st, s, buf, f_mag):
         row[_C_FM + i] = st.force_meas[i]
     for i in range(4):
         row[_C_EST + i] = st.memory[p.estimate_slot + i] if p.estimate_slot >= 0 else 0.0
+    for i in range(7):
+        row[_C_TFB + i] = st.tau_fb[i]
+    row[_C_GRIP_L] = s.grip[0]
+    row[_C_GRIP_F] = s.grip[1]
 
 
 @ir_inline_kernel
@@ -412,6 +448,67 @@ def _palm_tilt(p, st, s, buf):
     n2 /= norm
     s.tilt[0] = _angle_off(p.palm_sign_l, s.pinv.T, 2, n0, n1, n2)
     s.tilt[1] = _angle_off(-p.palm_sign_f, buf.data.rot[7], 2, n0, n1, n2)
+
+
+@ir_inline_kernel
+def _grip(p, st, s, buf, f_mag, advance):
+    r"""Each palm's friction margin on the ball, into ``s.grip`` [N]: held while both >= 0.
+
+    The ball, of mass :math:`m` (``ball_mass``), is pinched between the palms along the
+    hands' line :math:`n` (leader to follower, as in :func:`_palm_tilt`) by the squeeze
+    :math:`N \ge 0`, the compression force of Eqs. (10)-(12) (``f_mag``, from
+    :func:`_measure`). Its centre is taken to move with the hands' midpoint
+    :math:`c = (X^l + X^f)/2`, whose acceleration :math:`a` is the second backward
+    difference of :math:`c` over the tick (``st.ball_motion`` keeps the last midpoint and
+    its velocity; the ball starts at rest). Newton's law on the ball, with :math:`F^l, F^f`
+    the forces the palms exert on it and :math:`g` gravity (``plant.gravity``):
+
+    .. math:: F^l + F^f = m (a - g) =: L
+
+    The squeeze is internal, :math:`\pm N n`; the load :math:`L` is shared equally by the
+    two palms, the rule of two identical contacts (a displacement :math:`u` of the ball's
+    centre loads both by the same stiffness times :math:`u`):
+
+    .. math:: F^l = N n + \tfrac12 L, \qquad F^f = -N n + \tfrac12 L
+
+    Each palm's normal into the ball is :math:`\nu^l = \sigma^l z^l`,
+    :math:`\nu^f = \sigma^f z^f` (the palm's z axis out of it, ``palm_sign_l``,
+    ``palm_sign_f``). Coulomb's law with coefficient :math:`\mu` (``palm_friction``) holds
+    the ball while each contact force is in its cone
+    (:func:`bimanual.task.friction_margin`):
+
+    .. math:: f_n = F \cdot \nu, \quad f_t = \lVert F - f_n \nu \rVert, \qquad
+              \mathrm{margin} = \mu f_n - f_t \ge 0
+
+    (a palm that would have to pull, :math:`f_n < 0`, has a negative margin). Worked cases:
+    a massless ball gives :math:`f_n = N \cos\theta`, :math:`f_t = N \sin\theta` with
+    :math:`\theta` the palm's tilt off the line, held iff :math:`\tan\theta \le \mu` (the
+    angle rule at :math:`\arctan\mu`, 30.1 deg for :math:`\mu = 0.58`); palms facing along
+    a horizontal line, at rest, hold a ball of weight :math:`m g` iff
+    :math:`2 \mu N \ge m g`. The ball's mass enters here only: the contact of Eqs.
+    (10)-(12) stays massless. ``advance``: the tick's own call, which moves
+    ``st.ball_motion`` on (row 0's does not).
+    """
+    inv_dt = 1.0 / p.dt
+    n = s.grip_n
+    norm = 0.0
+    for i in range(3):
+        mid = 0.5 * (st.hand_l[i] + st.hand_f[i])
+        v = (mid - st.ball_motion[0, i]) * inv_dt
+        acc = (v - st.ball_motion[1, i]) * inv_dt
+        if advance:
+            st.ball_motion[0, i] = mid
+            st.ball_motion[1, i] = v
+        s.grip_load[i] = 0.5 * p.ball_mass * (acc - p.plant.gravity[i])
+        n[i] = st.hand_f[i] - st.hand_l[i]
+        norm += n[i] * n[i]
+    norm = np.sqrt(norm)
+    for i in range(3):
+        n[i] = n[i] / norm if norm > 0.0 else 0.0
+    s.grip[0] = friction_margin(p.palm_friction, p.palm_sign_l, s.pinv.T, f_mag, n,
+                                 s.grip_load)  # fmt: skip
+    s.grip[1] = friction_margin(p.palm_friction, p.palm_sign_f, buf.data.rot[7], -f_mag, n,
+                                 s.grip_load)  # fmt: skip
 
 
 @ir_inline_kernel
@@ -620,6 +717,7 @@ def _control(p, law, st, s):
             for i in range(3):
                 comp -= s.view_jac[i, j] * s.view_force[i]
             s.tau_ff[j] += comp
+            s.tau_contact[j] = comp
     for j in range(7):
         s.tau_ff[j] += s.tau_x[j]
     if p.structure == STRUCTURE_INVERSE_DYNAMICS:  # the gains act inside M(q)(...)
@@ -628,6 +726,62 @@ def _control(p, law, st, s):
     else:
         for i in range(7):
             st.tau_cmd[i] = s.tau_ff[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
+    _feedback(p, st, s)
+
+
+@ir_inline_kernel
+def _feedback(p, st, s):
+    r"""``st.tau_fb``: the feedback part of the torque reference, what the controller adds.
+
+    The reference splits into a *feed-forward*, the nominal model's torque along the
+    reference with the measured contact force compensated, known before any tracking error
+    is seen, and a *feedback*, everything else: what the errors and the law's own torque
+    :math:`\tau_x` (its switching, its adaptive payload term, its hand wrench) add. With
+    :math:`e = q_d - \hat q`, :math:`\dot e = \dot q_d - \hat{\dot q}` and
+    :math:`\tau_c = J^T F^f` (:func:`_control`), per structure
+    (:mod:`bimanual.control.registry`):
+
+    ``STRUCTURE_FEEDFORWARD``, Eq. (15), :math:`\tau = K_p e + K_d \dot e + \tau_{ff}`:
+
+    .. math:: \tau_{ff} = M(q_d)\ddot q_d + C(q_d, \dot q_d)\dot q_d + G(q_d) + \tau_c,
+              \qquad \tau_{fb} = K_p e + K_d \dot e + \tau_x
+
+    ``STRUCTURE_INVERSE_DYNAMICS`` (the gains act inside :math:`M`):
+
+    .. math:: \tau_{ff} = M(\hat q)\ddot q_d + C(\hat q, \hat{\dot q})\hat{\dot q}
+              + G(\hat q) + \tau_c, \qquad
+              \tau_{fb} = \tau - \tau_{ff} = M(\hat q)(K_p e + K_d \dot e) + \tau_x
+
+    ``STRUCTURE_PASSIVITY`` (:math:`\dot q_r = \dot q_d + \Lambda e`; the Christoffel form
+    is linear in its second argument, so the :math:`\Lambda` terms are feedback):
+
+    .. math:: \tau_{ff} = M(\hat q)\ddot q_d + C(\hat q, \hat{\dot q})\dot q_d + G(\hat q)
+              + \tau_c, \qquad
+              \tau_{fb} = M(\hat q)\Lambda\dot e + C(\hat q, \hat{\dot q})\Lambda e
+              + \tau_x + K_p e + K_d \dot e
+
+    ``STRUCTURE_CARTESIAN``: :math:`\tau_{ff} = G(\hat q)` (the tick adds no contact
+    compensation; the law's hand force, its squeeze set point included, is its own
+    regulation of the grip), :math:`\tau_{fb} = \tau_x + K_p e + K_d \dot e`.
+
+    The first and last are the law's outputs, summed; the other two take one more
+    Newton-Euler pass at the seen state (:mod:`bimanual.control.model_terms`), on the
+    frames their structure's pass left in ``s.data``, and the difference. A law with zero
+    gains and no torque of its own has :math:`\tau_{fb} = 0` (the first, last) or the
+    rounding of :math:`\tau_{ff}` (the others).
+    """
+    if p.structure == STRUCTURE_INVERSE_DYNAMICS or p.structure == STRUCTURE_PASSIVITY:
+        if p.structure == STRUCTURE_INVERSE_DYNAMICS:
+            inverse_dynamics_feedforward(p.follower, s.data, s.view_dq, st.ddq_d, s.zero3,
+                                         s.tau_model)  # fmt: skip
+        else:
+            passivity_feedforward(p.follower, s.data, s.view_dq, st.dq_d, st.ddq_d, s.tau_model,
+                                  s.hand_acc)  # fmt: skip
+        for i in range(7):
+            st.tau_fb[i] = st.tau_cmd[i] - (s.tau_model[i] + s.tau_contact[i])
+    else:
+        for i in range(7):
+            st.tau_fb[i] = s.tau_x[i] + s.kp[i] * s.e[i] + s.kd[i] * s.de[i]
 
 
 @ir_inline_kernel
@@ -715,9 +869,11 @@ def _diverged(p, st):
 def _outcome(p, st, s, code):
     """The run's status after a tick: diverged, ball dropped or damaged, or still running.
 
-    With ``drop_on_palm_tilt``, a palm tilted beyond ``max_palm_tilt`` (``s.tilt``, from
-    :func:`_palm_tilt`) drops the ball too (``PALM_TILTED``, the outcome ``ball_dropped``),
-    checked after the squeeze.
+    With ``drop_on_palm_tilt``, the grip is checked after the squeeze by ``loss_criterion``:
+    a palm's contact force out of its friction cone (``s.grip``, from :func:`_grip`:
+    ``FRICTION_SLIPPED``) or, the angle rule, a palm tilted beyond ``max_palm_tilt``
+    (``s.tilt``, from :func:`_palm_tilt`: ``PALM_TILTED``); either is the outcome
+    ``ball_dropped``.
     """
     if code != STEP_OK or _diverged(p, st):
         return DIVERGED
@@ -726,8 +882,13 @@ def _outcome(p, st, s, code):
         return BALL_DROPPED
     if state == DAMAGED:
         return BALL_DAMAGED
-    if p.drop_on_palm_tilt and (s.tilt[0] > p.max_palm_tilt or s.tilt[1] > p.max_palm_tilt):
-        return PALM_TILTED
+    if not p.drop_on_palm_tilt:
+        return RUNNING
+    if p.loss_criterion == LOSS_PALM_TILT:
+        if s.tilt[0] > p.max_palm_tilt or s.tilt[1] > p.max_palm_tilt:
+            return PALM_TILTED
+    elif s.grip[0] < 0.0 or s.grip[1] < 0.0:
+        return FRICTION_SLIPPED
     return RUNNING
 
 
@@ -765,6 +926,7 @@ def tick_loop(p, law, st, s, buf, targets, rec, n):
     _leader_frames(p, st, s)
     if n == RECORD_START:
         _palm_tilt(p, st, s, buf)
+        _grip(p, st, s, buf, f_mag, False)
         _record(rec, 0, 0.0, targets[0], p, st, s, buf, f_mag)
         return 0
     for j in range(n):
@@ -784,6 +946,7 @@ def tick_loop(p, law, st, s, buf, targets, rec, n):
         f_mag = _measure(p, st, buf)
         _sense(p, st, s, buf, k + 1)
         _palm_tilt(p, st, s, buf)
+        _grip(p, st, s, buf, f_mag, True)
         st.status[1] += 1
         _record(rec, j + 1, st.status[1] * p.dt, targets[j + 1], p, st, s, buf, f_mag)
         st.status[0] = _outcome(p, st, s, code)
@@ -863,8 +1026,11 @@ __all__ = [
     "BALL_DAMAGED",
     "BALL_DROPPED",
     "DIVERGED",
+    "FRICTION_SLIPPED",
     "IK_CLIK",
     "IK_PAPER",
+    "LOSS_FRICTION_CONE",
+    "LOSS_PALM_TILT",
     "N_COLUMNS",
     "PALM_TILTED",
     "RECORD_START",

@@ -29,8 +29,9 @@ from bimanual._jit import compiled, inline_kernel, kernel
 
 #: Values of a window (``metrics._metrics_of``'s order, without the ramp's): the sample count
 #: and duration, 8 of the distance error, 3 of the hand-to-hand error, 3 of the force error,
-#: then the pooled and per-joint RMS of the joint error, the torque and the torque rate.
-N_VALUES = 16 + 3 * 8
+#: then the pooled and per-joint RMS of the joint error, the torque, the torque rate, the
+#: feedback torque and its rate.
+N_VALUES = 16 + 5 * 8
 #: numpy's pairwise block (``PW_BLOCKSIZE`` in its loops): below it, eight partial sums.
 _BLOCK = 128
 #: What :func:`_pairwise` sums: the values, their squared deviations from ``cx``, or the
@@ -157,7 +158,7 @@ def _drift(t, d, mean_d):
 
 
 @kernel
-def _window(scalars, e, tau, rate, first, last, out):
+def _window(scalars, e, tau, rate, fb, fb_rate, first, last, out):
     """One window's values (rows ``first..last-1`` of the gathered signals) into ``out``."""
     m = last - first
     t, d = scalars[0, first:last], scalars[1, first:last]
@@ -185,20 +186,24 @@ def _window(scalars, e, tau, rate, first, last, out):
     _joint_rms(tau, max(first, 1), last, out, 24)  # row 0 holds no applied torque
     # rate j = (tau_{j+1} - tau_j)/dt belongs to row j + 1, and rate 0 to none (row 0)
     _joint_rms(rate, max(first, 2) - 1, last - 1, out, 32)
+    _joint_rms(fb, max(first, 1), last, out, 40)  # the feedback torque: rows as the torque's
+    _joint_rms(fb_rate, max(first, 2) - 1, last - 1, out, 48)
 
 
 @kernel
-def _gather(data, columns, rel0, force0, dt, scalars, e, tau, rate):
+def _gather(data, columns, rel0, force0, dt, scalars, e, tau, rate, fb, fb_rate):
     """The signals of ``data``, each contiguous; True if every value is finite.
 
     ``scalars``: rows t, d, |d|, the 3-D error's norm (summed x, y, z in order, as
     ``numpy.linalg.norm`` reduces an axis of 3) and the force error; ``e``, ``tau``,
-    ``rate``: the joint errors, torques and torque rates, each (n, 7) flat in row-major
-    order (rate j in row j, the last row unused).
+    ``rate``, ``fb``, ``fb_rate``: the joint errors, torques, torque rates, feedback torques
+    and their rates, each (n, 7) flat in row-major order (rate j in row j, the last row
+    unused).
     """
     c_t, c_d, c_hl, c_hf, c_f, c_e, c_tau = (
         columns[0], columns[1], columns[2], columns[3], columns[4], columns[5], columns[6],
     )  # fmt: skip
+    c_fb = columns[7]
     finite = True
     for k in range(data.shape[0]):
         row = data[k]
@@ -216,9 +221,13 @@ def _gather(data, columns, rel0, force0, dt, scalars, e, tau, rate):
             e[7 * k + j] = row[c_e + j]
             tau[7 * k + j] = row[c_tau + j]
             finite &= np.isfinite(row[c_e + j]) and np.isfinite(row[c_tau + j])
+            fb[7 * k + j] = row[c_fb + j]
+            finite &= np.isfinite(row[c_fb + j])
             if k > 0:
                 rate[7 * (k - 1) + j] = (row[c_tau + j] - data[k - 1, c_tau + j]) / dt
+                fb_rate[7 * (k - 1) + j] = (row[c_fb + j] - data[k - 1, c_fb + j]) / dt
                 finite &= np.isfinite(rate[7 * (k - 1) + j])
+                finite &= np.isfinite(fb_rate[7 * (k - 1) + j])
     return finite
 
 
@@ -231,9 +240,9 @@ def window_values(data, columns, rel0, force0, dt, bounds):
     ----------
     data : ndarray, shape (n, N_COLUMNS)
         The recording (row 0 the initial state), C-contiguous.
-    columns : ndarray of int64, shape (7,)
+    columns : ndarray of int64, shape (8,)
         First columns of ``t``, ``distance_error``, ``hand_l``, ``hand_f``,
-        ``contact_force``, ``e``, ``tau``.
+        ``contact_force``, ``e``, ``tau``, ``tau_fb``.
     rel0 : ndarray, shape (3,)
         :math:`X^f_0 - X^l_0` [m]; ``force0`` :math:`F_0` [N].
     dt : float
@@ -244,9 +253,10 @@ def window_values(data, columns, rel0, force0, dt, bounds):
     n = data.shape[0]
     scalars = np.empty((5, n))
     e, tau, rate = np.empty(7 * n), np.empty(7 * n), np.empty(7 * n)
-    if not _gather(data, columns, rel0, force0, dt, scalars, e, tau, rate):
+    fb, fb_rate = np.empty(7 * n), np.empty(7 * n)
+    if not _gather(data, columns, rel0, force0, dt, scalars, e, tau, rate, fb, fb_rate):
         return np.empty((0, N_VALUES))
     out = np.empty((bounds.shape[0], N_VALUES))
     for w in range(bounds.shape[0]):
-        _window(scalars, e, tau, rate, bounds[w, 0], bounds[w, 1], out[w])
+        _window(scalars, e, tau, rate, fb, fb_rate, bounds[w, 0], bounds[w, 1], out[w])
     return out
