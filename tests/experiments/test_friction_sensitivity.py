@@ -14,16 +14,15 @@ from bimanual.sim.scenario import load_scenario
 PAPER = Path(__file__).resolve().parents[2] / "configs" / "paper.toml"
 
 
-def test_the_loss_comes_no_earlier_as_mu_grows_and_below_the_start_tilt_at_once() -> None:
+def test_the_loss_comes_no_earlier_as_mu_grows() -> None:
     base = load_scenario(PAPER).with_overrides({"time.duration_s": 1.0})
-    mus = (0.3, 0.58, 1.0)
+    mus = (0.4, 0.58, 1.0)
     runs, table = friction_sensitivity(base, 0.3, mus, (cmp.FIXED,))
     assert [r.mu for r in runs] == list(mus) and len(table.rows) == 3
     assert table.header[0] == "mu" and "0.3 kg" in table.caption
-    # atan(0.3) = 16.7 deg < the palms' 17.2 deg at the start: the first tick slips
+    assert runs[1].friction_angle_deg == pytest.approx(30.11, abs=0.01)
     first = runs[0]
     assert first.outcome == "ball_dropped" and first.cause == "friction_cone"
-    assert first.t_end_s == pytest.approx(base.dt)
     # the criterion does not act on the dynamics until the loss: a larger mu holds as long
     ends = [r.t_end_s for r in runs]
     assert ends == sorted(ends) and ends[-1] > ends[0]

@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bimanual.errors import InputError
 from bimanual.robot import kinematics as kin
 from bimanual.sim.run import simulate
 from bimanual.sim.scenario import PALM_NORMAL_SIGN, Scenario
@@ -110,8 +111,9 @@ def test_the_recorded_margins_are_the_criterion_on_the_recorded_state(short: Sce
 def test_a_palm_out_of_its_cone_drops_the_ball_where_the_angle_rule_keeps_it(
     short: Scenario,
 ) -> None:
-    # mu = 0.35: friction angle 19.3 deg, the palms start 17.2 deg off the line and tilt on
-    slippery = short.with_overrides({"ball.palm_friction_coefficient": 0.35})
+    # mu = 0.42 (friction angle 22.8 deg) holds the start's 17.2 deg palms and the weight
+    # (0.39 needed) but not the palms' turn as the leader moves along Y
+    slippery = short.with_overrides({"ball.palm_friction_coefficient": 0.42})
     angle = simulate(slippery.with_overrides({"ball.loss_criterion": "palm-tilt"}))
     assert angle.outcome == "completed"
     run = simulate(slippery)
@@ -120,7 +122,7 @@ def test_a_palm_out_of_its_cone_drops_the_ball_where_the_angle_rule_keeps_it(
     assert event["cause"] == "friction_cone" and event["grip_margin_n"] < 0.0
     margin = np.minimum(run["grip_margin_l"], run["grip_margin_f"])
     first = int(np.argmax(margin < 0.0))
-    assert first == len(run.data) - 1 and event["t"] == pytest.approx(run["t"][first])
+    assert first == len(run.data) - 1 and 0.0 < event["t"] == pytest.approx(run["t"][first])
     palm = "grip_margin_l" if event["palm"] == "leader" else "grip_margin_f"
     assert run[palm][first] == pytest.approx(event["grip_margin_n"])
     assert event["compression_m"] > 0.0  # still squeezed: the cone lost it
@@ -128,6 +130,19 @@ def test_a_palm_out_of_its_cone_drops_the_ball_where_the_angle_rule_keeps_it(
     assert simulate(slippery.with_overrides({"ball.drop_on_palm_tilt": False})).outcome == (
         "completed"
     )
+
+
+def test_a_grasp_that_cannot_hold_the_ball_at_rest_is_refused(short: Scenario) -> None:
+    # at rest: F = N n + m |g| / 2 up on a palm 17.2 deg off the line; mu >= f_t / f_n = 0.39
+    with pytest.raises(InputError, match=r"ball\.palm_friction_coefficient: .* mu >= 0\.39"):
+        short.with_overrides({"ball.palm_friction_coefficient": 0.38})
+    # the angle rule does not look at friction; a massless ball needs tan(17.2 deg) = 0.31
+    short.with_overrides(
+        {"ball.palm_friction_coefficient": 0.38, "ball.loss_criterion": "palm-tilt"}
+    )
+    short.with_overrides({"ball.palm_friction_coefficient": 0.32, "ball.mass_kg": 0.0})
+    with pytest.raises(InputError, match=r"ball\.palm_friction_coefficient"):
+        short.with_overrides({"ball.palm_friction_coefficient": 0.30, "ball.mass_kg": 0.0})
 
 
 @pytest.mark.parametrize(

@@ -92,6 +92,9 @@ def ref_window(
     rate_rows = [k for k in range(2, len(data)) if rows[k]]
     tau_all = _col(data, "tau")
     rate = np.array([(tau_all[k] - tau_all[k - 1]) / dt for k in rate_rows]).reshape(-1, 7)
+    fb = _col(data, "tau_fb")[rows & (idx >= 1)]
+    fb_all = _col(data, "tau_fb")
+    fb_rate = np.array([(fb_all[k] - fb_all[k - 1]) / dt for k in rate_rows]).reshape(-1, 7)
     e = _col(data, "e")[rows]
     out = {
         "n_samples": float(rows.sum()),
@@ -115,6 +118,8 @@ def ref_window(
         ("joint_rms_error_rad", "rms_error_rad", e),
         ("torque_rms_nm", "torque_rms_nm", tau),
         ("torque_rate_rms_nm_per_s", "torque_rate_rms_nm_per_s", rate),
+        ("feedback_torque_rms_nm", "feedback_torque_rms_nm", fb),
+        ("feedback_torque_rate_rms_nm_per_s", "feedback_torque_rate_rms_nm_per_s", fb_rate),
     ):
         out[pooled] = ref_rms(x)
         for i in range(7):
@@ -192,6 +197,7 @@ def test_runs_that_ended_early_agree(runs: list, rows: int) -> None:
         ("e", 1200, np.nan),
         ("tau", 1, np.inf),
         ("tau", 1000, 1e308),  # finite, but its rates overflow to inf
+        ("tau_fb", 1200, np.nan),
         ("t", 2000, np.nan),
     ],
 )

@@ -72,11 +72,15 @@ def test_same_scenario_and_seed_give_identical_timeseries(short: Scenario, tmp_p
 def test_a_weak_follower_drops_the_ball(short: Scenario, tmp_path: Path) -> None:
     # torque limits far below what gravity needs (~2 N m at the shoulder): the arm sags away
     weak = short.with_overrides({"follower.torque_limit_nm": [0.3, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3]})
-    results = simulate(weak)
+    results = simulate(weak.with_overrides({"ball.drop_on_palm_tilt": False}))  # hands only
     assert results.outcome == "ball_dropped"
     event = results.events[-1]
     assert event["event"] == "ball_dropped" and event["compression_m"] <= 0.0
-    assert 0.0 < event["t"] < 2.0
+    assert event["cause"] == "hands_apart" and 0.0 < event["t"] < 2.0
+    # the palms' friction lets go first, still squeezed, as the squeeze fades
+    slipped = simulate(weak).events[-1]
+    assert slipped["cause"] == "friction_cone" and slipped["compression_m"] > 0.0
+    assert 0.0 < slipped["t"] < event["t"]
     summary = json.loads((results.save(tmp_path) / "summary.json").read_text())
     assert summary["outcome"] == "ball_dropped"
     assert summary["duration_s"] == pytest.approx(event["t"])
@@ -202,15 +206,22 @@ def test_an_unmodelled_payload_degrades_tracking_but_not_the_task(short: Scenari
 
 
 def test_an_unmodelled_payload_turns_the_palm_away_and_drops_the_ball(short: Scenario) -> None:
-    """0.1 kg the feed-forward lacks sags the follower's wrist: its palm passes 30 deg."""
-    heavy = simulate(short.with_overrides({"follower.plant.payload_kg": 0.1}))
+    """0.1 kg the feed-forward lacks sags the follower's wrist: its palm passes 30 deg (the
+    angle rule), and its contact force leaves the friction cone before (the default)."""
+    payload = short.with_overrides({"follower.plant.payload_kg": 0.1})
+    slipped = simulate(payload)
+    assert slipped.outcome == "ball_dropped"
+    cone = slipped.events[-1]
+    assert cone["cause"] == "friction_cone" and cone["palm"] == "follower"
+    assert cone["palm_tilt_deg"] < short.config.ball.max_palm_tilt_deg
+    heavy = simulate(payload.with_overrides({"ball.loss_criterion": "palm-tilt"}))
     assert heavy.outcome == "ball_dropped"
     event = heavy.events[-1]
     assert event["cause"] == "palm_tilt" and event["palm"] == "follower"
     limit = short.config.ball.max_palm_tilt_deg
     tilt = np.degrees(heavy["palm_tilt_f"])
     assert tilt[-1] > limit and np.all(tilt[:-1] <= limit)  # ends on the first tick past it
-    assert event["t"] == pytest.approx(heavy["t"][-1])
+    assert event["t"] == pytest.approx(heavy["t"][-1]) and cone["t"] < event["t"]
 
 
 def test_the_live_snapshot_poses_the_arms_and_tells_how_the_ball_was_lost(short: Scenario) -> None:
@@ -226,8 +237,8 @@ def test_the_live_snapshot_poses_the_arms_and_tells_how_the_ball_was_lost(short:
         live.step(np.zeros(3), 50)
     end = live.snapshot()["end"]
     assert live.outcome == "ball_dropped" and end is not None  # the payload turns the palm away
-    assert end["event"] == "ball_dropped" and end["cause"] == "palm_tilt"
-    assert end["palm_tilt_deg"] > live.snapshot()["ball_max_palm_tilt_deg"]
+    assert end["event"] == "ball_dropped" and end["cause"] == "friction_cone"
+    assert end["grip_margin_n"] < 0.0 and end["palm"] == "follower"
 
 
 @pytest.mark.parametrize("name", ["slotine-li", "impedance"])

@@ -106,7 +106,8 @@ def recorded_runs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for controller in ("pd-ff", "fuzzy-pd-ff"):
         args = ["simulate", "--controller", controller, "--set", "time.duration_s=10.5"]
         assert main([*args, "--out", str(out / controller)]) == 0
-    heavy = ["--set", "follower.plant.payload_kg=0.1", "--set", "time.duration_s=1"]
+    heavy = ["--set", "follower.plant.payload_kg=0.1", "--set", "time.duration_s=1",
+             "--set", 'ball.loss_criterion="palm-tilt"']  # fmt: skip
     assert main(["simulate", *heavy, "--out", str(out / "z-tilted")]) == 0
     return out
 

@@ -22,8 +22,9 @@ from bimanual.report.document import Table
 from bimanual.sim.scenario import Scenario
 
 #: The default friction coefficients of the table [-]: the scenario's 0.58 inside a span of
-#: dry elastomer-on-polymer values (~0.25 to above 1).
-MU_VALUES = (0.3, 0.45, 0.58, 0.8, 1.0)
+#: dry elastomer-on-polymer values (~0.25 to above 1), from just above the 0.39 the paper's
+#: grasp needs to hold the 50 g ball at rest (below it the scenario is refused).
+MU_VALUES = (0.4, 0.5, 0.58, 0.7, 1.0)
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,8 @@ def friction_sensitivity(
     payload_kg : float
         The unmodelled mass at the follower's hand [kg] (``reproduce``'s robustness check).
     mu_values : sequence of float
-        Friction coefficients, each > 0 (a value <= 0 is refused by the scenario's
-        validation, naming ``ball.palm_friction_coefficient``).
+        Friction coefficients; one that cannot hold the ball at rest at the start (or <= 0)
+        is refused by the scenario's validation, naming ``ball.palm_friction_coefficient``.
     controllers : sequence of str
         Labels of :func:`bimanual.experiments.comparison.controller_scenario`.
 

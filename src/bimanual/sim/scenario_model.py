@@ -16,6 +16,7 @@ includes them.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple, get_args
 
 import numpy as np
@@ -32,6 +33,7 @@ from bimanual.operator.device_map import DeviceMapConfig, Vector3
 from bimanual.operator.spec import OperatorTable
 from bimanual.robot import VERSIONS, Arm, icub_arm
 from bimanual.robot.drive import FrictionConfig, MotorsConfig
+from bimanual.robot.params import GRAVITY_ROOT
 from bimanual.sim.board import TorqueLoopConfig
 from bimanual.sim.hardware import TimingConfig, check_follower, schedule
 from bimanual.sim.sensors import SensingConfig
@@ -349,7 +351,40 @@ def _check_grasp(
                 f"hands not facing each other: the {arm.side} palm is {angle:.1f} deg off the "
                 f"line to the other hand (limit {tilt} deg)",
             )
+    if ball.loss_criterion == "friction-cone":
+        _check_start_grip(ball, n, ball.stiffness_n_per_m * (2.0 * radius - p), T_l, T_f)
     return p
+
+
+def start_friction_needed(
+    ball: BallTable, n: np.ndarray, squeeze: float, palm: np.ndarray
+) -> float:
+    r"""The least :math:`\mu` that holds the ball at rest on one palm at the start [-].
+
+    The static case of :func:`bimanual.sim.tick._grip` (:math:`a = 0`): the palm's force
+    :math:`F = \pm N n - \tfrac12 m g` (``squeeze`` :math:`\pm N`), normal :math:`\nu`
+    (``palm``), held iff :math:`\mu \ge f_t / f_n`; infinite if :math:`f_n \le 0`.
+    """
+    force = squeeze * n - 0.5 * ball.mass_kg * np.asarray(GRAVITY_ROOT)
+    f_n = float(force @ palm)
+    f_t = float(np.linalg.norm(force - f_n * palm))
+    return f_t / f_n if f_n > 0.0 else math.inf
+
+
+def _check_start_grip(
+    ball: BallTable, n: np.ndarray, squeeze: float, T_l: np.ndarray, T_f: np.ndarray
+) -> None:
+    """At rest at the start, each palm's contact force is inside its friction cone."""
+    for side, T, signed in (("left", T_l, squeeze), ("right", T_f, -squeeze)):
+        need = start_friction_needed(ball, n, signed, PALM_NORMAL_SIGN[side] * T[:3, 2])
+        if need > ball.palm_friction_coefficient:
+            raise KeyedError(
+                "ball.palm_friction_coefficient",
+                f"the grasp does not hold the ball at the start: the {side} palm needs "
+                f"mu >= {need:.3f} (squeeze {squeeze:.3g} N, weight "
+                f"{ball.mass_kg * float(np.linalg.norm(GRAVITY_ROOT)):.3g} N), got "
+                f"{ball.palm_friction_coefficient:g}",
+            )
 
 
 _MODELS: dict[Any, type[ScenarioTables]] = {}

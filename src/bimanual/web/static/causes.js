@@ -1,5 +1,5 @@
 // Why the ball was lost, in words: from the run's end event (bimanual.sim.results
-// outcome_event: its "cause", compression and palm tilt) and the scenario's ball limits.
+// outcome_event: its "cause", compression, palm tilt and grip margin) and the scenario's ball limits.
 
 // end: the terminal event; limits: { damage_m, tilt_deg }; leaderSpeed: the leader hand's
 // speed [m/s] just before the end, if known.
@@ -11,6 +11,11 @@ export function lossCause(end, limits, leaderSpeed) {
     const limit = limits.tilt_deg != null ? ` (limit ${limits.tilt_deg}°)` : "";
     return `Ball dropped at ${at}: tilt — the ${end.palm}'s palm turned ` +
       `${Number(end.palm_tilt_deg).toFixed(1)}° off the hands' line${limit}, and the ball slipped off it.`;
+  }
+  if (end.event === "ball_dropped" && end.cause === "friction_cone") {
+    return `Ball dropped at ${at}: slip — the ${end.palm}'s palm (` +
+      `${Number(end.palm_tilt_deg).toFixed(1)}° off the hands' line) could no longer hold it by ` +
+      `friction against its squeeze, weight and acceleration.`;
   }
   if (end.event === "ball_dropped") {
     const speed = leaderSpeed != null ? ` (leader hand at ${leaderSpeed.toFixed(2)} m/s)` : "";
