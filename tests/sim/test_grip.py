@@ -74,10 +74,15 @@ def _independent_margins(scenario: Scenario, run) -> tuple[np.ndarray, np.ndarra
     mu, m, dt = ball.palm_friction_coefficient, ball.mass_kg, scenario.dt
     hand_l, hand_f = run["hand_l"], run["hand_f"]
     mid = 0.5 * (hand_l + hand_f)
-    # the ball at rest before t = 0: two copies of the first midpoint in front
-    padded = np.vstack([mid[:1], mid[:1], mid])
-    acc = (padded[2:] - 2.0 * padded[1:-1] + padded[:-2]) / dt**2
-    acc[0] = 0.0  # row 0 is recorded before any tick
+    # the ball's centre on its two half-springs (4k, 4d) driven by the midpoint, backward
+    # Euler a tick from rest at the midpoint
+    k4, d4 = 4.0 * ball.stiffness_n_per_m, 4.0 * ball.damping_n_s_per_m
+    b, vb, acc = mid[0].copy(), np.zeros(3), np.zeros_like(mid)
+    for k in range(1, len(mid)):
+        vc = (mid[k] - mid[k - 1]) / dt
+        v_new = (m * vb + dt * (k4 * (mid[k] - b) + d4 * vc)) / (m + dt * (d4 + dt * k4))
+        acc[k] = (v_new - vb) / dt
+        b, vb = b + dt * v_new, v_new
     load = 0.5 * m * (acc - np.array([0.0, 0.0, -G]))
     n = hand_f - hand_l
     n /= np.linalg.norm(n, axis=1, keepdims=True)

@@ -217,8 +217,8 @@ class TickParams(NamedTuple):
     max_palm_tilt: float  # ball.max_palm_tilt_deg: a palm tilted beyond loses the ball [rad]
     drop_on_palm_tilt: bool  # ball.drop_on_palm_tilt: check the grip every tick (else t = 0)
     loss_criterion: int  # ball.loss_criterion: LOSS_FRICTION_CONE or LOSS_PALM_TILT
-    palm_friction: float  # ball.palm_friction_coefficient: mu of the palms on the ball [-]
-    ball_mass: float  # ball.mass_kg: the ball's mass in the grip criterion (not the contact) [kg]
+    palm_friction_coefficient: float  # ball.palm_friction_coefficient: mu, palms on ball [-]
+    mass: float  # ball.mass_kg: the ball's mass in the grip criterion (not the contact) [kg]
     palm_sign_l: float  # sign of the leader hand's z axis out of its palm (PALM_NORMAL_SIGN)
     palm_sign_f: float  # the same for the follower's hand
     torque_limit: np.ndarray  # follower torque limits [N m]
@@ -243,7 +243,7 @@ class TickState(NamedTuple):
     status: np.ndarray  # int64 (2,): run status, ticks done
     tau_cmd: np.ndarray  # (7,) the controller's torque reference, held [N m]
     tau_fb: np.ndarray  # (7,) its feedback part (:func:`_feedback`), held [N m]
-    ball_motion: np.ndarray  # (2, 3) the hands' midpoint [m] and its velocity [m/s], last tick
+    ball_motion: np.ndarray  # (3, 3) the ball's centre [m], its velocity [m/s], the midpoint [m]
     torque_integral: np.ndarray  # (7,) the boards' torque-loop integral z [N m]
     tau_est: np.ndarray  # (7,) the boards' joint torque estimate [N m]
     q_meas: np.ndarray  # (7,) the joints as sensed now [rad]
@@ -454,27 +454,46 @@ def _palm_tilt(p, st, s, buf):
 def _grip(p, st, s, buf, f_mag, advance):
     r"""Each palm's friction margin on the ball, into ``s.grip`` [N]: held while both >= 0.
 
-    The ball, of mass :math:`m` (``ball_mass``), is pinched between the palms along the
-    hands' line :math:`n` (leader to follower, as in :func:`_palm_tilt`) by the squeeze
+    The ball, of mass :math:`m` (``mass``), is pinched between the palms along the hands'
+    line :math:`n` (leader to follower, as in :func:`_palm_tilt`) by the squeeze
     :math:`N \ge 0`, the compression force of Eqs. (10)-(12) (``f_mag``, from
-    :func:`_measure`). Its centre is taken to move with the hands' midpoint
-    :math:`c = (X^l + X^f)/2`, whose acceleration :math:`a` is the second backward
-    difference of :math:`c` over the tick (``st.ball_motion`` keeps the last midpoint and
-    its velocity; the ball starts at rest). Newton's law on the ball, with :math:`F^l, F^f`
-    the forces the palms exert on it and :math:`g` gravity (``plant.gravity``):
+    :func:`_measure`). Newton's law on the ball, with :math:`F^l, F^f` the forces the palms
+    exert on it, :math:`a` its centre's acceleration and :math:`g` gravity
+    (``plant.gravity``):
 
     .. math:: F^l + F^f = m (a - g) =: L
 
     The squeeze is internal, :math:`\pm N n`; the load :math:`L` is shared equally by the
     two palms, the rule of two identical contacts (a displacement :math:`u` of the ball's
-    centre loads both by the same stiffness times :math:`u`):
+    centre off the hands' midpoint loads both by the same stiffness times :math:`u`):
 
     .. math:: F^l = N n + \tfrac12 L, \qquad F^f = -N n + \tfrac12 L
 
+    The centre :math:`b` is taken to follow the hands' midpoint :math:`c = (X^l + X^f)/2`
+    on the ball's own compliance, not rigidly: the ball as two halves of stiffness
+    :math:`2k` and damping :math:`2d` in series (the ball's :math:`k, d`), a displacement
+    :math:`u = b - c` meets :math:`4k u + 4d \dot u`, so
+
+    .. math:: m \ddot b = 4k (c - b) + 4d (\dot c - \dot b)
+
+    (natural frequency :math:`\sqrt{4k/m}`, 24.6 Hz for the paper's 300 N/m, 50 g ball: it
+    follows the operator's 0.25 Hz motion as the midpoint does, and does not turn a one-tick
+    velocity step of the hands into an acceleration of :math:`1/\Delta t`). One backward
+    Euler step a tick (unconditionally stable), :math:`\dot c` the midpoint's mean velocity
+    over the tick:
+
+    .. math:: \dot b' (m + 4d\Delta t + 4k\Delta t^2)
+              = m \dot b + \Delta t\,(4k (c' - b) + 4d \dot c), \qquad
+              b' = b + \Delta t\,\dot b', \qquad a = (\dot b' - \dot b)/\Delta t
+
+    (``st.ball_motion``: :math:`b`, :math:`\dot b` and the last midpoint; the ball starts at
+    rest at the midpoint, :func:`_ball_at_rest`). A massless ball follows the midpoint and
+    carries no load.
+
     Each palm's normal into the ball is :math:`\nu^l = \sigma^l z^l`,
     :math:`\nu^f = \sigma^f z^f` (the palm's z axis out of it, ``palm_sign_l``,
-    ``palm_sign_f``). Coulomb's law with coefficient :math:`\mu` (``palm_friction``) holds
-    the ball while each contact force is in its cone
+    ``palm_sign_f``). Coulomb's law with coefficient :math:`\mu`
+    (``palm_friction_coefficient``) holds the ball while each contact force is in its cone
     (:func:`bimanual.task.friction_margin`):
 
     .. math:: f_n = F \cdot \nu, \quad f_t = \lVert F - f_n \nu \rVert, \qquad
@@ -487,28 +506,43 @@ def _grip(p, st, s, buf, f_mag, advance):
     a horizontal line, at rest, hold a ball of weight :math:`m g` iff
     :math:`2 \mu N \ge m g`. The ball's mass enters here only: the contact of Eqs.
     (10)-(12) stays massless. ``advance``: the tick's own call, which moves
-    ``st.ball_motion`` on (row 0's does not).
+    ``st.ball_motion`` on (row 0's does not: the ball at rest, :math:`a = 0`).
     """
-    inv_dt = 1.0 / p.dt
+    m, dt = p.mass, p.dt
+    k4, d4 = 4.0 * p.ball.stiffness, 4.0 * p.ball.damping
     n = s.grip_n
     norm = 0.0
     for i in range(3):
         mid = 0.5 * (st.hand_l[i] + st.hand_f[i])
-        v = (mid - st.ball_motion[0, i]) * inv_dt
-        acc = (v - st.ball_motion[1, i]) * inv_dt
+        acc = 0.0
         if advance:
-            st.ball_motion[0, i] = mid
-            st.ball_motion[1, i] = v
-        s.grip_load[i] = 0.5 * p.ball_mass * (acc - p.plant.gravity[i])
+            b, vb = st.ball_motion[0, i], st.ball_motion[1, i]
+            vc = (mid - st.ball_motion[2, i]) / dt
+            v_new = (m * vb + dt * (k4 * (mid - b) + d4 * vc)) / (m + dt * (d4 + dt * k4))
+            acc = (v_new - vb) / dt
+            st.ball_motion[0, i] = b + dt * v_new
+            st.ball_motion[1, i] = v_new
+            st.ball_motion[2, i] = mid
+        s.grip_load[i] = 0.5 * m * (acc - p.plant.gravity[i])
         n[i] = st.hand_f[i] - st.hand_l[i]
         norm += n[i] * n[i]
     norm = np.sqrt(norm)
     for i in range(3):
         n[i] = n[i] / norm if norm > 0.0 else 0.0
-    s.grip[0] = friction_margin(p.palm_friction, p.palm_sign_l, s.pinv.T, f_mag, n,
-                                 s.grip_load)  # fmt: skip
-    s.grip[1] = friction_margin(p.palm_friction, p.palm_sign_f, buf.data.rot[7], -f_mag, n,
-                                 s.grip_load)  # fmt: skip
+    mu = p.palm_friction_coefficient
+    s.grip[0] = friction_margin(mu, p.palm_sign_l, s.pinv.T, f_mag, n, s.grip_load)
+    s.grip[1] = friction_margin(mu, p.palm_sign_f, buf.data.rot[7], -f_mag, n, s.grip_load)
+
+
+@ir_inline_kernel
+def _ball_at_rest(st):
+    """The run's start: the ball at rest at the hands' midpoint (``st.ball_motion``), whatever
+    state the run starts from."""
+    for i in range(3):
+        mid = 0.5 * (st.hand_l[i] + st.hand_f[i])
+        st.ball_motion[0, i] = mid
+        st.ball_motion[1, i] = 0.0
+        st.ball_motion[2, i] = mid
 
 
 @ir_inline_kernel
@@ -926,6 +960,7 @@ def tick_loop(p, law, st, s, buf, targets, rec, n):
     _leader_frames(p, st, s)
     if n == RECORD_START:
         _palm_tilt(p, st, s, buf)
+        _ball_at_rest(st)
         _grip(p, st, s, buf, f_mag, False)
         _record(rec, 0, 0.0, targets[0], p, st, s, buf, f_mag)
         return 0
