@@ -729,7 +729,7 @@ def _control(p, law, st, s):
     controller's model has it (``follower.motors.in_model``). The other structures
     (:mod:`bimanual.control.registry`) take their model terms from
     :mod:`bimanual.control.model_terms`. ``st.tau_cmd`` holds :math:`\\tau^{ref}` until the
-    next update.
+    next update, and ``st.tau_fb`` its feedback part (:func:`_feedback`).
     """
     for i in range(7):
         s.e[i] = s.q_ref[i] - s.view_q[i]
