@@ -63,6 +63,7 @@ def friction_sensitivity(
     payload_kg: float,
     mu_values: Sequence[float] = MU_VALUES,
     controllers: Sequence[str] = cmp.CONTROLLERS,
+    controls: cmp.FuzzyControls | None = None,
 ) -> tuple[list[FrictionRun], Table]:
     """Every controller's payload verdict at each of ``mu_values``, and its table.
 
@@ -78,6 +79,9 @@ def friction_sensitivity(
         is refused by the scenario's validation, naming ``ball.palm_friction_coefficient``.
     controllers : sequence of str
         Labels of :func:`bimanual.experiments.comparison.controller_scenario`.
+    controls : FuzzyControls, optional
+        The fuzzy controls' gains (:func:`bimanual.experiments.comparison.controller_scenario`);
+        needed for the time-mean control.
 
     Returns
     -------
@@ -99,7 +103,7 @@ def friction_sensitivity(
     for mu in mu_values:
         at_mu = heavy.with_overrides({"ball.palm_friction_coefficient": mu})
         for label in controllers:
-            r = simulate(cmp.controller_scenario(at_mu, label))
+            r = simulate(cmp.controller_scenario(at_mu, label, controls))
             cause = next((e.get("cause", "") for e in r.events if e["event"] == r.outcome), "")
             angle = math.degrees(math.atan(mu))
             runs.append(FrictionRun(label, mu, angle, payload_kg, r.outcome, cause, r.duration_s))

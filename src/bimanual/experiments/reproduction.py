@@ -38,6 +38,7 @@ from bimanual.experiments.calibration import (
     calibrate,
 )
 from bimanual.experiments.comparison import RunSummary
+from bimanual.experiments.friction_sensitivity import friction_sensitivity
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
 from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.interrupts import die_with_parent
@@ -276,6 +277,9 @@ STATISTICS: dict[str, str] = {
     "steady_rms_force_error_n": "squeeze-force error F - F0, RMS, steady window [N]",
     "steady_joint_rms_error_rad": "joint tracking error, RMS, steady window [rad]",
     "steady_torque_rate_rms_nm_per_s": "torque rate, RMS, steady window [N m/s] (effort)",
+    "steady_feedback_torque_rms_nm": "feedback torque (tau less the feed-forward), RMS, "
+    "steady window [N m] (the controller's own effort)",
+    "steady_feedback_torque_rate_rms_nm_per_s": "feedback torque rate, RMS, steady window [N m/s]",
     "startup_max_abs_distance_error_m": "largest |d| in the start-up window [m]",
     "mean_abs_m": "the paper's Fig. 7 mean |d| over the whole run [m]",
 }
@@ -307,6 +311,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         clock.done("realistic follower")
         choices = _paper_choices(base_file, base, paired, config.processes)
         robustness = _robustness(base, config.payload_kg, controls)
+        friction, friction_tab = friction_sensitivity(base, config.payload_kg, controls=controls)
         clock.done("paper's choices and robustness")
         figs = _figures(base, paired.recorded(cmp.PAPER_OPERATOR), out)
         clock.done("figures")
@@ -326,6 +331,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         "calibration": _calibration_summary(calibration),
         "paper_choices": [asdict(c) for c in choices],
         "robustness": [asdict(r) for r in robustness],
+        "friction_sensitivity": [asdict(r) for r in friction],
         "controllers": dict(cmp.DESCRIPTIONS),
         **analysis,
         "ik": ik,
@@ -339,8 +345,9 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         base_file.config.controller.table("fuzzy"), calibration, base.follower.joint_names
     )
     report = _report(
-        parameters, figs, runs, inputs, choices, robustness, analysis, ik, wall, timing
-    )
+        parameters, figs, runs, inputs, choices, robustness, analysis, ik, wall, timing,
+        friction=friction_tab,
+    )  # fmt: skip
     if realistic is not None:  # after the paired statistics of the paper's scenario
         sections = list(report.sections)
         at = _REALISTIC_AT
@@ -878,8 +885,11 @@ def _report(
     ik: dict[str, Any],
     wall: float,
     timing: dict[str, float],
+    friction: Table | None = None,
 ) -> Report:
-    """Everything the HTML and Markdown documents show."""
+    """Everything the HTML and Markdown documents show (``friction``: the robustness runs
+    over the palms' friction coefficient, :func:`~bimanual.experiments.friction_sensitivity
+    .friction_sensitivity`)."""
     stats = analysis["statistics"]
     n = sum(1 for o in analysis["outcomes"]["by_operator"] if o != cmp.PAPER_OPERATOR)
     captions = {
@@ -965,9 +975,12 @@ def _report(
                 text=[
                     "The paper's operator motion with an unmodelled point mass at the follower's "
                     "hand (scenario key follower.plant.payload_kg); the feed-forward still uses "
-                    "the nominal arm."
+                    "the nominal arm. The ball is lost when a palm's contact force leaves its "
+                    "friction cone (ball.loss_criterion); the friction coefficient is assumed, "
+                    "so the second table repeats the runs over a range of mu: a verdict that "
+                    "changes inside that range is not settled by this model."
                 ],
-                tables=[_robustness_table(robustness)],
+                tables=[_robustness_table(robustness), *([friction] if friction else [])],
             ),
             Section("Every run", tables=[_run_table(runs)]),
         ],
