@@ -8,7 +8,7 @@
 The results file keeps the run's id, the command that produced the run, the commit it ran on
 (``--commit``; by default this checkout's, and whether its tracked files had changes) and the
 software versions of the summary, beside the chosen top-level keys of the summary (``--key``,
-repeatable; default: all of them).
+repeatable, dotted for a nested one such as ``realistic.outcomes``; default: all of them).
 ``scripts/render_docs.py`` then renders the docs' numbers from it.
 """
 
@@ -45,11 +45,24 @@ def provenance(summary: dict[str, Any], command: str, commit: str | None) -> dic
 def extract(run_dir: Path, command: str, keys: list[str], commit: str | None) -> dict[str, Any]:
     """The results file's content for the run in ``run_dir``."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    missing = [k for k in keys if k not in summary]
-    if missing:
-        raise SystemExit(f"{run_dir / 'summary.json'}: no key {', '.join(missing)}")
-    chosen = {k: summary[k] for k in keys} if keys else summary
+    chosen: dict[str, Any] = {} if keys else dict(summary)
+    for key in keys:
+        _copy(summary, chosen, key, run_dir / "summary.json")
     return {"source": provenance(summary, command, commit), **chosen}
+
+
+def _copy(summary: dict[str, Any], into: dict[str, Any], key: str, where: Path) -> None:
+    """Copy ``summary``'s value at the dotted ``key`` (``realistic.outcomes``) into ``into``,
+    under the same nesting."""
+    *parents, last = key.split(".")
+    source, target = summary, into
+    for part in parents:
+        if not isinstance(source.get(part), dict):
+            raise SystemExit(f"{where}: no key {key}")
+        source, target = source[part], target.setdefault(part, {})
+    if last not in source:
+        raise SystemExit(f"{where}: no key {key}")
+    target[last] = source[last]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -58,7 +71,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("out", type=Path)
     parser.add_argument("--command", required=True, help="the command that wrote RUN_DIR")
-    parser.add_argument("--key", action="append", default=[], help="a top-level summary key")
+    parser.add_argument(
+        "--key",
+        action="append",
+        default=[],
+        help="a summary key, dotted for a nested one (realistic.outcomes)",
+    )
     parser.add_argument("--commit", help="the commit the run ran on (default: HEAD)")
     args = parser.parse_args(argv)
     data = extract(args.run_dir, args.command, args.key, args.commit)

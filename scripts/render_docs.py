@@ -269,8 +269,14 @@ def render(text: str, renderer: Renderer) -> tuple[str, list[tuple[int, str, str
 
 
 def misplaced_markers(text: str) -> list[int]:
-    """Lines that open with a value marker (Python-Markdown would take them for raw HTML)."""
-    return [n for n, line in enumerate(text.splitlines(), 1) if line.startswith("<!-- value:")]
+    """Lines that open with a value marker (Python-Markdown would take them for raw HTML), and
+    table rows that hold one (the ``|`` before its format splits the cell): bind a table with a
+    table marker instead."""
+    return [
+        n
+        for n, line in enumerate(text.splitlines(), 1)
+        if line.startswith("<!-- value:") or (line.startswith("|") and "<!-- value:" in line)
+    ]
 
 
 def unclosed_markers(text: str) -> list[int]:
@@ -293,7 +299,10 @@ def check(root: Path = ROOT) -> list[Mismatch | str]:
             continue
         problems += [Mismatch(doc, *d) for d in differences]
         where = doc.relative_to(root)
-        problems += [f"{where}:{n}: a value marker opens the line" for n in misplaced_markers(text)]
+        problems += [
+            f"{where}:{n}: a value marker opens the line or sits in a table row"
+            for n in misplaced_markers(text)
+        ]
         problems += [
             f"{where}:{n}: a marker without its closing comment" for n in unclosed_markers(text)
         ]
