@@ -89,6 +89,7 @@ nav:
       - Controllers: controllers.md
       - Architecture: architecture.md
       - Design: design.md
+      - Sources: sources.md
       - Tests and benchmarks: benchmarks.md
   - API reference:
       - api/index.md
