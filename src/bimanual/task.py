@@ -6,8 +6,8 @@ they squeeze it past a damage threshold it breaks.
 
 References
 ----------
-The paper, Sec. II-C; erratum of Eq. (12) in SPEC section 4 (the damper acts on the rate of
-compression, not on the compression).
+The paper, Sec. II-C; erratum of Eq. (12) in docs/sources.md, 'Errata in the paper' (the
+damper acts on the rate of compression, not on the compression).
 """
 
 from __future__ import annotations

@@ -29,7 +29,7 @@ ARM_JOINTS = {
     side: tuple(f"{side[0]}_{name}" for name in JOINT_NAMES) for side in ("left", "right")
 }
 
-#: The link whose frame is the project's root frame (iCub ``root_link``, SPEC section 2).
+#: The link whose frame is the project's root frame (iCub ``root_link``, docs/sources.md, 'Frames').
 ROOT_LINK = "root_link"
 
 

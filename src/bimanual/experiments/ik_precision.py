@@ -70,7 +70,8 @@ class IkPrecisionConfig:
     period_range_s : (float, float)
         Range of the back-and-forth period [s]: a relaxed to brisk human hand motion.
     rate_hz : float
-        Device and control rate [Hz]; both 1 kHz on the real system (SPEC section 6).
+        Device and control rate [Hz]; both 1 kHz on the real system (docs/sources.md,
+        'Loop rates and latency').
     noise_std_m, quantum_m : float
         Device noise and encoder count [m] (see :class:`DeviceSampler`).
     velocity_cutoff_hz : float

@@ -11,10 +11,11 @@ and likewise for :math:`K_d`.
 
 The shipped rule bases ``paper_dkp`` and ``paper_dkd`` (``bimanual/data/fuzzy``) put both
 inputs and the output on ``[0, 1]`` with four Gaussian sets (Eq. 18) of equal width
-``sigma = 0.15`` (SPEC section 4) centred evenly at ZO = 0, S = 1/3, M = 2/3, L = 1: the even
-spacing is the neutral choice the paper leaves open, and at this width neighbours cross at
-membership 0.54, so every point of the universe is covered by at least one set above 0.5.
-The rules are Tables III and IV as SPEC section 4 transcribes them.
+``sigma = 0.15`` centred evenly at ZO = 0, S = 1/3, M = 2/3, L = 1: the even spacing is the
+neutral choice the paper leaves open, and at this width neighbours cross at membership 0.54,
+so every point of the universe is covered by at least one set above 0.5. The rules are
+Tables III and IV as docs/sources.md, 'Fuzzy rule tables', reads them; the sets above are
+recorded there too, as the code's choice.
 
 References
 ----------

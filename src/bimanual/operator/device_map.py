@@ -4,7 +4,8 @@
 
 with ``p`` the device position, ``w`` the device workspace half sides, ``s`` the scale, ``R``
 the device-to-root rotation and ``t`` the translation (the paper's "proper scaling and
-translation", Sec. II-B; its values are open, SPEC section 6).
+translation", Sec. II-B; its values are open,
+docs/sources.md, 'Values the paper leaves open').
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from bimanual.errors import InputError
 from bimanual.validation import Finite, Flag, Positive, StrictModel, validate
 
 #: Novint Falcon workspace: a 4 in (0.1016 m) cube, so +-0.0508 m per axis (Novint Falcon
-#: technical specifications); rounded to the "about +-5 cm" of SPEC section 6.
+#: technical specifications); rounded to the +-5 cm (docs/sources.md, 'Haptic device').
 FALCON_WORKSPACE_HALF_M = (0.05, 0.05, 0.05)
 
 

@@ -20,7 +20,7 @@ from bimanual.operator.source import Source, require
 #: one count is at most 25.4 mm / 400 = 63.5 um.
 FALCON_QUANTUM_M = 25.4e-3 / 400.0
 
-#: Falcon haptic loop rate [Hz] (SPEC section 6).
+#: Falcon haptic loop rate [Hz] (docs/sources.md, 'Haptic device').
 FALCON_RATE_HZ = 1000.0
 
 

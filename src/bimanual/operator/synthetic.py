@@ -61,7 +61,7 @@ class BackAndForth:
     .. math:: p(t) = (0,\\; A \\sin(2 \\pi \\phi(t) / T),\\; 0), \\qquad 0 \\le t \\le t_f
 
     and the last position is held after ``t_f``. The paper gives no amplitude or period
-    (SPEC section 6); they are parameters.
+    (docs/sources.md, 'Values the paper leaves open'); they are parameters.
 
     Start (``start``). The paper's ``"step"`` takes :math:`\\phi(t) = t`: the device, at rest
     before :math:`t = 0`, jumps to the sine's peak speed :math:`2 \\pi A / T`. ``"smooth"``

@@ -42,7 +42,8 @@ class Arm:
     ----------
     side : {"left", "right"}
     version : {"1", "1.7", "2"}
-        Hardware version of the DH table (SPEC section 2); "1" is the paper's Table II.
+        Hardware version of the DH table (docs/sources.md, 'Hardware versions'); "1" is the
+        paper's Table II.
     """
 
     def __init__(self, side: str, version: str = "1") -> None:

@@ -2,9 +2,9 @@ r"""The arm's drives: motors behind gearboxes and cable couplings, and the frict
 
 iCub's arm joints are driven by small motors through 100:1 (shoulder, elbow) or 159:1 (wrist)
 gearboxes; the three shoulder motors reach the three shoulder joints through a cable
-coupling (SPEC section 8). With :math:`N` the gear ratios and :math:`K` the coupling from the
-gearbox outputs to the joints (the firmware's ``matrixM2J``: :math:`\dot q = K \dot\theta / N`
-joint by joint), the rotor angles are
+coupling (docs/sources.md, 'Motors and gearboxes'). With :math:`N` the gear ratios and
+:math:`K` the coupling from the gearbox outputs to the joints (the firmware's ``matrixM2J``:
+:math:`\dot q = K \dot\theta / N` joint by joint), the rotor angles are
 
 .. math:: \theta = \mathrm{diag}(N)\, T q, \qquad T = K^{-1},
 

@@ -9,7 +9,7 @@ caller's arrays and allocates nothing (compiled without reference counting, see
 :mod:`bimanual._jit`, so it returns nothing); the allocating forms are the methods of
 :class:`bimanual.robot.Arm`.
 
-The link transform is standard DH (paper Eq. 3, erratum in SPEC section 2):
+The link transform is standard DH (paper Eq. 3, erratum in docs/sources.md, 'Errata in the paper'):
 
 .. math:: T_i^{i-1} = R_z(\theta_i) T_z(d_i) T_x(a_i) R_x(\alpha_i), \quad
           \theta_i = \mathrm{offset}_i + q_i,

@@ -71,7 +71,7 @@ def dh_transform(a: float, d: float, alpha: float, theta: float) -> Array:
     """Standard DH link transform ``Rz(theta) Tz(d) Tx(a) Rx(alpha)`` (paper Eq. 3, erratum).
 
     The paper prints Eq. (3) in modified (Craig) form with typos; the iCub numbers are
-    standard DH (SPEC section 2).
+    standard DH (docs/sources.md, 'DH parameters').
     """
     ct, st = np.cos(theta), np.sin(theta)
     ca, sa = np.cos(alpha), np.sin(alpha)

@@ -8,12 +8,12 @@ Sources
 - DH tables, H0 and torso links: iKin ``iKinFwd.cpp`` (``iCubTorso``/``iCubArm::allocate``)
   and the iCub documentation page on arm forward kinematics; the paper's Table II is iKin's
   left arm, hardware v1.0-1.6 (its row-0 range "5 -> 95" is an erratum for -95.5 .. 5).
-  Convention: standard DH, ``Rz(offset + q) Tz(d) Tx(a) Rx(alpha)`` (``/work/shared/SPEC.md``
-  section 2).
+  Convention: standard DH, ``Rz(offset + q) Tz(d) Tx(a) Rx(alpha)`` (docs/sources.md,
+  'DH parameters').
 - Link inertials: iDyn ``iDyn.cpp`` (``iCubArmDyn::allocate``), expressed in DH frame i
-  (SPEC section 3).
+  (docs/sources.md, 'Link inertias').
 - Joint torque limits: the ``effort`` of the DH-generated official URDFs in ``icub-models``
-  (e.g. ``iCubLisboa01``), SPEC section 3.
+  (e.g. ``iCubLisboa01``), docs/sources.md, 'Joint torque limits'.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ JOINT_NAMES = (
 
 _DEG = math.pi / 180.0
 
-#: Gravity in the root frame [m/s^2]: 9.81 along -z (SPEC section 4; root z points up).
+#: Gravity in the root frame [m/s^2]: 9.81 along -z (docs/sources.md, 'Frames'; root z up).
 GRAVITY_ROOT = (0.0, 0.0, -9.81)
 
 #: Root frame -> torso chain [-], iKin ``iCubTorso`` H0 (root x backward, y right, z up).
@@ -185,9 +185,9 @@ INERTIALS: dict[str, tuple[_Inertial, ...]] = {
     ),
 }
 
-#: Named arm poses [deg]. "facing" is SPEC section 2's sanity pose: the hands face each
-#: other 12 cm apart in front of the chest. "zero" is all joints at 0 (outside the elbow's
-#: 5.5 deg lower limit, kept because it is iKin's reference configuration).
+#: Named arm poses [deg]. "facing" is the sanity pose (docs/sources.md, 'Sanity pose'): the
+#: hands face each other 12 cm apart in front of the chest. "zero" is all joints at 0 (outside
+#: the elbow's 5.5 deg lower limit, kept because it is iKin's reference configuration).
 NAMED_POSES_DEG: dict[str, tuple[float, ...]] = {
     "zero": (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
     "facing": (-40.0, 15.0, 20.0, 70.0, 0.0, 0.0, 0.0),

@@ -1,9 +1,10 @@
 r"""The follower's motor-control boards: the 1 kHz joint torque loop and friction compensation.
 
 On iCub the PC sends joint torque references; each board turns them into motor torque at
-1 kHz (``CTRL_LOOP_FREQUENCY``) with the firmware's law (icub-firmware ``Pid.c``, SPEC
-section 8), a feed-forward of the reference, the friction compensation, and a loop on the
-*estimated* joint torque :math:`\hat\tau` (:mod:`bimanual.sim.sensors`). Here, every tick,
+1 kHz (``CTRL_LOOP_FREQUENCY``) with the firmware's law (icub-firmware ``Pid.c``,
+docs/sources.md, 'Torque control on the boards'), a feed-forward of the reference, the
+friction compensation, and a loop on the *estimated* joint torque :math:`\hat\tau`
+(:mod:`bimanual.sim.sensors`). Here, every tick,
 
 .. math::
 

@@ -2,7 +2,8 @@ r"""The real follower arm and its control stack, from the scenario's tables to t
 
 The paper's follower is ideal: exact model, perfect and instant sensors, torques that appear at
 once, a controller at the plant's rate. ``configs/icub-realistic.toml`` replaces each of these
-by what the iCub has (SPEC section 8), one table an effect, each switched by its ``enabled``:
+by what the iCub has (docs/sources.md, 'The real arm'), one table an effect, each switched
+by its ``enabled``:
 
 ``[follower.motors]``      rotor inertia through the gearboxes and the shoulder's coupling
                            (:mod:`bimanual.robot.drive`)

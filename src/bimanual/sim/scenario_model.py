@@ -51,7 +51,8 @@ from bimanual.validation import (
 
 #: Sign of the hand frame's z axis that points out of the palm. The last DH link shifts the
 #: hand origin by d = -16 mm (left) / +16 mm (right) along z, from the wrist axis to the palm
-#: (SPEC section 2), so the palm's outward normal is -z on the left hand and +z on the right.
+#: (docs/sources.md, 'DH parameters'), so the palm's outward normal is -z on the left hand
+#: and +z on the right.
 PALM_NORMAL_SIGN = {"left": -1.0, "right": 1.0}
 
 #: Leader IK forms (see :mod:`bimanual.ik`).

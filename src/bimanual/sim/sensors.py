@@ -1,6 +1,6 @@
 r"""What the follower's controller and boards know of the arm: encoders, F/T sensor, estimates.
 
-With ``[follower.sensing]`` enabled (SPEC section 8):
+With ``[follower.sensing]`` enabled (docs/sources.md, 'Sensors'):
 
 - **Joint position** from the absolute joint encoders, quantised to :math:`2\pi / n_j`
   (4096 ticks a turn); a joint without one (``joint_encoder_ticks_per_rev = 0``, the wrist's

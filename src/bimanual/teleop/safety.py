@@ -35,8 +35,8 @@ class SafetyConfig:
         faster than this is a glitch or a teleport, and is ramped instead of followed.
     workspace_half_m : float
         Half-width [m] of the device's workspace box per axis, centred on the origin.
-        Default 0.06 m: the Falcon's workspace is about +-5 cm per axis (SPEC section 6), plus
-        1 cm so a device pressed against its end stop is not refused.
+        Default 0.06 m: the Falcon's workspace is about +-5 cm per axis (docs/sources.md,
+        'Haptic device'), plus 1 cm so a device pressed against its end stop is not refused.
     """
 
     timeout_s: float = 0.1
