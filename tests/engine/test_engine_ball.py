@@ -52,7 +52,8 @@ def test_the_one_dimensional_compression_is_smaller_at_the_grasp(
     """The tilted palms squeeze along their normals: more than 2r - |X^f - X^l|.
 
     Independent value: the plates' distance along the palm normal is the hands' distance
-    times cos(17.24 deg) (SPEC's sanity pose: both palms 17.24 deg off the hands' line), so
+    times cos(17.24 deg) (docs/sources.md, 'Sanity pose': both palms 17.24 deg off the hands'
+    line), so
     the engine's squeeze is 2r - p cos(17.24 deg) where the 1-D model has 2r - p.
     """
     import math

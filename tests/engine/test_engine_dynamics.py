@@ -3,7 +3,8 @@
 MuJoCo loads the official URDF (icub-models ``iCubLisboa01``, generated from the DH tables
 and iDyn); its inertials of the right arm are iDyn's right arm, but its left arm carries the
 right arm's values mirrored (e.g. the hand: 0.213 kg at (7.73, -8.05, 9.00) mm in the URDF,
-0.214 kg at (7.851, -8.319, 9.284) mm in iDyn's left arm, SPEC section 3). So the right arm
+0.214 kg at (7.851, -8.319, 9.284) mm in iDyn's left arm, docs/sources.md, 'Link inertias').
+So the right arm
 agrees to rounding, the left to about a percent: the known difference, and its cause, are
 what this test pins.
 """

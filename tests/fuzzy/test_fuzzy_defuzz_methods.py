@@ -74,7 +74,10 @@ def test_sampled_centroid_is_matlabs_sum() -> None:
 
 
 def test_eq21_differs_from_centroid_on_paper_system() -> None:
-    """SPEC 4: the two methods differ markedly on [0, 1] with sigma 0.15; neither is a stub."""
+    """The two methods differ markedly on [0, 1] with sigma 0.15; neither is a stub.
+
+    (docs/sources.md, 'Errata in the paper'.)
+    """
     system = read_fis(shipped_fis("paper_dkd"))
     x = np.random.default_rng(1).random((500, 2))
     gap = np.abs(system.evaluate(x) - system.with_defuzz("centre-of-sets").evaluate(x))

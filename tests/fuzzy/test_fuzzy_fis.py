@@ -11,7 +11,7 @@ from fuzzy_reference import random_system
 from bimanual.errors import InputError
 from bimanual.fuzzy import read_fis, shipped_fis, write_fis
 
-# Tables III and IV as SPEC section 4 transcribes them:
+# Tables III and IV as docs/sources.md, 'Fuzzy rule tables', transcribes them:
 # rows |e| L, M, S, ZO; columns |de| L, M, S, ZO.
 TABLES = {
     "paper_dkp": "M S M M / L M L L / L M L L / L M L ZO",

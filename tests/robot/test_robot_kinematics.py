@@ -1,4 +1,7 @@
-"""Kinematics: Jacobian against finite differences, SPEC sanity values, hardware versions."""
+"""Kinematics: Jacobian against finite differences, the sanity pose, hardware versions.
+
+The sanity pose's values: docs/sources.md, 'Sanity pose'.
+"""
 
 from __future__ import annotations
 
@@ -38,7 +41,7 @@ def test_jacobian_matches_finite_differences(side: str, version: str) -> None:
 
 
 def test_facing_pose_matches_spec_sanity_values() -> None:
-    """SPEC section 2: hands at about (-0.309, -/+0.060, 0.121) m, 12 cm apart."""
+    """docs/sources.md, 'Sanity pose': hands at about (-0.309, -/+0.060, 0.121) m, 12 cm apart."""
     q = NAMED_POSES["facing"]
     left = icub_arm("left").fk(q)[:3, 3]
     right = icub_arm("right").fk(q)[:3, 3]

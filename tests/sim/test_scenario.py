@@ -41,7 +41,7 @@ def test_paper_scenario_loads(paper: Scenario) -> None:
     assert paper.config.time.control_rate_hz == 1000.0
     assert paper.n_ticks == 20_000
     assert paper.config.controller.name == "fuzzy-pd-ff"
-    # the hands start 12 cm apart (SPEC's sanity pose), inside the 13 cm ball
+    # the hands start 12 cm apart (docs/sources.md, 'Sanity pose'), inside the 13 cm ball
     assert paper.distance0 == pytest.approx(0.12, abs=1e-3)
     assert paper.distance0 < 2 * paper.ball.radius
 
