@@ -199,6 +199,9 @@ def test_view_scrubs_to_a_tick_and_shows_its_joints(browser: Any, recorded_runs:
         page.select_option("#speed", "5")
         page.fill("#seek-t", "1")
         page.press("#seek-t", "Enter")
+        # The seek lands before the clock starts (on a loaded machine the click could come first
+        # and the run played from 0: "played to 0.0 s" once in a suite beside other sessions).
+        page.wait_for_function("document.getElementById('ja-t').textContent === '1.000'")
         page.click("#btn-play")
         time.sleep(0.5)
         page.click("#btn-play")
