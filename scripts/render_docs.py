@@ -23,7 +23,8 @@ A whole table is bound to a list of rows of a results file; each column is
 
 A path is dot-separated keys and list indices; ``[key=value]`` picks the row of a list whose
 ``key`` is ``value``, ``[key~value]`` every such row, ``[?key]`` the rows that have a ``key``;
-``[*]`` maps the rest of the path over a list, and a last segment ``@min``, ``@max``,
+``[*]`` maps the rest of the path over a list, ``'key'`` is a key written whole (one that
+holds dots: ``runs.'steady.mean_abs_distance_error_m'``), and a last segment ``@min``, ``@max``,
 ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
 writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``,
@@ -60,7 +61,7 @@ TABLE = re.compile(
     r"(?P<close><!-- /table -->)",
     re.DOTALL | re.MULTILINE,
 )
-SEGMENT = re.compile(r"\[[^\]]*\]|@\w+|[^.\[\]@]+")
+SEGMENT = re.compile(r"'[^']*'|\[[^\]]*\]|@\w+|[^.\[\]@']+")
 REDUCERS: dict[str, Callable[[list[Any]], Any]] = {
     "min": min,
     "max": max,
@@ -141,7 +142,9 @@ def _step(data: Any, seg: str, path: str) -> Any:
         if len(rows) != 1:
             raise BindingError(f"{path!r}: {len(rows)} rows have {seg}")
         return rows[0]
-    if isinstance(data, list):
+    if seg.startswith("'"):
+        seg = seg[1:-1]
+    elif isinstance(data, list):
         try:
             return data[int(seg.strip("[]"))]
         except (ValueError, IndexError):

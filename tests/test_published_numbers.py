@@ -89,10 +89,14 @@ def test_render_rewrites_the_text_from_the_file(tree: Path) -> None:
         ("rows[*].x@max", 2.0),
         ("rows[*].x@len", 2),
         ("m.k (s)", 3),
+        ("m.'a.b, 0.1 kg'", 4),
     ],
 )
 def test_lookup(path: str, expected: float) -> None:
-    data = {"rows": [{"case": "a", "x": 1.0}, {"case": "b", "x": 2.0}], "m": {"k (s)": 3}}
+    data = {
+        "rows": [{"case": "a", "x": 1.0}, {"case": "b", "x": 2.0}],
+        "m": {"k (s)": 3, "a.b, 0.1 kg": 4},
+    }
     assert rd.lookup(data, path) == expected
 
 
