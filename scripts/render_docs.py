@@ -5,6 +5,9 @@ two HTML comments around it, invisible in rendered Markdown and kept by MkDocs::
 
     a tick of <!-- value: tick.json#rows[case=pd-ff].us_per_tick | .1f -->10.2<!-- /value --> us
 
+Inside a Markdown table's cell the format's bar is escaped, ``<!-- value: FILE#PATH \\| .3g -->``,
+or the table would take it for a cell's end.
+
 A document may name a results file once, ``<!-- results: tick = benchmarks/results/tick.json -->``,
 and then write ``tick#PATH`` for ``benchmarks/results/tick.json#PATH``.
 
@@ -199,8 +202,8 @@ class Renderer:
         self._files: dict[str, Any] = {}
 
     def value(self, spec: str, aliases: dict[str, str]) -> str:
-        """The text of a ``value`` marker: ``FILE#PATH | FORMAT``."""
-        ref, _, fmt = spec.partition("|")
+        """The text of a ``value`` marker: ``FILE#PATH | FORMAT`` (``\\|`` in a table's cell)."""
+        ref, _, fmt = spec.replace("\\|", "|").partition("|")
         return formatted(self._resolve(ref.strip(), aliases), fmt.strip())
 
     def table(self, spec: str, aliases: dict[str, str]) -> str:

@@ -124,3 +124,13 @@ def test_a_marker_without_its_closing_comment_is_refused(tree: Path) -> None:
     readme.write_text(text)
     line = len(text.splitlines())
     assert rd.check(tree) == [f"README.md:{line}: a marker without its closing comment"]
+
+
+def test_a_value_in_a_table_cell_escapes_the_format_bar(tree: Path) -> None:
+    readme = tree / "README.md"
+    cell = "<!-- value: results.json#tick_us \\| .1f -->10.2<!-- /value -->"
+    readme.write_text(f"| tick [us] |\n| --- |\n| {cell} |\n")
+    assert rd.check(tree) == []
+    readme.write_text(f"| tick [us] |\n| --- |\n| {cell.replace('10.2', '10.1')} |\n")
+    [problem] = rd.check(tree)
+    assert problem.text == "10.1" and problem.expected == "10.2"
