@@ -5,6 +5,9 @@ two HTML comments around it, invisible in rendered Markdown and kept by MkDocs::
 
     a tick of <!-- value: tick.json#rows[case=pd-ff].us_per_tick | .1f -->10.2<!-- /value --> us
 
+Inside a Markdown table's cell the format's bar is escaped, ``<!-- value: FILE#PATH \\| .3g -->``,
+or the table would take it for a cell's end.
+
 A document may name a results file once, ``<!-- results: tick = benchmarks/results/tick.json -->``,
 and then write ``tick#PATH`` for ``benchmarks/results/tick.json#PATH``.
 
@@ -23,7 +26,8 @@ A whole table is bound to a list of rows of a results file; each column is
 
 A path is dot-separated keys and list indices; ``[key=value]`` picks the row of a list whose
 ``key`` is ``value``, ``[key~value]`` every such row, ``[?key]`` the rows that have a ``key``;
-``[*]`` maps the rest of the path over a list, and a last segment ``@min``, ``@max``,
+``[*]`` maps the rest of the path over a list, ``'key'`` is a key written whole (one that
+holds dots: ``runs.'steady.mean_abs_distance_error_m'``), and a last segment ``@min``, ``@max``,
 ``@median``, ``@sum`` or ``@len`` reduces it. A format is a format spec of
 :func:`format` (``.3g``, ``,.0f``, ``.0%``, ``.7s``), optionally scaled first: ``.1f *1e6``
 writes micrometres from metres. A missing value (JSON null, an empty CSV cell) is written ``-``,
@@ -60,7 +64,7 @@ TABLE = re.compile(
     r"(?P<close><!-- /table -->)",
     re.DOTALL | re.MULTILINE,
 )
-SEGMENT = re.compile(r"\[[^\]]*\]|@\w+|[^.\[\]@]+")
+SEGMENT = re.compile(r"'[^']*'|\[[^\]]*\]|@\w+|[^.\[\]@']+")
 REDUCERS: dict[str, Callable[[list[Any]], Any]] = {
     "min": min,
     "max": max,
@@ -141,7 +145,9 @@ def _step(data: Any, seg: str, path: str) -> Any:
         if len(rows) != 1:
             raise BindingError(f"{path!r}: {len(rows)} rows have {seg}")
         return rows[0]
-    if isinstance(data, list):
+    if seg.startswith("'"):
+        seg = seg[1:-1]
+    elif isinstance(data, list):
         try:
             return data[int(seg.strip("[]"))]
         except (ValueError, IndexError):
@@ -196,8 +202,8 @@ class Renderer:
         self._files: dict[str, Any] = {}
 
     def value(self, spec: str, aliases: dict[str, str]) -> str:
-        """The text of a ``value`` marker: ``FILE#PATH | FORMAT``."""
-        ref, _, fmt = spec.partition("|")
+        """The text of a ``value`` marker: ``FILE#PATH | FORMAT`` (``\\|`` in a table's cell)."""
+        ref, _, fmt = spec.replace("\\|", "|").partition("|")
         return formatted(self._resolve(ref.strip(), aliases), fmt.strip())
 
     def table(self, spec: str, aliases: dict[str, str]) -> str:
