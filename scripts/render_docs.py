@@ -276,13 +276,22 @@ def render(text: str, renderer: Renderer) -> tuple[str, list[tuple[int, str, str
 
 def misplaced_markers(text: str) -> list[int]:
     """Lines that open with a value marker (Python-Markdown would take them for raw HTML), and
-    table rows that hold one (the ``|`` before its format splits the cell): bind a table with a
-    table marker instead."""
+    table rows with a marker whose format bar is not escaped (``|`` splits the cell: write
+    ``\\|`` there)."""
     return [
         n
         for n, line in enumerate(text.splitlines(), 1)
-        if line.startswith("<!-- value:") or (line.startswith("|") and "<!-- value:" in line)
+        if line.startswith("<!-- value:")
+        or (line.startswith("|") and any(_bare_bar(m) for m in _SPECS.findall(line)))
     ]
+
+
+_SPECS = re.compile(r"<!-- value: ([^\n]*?) -->")
+
+
+def _bare_bar(spec: str) -> bool:
+    """Whether a marker's spec holds a ``|`` that no backslash escapes."""
+    return re.search(r"(?<!\\)\|", spec) is not None
 
 
 def unclosed_markers(text: str) -> list[int]:
@@ -306,7 +315,7 @@ def check(root: Path = ROOT) -> list[Mismatch | str]:
         problems += [Mismatch(doc, *d) for d in differences]
         where = doc.relative_to(root)
         problems += [
-            f"{where}:{n}: a value marker opens the line or sits in a table row"
+            f"{where}:{n}: a value marker opens the line, or its bar is not escaped in a table row"
             for n in misplaced_markers(text)
         ]
         problems += [

@@ -115,14 +115,19 @@ def test_formats_scale_and_mark_missing_values() -> None:
 def test_a_value_marker_may_not_open_a_line(tree: Path) -> None:
     readme = tree / "README.md"
     readme.write_text("<!-- value: results.json#tick_us | .1f -->10.2<!-- /value --> us\n")
-    assert rd.check(tree) == ["README.md:1: a value marker opens the line or sits in a table row"]
+    assert rd.check(tree) == [
+        "README.md:1: a value marker opens the line, or its bar is not escaped in a table row"
+    ]
 
 
-def test_a_value_marker_may_not_sit_in_a_table_row(tree: Path) -> None:
+def test_a_table_row_marker_must_escape_its_bar(tree: Path) -> None:
     readme = tree / "README.md"
-    row = "| tick | <!-- value: results.json#tick_us | .1f -->10.2<!-- /value --> |\n"
-    readme.write_text("| case | us |\n|---|---|\n" + row)
-    assert rd.check(tree) == ["README.md:3: a value marker opens the line or sits in a table row"]
+    bare = "| tick | <!-- value: results.json#tick_us | .1f -->10.2<!-- /value --> |\n"
+    escaped = bare.replace(" | .1f", " \\| .1f")
+    readme.write_text("| case | us |\n|---|---|\n" + bare + escaped)
+    assert rd.check(tree) == [
+        "README.md:3: a value marker opens the line, or its bar is not escaped in a table row"
+    ]
 
 
 def test_a_marker_without_its_closing_comment_is_refused(tree: Path) -> None:
