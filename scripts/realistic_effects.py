@@ -72,7 +72,9 @@ def _cell(run: dict[str, Any]) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--out", type=Path, default=ROOT / "docs/results/realistic_effects.json")
+    # Relative to the working folder, so that a run elsewhere (the docs' test) leaves the
+    # repository's results file alone.
+    parser.add_argument("--out", type=Path, default=Path("docs/results/realistic_effects.json"))
     args = parser.parse_args()
     paper = tomllib.loads((ROOT / "configs" / "paper.toml").read_text())
     real = tomllib.loads((ROOT / "configs" / "icub-realistic.toml").read_text())
@@ -90,6 +92,7 @@ def main() -> None:
         ["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True
     ).stdout.strip()
     source = {"command": "python scripts/realistic_effects.py", "commit": commit}
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"source": source, "rows": rows}, indent=2) + "\n")
 
 
