@@ -13,6 +13,7 @@ import pytest
 from bimanual.cli import main
 from bimanual.commands.tune import open_out
 from bimanual.errors import InputError
+from bimanual.rundir import MANIFEST
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,6 +30,7 @@ def test_ik_check_refuses_another_run_and_overwrites_it(
     assert main([*argv, "--overwrite"]) == 0
     second = json.loads((tmp_path / "summary.json").read_text())["run_id"]
     assert second != first and sorted(p.name for p in tmp_path.iterdir()) == [
+        MANIFEST,
         "ik_precision.png",
         "summary.json",
     ]
@@ -64,3 +66,61 @@ def test_a_tuning_resumes_its_own_study_and_refuses_another(tmp_path: Path) -> N
     (tmp_path / "summary.json").write_text("{}")  # another command's run
     with pytest.raises(InputError, match="holds another run's files"):
         open_out(_tune_args(tmp_path), "tune", "tune.json", "study")
+
+
+def _project_folder(path: Path) -> list[str]:
+    """A project folder with a ``runs/`` (a run-marker name), a ``.git`` and a user's file."""
+    (path / "runs").mkdir()
+    (path / ".git").mkdir()
+    (path / ".git" / "HEAD").write_text("ref: refs/heads/main\n")
+    (path / "thesis.tex").write_text("mine")
+    return sorted(p.name for p in path.iterdir())
+
+
+def test_simulate_overwrite_keeps_a_project_folder(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Issue 35, case 1: ``simulate --out . --overwrite`` deleted ``.git`` and the user's file."""
+    before = _project_folder(tmp_path)
+    argv = ["simulate", "--out", str(tmp_path), "--overwrite", "--set", "time.duration_s=0.01"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "--overwrite refused: '.git'" in err and str(tmp_path) in err and "\n" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == before
+    assert (tmp_path / "thesis.tex").read_text() == "mine"
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["tune", "--controller", "pd-ff", "--space", "no-such-space.toml"],
+        ["duel", "--controller", "pd-ff", "--controller", "fuzzy"],
+    ],
+)
+def test_a_bad_argument_is_refused_before_overwrite_clears(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], command: list[str]
+) -> None:
+    """Issue 35, case 2: ``tune --overwrite --trials 0`` deleted study.db and tune.json."""
+    (tmp_path / "study.db").write_text("the study")
+    (tmp_path / "tune.json").write_text(json.dumps({"study": "tune-pd-ff"}))
+    argv = [*command, "--out", str(tmp_path), "--overwrite", "--trials", "0"]
+    assert main(argv) == 2
+    assert "--trials must be >= 1" in capsys.readouterr().err
+    assert (tmp_path / "study.db").read_text() == "the study"
+    assert (tmp_path / "tune.json").exists()
+
+
+def test_teleop_record_checks_out_at_start(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Issue 35, case 3: an unwritable ``--out`` was found only at exit, the session lost."""
+    import bimanual.teleop.simulation as simulation
+
+    def no_session(*_: object) -> None:
+        raise AssertionError("the session started before --out was checked")
+
+    monkeypatch.setattr(simulation, "open_backend", no_session)
+    (tmp_path / "file").write_text("x")
+    assert main(["teleop", "--record", "--out", str(tmp_path / "file" / "rec")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "is a file, not a directory" in err and "\n" not in err

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from bimanual.errors import InputError
-from bimanual.rundir import PARTIAL_SUFFIX, RunDir
+from bimanual.rundir import MANIFEST, PARTIAL_SUFFIX, RunDir, foreign_entries
 
 
 def test_a_new_directory_is_created_and_checked(tmp_path: Path) -> None:
@@ -29,18 +29,71 @@ def test_another_runs_files_are_refused_unless_overwrite(tmp_path: Path) -> None
     (tmp_path / "summary.json").write_text("{}")
     with pytest.raises(InputError, match=r"holds another run's files \(summary.json\)"):
         RunDir.open(tmp_path)
-    run = RunDir.open(tmp_path, overwrite=True)
+    run = RunDir.open(tmp_path, overwrite=True)  # no manifest, only run files: cleared
     assert (tmp_path / "summary.json").exists()  # kept until the new run writes
-    (tmp_path / "old.png").write_text("old")
     run.write_text("report.md", "new")
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.md"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "report.md"]
 
 
 def test_overwrite_never_clears_a_folder_of_other_files(tmp_path: Path) -> None:
     (tmp_path / "notes.txt").write_text("mine")
-    run = RunDir.open(tmp_path, overwrite=True)
-    run.write_text("summary.json", "{}")
-    assert (tmp_path / "notes.txt").read_text() == "mine"
+    with pytest.raises(InputError, match=r"--overwrite refused: 'notes.txt' was not written"):
+        RunDir.open(tmp_path, overwrite=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_overwrite_refuses_a_project_folder_that_has_a_runs_folder(tmp_path: Path) -> None:
+    """Issue 35, case 1: one run-marker name (``runs/``) made the whole folder cleared."""
+    (tmp_path / "runs").mkdir()
+    (tmp_path / ".git").mkdir()
+    (tmp_path / ".git" / "HEAD").write_text("ref")
+    (tmp_path / "thesis.tex").write_text("mine")
+    with pytest.raises(InputError, match=r"--out .*: --overwrite refused: '.git' \(and 1 more\)"):
+        RunDir.open(tmp_path, overwrite=True)
+    run = RunDir(tmp_path, overwrite=True)  # a writer that skipped open is refused too
+    with pytest.raises(InputError, match="--overwrite refused"):
+        run.write_text("summary.json", "{}")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".git", "runs", "thesis.tex"]
+    assert (tmp_path / ".git" / "HEAD").read_text() == "ref"
+
+
+def _a_run(path: Path, overwrite: bool = False) -> RunDir:
+    """A run as the commands write one: a sub-folder, a file its writer puts in the folder
+    itself (a figure), the summary last."""
+    run = RunDir.open(path, overwrite=overwrite)
+    run.sub("runs").write_text("0.json", "{}")
+    (path / "figure.png").write_text("png")
+    run.write_text("summary.json", json.dumps({"run_id": run.run_id}))
+    return run
+
+
+def test_overwrite_of_a_previous_run_removes_only_its_files(tmp_path: Path) -> None:
+    first = _a_run(tmp_path)
+    listed = json.loads((tmp_path / MANIFEST).read_text())
+    assert listed == {"run_id": first.run_id, "entries": ["figure.png", "runs", "summary.json"]}
+    assert not (tmp_path / "runs" / MANIFEST).exists()  # the outer manifest lists it whole
+    second = _a_run(tmp_path, overwrite=True)
+    assert json.loads((tmp_path / "summary.json").read_text())["run_id"] == second.run_id
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        MANIFEST, "figure.png", "runs", "summary.json"
+    ]  # fmt: skip
+    (tmp_path / "mine.txt").write_text("mine")  # the user's file beside a run: refused
+    with pytest.raises(InputError, match=r"'mine\.txt' was not written by a bimanual run"):
+        RunDir.open(tmp_path, overwrite=True)
+    assert (tmp_path / "summary.json").exists() and (tmp_path / "mine.txt").exists()
+
+
+def test_a_run_beside_other_files_never_lists_them(tmp_path: Path) -> None:
+    (tmp_path / "notes.txt").write_text("mine")
+    RunDir.open(tmp_path).write_text("report.md", "r")  # no --overwrite: written beside
+    assert json.loads((tmp_path / MANIFEST).read_text())["entries"] == ["report.md"]
+    assert foreign_entries(tmp_path) == ["notes.txt"]
+
+
+def test_a_malformed_manifest_is_refused_in_one_line(tmp_path: Path) -> None:
+    (tmp_path / MANIFEST).write_text("[1, 2]")
+    with pytest.raises(InputError, match=f"{MANIFEST} is not a run manifest"):
+        RunDir.open(tmp_path, overwrite=True)
 
 
 def test_the_disk_need_is_checked(tmp_path: Path) -> None:
@@ -102,7 +155,7 @@ def test_a_folder_is_renamed_into_place_whole(tmp_path: Path) -> None:
 
     with pytest.raises(KeyboardInterrupt):
         run.write_dir("other", broken)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["runs"]  # no partial folder left
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "runs"]  # no partial left
 
 
 def test_a_file_out_is_checked_and_written_atomically(tmp_path: Path) -> None:
@@ -125,3 +178,10 @@ def test_own_files_are_not_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError, match=r"\(tune.json, study.db\)"):
         RunDir.open(tmp_path)
     RunDir.open(tmp_path, own=("tune.json", "study.db"))
+
+
+def test_a_nested_name_lists_its_top_folder(tmp_path: Path) -> None:
+    run = RunDir.open(tmp_path)
+    run.sub("runs/human-1").write_text("summary.json", "{}")
+    run.write_text("figures/a.svg", "<svg/>")
+    assert json.loads((tmp_path / MANIFEST).read_text())["entries"] == ["figures", "runs"]

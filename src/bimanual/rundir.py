@@ -11,10 +11,21 @@ at any moment leaves either the previous run, a new complete run, or a directory
 ``summary.json`` (which no reader takes for a complete run). Each run has an id
 (:attr:`RunDir.run_id`) that its files carry (the summary's ``run_id``, the parquet's
 metadata), so files of different runs cannot be mistaken for one.
+
+Only the project's own files are ever deleted. A run directory carries a manifest
+(:data:`MANIFEST`, ``.bimanual-run.json``) naming every top-level entry the run wrote: each
+write through :class:`RunDir` adds its name and any entry that appeared in the folder since
+it was opened (figures, a study's database), so the manifest is complete when the summary
+is written last. ``overwrite`` removes only the entries a manifest lists (and the project's
+own ``.partial`` leftovers), and refuses, when the run opens and before anything is
+computed, a folder that holds any other entry. A folder without a manifest (a run written
+before manifests existed) is cleared only if every entry is one of :data:`RUN_FILES`; any
+other folder that is not empty is refused: the user removes it by hand.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
 import shutil
@@ -41,6 +52,9 @@ RUN_FILES = (
 )
 #: The run's summary: written last, so its presence means the run's files are complete.
 SUMMARY = "summary.json"
+#: The manifest: the entries (top-level names) the run wrote, the only ones ``overwrite``
+#: removes.
+MANIFEST = ".bimanual-run.json"
 #: The suffix of a file being written (renamed into place when complete).
 PARTIAL_SUFFIX = ".partial"
 
@@ -98,6 +112,93 @@ def check_file_out(path: Path, what: str = "--out") -> Path:
     return path
 
 
+def _is_ours_always(name: str) -> bool:
+    """Whether entry ``name`` is the project's whatever the manifest says (the manifest, a
+    file being written, a write probe)."""
+    return (
+        name == MANIFEST
+        or (name.startswith(".") and PARTIAL_SUFFIX in name)
+        or (name.startswith(".probe-"))
+    )
+
+
+def read_manifest(path: Path) -> set[str] | None:
+    """The entries the manifest of run directory ``path`` lists, or ``None`` without one.
+
+    Raises
+    ------
+    InputError
+        If the manifest is not a JSON object with a list of names under ``"entries"``.
+    """
+    file = path / MANIFEST
+    if not file.is_file():
+        return None
+    try:
+        raw = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError):
+        raw = None
+    entries = raw.get("entries") if isinstance(raw, dict) else None
+    if not isinstance(entries, list) or not all(isinstance(e, str) for e in entries):
+        raise InputError(f"--out {path}: {MANIFEST} is not a run manifest; remove it by hand")
+    return {e for e in entries if e and "/" not in e and e not in (".", "..")}
+
+
+def foreign_entries(path: Path) -> list[str]:
+    """The entries of folder ``path`` that are not the project's (sorted; empty if none).
+
+    Ours are the manifest's entries, or without a manifest the :data:`RUN_FILES` names;
+    the manifest itself, ``.partial`` files and write probes are always ours.
+    """
+    if not path.is_dir():
+        return []
+    listed = read_manifest(path)
+    ours = set(RUN_FILES) if listed is None else listed
+    return sorted(
+        e.name for e in path.iterdir() if e.name not in ours and not _is_ours_always(e.name)
+    )
+
+
+def check_clearable(path: Path) -> None:
+    """Refuse (one line) to clear folder ``path`` if it holds an entry that is not ours.
+
+    Raises
+    ------
+    InputError
+        Naming the folder and the first foreign entry.
+    """
+    foreign = foreign_entries(path)
+    if foreign:
+        more = f" (and {len(foreign) - 1} more)" if len(foreign) > 1 else ""
+        raise InputError(
+            f"--out {path}: --overwrite refused: {foreign[0]!r}{more} was not written by a "
+            "bimanual run; choose another directory or remove it by hand"
+        )
+
+
+def check_dir_out(path: Path, what: str = "--out") -> Path:
+    """Check, before any work, that folder ``path`` is (or can be created as) a writable
+    directory; it is created (a one-line error otherwise).
+
+    Raises
+    ------
+    InputError
+        If ``path`` is a file or lies under one, cannot be created or written.
+    """
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{what} {path}: is a file, not a directory")
+    base = _first_existing(path.parent if not path.exists() else path)
+    if base.exists() and not base.is_dir():
+        raise InputError(f"{what} {path}: {base} is a file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        # Writable: create and remove a probe (permissions alone miss read-only mounts).
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".probe-"):
+            pass
+    except OSError as exc:
+        raise InputError(f"{what} {path}: cannot write: {exc.strerror or exc}") from None
+    return path
+
+
 @dataclass
 class RunDir:
     """A run directory being written (see the module docstring).
@@ -110,12 +211,52 @@ class RunDir:
         The id every file of this run carries.
     overwrite : bool
         Clear another run's files at the first write instead of refusing them.
+    track : bool
+        Keep the folder's manifest (:data:`MANIFEST`); off for a folder inside a run
+        (:meth:`sub`), which the outer manifest lists whole.
     """
 
     path: Path
     run_id: str = field(default_factory=new_run_id)
     overwrite: bool = False
     _cleared: bool = field(default=False, repr=False)
+    track: bool = True
+    #: Entries present when opened that no manifest lists: never ours, never listed.
+    _foreign: frozenset[str] = field(default=frozenset(), repr=False)
+    #: Entries the manifest lists (an earlier run's kept ones, and this run's).
+    _listed: set[str] = field(default_factory=set, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.track:
+            self._snapshot()
+
+    def _snapshot(self) -> None:
+        """Note which entries are already listed and which are foreign."""
+        listed = read_manifest(self.path) if self.path.is_dir() else None
+        self._listed = set(listed or ())
+        present = {e.name for e in self.path.iterdir()} if self.path.is_dir() else set()
+        self._foreign = frozenset(
+            n for n in present if n not in self._listed and not _is_ours_always(n)
+        )
+
+    def record(self) -> None:
+        """List in the manifest every entry that appeared since the run opened (for files
+        written into :attr:`path` by other writers after the last :meth:`write`)."""
+        self.clear()
+        self._note(MANIFEST)
+
+    def _note(self, name: str) -> None:
+        """Add ``name`` and every entry new since opening to the manifest (atomically)."""
+        if not self.track:
+            return
+        name = Path(name).parts[0]  # a file in a sub-folder: the folder is the entry
+        present = {e.name for e in self.path.iterdir()}
+        new = {n for n in present if n not in self._foreign and not _is_ours_always(n)}
+        self._listed = ((self._listed | new | {name}) & (present | {name})) - {MANIFEST}
+        text = json.dumps({"run_id": self.run_id, "entries": sorted(self._listed)}, indent=1)
+        write_atomic(
+            self.path / MANIFEST, lambda p: p.write_text(text + "\n", "utf-8"), self.run_id
+        )
 
     @classmethod
     def open(
@@ -140,19 +281,9 @@ class RunDir:
             another run's files (without ``overwrite``), or its disk has less than
             ``need_bytes`` free.
         """
-        out = Path(path)
-        if out.exists() and not out.is_dir():
-            raise InputError(f"--out {out}: is a file, not a directory")
-        base = _first_existing(out.parent if not out.exists() else out)
-        if base.exists() and not base.is_dir():
-            raise InputError(f"--out {out}: {base} is a file, not a directory")
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-            # Writable: create and remove a probe (permissions alone miss read-only mounts).
-            with tempfile.NamedTemporaryFile(dir=out, prefix=".probe-"):
-                pass
-        except OSError as exc:
-            raise InputError(f"--out {out}: cannot write: {exc.strerror or exc}") from None
+        out = check_dir_out(Path(path))
+        if overwrite:  # refused now, before anything is computed, not at the first write
+            check_clearable(out)
         held = [name for name in RUN_FILES if (out / name).exists() and name not in own]
         if held and not overwrite:
             raise InputError(
@@ -165,27 +296,41 @@ class RunDir:
     def clear(self) -> None:
         """Remove the previous run's files, its summary first (once; a no-op afterwards).
 
-        The summary goes first so that no moment shows the old summary beside new data.
+        Only the entries the manifest lists (without a manifest: :data:`RUN_FILES` names)
+        are removed, the manifest last; a folder holding anything else is refused
+        (:func:`check_clearable`) and left whole. The summary goes first so that no moment
+        shows the old summary beside new data.
+
+        Raises
+        ------
+        InputError
+            If the folder holds an entry that is not the project's.
         """
         if self._cleared:
             return
-        self._cleared = True
-        # Only a directory holding run files is cleared: --overwrite on a folder of other
-        # files (--out .) must not delete them.
-        if not self.overwrite or not any((self.path / n).exists() for n in RUN_FILES):
+        if not self.overwrite or not self.path.is_dir():
+            self._cleared = True
             return
-        summary = self.path / SUMMARY
-        summary.unlink(missing_ok=True)
+        check_clearable(self.path)
+        self._cleared = True
+        (self.path / SUMMARY).unlink(missing_ok=True)
         for entry in sorted(self.path.iterdir()):
+            if entry.name == MANIFEST:
+                continue
             if entry.is_dir() and not entry.is_symlink():
                 shutil.rmtree(entry)
             else:
                 entry.unlink()
+        (self.path / MANIFEST).unlink(missing_ok=True)
+        if self.track:
+            self._snapshot()
 
     def write(self, name: str, writer: Callable[[Path], object]) -> Path:
         """Write file ``name`` by ``writer(temporary_path)``, then rename it into place."""
         self.clear()
-        return write_atomic(self.path / name, writer, self.run_id)
+        final = write_atomic(self.path / name, writer, self.run_id)
+        self._note(name)
+        return final
 
     def write_dir(self, name: str, writer: Callable[[Path], object]) -> Path:
         """Write folder ``name`` (a dataset) by ``writer(temporary_folder)``, then rename it
@@ -204,6 +349,7 @@ class RunDir:
         except BaseException:
             shutil.rmtree(partial, ignore_errors=True)
             raise
+        self._note(name)
         return final
 
     def write_text(self, name: str, text: str) -> Path:
@@ -213,6 +359,7 @@ class RunDir:
     def sub(self, name: str) -> RunDir:
         """A run directory inside this one, of the same run (its files carry this id)."""
         self.clear()
-        inner = RunDir(self.path / name, self.run_id, overwrite=False, _cleared=True)
+        inner = RunDir(self.path / name, self.run_id, overwrite=False, _cleared=True, track=False)
         inner.path.mkdir(parents=True, exist_ok=True)
+        self._note(name)
         return inner

@@ -55,11 +55,12 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.controller)) < 2 or len(set(args.controller)) != len(args.controller):
         raise InputError("duel needs two or more different --controller")
-    run_dir = open_out(args, "duel", SUMMARY, "controllers")
+    # Every argument is checked before --out is touched (--overwrite clears it).
     configs = {
         c: study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}") for c in args.controller
     }
     test = expand_operators(args.test_operators, "--test-operators")
+    run_dir = open_out(args, "duel", SUMMARY, "controllers")
     studies, best, held_out = {}, {}, {}
     with cluster.dask_client(args.workers, args.scheduler, args.connect_timeout) as client:
         print(cluster.describe(client))

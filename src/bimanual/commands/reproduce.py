@@ -80,11 +80,13 @@ def run(args: argparse.Namespace) -> int:
         total += (config.n_humans + 1) * len(cmp.CONTROLLERS)
     # --out is checked before computing; an earlier reproduction there is refused, or with
     # --overwrite cleared first, so no old report stays beside new files.
-    RunDir.open(args.out, args.overwrite).clear()
+    run_dir = RunDir.open(args.out, args.overwrite)
+    run_dir.clear()
     with CompileWatch():  # a stage of its own on the first run, so the run bar's ETA is sane
         compile_kernels(config)
     with tqdm(total=total, desc="reproduce", unit="run") as bar:
         summary = reproduce(config, bar)
+    run_dir.record()  # the report, figures and summary, so a later --overwrite removes them
     print(f"report: {config.out / 'report.html'} (and report.md, figures/, summary.json)")
     phases = phase_times(summary["phase_wall_times_s"])
     print(f"wall time: {summary['wall_time_s']:.1f} s ({phases})")

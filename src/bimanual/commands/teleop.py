@@ -104,6 +104,10 @@ def run(args: argparse.Namespace) -> int:
     realtime = RealtimeOptions(priority=args.rt_priority, cpu=args.cpu)
     if token is not None:
         check_key(token)  # before the backend's compile: a bad token is refused at once
+    if args.record:  # checked now, not at exit, when the session would be lost
+        from bimanual.rundir import check_dir_out
+
+        check_dir_out(args.out)
     backend = open_backend(args.scenario, args.controller)
     config = AppConfig(
         device=args.device,

@@ -174,10 +174,12 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.experiments import tuning
     from bimanual.experiments.space import expand_operators
 
-    run_dir = open_out(args, "tune", TUNE_JSON, "study")
+    # Every argument is checked before --out is touched (--overwrite clears it).
     config = study_config(
         args, args.controller, args.space, args.study or f"tune-{args.controller}"
     )
+    test = expand_operators(args.test_operators, "--test-operators")
+    run_dir = open_out(args, "tune", TUNE_JSON, "study")
     study = tuning.open_study(config)
     done = len(tuning.completed(study))
     if done:
@@ -189,7 +191,6 @@ def run(args: argparse.Namespace) -> int:
         ) as bar:
             study = tuning.tune(config, client, lambda t: bar.update(t.state == tuning.COMPLETE))
         best = tuning.best_trials(study)
-        test = expand_operators(args.test_operators, "--test-operators")
         held_out = {
             t.number: tuning.evaluate(client, tuning.tuned_scenario(config, t), test) for t in best
         }
