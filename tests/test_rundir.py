@@ -185,3 +185,14 @@ def test_a_nested_name_lists_its_top_folder(tmp_path: Path) -> None:
     run.sub("runs/human-1").write_text("summary.json", "{}")
     run.write_text("figures/a.svg", "<svg/>")
     assert json.loads((tmp_path / MANIFEST).read_text())["entries"] == ["figures", "runs"]
+
+
+def test_a_killed_run_that_declared_its_entries_can_be_overwritten(tmp_path: Path) -> None:
+    """Entries declared before other writers fill them (a reproduction's figures) are ours
+    even if the run is killed before its summary."""
+    RunDir.open(tmp_path).declare("figures", "report.md")
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "a.png").write_text("png")  # killed here
+    run = RunDir.open(tmp_path, overwrite=True)
+    run.write_text("report.md", "new")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "report.md"]

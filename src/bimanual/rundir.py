@@ -239,6 +239,13 @@ class RunDir:
             n for n in present if n not in self._listed and not _is_ours_always(n)
         )
 
+    def declare(self, *names: str) -> None:
+        """List ``names`` in the manifest now, before they are written by writers outside
+        this class, so that a run killed midway leaves a folder ``overwrite`` can clear."""
+        self.clear()
+        for name in names:
+            self._note(name)
+
     def record(self) -> None:
         """List in the manifest every entry that appeared since the run opened (for files
         written into :attr:`path` by other writers after the last :meth:`write`)."""
@@ -252,7 +259,7 @@ class RunDir:
         name = Path(name).parts[0]  # a file in a sub-folder: the folder is the entry
         present = {e.name for e in self.path.iterdir()}
         new = {n for n in present if n not in self._foreign and not _is_ours_always(n)}
-        self._listed = ((self._listed | new | {name}) & (present | {name})) - {MANIFEST}
+        self._listed = (self._listed | new | {name}) - {MANIFEST}  # absent ones: harmless
         text = json.dumps({"run_id": self.run_id, "entries": sorted(self._listed)}, indent=1)
         write_atomic(
             self.path / MANIFEST, lambda p: p.write_text(text + "\n", "utf-8"), self.run_id

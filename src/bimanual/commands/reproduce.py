@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.errors import InputError
     from bimanual.experiments import comparison as cmp
     from bimanual.experiments.reproduction import (
+        WRITES,
         ReproduceConfig,
         compile_kernels,
         phase_times,
@@ -81,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     # --out is checked before computing; an earlier reproduction there is refused, or with
     # --overwrite cleared first, so no old report stays beside new files.
     run_dir = RunDir.open(args.out, args.overwrite)
-    run_dir.clear()
+    run_dir.declare(*WRITES)  # cleared first with --overwrite
     with CompileWatch():  # a stage of its own on the first run, so the run bar's ETA is sane
         compile_kernels(config)
     with tqdm(total=total, desc="reproduce", unit="run") as bar:

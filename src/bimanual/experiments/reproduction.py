@@ -60,6 +60,11 @@ from bimanual.versions import software_versions
 PAPER_REFERENCE = "paper-euler"
 
 
+#: The top-level entries a reproduction writes in its folder (declared in its run manifest
+#: before the work, so an interrupted reproduction can be overwritten).
+WRITES = ("ik-paper", "ik-clik", "figures", "report.html", "report.md", SUMMARY)
+
+
 @dataclass(frozen=True)
 class ReproduceConfig:
     """What one reproduction runs (``--quick`` shrinks it for a smoke test)."""
