@@ -196,3 +196,11 @@ def test_a_killed_run_that_declared_its_entries_can_be_overwritten(tmp_path: Pat
     run = RunDir.open(tmp_path, overwrite=True)
     run.write_text("report.md", "new")
     assert sorted(p.name for p in tmp_path.iterdir()) == [MANIFEST, "report.md"]
+
+
+def test_a_declared_name_the_user_already_had_stays_theirs(tmp_path: Path) -> None:
+    (tmp_path / "figures").mkdir()  # the user's, before the run
+    RunDir.open(tmp_path).declare("figures", "report.md")
+    assert json.loads((tmp_path / MANIFEST).read_text())["entries"] == ["report.md"]
+    with pytest.raises(InputError, match="'figures' was not written"):
+        RunDir.open(tmp_path, overwrite=True)

@@ -241,10 +241,12 @@ class RunDir:
 
     def declare(self, *names: str) -> None:
         """List ``names`` in the manifest now, before they are written by writers outside
-        this class, so that a run killed midway leaves a folder ``overwrite`` can clear."""
+        this class, so that a run killed midway leaves a folder ``overwrite`` can clear.
+        A name already in the folder that no manifest listed stays foreign (not declared)."""
         self.clear()
         for name in names:
-            self._note(name)
+            if Path(name).parts[0] not in self._foreign:
+                self._note(name)
 
     def record(self) -> None:
         """List in the manifest every entry that appeared since the run opened (for files
