@@ -38,12 +38,13 @@ from bimanual.errors import InputError
 from bimanual.resources import check_disk
 
 #: Names that mark a directory as holding a run's results (any command's): a run's summary
-#: and recording, a report, a comparison's or sweep's rows, a sweep's or tuning's summary,
-#: a tuning's study.
+#: and recording, a report (Markdown or HTML), a comparison's or sweep's rows, a sweep's or
+#: tuning's summary, a tuning's study.
 RUN_FILES = (
     "summary.json",
     "timeseries.parquet",
     "report.md",
+    "report.html",
     "runs.csv",
     "runs",
     "sweep.json",
