@@ -20,7 +20,8 @@ SCANNED = (ROOT / "src", ROOT / "configs")
 VENDORED = ROOT / "src" / "bimanual" / "web" / "static" / "vendor"
 SKIPPED_DIRS = {"__pycache__", ".mypy_cache", ".ruff_cache"}
 
-FORBIDDEN = re.compile(r"SPEC section|SPEC §|SPEC\.md|/work/|/home/|/root/")
+# Any "SPEC" at all: the word named a file that is not in the repository, so none is left.
+FORBIDDEN = re.compile(r"\bSPEC\b|/work/|/home/|/root/")
 # A citation: the page, a comma, then the title in single quotes. The title may wrap onto a
 # continued comment line ("#" or "#:"), which is read as one space.
 CITATION = re.compile(r"docs/sources\.md,\s*(?:#:?\s*)?'([^']*)'")

@@ -43,7 +43,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--scenario", type=Path, default=DEFAULT_SCENARIO, help="TOML file")
     parser.add_argument(
-        "--variant", action="append", default=[], metavar="SPEC", help="a compared variant"
+        "--variant", action="append", default=[], metavar="VARIANT", help="a compared variant"
     )
     add_overrides(parser, "for every variant")
     parser.add_argument(

@@ -54,7 +54,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.array([w * w, 2.0 * t.damping_ratio * w])
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="computed-torque",
         summary="inverse dynamics at the measured state, M(q)(qdd_d + Kd de + Kp e) + C dq + G",

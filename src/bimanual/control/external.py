@@ -36,7 +36,7 @@ def external_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         tau_out[i] = memory[2 * n + i]
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="external",
         summary="PD + feed-forward, gain multipliers and residual torque set by an agent "

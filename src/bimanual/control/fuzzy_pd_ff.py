@@ -75,7 +75,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([gains, pack_arrays(arrays)]))
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="fuzzy-pd-ff",
         summary="PD + feed-forward with fuzzy-tuned gains Kp0 + dKp, Kd0 + dKd (Eqs. 15, 18-23)",

@@ -59,7 +59,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate([*parts, t.dkp_max, t.dkd_max]), dtype=np.float64)
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="gain-schedule",
         summary="PD + feed-forward, gains Kp0 + dKp (1 - exp(-|e|/e_s)), likewise Kd (no rules)",

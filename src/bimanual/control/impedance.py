@@ -154,7 +154,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="impedance",
         summary="Cartesian impedance at the hand with a squeeze-force loop, null space to q_d",

@@ -30,7 +30,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(gains), dtype=np.float64)
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="pd-ff",
         summary="PD + feed-forward with fixed gains Kp0, Kd0 (paper Eq. 15)",

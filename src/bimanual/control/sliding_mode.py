@@ -66,7 +66,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="sliding-mode",
         summary="boundary-layer sliding mode: M qdd_r + C dq_r + G + eta sat((de + L e) / phi)",

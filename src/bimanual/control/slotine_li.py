@@ -108,7 +108,7 @@ def initial_memory(config: ControllerConfig) -> np.ndarray:
     return np.array([t.payload_estimate0_kg, *t.first_moment_estimate0_kg_m])
 
 
-SPEC = register(
+CONTROLLER = register(
     ControllerSpec(
         name="slotine-li",
         summary="Slotine-Li adaptive: M qdd_r + C dq_r + G + Y theta^ + K_D sigma, payload adapted",

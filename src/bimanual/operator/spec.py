@@ -1,4 +1,4 @@
-"""Sources by name: the registry, ``--operator SPEC`` text, and the scenario's table.
+"""Sources by name: the registry, ``--operator SOURCE`` text, and the scenario's table.
 
 A spec is either a path to a CSV recording or ``name[:key=value,...]`` with ``name`` in
 :data:`SOURCES`, e.g. ``back-and-forth:amplitude=0.04,period=4`` or ``human:seed=3``.
