@@ -543,3 +543,17 @@ def metric_values(
         if s.variant in values:
             values[s.variant][s.operator] = getattr(s, metric)
     return values
+
+
+def outcome_values(
+    summaries: Iterable[RunSummary], variants: Sequence[str]
+) -> tuple[dict[str, dict[str, str]], dict[str, dict[str, str | None]]]:
+    """How each run ended, ``outcomes[variant][operator]``, and the lost balls' ``causes``
+    alike, for the ``variants`` given (as :func:`metric_values` gives a metric)."""
+    outcomes: dict[str, dict[str, str]] = {v: {} for v in variants}
+    causes: dict[str, dict[str, str | None]] = {v: {} for v in variants}
+    for s in summaries:
+        if s.variant in outcomes:
+            outcomes[s.variant][s.operator] = s.outcome
+            causes[s.variant][s.operator] = s.cause
+    return outcomes, causes

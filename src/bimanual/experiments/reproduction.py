@@ -455,22 +455,12 @@ def _controls(base: Scenario, config: ReproduceConfig) -> cmp.FuzzyControls:
     return cmp.time_mean_gains(base, config.training_seeds, _processes(config))
 
 
-def _outcomes(runs: Sequence[RunSummary]) -> tuple[dict[str, dict[str, str]], dict[str, Any]]:
-    """``outcomes[controller][operator]`` and the lost balls' ``causes`` alike."""
-    outcomes: dict[str, dict[str, str]] = {c: {} for c in cmp.CONTROLLERS}
-    causes: dict[str, dict[str, str | None]] = {c: {} for c in cmp.CONTROLLERS}
-    for r in runs:
-        outcomes[r.variant][r.operator] = r.outcome
-        causes[r.variant][r.operator] = r.cause
-    return outcomes, causes
-
-
 def _statistics(runs: Sequence[RunSummary]) -> dict[str, Any]:
     """Each compared statistic over the human-like operators (not the paper's), each
     controller against the fuzzy one paired over the operators on which both completed: a
     run that ended early enters no statistic."""
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
-    outcomes, _ = _outcomes(humans)
+    outcomes, _ = cmp.outcome_values(humans, cmp.CONTROLLERS)
     return {
         m: paired_over_completed(cmp.metric_values(humans, cmp.CONTROLLERS, m), outcomes, m)
         for m in STATISTICS
@@ -496,7 +486,7 @@ def _level_vs_rules(runs: Sequence[RunSummary]) -> dict[str, Any]:
     fuzzy controller, over the operators both completed.
     """
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
-    outcomes, _ = _outcomes(humans)
+    outcomes, _ = cmp.outcome_values(humans, cmp.CONTROLLERS)
     out: dict[str, Any] = {}
     for m in DECOMPOSED:
         values = {
@@ -541,7 +531,7 @@ def _analysis(
     the level-against-rules split (``summary.json``'s keys of the same names)."""
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
     return {
-        "outcomes": outcome_table(*_outcomes(humans)),
+        "outcomes": outcome_table(*cmp.outcome_values(humans, cmp.CONTROLLERS)),
         "statistics": _statistics(runs),
         "fuzzy_range": controls.summary(base),
         "level_vs_rules": _level_vs_rules(runs),

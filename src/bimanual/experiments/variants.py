@@ -35,7 +35,7 @@ from bimanual.errors import InputError
 from bimanual.experiments import comparison as cmp
 from bimanual.experiments.calibration import DEFAULT_TRAINING_SEEDS
 from bimanual.report import figures
-from bimanual.report.stats import comparison_table, mean_sd, outcome_table
+from bimanual.report.stats import outcome_table, paired_over_completed
 from bimanual.rundir import SUMMARY, RunDir
 from bimanual.sim.overrides import parse_overrides
 from bimanual.sim.results import Results
@@ -260,19 +260,7 @@ def outcome_statistics(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) ->
     """:func:`~bimanual.report.stats.outcome_table` of the runs: per variant its outcomes (a
     lost ball by cause) with the Wilson interval of its completions, each against the
     reference by the exact McNemar test, and every operator's outcome."""
-    outcomes: dict[str, dict[str, str]] = {label: {} for label in labels}
-    causes: dict[str, dict[str, str | None]] = {label: {} for label in labels}
-    for r in runs:
-        outcomes[r.variant][r.operator] = r.outcome
-        causes[r.variant][r.operator] = r.cause
-    return outcome_table(outcomes, causes)
-
-
-def _completed(runs: Sequence[cmp.RunSummary], labels: Sequence[str]) -> list[cmp.RunSummary]:
-    """The runs of ``labels`` on the operators where each of them completed."""
-    done = {(r.operator, r.variant) for r in runs if r.outcome == "completed"}
-    keep = {o for o, _ in done if all((o, label) in done for label in labels)}
-    return [r for r in runs if r.operator in keep and r.variant in labels]
+    return outcome_table(*cmp.outcome_values(runs, labels))
 
 
 def _metric_values(
@@ -292,28 +280,21 @@ def _statistics(
     runs: Sequence[cmp.RunSummary], labels: Sequence[str], metric: str
 ) -> dict[str, Any]:
     """Per variant over its completed runs; each variant against the reference, paired over
-    the operators both completed (fewer than two such operators: no interval).
+    the operators both completed (:func:`~bimanual.report.stats.paired_over_completed`;
+    fewer than two such operators: no interval).
 
     A run whose value of ``metric`` is not finite (None, e.g. the steady window of a run
     shorter than its start-up window) is left out of that metric's statistics; a metric of
     :data:`MAGNITUDE_METRICS` is compared by its absolute value (``"magnitude": true``).
     """
-    ref = labels[0]
-    per_variant = {}
-    for label in labels:
-        own = list(_metric_values(_completed(runs, [label]), [label], metric)[label].values())
-        per_variant[label] = {**mean_sd(own), "n": len(own)} if own else {"n": 0}
-    versus = {}
-    for label in labels[1:]:
-        values = _metric_values(_completed(runs, [ref, label]), [ref, label], metric)
-        ops = sorted(set(values[ref]) & set(values[label]))
-        if len(ops) < 2:
-            versus[label] = {"operators": ops, "difference": None, "wins": 0, "losses": 0}
-            continue
-        table = comparison_table(values, metric)
-        versus[label] = {"operators": table["operators"], **table["versus"][label]}
-    magnitude = metric in MAGNITUDE_METRICS
-    return {"metric": metric, "magnitude": magnitude, "per_variant": per_variant, "versus": versus}
+    outcomes, _ = cmp.outcome_values(runs, labels)
+    table = paired_over_completed(_metric_values(runs, labels, metric), outcomes, metric)
+    return {
+        "metric": metric,
+        "magnitude": metric in MAGNITUDE_METRICS,
+        "per_variant": table["per_controller"],
+        "versus": table["versus"],
+    }
 
 
 def write(result: Mapping[str, Any], out: Path | RunDir) -> None:
