@@ -13,6 +13,8 @@ from types import ModuleType
 
 import pytest
 
+from file_module import load_file
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "bimanual"
 API = ROOT / "docs" / "api"
@@ -99,13 +101,7 @@ def test_api_math_and_references_are_rendered(site: Path) -> None:
 
 def _roles() -> ModuleType:
     pytest.importorskip("griffe", reason="the docs extra is not installed (griffe missing)")
-    spec = importlib.util.spec_from_file_location(
-        "griffe_sphinx_roles", ROOT / "scripts" / "griffe_sphinx_roles.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_file(ROOT / "scripts" / "griffe_sphinx_roles.py")
 
 
 def test_sphinx_markup_becomes_markdown(tmp_path: Path) -> None:

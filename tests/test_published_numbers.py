@@ -1,28 +1,16 @@
 """Every number and table that README.md and docs/*.md quote matches its results file."""
 
-import importlib.util
 import json
-import sys
 from pathlib import Path
-from types import ModuleType
 
 import pytest
+
+from file_module import load_file
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _render_docs() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "render_docs", ROOT / "scripts" / "render_docs.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["render_docs"] = module  # dataclasses look their module up by name
-    spec.loader.exec_module(module)
-    return module
-
-
-rd = _render_docs()
+rd = load_file(ROOT / "scripts" / "render_docs.py")
 
 
 def test_every_published_number_matches_its_results_file() -> None:

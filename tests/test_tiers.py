@@ -2,17 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import subprocess
 import sys
 from pathlib import Path
 
+from file_module import load_file
+
 ROOT = Path(__file__).resolve().parents[1]
 # The suite's own conftest, by path: each test folder has a conftest of that module name.
-_spec = importlib.util.spec_from_file_location("suite_conftest", ROOT / "tests" / "conftest.py")
-assert _spec is not None and _spec.loader is not None
-_suite = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_suite)
+_suite = load_file(ROOT / "tests" / "conftest.py", "suite_conftest")
 FILE_MARKERS, SLOW = _suite.FILE_MARKERS, _suite.SLOW
 
 

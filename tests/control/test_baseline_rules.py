@@ -3,7 +3,6 @@ and the shipped Slotine-Li rates are the rule's (configs' comments name the comm
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 from types import ModuleType
 
@@ -12,6 +11,7 @@ import pytest
 
 from bimanual.robot.model import plant_model
 from bimanual.sim.scenario import load_scenario
+from file_module import load_file
 
 ROOT = Path(__file__).resolve().parents[2]
 TAU_A_S = 0.265  # the adaptation time constant configs/paper.toml states
@@ -19,13 +19,7 @@ TAU_A_S = 0.265  # the adaptation time constant configs/paper.toml states
 
 @pytest.fixture(scope="module")
 def rules() -> ModuleType:
-    spec = importlib.util.spec_from_file_location(
-        "baseline_gains", ROOT / "scripts" / "baseline_gains.py"
-    )
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_file(ROOT / "scripts" / "baseline_gains.py")
 
 
 def test_the_mass_column_is_the_torque_a_kilogram_at_the_hand_adds(rules: ModuleType) -> None:
