@@ -26,8 +26,8 @@ def test_every_slow_name_and_marked_file_is_collected() -> None:
     collected = _collected()
     missing = sorted(SLOW - collected)
     assert not missing, f"tests/conftest.py SLOW names tests that do not exist: {missing}"
-    for prefix in FILE_MARKERS:
-        assert any(c.startswith(prefix) for c in collected), f"no test under {prefix}"
+    for prefix in FILE_MARKERS:  # on disk: a file whose extra is missing collects nothing
+        assert (ROOT / prefix).exists(), f"tests/conftest.py FILE_MARKERS names no {prefix}"
 
 
 def test_the_fast_tier_leaves_out_the_slow_and_the_heavy() -> None:
