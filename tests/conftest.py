@@ -16,15 +16,21 @@ and ``slow`` by name: the tests that took 2 s or more (``pytest -n 2 --durations
 
 CI runs everything.
 
-Fixture: ``paper``, the paper's scenario as shipped, for every folder.
+Fixtures for every folder: ``paper``, the paper's scenario as shipped, and ``cli``, the command
+line run in the test's own process (:func:`bimanual.cli.main`, which ``python -m bimanual.cli``
+calls with the process's arguments), for the bad-input checks: a process of its own costs
+2-3 s of imports a case. ``tests/sim/test_simulate_cli.py`` keeps one check in a real process.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from bimanual.cli import main
 from bimanual.scenario import Scenario, load_scenario
 
 PAPER = Path(__file__).resolve().parent.parent / "configs" / "paper.toml"
@@ -134,3 +140,29 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 def paper() -> Scenario:
     """The paper's scenario as shipped."""
     return load_scenario(PAPER)
+
+
+@dataclass(frozen=True)
+class CliRun:
+    """What a command line returned and printed (the fields of a finished process's)."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def cli(capsys: pytest.CaptureFixture[str]) -> Callable[..., CliRun]:
+    """``bimanual ARGS...`` in this process: its exit status and what it printed.
+
+    An exception that :func:`bimanual.cli.main` lets through (a traceback, in a process of its
+    own) fails the test that ran it.
+    """
+
+    def run(*argv: str) -> CliRun:
+        capsys.readouterr()
+        code = main(list(argv))
+        printed = capsys.readouterr()
+        return CliRun(code, printed.out, printed.err)
+
+    return run

@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -159,18 +158,16 @@ def test_a_grasp_that_cannot_hold_the_ball_at_rest_is_refused(short: Scenario) -
         ('loss_criterion = "tilt"', "ball.loss_criterion"),
     ],
 )
-def test_bad_grip_values_are_refused_with_exit_2(tmp_path: Path, line: str, key: str) -> None:
+def test_bad_grip_values_are_refused_with_exit_2(
+    tmp_path: Path, cli: Any, line: str, key: str
+) -> None:
     name = line.split(" = ")[0]
     text = PAPER.read_text()
     start = text.index(f"\n{name} = ") + 1
     end = text.index("\n", start)
     bad = tmp_path / "bad.toml"
     bad.write_text(text[:start] + line + text[end:])
-    proc = subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", "simulate", "--scenario", str(bad),
-         "--out", str(tmp_path / "run")],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
+    proc = cli("simulate", "--scenario", str(bad), "--out", str(tmp_path / "run"))
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert key in proc.stderr

@@ -9,9 +9,8 @@ the plant step; bad values refused with the key named.
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -284,13 +283,10 @@ def test_the_realistic_plant_is_the_configured_one(realistic: Scenario) -> None:
     ],
 )
 def test_a_bad_hardware_value_is_one_line_naming_the_key(
-    tmp_path: Path, key: str, value: str, named: str
+    tmp_path: Path, cli: Any, key: str, value: str, named: str
 ) -> None:
-    proc = subprocess.run(
-        [sys.executable, "-m", "bimanual.cli", "simulate", "--scenario", str(REALISTIC),
-         "--set", f"{key}={value}", "--out", str(tmp_path)],
-        capture_output=True, text=True, check=False,
-    )  # fmt: skip
+    proc = cli("simulate", "--scenario", str(REALISTIC), "--set", f"{key}={value}",
+               "--out", str(tmp_path))  # fmt: skip
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert named in proc.stderr

@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import pyarrow.parquet as pq
 
@@ -30,7 +31,7 @@ def test_simulate_writes_a_run_directory(tmp_path: Path, capsys) -> None:  # typ
     assert "pd-ff: completed" in capsys.readouterr().out
 
 
-def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, cli: Any) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text(PAPER.read_text().replace("radius_m = 0.065", "radius_m = 0.05"))
     for args in (
@@ -39,15 +40,22 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
         ["--scenario", str(PAPER), "--operator", "wobble:amp=1"],
         ["--scenario", str(PAPER), "--controller", "lqr"],
     ):
-        proc = subprocess.run(
-            [sys.executable, "-m", "bimanual.cli", "simulate", *args, "--out", str(tmp_path)],
-            capture_output=True,
-            text=True,
-            check=False,
-        )
+        proc = cli("simulate", *args, "--out", str(tmp_path))
         assert proc.returncode == 2, proc.stderr
-        assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+        assert proc.stderr.count("\n") == 1, proc.stderr
         assert proc.stderr.startswith("bimanual simulate: error: ")
+
+
+def test_in_a_process_of_its_own_bad_input_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    """The module's entry point passes main's status to the process (the others run main)."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "bimanual.cli", "simulate", "--scenario", str(PAPER),
+         "--controller", "lqr", "--out", str(tmp_path)],
+        capture_output=True, text=True, check=False,
+    )  # fmt: skip
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("bimanual simulate: error: ")
 
 
 def test_set_overrides_a_scenario_value(tmp_path: Path) -> None:

@@ -5,11 +5,9 @@ decimated recording with the same summary, and flat memory estimates."""
 from __future__ import annotations
 
 import math
-import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow.parquet as pq
@@ -143,22 +141,18 @@ def test_a_long_run_is_refused_in_memory_but_not_streamed(paper: Scenario) -> No
     check_run_size(longest, streamed=True, record_every=100)
 
 
-def _cli(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess[str]:
-    argv = [sys.executable, "-m", "bimanual.cli", "simulate", *args]
-    environ = None if env is None else {**os.environ, **env}
-    return subprocess.run(argv, capture_output=True, text=True, check=False, env=environ)
-
-
-def test_record_every_and_the_disk_are_checked_in_one_line(tmp_path: Path) -> None:
+def test_record_every_and_the_disk_are_checked_in_one_line(
+    tmp_path: Path, cli: Any, monkeypatch: pytest.MonkeyPatch
+) -> None:
     for bad in ("0", "-3", "1.5", "x"):
-        proc = _cli("--record-every", bad, "--out", str(tmp_path / "r"))
+        proc = cli("simulate", "--record-every", bad, "--out", str(tmp_path / "r"))
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
-        assert "--record-every" in proc.stderr and "Traceback" not in proc.stderr
+        assert "--record-every" in proc.stderr
     # twice the free disk's worth of recording at 1 kHz (memory allowed: the disk refuses it)
     duration = 2.0 * shutil.disk_usage(tmp_path).free / (1000 * N_COLUMNS * 8)
-    proc = _cli("--set", f"time.duration_s={duration:.0f}", "--set",
-                f"operator.duration_s={duration:.0f}", "--out", str(tmp_path / "big"),
-                env={"BIMANUAL_MEMORY_LIMIT_GB": "1e6"})  # fmt: skip
+    monkeypatch.setenv("BIMANUAL_MEMORY_LIMIT_GB", "1e6")
+    proc = cli("simulate", "--set", f"time.duration_s={duration:.0f}", "--set",
+               f"operator.duration_s={duration:.0f}", "--out", str(tmp_path / "big"))  # fmt: skip
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
     assert "MB of disk" in proc.stderr and "--record-every" in proc.stderr
     assert not (tmp_path / "big" / "summary.json").exists()
