@@ -128,3 +128,53 @@ def test_a_dropped_ball_pauses_the_session(tmp_path: Path) -> None:
         if not session.running:
             break
     assert backend.outcome == "ball_dropped" and not session.running
+
+
+def _drive(session: TeleopSession, ticks: int, first_seq: int = 1) -> None:
+    for k in range(first_seq, first_seq + ticks):
+        session.submit(command(k, (0.0, 1e-4, 0.0)))
+        session.tick(1)
+
+
+def test_a_reset_while_recording_saves_every_tick_and_both_controllers(tmp_path: Path) -> None:
+    backend, session = running_session(tmp_path)
+    session.control("record_start")
+    session.tick(1)
+    _drive(session, 120)
+    session.control("controller", "fuzzy-pd-ff")
+    _drive(session, 80, first_seq=121)
+    done = session.control("reset")
+    session.tick(1)
+    result = done.result(timeout=1)
+    run_dir = Path(result["saved"])
+    meta = json.loads((run_dir / "teleop.json").read_text())
+    summary = json.loads((run_dir / "summary.json").read_text())
+    rows = (run_dir / "operator.csv").read_text().splitlines()
+    assert meta["ticks_recorded"] == 200 and len(rows) == 1 + 200  # nothing dropped
+    spans = [("pd-ff", 0.0, 0.12), ("fuzzy-pd-ff", 0.12, 0.2)]
+    for where in (summary["controllers"], meta["controllers"]):
+        got = [(c["name"], c["from_s"], c["to_s"]) for c in where]
+        assert [g[0] for g in got] == [s[0] for s in spans]
+        assert np.allclose([g[1:] for g in got], [s[1:] for s in spans], atol=1e-12)
+    assert not session.recording and session.resets == 2 and backend.t == 0.0
+    assert str(run_dir) in session.status()["notice"]["text"]
+    assert session.limiter.output is None or session.limiter.output == session.home
+
+
+def test_record_while_paused_saves_no_empty_run_and_says_so(tmp_path: Path) -> None:
+    backend, session = running_session(tmp_path)
+    session.control("pause")
+    started = session.control("record_start")
+    session.tick(1)
+    assert "paused" in started.result(timeout=1)["notice"]
+    session.submit(command(1, (0.0, 1e-4, 0.0)))
+    session.tick(5)  # paused: no tick is recorded
+    stopped = session.control("record_stop")
+    session.tick(1)
+    with pytest.raises(InputError, match="no tick"):
+        stopped.result(timeout=1)
+    reset = session.control("reset")  # and a reset of an empty recording saves nothing
+    session.tick(1)
+    assert reset.result(timeout=1)["saved"] is None
+    assert list(tmp_path.iterdir()) == [] and session.saved == [] and backend.ticks == 0
+    assert session.status()["notice"]["text"].startswith("Reset:")

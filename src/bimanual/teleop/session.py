@@ -23,7 +23,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -57,6 +57,25 @@ def latency_summary(
 ACTIONS = ("start", "pause", "reset", "controller", "record_start", "record_stop")
 TERMINAL = ("ball_dropped", "ball_damaged", "diverged")
 """Outcomes after which the session pauses until a reset (``input_lost`` is recoverable)."""
+
+
+@dataclass
+class RecordingDir(RunDir):
+    """A recording's run directory: the backend's ``summary.json`` gets :attr:`adds` (the
+    recording's controllers and their spans) after its ``controller``, as it is written."""
+
+    adds: dict[str, Any] = field(default_factory=dict)
+
+    def write_text(self, name: str, text: str) -> Path:
+        """Write text file ``name``; the summary with :attr:`adds` merged in."""
+        if name == "summary.json" and self.adds:
+            summary: dict[str, Any] = {}
+            for key, value in json.loads(text).items():
+                summary[key] = value
+                if key == "controller":
+                    summary.update(self.adds)
+            text = json.dumps({**summary, **self.adds}, indent=2) + "\n"
+        return super().write_text(name, text)
 
 
 class SessionPort(Protocol):
@@ -137,6 +156,13 @@ class TeleopSession:
         self.running = False
         self.recording = False
         self.saved: list[str] = []
+        #: Resets so far (the page re-centres its pad when this changes).
+        self.resets = 0
+        #: The session's last word to every page: ``{"id": n, "text": ...}`` (what a Reset,
+        #: a Record or a save did), so that no action changes the session silently.
+        self.notice: dict[str, Any] = {"id": 0, "text": ""}
+        #: The controllers of the recording: ``(name, start_s)`` in the order they ran.
+        self._spans: list[tuple[str, float]] = []
         self.page_stats: dict[str, Any] = {}
         #: Drops counted by another process (the server's, when this session runs in the
         #: loop process): a save writes them with this session's own.
@@ -198,6 +224,9 @@ class TeleopSession:
             # mailbox and to every page at 60 Hz, and must not grow with the session
             "last_saved": self.saved[-1] if self.saved else None,
             "saved_count": len(self.saved),
+            "recorded_ticks": len(self.trace) if self.recording else 0,
+            "resets": self.resets,
+            "notice": self.notice,
             "device_command": list(self.limiter.output or self.home),
             "workspace_half_m": self.safety.workspace_half_m,
             "timeout_s": self.safety.timeout_s,
@@ -275,7 +304,7 @@ class TeleopSession:
             "reset": lambda _: self.reset(),
             "controller": self._set_controller,
             "record_start": lambda _: self._record_start(),
-            "record_stop": lambda _: self.save(),
+            "record_stop": lambda _: self._record_stop(),
         }
 
     def _set_running(self, running: bool) -> bool:
@@ -283,14 +312,65 @@ class TeleopSession:
         return running
 
     def _set_controller(self, name: Any) -> str:
+        """Switch the follower's controller. During a recording the recording goes on: the
+        arms' state carries over, so nothing is lost, and its summary names each controller
+        with its time span (:meth:`controller_spans`)."""
         if name not in self.backend.controllers:
             raise InputError(f"unknown controller {name!r}")
+        before = self.backend.controller
         self.backend.set_controller(name)
         self.publish()
+        if self.recording and name != before:
+            t = len(self.trace) * self.backend.dt
+            self._spans.append((str(name), t))
+            self._tell(
+                f"controller {name} from t = {t:.3f} s: the recording goes on, its summary "
+                f"names {before} and {name} with their time spans"
+            )
         return str(name)
 
-    def reset(self) -> None:
-        """Back to the scenario's initial state; the trace and the device slot start over."""
+    def _tell(self, text: str) -> None:
+        """Set the notice every page shows (a new ``id`` each time)."""
+        self.notice = {"id": int(self.notice["id"]) + 1, "text": text}
+
+    def controller_spans(self) -> list[dict[str, Any]]:
+        """The recording's controllers in the order they ran, each with its span [s] from
+        the recording's start: ``[{"name", "from_s", "to_s"}, ...]``."""
+        end = len(self.trace) * self.backend.dt
+        ends = [t for _, t in self._spans[1:]] + [end]
+        return [
+            {"name": name, "from_s": t0, "to_s": t1}
+            for (name, t0), t1 in zip(self._spans, ends, strict=True)
+        ]
+
+    def reset(self) -> dict[str, Any]:
+        """Back to the scenario's initial state; the trace and the device slot start over.
+
+        A recording in progress is ended first: saved if it holds a tick (a reset never
+        drops what was recorded), ended unsaved if it holds none (no empty run). The device
+        starts again from ``home`` and ``resets`` counts one more (the page re-centres its
+        pad on it). Returns ``{"saved": run directory or None, "notice": what was done}``.
+        """
+        saved = self._end_recording()
+        self._reset_state()
+        text = "Reset: back to the start, the device re-centred"
+        if saved is not None:
+            text += f"; the recording was saved first: {saved}"
+        self._tell(text)
+        self.publish()
+        return {"saved": saved, "notice": text}
+
+    def _end_recording(self) -> str | None:
+        """Save a recording in progress; None if there is none or it holds no tick (then it
+        ends unsaved)."""
+        if not self.recording:
+            return None
+        if len(self.trace) == 0:
+            self.recording = self.backend.recording = False
+            return None
+        return self.save()
+
+    def _reset_state(self) -> None:
         self.backend.reset()
         self.trace.clear()
         self.limiter.reset(self.home)
@@ -298,15 +378,34 @@ class TeleopSession:
         with self._slot_lock:
             self._latest = None
         self._applied_seq = -1
-        self.publish()
+        self.resets += 1
 
-    def _record_start(self) -> bool:
-        # A recording starts from the scenario's initial state, so that replaying it offline
-        # reproduces the session from its first tick.
-        self.reset()
+    def _record_start(self) -> dict[str, Any]:
+        """Reset and record from the scenario's initial state, so that replaying the
+        recording offline reproduces the session from its first tick; say so."""
+        if self.recording:
+            raise InputError("already recording (Stop recording first)")
+        self._reset_state()
         self.recording = True
         self.backend.recording = True  # the backend keeps every tick until the save
-        return True
+        self._spans = [(self.backend.controller, 0.0)]
+        text = "Record: the session was reset to the start, the device re-centred; "
+        text += (
+            "recording from t = 0"
+            if self.running
+            else "paused: nothing is recorded until Start (a recording of no tick is not saved)"
+        )
+        self._tell(text)
+        self.publish()
+        return {"saved": None, "notice": text}
+
+    def _record_stop(self) -> str:
+        try:
+            run_dir = self.save()
+        except InputError as exc:
+            self._tell(f"Stop recording: {exc}")
+            raise
+        return run_dir
 
     def save(self) -> str:
         """Write the run directory, the device trace and ``teleop.json``; return the path.
@@ -329,13 +428,16 @@ class TeleopSession:
         if self.out_dir is None:
             raise InputError("no output directory: start teleop with --out DIR to record")
         stamp = time.strftime("%Y%m%d-%H%M%S")
-        run = RunDir.open(self.out_dir / f"teleop-{stamp}-{len(self.saved):03d}")
+        run = RecordingDir.open(self.out_dir / f"teleop-{stamp}-{len(self.saved):03d}")
+        assert isinstance(run, RecordingDir)
+        run.adds = {"controllers": self.controller_spans()}
         run.write("operator.csv", self.trace.write_csv)
         meta = {
             "run_id": run.run_id,
             "safety": asdict(self.safety),
             "control_period_s": self.backend.dt,
             "ticks_recorded": len(self.trace),
+            "controllers": run.adds["controllers"],
             "status": {**self.status(), "drops": self.drops.plus(self.remote_drops)},
             "latency": self.latency_stats(),
             "page": self.page_stats,
