@@ -39,6 +39,7 @@ FILE_MARKERS = {
     "tests/teleop/test_browser_e2e.py": "browser",
     "tests/teleop/test_page_e2e.py": "browser",
     "tests/teleop/test_page_pacing.py": "browser",
+    "tests/teleop/test_page_session.py": "browser",
     "tests/mujoco/": "mujoco",
     "tests/envs/test_learn.py": "learn",
 }

@@ -226,6 +226,7 @@ class TeleopSession:
             "saved_count": len(self.saved),
             "recorded_ticks": len(self.trace) if self.recording else 0,
             "resets": self.resets,
+            "control_period_s": self.backend.dt,
             "notice": self.notice,
             "device_command": list(self.limiter.output or self.home),
             "workspace_half_m": self.safety.workspace_half_m,

@@ -3,6 +3,7 @@
 import { addViewport, wireToggles } from "./views.js";
 import { Plots } from "./plots.js";
 import { lossCause } from "./causes.js";
+import { installShortcuts } from "./keys.js";
 
 const $ = (id) => document.getElementById(id);
 const SEND_PERIOD_MS = 10;     // device messages at 100 Hz, well inside the 100 ms watchdog
@@ -24,6 +25,7 @@ export function startLive(info) {
   window.liveState = () => state;
 
   let ws = null, canControl = false, state = null, lastDropped = null;
+  let noticeId = null, resets = null;   // the last notice shown, the resets seen
   let device = [0, 0, 0];          // device position [m], device frame (x depth, y, z)
   let seq = Date.now() * 1000;     // increasing across page reloads
   let stateCount = 0, drawCount = 0;
@@ -61,13 +63,45 @@ export function startLive(info) {
       let drop = 0;
       while (drop < hist.t.length && hist.t[drop] < msg.t - HISTORY_S) drop++;
       if (drop) for (const k of Object.keys(hist)) hist[k].splice(0, drop);
-    } else if (msg.type === "dropped" || msg.type === "control_failed") {
-      lastDropped = msg.detail || msg.error;
+      if (resets !== null && msg.resets !== resets) recentre();   // a reset from elsewhere
+      resets = msg.resets;
+    } else if (msg.type === "control_failed") {
+      showNotice(`${msg.action}: ${msg.error}`, true);   // told on the page, not in the drops
+    } else if (msg.type === "dropped") {
+      lastDropped = msg.detail;
     }
   }
 
   const send = (obj) => { if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(obj)); };
   const control = (action, arg) => send({ type: "control", action, arg });
+
+  // The device back at the pad's centre (a reset starts the leader at its home again).
+  function recentre() {
+    device = [0, 0, 0];
+    depth.value = 0;
+    padDrawn = null;
+  }
+
+  function showNotice(text, bad = false) {
+    const el = $("notice");
+    el.hidden = !text;
+    el.textContent = text;
+    el.classList.toggle("bad", bad);
+  }
+
+  // Reset and Record reset the session: the pad is centred before the action is sent, so
+  // that no message of the old position reaches the reset leader.
+  const actions = {
+    start: () => control("start"),
+    pause: () => control("pause"),
+    toggle: () => control(state && state.running ? "pause" : "start"),
+    reset: () => { recentre(); control("reset"); },
+    record: () => {
+      if (state && state.recording) { control("record_stop"); return; }
+      recentre();
+      control("record_start");
+    },
+  };
 
   function setBadge(id, text, on) {
     const el = $(id);
@@ -103,6 +137,7 @@ export function startLive(info) {
     const moves = { ArrowLeft: [1, -step], ArrowRight: [1, step], ArrowUp: [2, step],
                     ArrowDown: [2, -step], w: [0, step], s: [0, -step] };
     if (e.target.tagName === "SELECT" || e.target.tagName === "INPUT") return;
+    if (e.ctrlKey || e.metaKey || e.altKey) return;
     if (e.key === "c") { device = [0, 0, 0]; depth.value = 0; sendDevice(); return; }
     const m = moves[e.key];
     if (!m) return;
@@ -178,16 +213,31 @@ export function startLive(info) {
   }
 
   // --- readouts ---------------------------------------------------------------------------
-  const fmt = (v, scale, digits, unit) => (v == null ? "—" : `${(v * scale).toFixed(digits)} ${unit}`);
+  // What the session is doing: running, paused (by the user, or by an end), recording.
+  function sessionPhase(s) {
+    const rec = s.recording ? " · recording" : "";
+    if (s.running) return { text: `running${rec}`, badge: `running${rec}`, cls: "good" };
+    if (s.outcome && s.outcome !== "completed") {
+      return { text: `paused: ${s.outcome.replace("_", " ")} (Reset to try again)${rec}`, badge: "ended", cls: "warn" };
+    }
+    return { text: `paused${rec} (Start or space to run)`, badge: `paused${rec}`, cls: "warn" };
+  }
+
+  // A value in its unit; a value that rounds to zero is "0.00", never "-0.00".
+  const fmt = (v, scale, digits, unit) => (v == null ? "—" : `${(v * scale).toFixed(digits).replace(/^-(0\.?0*)$/, "$1")} ${unit}`);
   const vec = (v) => (v ? v.map((x) => x.toFixed(2)).join(", ") : "—");
 
   function updateReadout() {
     if (!state) return;
     const s = state, tm = s.timing || {};
-    $("r-t").textContent = `${s.t.toFixed(3)} s · ${s.controller}${s.running ? "" : " · paused"}`;
+    const phase = sessionPhase(s);
+    $("r-session").textContent = phase.text;
+    $("r-session").className = phase.cls;
+    setBadge("run-state", phase.badge, s.running);
+    $("r-t").textContent = `${s.t.toFixed(3)} s · ${s.controller}`;
     $("r-ball").textContent = s.ball_state;
     $("r-ball").className = s.ball_state === "held" ? "good" : "warn";
-    $("r-outcome").textContent = s.outcome || "running";
+    $("r-outcome").textContent = s.outcome || "none yet";
     $("r-comp").textContent = fmt(s.compression_m, 1e3, 2, "mm");
     $("r-force").textContent = fmt(s.contact_force_n, 1, 3, "N");
     $("r-err").textContent = fmt(s.distance_error_m, 1e3, 2, "mm");
@@ -203,7 +253,12 @@ export function startLive(info) {
     $("r-lat").textContent = `${ms(lat.median)} / ${ms(lat.p99)} ms`;
     const cap = view.robot.software ? ` (CPU ≤${view.robot.maxHz})` : "";
     $("r-rate").textContent = `${window.stateHz.toFixed(0)} state/s · ${window.drawHz.toFixed(0)} fps${cap}`;
-    $("r-rec").textContent = s.recording ? "recording…" : (s.last_saved ? `saved ${s.last_saved}` : "off");
+    const recorded = `${s.recorded_ticks || 0} ticks (${((s.recorded_ticks || 0) * (s.control_period_s || 0.001)).toFixed(2)} s)`;
+    $("r-rec").textContent = s.recording ? `recording… ${recorded}` : (s.last_saved ? `saved ${s.last_saved}` : "off");
+    if (s.notice && s.notice.id !== noticeId) {
+      noticeId = s.notice.id;
+      if (s.notice.text) showNotice(s.notice.text);
+    }
     $("btn-start").classList.toggle("active", s.running);
     $("btn-record").classList.toggle("active", s.recording);
     $("btn-record").textContent = s.recording ? "Stop recording" : "Record";
@@ -218,10 +273,22 @@ export function startLive(info) {
     if (cause) $("banner").textContent = `${cause} Reset to try again.`;
   }
 
-  $("btn-start").onclick = () => control("start");
-  $("btn-pause").onclick = () => control("pause");
-  $("btn-reset").onclick = () => control("reset");
-  $("btn-record").onclick = () => control(state && state.recording ? "record_stop" : "record_start");
+  // A button gives its focus back, so that the space bar stays the page's shortcut.
+  const click = (id, act) => { $(id).onclick = (e) => { e.currentTarget.blur(); act(); }; };
+  click("btn-start", actions.start);
+  click("btn-pause", actions.pause);
+  click("btn-reset", actions.reset);
+  click("btn-record", actions.record);
+  const allowed = (act) => () => { if (canControl) act(); };
+  installShortcuts([
+    ["space", "start / pause", [" "], allowed(actions.toggle)],
+    ["r", "reset (a recording is saved first), the pad re-centred", ["r"], allowed(actions.reset)],
+    ["?", "this help", [], null],
+    ["Esc", "close the help", [], null],
+    ["← → ↑ ↓", "device y / z", [], null],
+    ["W S", "device x", [], null],
+    ["C", "centre the device", [], null],
+  ]);
   $("controller").onchange = (e) => control("controller", e.target.value);
 
   // A page update: the robot posed from the newest state and drawn (skipped when nothing

@@ -8,23 +8,41 @@ const JOINTS = ["sh. pitch", "sh. roll", "sh. yaw", "elbow", "wr. prosup", "wr. 
 
 export const RUN_COLORS = ["#ff9a3c", "#4ea1ff"];
 
-// The four plots, each with its title (and unit) and its series (label, color) after time.
+// The four plots, each with its title (and unit), its series (label, color) after time and
+// its legend ([text, color], drawn under the title; none for a single unnamed series).
 // runs: the labels of the runs drawn (one series per run in the error and force plots); the
-// gains are of the first run.
-export function plotSpecs(runs = [""]) {
+// gains are of the first run. units: the gains' units (Kp, Kd), the controller's own.
+export function plotSpecs(runs = [""], units = ["N·m/rad", "N·m·s/rad"]) {
   const per = (name) => runs.map((r, k) => [`${name} ${r}`.trim(), RUN_COLORS[k % 2]]);
+  const runLegend = runs.length > 1 || runs[0] ? runs.map((r, k) => [r, RUN_COLORS[k % 2]]) : [];
+  const jointLegend = JOINTS.map((j, i) => [j, JOINT_COLORS[i]]);
   const gains = runs.length > 1 ? ` — ${runs[0]}` : "";
   return [
-    { id: "err", title: "distance error d [mm]", series: per("d") },
-    { id: "force", title: "contact force |f| [N]", series: per("|f|") },
-    { id: "kp", title: `follower Kp [N·m/rad]${gains}`, series: JOINTS.map((j, i) => [`Kp ${j}`, JOINT_COLORS[i]]) },
-    { id: "kd", title: `follower Kd [N·m·s/rad]${gains}`, series: JOINTS.map((j, i) => [`Kd ${j}`, JOINT_COLORS[i]]) },
+    { id: "err", title: "distance error d [mm]", series: per("d"), legend: runLegend },
+    { id: "force", title: "contact force |f| [N]", series: per("|f|"), legend: runLegend },
+    { id: "kp", title: `follower Kp [${units[0]}]${gains}`, series: JOINTS.map((j, i) => [`Kp ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
+    { id: "kd", title: `follower Kd [${units[1]}]${gains}`, series: JOINTS.map((j, i) => [`Kd ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
   ];
+}
+
+// The legend under a plot's title: a coloured line and the text per entry.
+function legendOf(entries) {
+  const box = document.createElement("div");
+  box.className = "legend";
+  for (const [text, color] of entries) {
+    const item = document.createElement("span");
+    item.style.setProperty("--c", color);
+    item.textContent = text;
+    box.appendChild(item);
+  }
+  return box;
 }
 
 function axisStyle() {
   const grid = { stroke: "#222a32", width: 1 };
-  return { stroke: "#8a96a3", grid, ticks: { stroke: "#2a323b", width: 1 }, font: "11px system-ui" };
+  // Tick labels in at most 6 significant digits, never "-0".
+  const values = (u, splits) => splits.map((v) => (v == null ? "" : String(+v.toPrecision(6) || 0)));
+  return { stroke: "#8a96a3", grid, ticks: { stroke: "#2a323b", width: 1 }, font: "11px system-ui", values };
 }
 
 export class Plots {
@@ -43,6 +61,7 @@ export class Plots {
       title.className = "plot-title";
       title.textContent = spec.title;
       box.appendChild(title);
+      if (spec.legend && spec.legend.length) box.appendChild(legendOf(spec.legend));
       const area = document.createElement("div");
       area.className = "plot-area";
       box.appendChild(area);

@@ -2,7 +2,8 @@
 // by side, with one camera; the plots show the whole runs with a cursor at the current time;
 // the table shows the joint values of the tick on screen.
 import { addViewport, wireToggles } from "./views.js";
-import { Plots, plotSpecs } from "./plots.js";
+import { Plots, plotSpecs, RUN_COLORS } from "./plots.js";
+import { installShortcuts } from "./keys.js";
 import { lossCause, endEvent } from "./causes.js";
 
 const $ = (id) => document.getElementById(id);
@@ -39,12 +40,20 @@ const pick = (run, names, k) => names.map((n) => run.cols[n][k]);
 const seq = (prefix, n) => Array.from({ length: n }, (_, i) => `${prefix}_${i}`);
 const xyz = (prefix) => ["x", "y", "z"].map((a) => `${prefix}_${a}`);
 
-function poseOf(run, k) {
+// ref, gain: with a reference run (its row kRef), the follower (joints and hand) is drawn at
+// the reference's plus gain times this run's deviation from it: q = q_ref + gain (q - q_ref).
+function poseOf(run, k, ref = null, kRef = 0, gain = 1) {
+  const magnified = (names) => {
+    const own = pick(run, names, k);
+    if (!ref || gain === 1) return own;
+    const base = pick(ref, names, kRef);
+    return own.map((v, i) => base[i] + gain * (v - base[i]));
+  };
   return {
     q_left: pick(run, seq("q_l", 7), k),
-    q_right: pick(run, seq("q_f", 7), k),
+    q_right: magnified(seq("q_f", 7)),
     hand_left: pick(run, xyz("hand_l"), k),
-    hand_right: pick(run, xyz("hand_f"), k),
+    hand_right: magnified(xyz("hand_f")),
     force_n: pick(run, xyz("force"), k),
     compression_m: run.cols.compression[k],
     ball_radius_m: run.meta.ball_radius_m,
@@ -69,7 +78,7 @@ export async function startReplay(info) {
   const views = [addViewport(info, ""), addViewport(info, "")];
   let shown = [];                  // [{ run, view }] for the selected runs
   let plots = null;
-  let t = 0, playing = false, speed = 1, lastFrame = null;
+  let t = 0, playing = false, speed = 1, lastFrame = null, gain = 1;
   const duration = () => Math.max(...shown.map((s) => s.run.meta.duration_s), 0);
 
   // The two views share one camera: moving either moves the other.
@@ -87,9 +96,12 @@ export async function startReplay(info) {
     shown = [{ run: runs[a], view: views[0] }];
     if (b >= 0) shown.push({ run: runs[b], view: views[1] });
     views[1].box.hidden = b < 0;
-    shown.forEach(({ run, view }) => {
+    shown.forEach(({ run, view }, i) => {
       const m = run.meta;
-      view.label.innerHTML = `<b>${m.label}</b> · ${m.controller} · ${m.kind} · ${m.outcome} · ${m.duration_s.toFixed(2)} s`;
+      const swatch = `<span class="swatch run-${i}"></span>`;
+      const magnified = i > 0 && gain !== 1
+        ? `<br><span class="warn">follower's deviation from ${shown[0].run.meta.label} ×${gain}</span>` : "";
+      view.label.innerHTML = `${swatch}<b style="color:${RUN_COLORS[i]}">${m.label}</b> · ${m.controller} · ${m.kind} · ${m.outcome} · ${m.duration_s.toFixed(2)} s${magnified}`;
       view.robot.resize();
     });
     $("j-head-a").textContent = shown[0].run.meta.label;
@@ -147,9 +159,11 @@ export async function startReplay(info) {
 
   function show() {
     const causes = [];
+    const ref = shown[0].run;
     shown.forEach(({ run, view }, i) => {
       const k = rowAt(run, t);
-      view.robot.update(poseOf(run, k), run.meta.robot_version);
+      const pose = i > 0 ? poseOf(run, k, ref, rowAt(ref, t), gain) : poseOf(run, k);
+      view.robot.update(pose, run.meta.robot_version);
       showTable(i === 0 ? "a" : "b", run, k);
       if (run.end && t >= run.end.t) {
         const limits = { damage_m: run.meta.ball_damage_compression_m, tilt_deg: run.meta.ball_max_palm_tilt_deg };
@@ -202,10 +216,22 @@ export async function startReplay(info) {
   $("seek-t").onchange = (e) => seek(e.target.value);
   $("run-a").onchange = select;
   $("run-b").onchange = select;
+  $("magnify").onchange = (e) => { gain = Number(e.target.value); select(); };
+  $("btn-play").addEventListener("click", (e) => e.currentTarget.blur());
+  const step = (ds) => () => { setPlaying(false); seek(t + ds); };
+  installShortcuts([
+    ["space", "play / pause", [" "], () => setPlaying(!playing)],
+    ["Home", "back to t = 0", ["Home"], () => seek(0)],
+    ["← →", "0.1 s back / on", [], null],
+    ["?", "this help", [], null],
+    ["Esc", "close the help", [], null],
+  ]);
   window.addEventListener("keydown", (e) => {
     if (e.target.tagName === "INPUT" || e.target.tagName === "SELECT") return;
-    if (e.key === " ") { e.preventDefault(); setPlaying(!playing); }
+    if (e.key === "ArrowLeft") step(-0.1)();
+    if (e.key === "ArrowRight") step(0.1)();
   });
+  window.replayMagnify = (g) => { $("magnify").value = String(g); $("magnify").onchange({ target: $("magnify") }); };
 
   let drawCount = 0;
   window.drawHz = 0;

@@ -14,6 +14,10 @@ const ARM_TINT = { left: 0x4ea1ff, right: 0xff9a3c };  // leader blue, follower 
 const FORCE_M_PER_N = 0.04;   // arrow length per newton of contact force
 const HOME_TARGET = [-0.24, 0.0, 0.16];
 const HOME_EYE = [-1.05, 0.62, 0.52];
+// The camera frames a sphere of this radius [m] about the ball (the hands, the ball and the
+// forearms), looking from HOME_EYE's direction: the whole robot left the hands and the ball
+// at ~7 % of a 1920 px view's width.
+const FRAME_RADIUS_M = 0.14;
 const MIN_PIXEL_RATIO = 0.5;  // the adaptive resolution goes no lower than half
 const SOFTWARE_MAX_HZ = 40;   // frames per second at most without a GPU (see constructor)
 
@@ -63,6 +67,9 @@ export class Robot3D {
     this.controls.update();
     this.dirty = true;            // something changed since the last render
     this.controls.addEventListener("change", () => { this.dirty = true; });
+    this.framing = null;          // the ball's centre the camera frames (once a pose came)
+    this.userMoved = false;       // the user orbited or zoomed: the camera is theirs
+    this.controls.addEventListener("start", () => { this.userMoved = true; });
     this.world = new THREE.Scene();
     // The lights of the ball and the overlays; the robot's material computes the same.
     const sky = new THREE.HemisphereLight(LIGHTS.sky, LIGHTS.ground, LIGHTS.hemisphere);
@@ -227,6 +234,20 @@ export class Robot3D {
     this.canvas.style.height = "100%";
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    if (this.framing && !this.userMoved) this._frame();
+    this.dirty = true;
+  }
+
+  // Aim at the framed centre from HOME_EYE's direction, as far as the sphere of
+  // FRAME_RADIUS_M about it needs to fit the narrower of the view's two angles.
+  _frame() {
+    const centre = new THREE.Vector3(...this.framing);
+    const dir = new THREE.Vector3(...HOME_EYE).sub(new THREE.Vector3(...HOME_TARGET)).normalize();
+    const half = THREE.MathUtils.degToRad(this.camera.fov) / 2;
+    const narrow = Math.min(half, Math.atan(Math.tan(half) * this.camera.aspect));
+    this.camera.position.copy(centre).addScaledVector(dir, FRAME_RADIUS_M / Math.sin(narrow));
+    this.controls.target.copy(centre);
+    this.controls.update();
     this.dirty = true;
   }
 
@@ -253,10 +274,25 @@ export class Robot3D {
   }
 
   resetCamera() {
+    this.userMoved = false;
+    if (this.framing) { this._frame(); return; }
     this.camera.position.set(...HOME_EYE);
     this.controls.target.set(...HOME_TARGET);
     this.controls.update();
     this.dirty = true;
+  }
+
+  // The page-pixel box [x0, y0, x1, y1] of world points [[x, y, z], ...] (for the tests).
+  screenBoxOf(points) {
+    this.camera.updateMatrixWorld();
+    const r = this.canvas.getBoundingClientRect();
+    const xs = [], ys = [];
+    for (const q of points) {
+      const p = new THREE.Vector3(...q).project(this.camera);
+      xs.push(r.left + ((p.x + 1) / 2) * r.width);
+      ys.push(r.top + ((1 - p.y) / 2) * r.height);
+    }
+    return [Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys)];
   }
 
   // Pose the robot and the ball. pose: { q_left, q_right (rad, 7 each), hand_left,
@@ -281,6 +317,10 @@ export class Robot3D {
     if (this.sticks || !meshes) this._updateSticks(pose, !meshes);
     const hl = pose.hand_left, hr = pose.hand_right;
     if (hl && hr && pose.ball_radius_m) this._updateBall(pose, hl, hr);
+    if (hl && hr && !this.framing) {   // the first pose: frame its ball
+      this.framing = hl.map((v, i) => (v + hr[i]) / 2);
+      if (!this.userMoved) this._frame();
+    }
     this._updateArrow(pose, hr);
     for (const axes of Object.values(this.handFrames)) axes.visible = this.showFrames;
   }
