@@ -177,8 +177,17 @@ LAYOUT_JS = """() => {
   const aside = document.querySelector('aside'), a = aside.getBoundingClientRect();
   const shown = [...aside.children].filter((el) => el.offsetParent);
   const bottom = Math.max(...shown.map((el) => el.getBoundingClientRect().bottom));
-  const box = liveView.screenBoxOf([liveView.handPosition('left'), liveView.handPosition('right')]);
-  const view = liveView.canvas.getBoundingClientRect();
+  const view = liveView.canvas.getBoundingClientRect(), cam = liveView.camera;
+  cam.updateMatrixWorld();
+  const xs = ['left', 'right'].map((side) => {  // the hand's x on screen: clip = P V p
+    const p = liveView.handPosition(side), v = cam.matrixWorldInverse.elements;
+    const e = [0, 1, 2, 3].map((r) => v[r] * p[0] + v[4 + r] * p[1] + v[8 + r] * p[2] + v[12 + r]);
+    const m = cam.projectionMatrix.elements;
+    const clip = [0, 3].map((r) => m[r] * e[0] + m[4 + r] * e[1] + m[8 + r] * e[2]
+      + m[12 + r] * e[3]);
+    return view.left + ((clip[0] / clip[1] + 1) / 2) * view.width;
+  });
+  const box = [Math.min(...xs), 0, Math.max(...xs)];
   const last = document.getElementById('r-rec').getBoundingClientRect();
   return { fill: (bottom - a.top + aside.scrollTop) / a.height, aside: [a.top, a.bottom],
            scroll: [aside.scrollHeight, aside.clientHeight], last: [last.top, last.bottom],
