@@ -13,11 +13,11 @@ cd "$(dirname "$0")/.."
 venv="$(mktemp -d)/venv"
 python3 -m venv "$venv"
 "$venv/bin/pip" install -q 'torch==2.13.0'
-"$venv/bin/pip" install -q -e '.[test,learn,gamepad,mujoco,docs]'
+"$venv/bin/pip" install -q uv -e '.[test,learn,gamepad,mujoco,docs]'  # uv: the installer
 {
     echo "# Every package's version as the test suite last passed with it (pip constraints)."
     echo "# Written by scripts/update_pins.sh on $(date -u +%Y-%m-%d) with $("$venv/bin/python" --version)."
-    echo "# Used by the README's commands and .ci/run: pip install -c constraints.txt ..."
+    echo "# Used by the README's commands and .ci/run: (uv) pip install -c constraints.txt ..."
     "$venv/bin/pip" freeze --exclude-editable | grep -v '^-e ' | sed 's/+cpu$//'
 } > constraints.txt
 rm -rf "$(dirname "$venv")"
