@@ -1,6 +1,6 @@
 """Follower controllers: the paper's PD + feed-forward (Eq. 15), its fuzzy-tuned form (Eqs. 18-23)
 and the baselines a reviewer asks for (computed torque, impedance, Slotine-Li, sliding mode,
-a plain gain schedule).
+a plain gain schedule, a 6-D grasp impedance).
 
 A controller is one small module that registers a compiled *gain law* by name with
 :func:`register`; the simulation tick calls the law through a first-class function pointer, so
@@ -12,6 +12,7 @@ from bimanual.control import (
     external,
     fuzzy_pd_ff,
     gain_schedule,
+    grasp,
     impedance,
     pd_ff,
     sliding_mode,
@@ -36,6 +37,7 @@ __all__ = [
     "fuzzy_pd_ff",
     "gain_schedule",
     "get_controller",
+    "grasp",
     "impedance",
     "pd_ff",
     "register",

@@ -135,8 +135,16 @@ def payload_regressor(data, hand_acc, terms, view):
 
 @kernel
 def cartesian_terms(model, data, q, view, tau):
-    """``"cartesian"``: :math:`G(q)` into ``tau`` and :math:`M(q)` into ``view[MASS]``."""
+    r"""``"cartesian"``: :math:`G(q)` into ``tau``, :math:`M(q)` into ``view[MASS]``, the
+    hand's rotation into ``view[ROT]`` and its angular Jacobian :math:`J_\omega(q)` (column
+    :math:`j` the axis :math:`z_j` of joint :math:`j + 1`) into ``view[JAC_W]``."""
     prepare(model, data, q)
+    R = data.rot
+    for r in range(3):
+        for c in range(3):
+            view[slots.ROT + 3 * r + c] = R[7, r, c]
+        for j in range(7):
+            view[slots.JAC_W + 7 * r + j] = R[j, r, 2]
     M = data.mass
     mass_matrix(model, data, M)
     for i in range(7):

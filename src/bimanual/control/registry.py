@@ -117,6 +117,9 @@ class ControllerSpec:
     #: them: torque per unit error, except in the ``inverse-dynamics`` structure, where they
     #: are accelerations per unit error (module docstring).
     gain_units: tuple[str, str] = ("N m/rad", "N m s/rad")
+    #: A stability rule on the controller's delay [s] (the state's age plus one control
+    #: period), checked when a scenario is loaded: raises a ``KeyedError`` naming the key.
+    check_delay: Callable[[ControllerConfig, float], None] | None = None
 
     def parameters(self, config: ControllerConfig) -> dict[str, Any]:
         """Every value this controller reads, by its scenario key under ``controller.``."""

@@ -8,7 +8,8 @@ one quantity; matrices are row-major. SI units throughout.
 
 The tick fills it at every update; the model slots only for the controllers whose torque
 structure needs them
-(:data:`bimanual.control.registry.STRUCTURES`): ``MASS`` for ``"cartesian"``,
+(:data:`bimanual.control.registry.STRUCTURES`): ``MASS``, ``ROT`` and ``JAC_W`` for
+``"cartesian"``,
 ``REGRESSOR`` for ``"passivity"``; elsewhere they hold zeros.
 """
 
@@ -32,6 +33,10 @@ _SLOTS = (
     # Y (7, 4), row-major by joint: the torque per unit of a payload's mass [N m/kg] and of
     # its first moment along the hand frame's x, y, z [N m/(kg m)] ("passivity")
     ("REGRESSOR", 28),
+    ("ROT", 9),  # [-] the follower hand's rotation R(q^) in the root frame, row-major ("cartesian")
+    # [1/1] the hand's angular Jacobian J_w(q^), (3, 7) row-major: column j the axis z_j of
+    # joint j + 1 in the root frame ("cartesian")
+    ("JAC_W", 21),
 )
 
 
@@ -54,6 +59,7 @@ TARGET, TARGET_VEL, MASS, REGRESSOR = (
     _AT["MASS"],
     _AT["REGRESSOR"],
 )
+ROT, JAC_W = _AT["ROT"], _AT["JAC_W"]
 #: Length of the view array.
 SIZE = _AT["SIZE"]
 

@@ -310,6 +310,9 @@ class ScenarioTables(StrictModel):
                 f"stability), got {self.follower.reference_gain_per_s:g}",
             )
         f = self.follower
+        check = get_controller(self.controller.name).check_delay
+        if check is not None:  # the state's age plus the period the torque is held over
+            check(self.controller, (plan.latency + plan.every) / self.time.control_rate_hz)
         problem = servo_problem(f.servo, self.controller.name)
         if problem:
             raise KeyedError("follower.servo", problem)
