@@ -88,7 +88,14 @@ PEER_CASE = "pd-ff, digital, reference as printed"
 
 #: The baselines (issue 14), each on the paper scenario beside pd-ff's digital tick: every one
 #: should cost at most ``BASELINE_TARGET`` times pd-ff's.
-BASELINES = ("gain-schedule", "computed-torque", "slotine-li", "sliding-mode", "impedance")
+BASELINES = (
+    "gain-schedule",
+    "computed-torque",
+    "slotine-li",
+    "sliding-mode",
+    "impedance",
+    "grasp-impedance",
+)
 BASELINE_TARGET = 2.0
 
 #: The issue's targets for the fuzzy controller over 20 s of the paper scenario.
