@@ -133,14 +133,15 @@ def test_posture_task_gives_the_hand_no_acceleration(paper: Scenario, model_q0) 
     tau0 = np.array(paper.config.controller.table("grasp").nullspace_stiffness_nm_per_rad) * e
     assert np.linalg.norm(posture) > 0.1 * np.linalg.norm(tau0)  # it does act
     hand_acc = J @ np.linalg.solve(M, posture)
-    assert np.linalg.norm(hand_acc) < 1e-9 * np.linalg.norm(np.linalg.solve(M, posture))
+    # 1e-7: the projector inverts J M^-1 J^T + eps I, eps = 1e-9 of its mean diagonal
+    assert np.linalg.norm(hand_acc) < 1e-7 * np.linalg.norm(np.linalg.solve(M, posture))
 
 
 def test_static_stiffness_is_the_set_bandwidth_on_the_task_inertia(
     paper: Scenario, model_q0
 ) -> None:
     """A 0.1 mm push along and across the line: the wrench's change is -K dx, with
-    K_v = w_a^2 (u^T L u) u u^T + w_c^2 P L P and L = (J M^-1 J^T)^-1 by numpy."""
+    K_v = w_a^2 (u^T L u) u u^T + w_c^2 P L P and L = (J_v M^-1 J_v^T)^-1 by numpy."""
     model, q0 = model_q0
     view0, hand = _view(model, q0)
     leader = hand + 0.1 * _rotation(model, q0)[:, 2]  # the palm faces the leader: e_o = 0
@@ -149,11 +150,11 @@ def test_static_stiffness_is_the_set_bandwidth_on_the_task_inertia(
     view0, hand = _view(model, q0, leader=leader, force=squeeze)
     J = _jacobian6(view0)
     M = view0[slots.MASS : slots.MASS + 49].reshape(7, 7)
-    Lam = np.linalg.inv(J @ np.linalg.solve(M, J.T))
+    A = J @ np.linalg.solve(M, J.T)
     P = np.eye(3) - np.outer(u, u)
     params = _grasp(paper).law_params
     w_a, w_c = params[0], params[1]
-    L = Lam[:3, :3]
+    L = np.linalg.inv(A[:3, :3])
     K = w_a**2 * (u @ L @ u) * np.outer(u, u) + w_c**2 * P @ L @ P
     memory = np.zeros(grasp.CONTROLLER.memory_size)
     tau_base = _law(paper, view0, memory)
@@ -191,7 +192,101 @@ def test_bad_grasp_values_are_refused_naming_the_key(
 
 
 def test_a_bandwidth_beyond_the_delay_rule_is_refused(paper: Scenario) -> None:
-    """On the paper's 1 ms, 1000 rad/s at zeta 1 keeps 45 - 118 deg of margin: refused."""
+    """On the paper's 1 ms, 1000 rad/s (sqrt 2 x, the coupling's bound) at zeta 1: refused."""
     with pytest.raises(InputError, match=r"grasp\.bandwidth_twist_rad_per_s.*phase margin"):
         _grasp(paper, **{"controller.grasp.bandwidth_twist_rad_per_s": 1000.0})
     assert np.degrees(grasp.phase_margin(18.85, 1.0, 0.013)) == pytest.approx(47.4, abs=0.1)
+
+
+SETTLE_S = 4.0  # [s] the 3 Hz loops settle in well under a second; the force integral in ~1 s
+CLOSED_LOOP_TOL = 0.03  # relative, of the known load's component (its linearisation and the
+# force loop's residual along the line, which the across and rotational checks leave out)
+
+
+def _settled(paper: Scenario, **overrides: object):
+    from closed_loop import run_from
+
+    scenario = _grasp(paper, **{"time.duration_s": SETTLE_S, **overrides})
+    rec = run_from(scenario)
+    assert rec["t"][-1, 0] == pytest.approx(SETTLE_S)  # the ball held throughout
+    return scenario, rec
+
+
+def _inertia_at(model, q, leader):
+    """The hand's apparent inertias (J_v M^-1 J_v^T)^-1 and (J_w M^-1 J_w^T)^-1 at ``q``."""
+    view, hand = _view(model, q, leader=leader)
+    J = _jacobian6(view)
+    M = view[slots.MASS : slots.MASS + 49].reshape(7, 7)
+    A = J @ np.linalg.solve(M, J.T)
+    B = np.zeros((6, 6))
+    B[:3, :3], B[3:, 3:] = np.linalg.inv(A[:3, :3]), np.linalg.inv(A[3:, 3:])
+    return B, hand
+
+
+def test_closed_loop_stiffness_across_the_line_under_a_weight(paper: Scenario, model_q0) -> None:
+    """An unmodelled 0.2 kg at the hand: P K_v (x_d - x) = P m g, K_v = w_c^2 P Lambda_v P
+    (the reference's M qdd_d is zero at rest)."""
+    model, _ = model_q0
+    mass = 0.2
+    scenario, rec = _settled(paper, **{"follower.plant.payload_kg": mass})
+    q, leader = rec["q_f"][-1], rec["hand_l"][-1]
+    Lam, x = _inertia_at(model, q, leader)
+    u = (leader - x) / np.linalg.norm(leader - x)
+    P = np.eye(3) - np.outer(u, u)
+    w_c = scenario.law_params[1]
+    target = leader + (rec["hand_f"][0] - rec["hand_l"][0])
+    restoring = w_c**2 * P @ Lam[:3, :3] @ P @ (target - x)
+    expected = P @ np.array([0.0, 0.0, mass * 9.81])
+    error = np.linalg.norm(restoring - expected) / np.linalg.norm(expected)
+    assert error < CLOSED_LOOP_TOL, f"{error:.2%}; sag {1e3 * (target - x)} mm"
+
+
+def _facing_error(model, q0, q, hand_l, hand_f) -> np.ndarray:
+    """e_o = log(R_d R^T) by scipy, R_d the law's target rebuilt from R(q0) and the line."""
+    R0, R = _rotation(model, q0), _rotation(model, q)
+    u0 = hand_l[0] - hand_f[0]
+    sigma = 1.0 if R0[:, 2] @ u0 >= 0 else -1.0
+    u = (hand_l[-1] - hand_f[-1]) / np.linalg.norm(hand_l[-1] - hand_f[-1])
+    nu0 = sigma * R0[:, 2]
+    axis = np.cross(nu0, u)
+    turn = Rotation.from_rotvec(
+        axis / np.linalg.norm(axis) * np.arctan2(np.linalg.norm(axis), nu0 @ u)
+    )
+    return Rotation.from_matrix(turn.as_matrix() @ R0 @ R.T).as_rotvec()
+
+
+@pytest.mark.parametrize("about", ["line", "across"])
+def test_closed_loop_rotational_stiffness_under_a_known_moment(
+    paper: Scenario, model_q0, about: str
+) -> None:
+    """The hand link's centre of mass 1 cm off the model's: a moment r x m_7 g at the hand,
+    which J_r^-T(e_o) K_w e_o balances (K_w = w_w^2 (u^T L_w u) u u^T + w_t^2 P L_w P)."""
+    model, q0 = model_q0
+    R0 = _rotation(model, q0)
+    _, hand0 = _view(model, q0)
+    prep = tick_inputs(_grasp(paper))
+    u0 = prep.state.hand_l - hand0
+    u0 /= np.linalg.norm(u0)
+    down = np.array([0.0, 0.0, -1.0])
+    side = np.cross(u0, down) / np.linalg.norm(np.cross(u0, down))  # horizontal, across u
+    # r along the line: r x g turns the palm off it (tilt); r across: about it (twist)
+    r_world = 0.01 * (u0 if about == "across" else side)
+    offsets = [[0.0, 0.0, 0.0]] * 6 + [list(R0.T @ r_world)]
+    scenario, rec = _settled(paper, **{"follower.plant.com_offset_m": offsets})
+    m7 = float(prep.params.plant.mass[-1])
+    q = rec["q_f"][-1]
+    R = _rotation(model, q)
+    weight = m7 * 9.81 * down
+    moment = np.cross(R @ (R0.T @ r_world), weight)
+    Lam, x = _inertia_at(model, q, rec["hand_l"][-1])
+    u = (rec["hand_l"][-1] - x) / np.linalg.norm(rec["hand_l"][-1] - x)
+    P = np.eye(3) - np.outer(u, u)
+    p = scenario.law_params
+    Lw = Lam[3:, 3:]
+    K = p[3] ** 2 * (u @ Lw @ u) * np.outer(u, u) + p[2] ** 2 * P @ Lw @ P
+    e = _facing_error(model, q0, q, rec["hand_l"], rec["hand_f"])
+    Ji = np.zeros((3, 3))
+    grasp.right_jacobian_inverse(e, Ji)
+    restoring = Ji.T @ K @ e
+    error = np.linalg.norm(restoring + moment) / np.linalg.norm(moment)
+    assert error < CLOSED_LOOP_TOL, f"{error:.2%}: {restoring} vs {-moment}, e_o {e}"

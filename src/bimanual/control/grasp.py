@@ -24,10 +24,11 @@ over a period, follows from :math:`\dot R = [\omega] R`, :math:`\omega = J_\omeg
 
 with :math:`J = [J_v; J_\omega]` the hand's 6 x 7 geometric Jacobian.
 
-**Impedance.** The stiffness and damping are shaped on the task-space inertia of the
-controller's model, :math:`\Lambda = (J M^{-1} J^T)^{-1}` at :math:`\hat q` (its 3 x 3 blocks
-:math:`\Lambda_v`, :math:`\Lambda_\omega`), so that each direction is a second-order loop of the
-set bandwidth whatever the posture: with :math:`P = I - u u^T`,
+**Impedance.** The stiffness and damping are shaped on the hand's apparent inertias in the
+controller's model at :math:`\hat q`, :math:`\Lambda_v = (J_v M^{-1} J_v^T)^{-1}` and
+:math:`\Lambda_\omega = (J_\omega M^{-1} J_\omega^T)^{-1}` (the diagonal blocks of
+:math:`A = J M^{-1} J^T`, inverted), so that each direction is a second-order loop of the set
+bandwidth whatever the posture: with :math:`P = I - u u^T`,
 
 .. math:: K_v = \omega_a^2 (u^T \Lambda_v u)\, u u^T + \omega_c^2 P \Lambda_v P, \qquad
           D_v = 2\zeta\left(\omega_a (u^T \Lambda_v u)\, u u^T + \omega_c P \Lambda_v P\right)
@@ -48,22 +49,34 @@ and :math:`F_s` its set point, reached by the integral.
 
 **Torque** (the registry's ``"cartesian"`` structure gives :math:`G(\hat q)`):
 
-.. math:: \tau = G(\hat q) + J_v^T F + J_\omega^T m + N^T \tau_0, \qquad
-          N^T = I - J^T \Lambda J M^{-1}, \qquad \tau_0 = K_n e + D_n \dot e
+.. math:: \tau = G(\hat q) + M(\hat q)\ddot q_d + J_v^T F + J_\omega^T m + N^T \tau_0,
+          \qquad N^T = I - J^T \Lambda J M^{-1}, \qquad \tau_0 = K_n e + D_n \dot e
 
-the joint posture servo :math:`\tau_0` towards :math:`q_d` projected into the dynamically
-consistent null space of the 6-D task: :math:`J M^{-1} N^T = 0`, so it accelerates the hand
-not at all.
+with :math:`M(\hat q)\ddot q_d` the reference's acceleration (the feed-forward of the paper's
+structure at the seen joints; :math:`q_d` follows the target, so :math:`J \ddot q_d` is its
+acceleration, Coriolis left out at the operators' speeds) and the joint posture servo
+:math:`\tau_0` towards :math:`q_d` projected into the dynamically consistent null space of the
+6-D task, :math:`\Lambda = (A + \epsilon I)^{-1}` (:math:`\epsilon` = 1e-9 of :math:`A`'s
+mean diagonal, which keeps it finite at a singular :math:`J`): :math:`J M^{-1} N^T = 0`, so it
+accelerates the hand not at all.
 
-**Stability under delay** (:func:`phase_margin`, checked when a scenario is loaded). Each
-task direction is the loop :math:`L(s) = (2\zeta\omega s + \omega^2)\,e^{-sT}/s^2` with
-:math:`T` the controller's delay, the state's age plus one control period (the torque is held
-over it): at the crossover :math:`\omega_x^2 = \omega^2(2\zeta^2 + \sqrt{4\zeta^4 + 1})`,
+**Stability under delay** (:func:`phase_margin`, checked when a scenario is loaded). With the
+blocks' coupling left out, each task direction is the loop
+:math:`L(s) = (2\zeta\omega s + \omega^2)\,e^{-sT}/s^2`, :math:`T` the controller's delay (the
+state's age plus the control period the torque is held over); at the crossover
+:math:`\omega_x^2 = \omega^2(2\zeta^2 + \sqrt{4\zeta^4 + 1})`,
 
 .. math:: \phi_m = \arctan\frac{2\zeta\omega_x}{\omega} - \omega_x T \ge \phi_{min}
 
-The realistic follower (200 Hz on 8 ms old state, :math:`T` = 13 ms) with :math:`\zeta = 1`
-keeps 45 deg up to :math:`\omega` = 20 rad/s.
+The coupling raises the loops' frequencies by at most :math:`\sqrt 2`: with equal bandwidths
+:math:`K = \omega^2 B` (:math:`B` = blockdiag :math:`(A_{vv}^{-1}, A_{\omega\omega}^{-1})`),
+the closed loop's :math:`\Lambda^{-1} K = \omega^2 A B` has the eigenvalues of
+:math:`\omega^2 B^{1/2} A B^{1/2}`, whose diagonal blocks are :math:`I` and off-diagonal block a
+contraction (:math:`A > 0`), so they lie in :math:`(0, 2\omega^2)`. The rule is therefore
+checked at :math:`\sqrt 2\,\omega`. (Shaped on the full :math:`\Lambda`'s blocks instead, the
+first version diverged near a 6-D singularity, where the Schur complements grow without
+bound.) The realistic follower (200 Hz on 8 ms old state, :math:`T` = 13 ms) with
+:math:`\zeta = 1` keeps 45 deg up to :math:`\omega` = 14.4 rad/s.
 
 ``memory[0]`` holds the force integral [N s], ``memory[1]`` whether :math:`R_0` is latched,
 ``memory[2]`` :math:`\sigma`, ``memory[3:12]`` :math:`R_0`; the rest is scratch.
@@ -97,7 +110,10 @@ _N = 7
 #: of M^-1 J^T, J M^-1 J^T's factor, Lambda, a 7- and two 6-vectors, tau_0, the rotations.
 _LATCH, _SIGMA, _R0 = 1, 2, 3
 _M, _W, _A, _L, _Y, _C, _B, _T0 = 12, 61, 103, 139, 175, 182, 188, 194
-_U, _RD, _RE, _MEMORY = 201, 204, 222, 231
+_U, _RD, _RE, _H, _MEMORY = 201, 204, 222, 231, 267
+#: The projector's regularisation of J M^-1 J^T, relative to its mean diagonal: keeps the
+#: factorisation alive at a singular 6-D Jacobian, negligible elsewhere (numerical, no tuning).
+_EPS = 1e-9
 
 
 class GraspTable(StrictModel):
@@ -241,6 +257,10 @@ def task_inertia(view, memory):
             for j in range(_N):
                 s += _jac(view, r, j) * W[k, j]
             A[r, k] = s
+    _apparent_masses(memory, A)
+    eps = _EPS * (A[0, 0] + A[1, 1] + A[2, 2] + A[3, 3] + A[4, 4] + A[5, 5]) / 6.0
+    for r in range(6):
+        A[r, r] += eps
     if not cholesky_factor(A):
         return False
     Lam = memory[_L : _L + 36].reshape((6, 6))
@@ -252,6 +272,30 @@ def task_inertia(view, memory):
         for r in range(6):
             Lam[r, k] = b[r]
     return True
+
+
+@kernel
+def _apparent_masses(memory, A):
+    r"""``memory[_H]`` (6, 6) = blockdiag :math:`(A_{vv}^{-1}, A_{\omega\omega}^{-1})`, the
+    diagonal blocks of :math:`A = J M^{-1} J^T` inverted: :math:`\Lambda_v, \Lambda_\omega`."""
+    H = memory[_H : _H + 36].reshape((6, 6))
+    F = memory[_RE : _RE + 9].reshape((3, 3))
+    b = memory[_B : _B + 3]
+    for i in range(6):
+        for j in range(6):
+            H[i, j] = 0.0
+    for o in (0, 3):
+        for i in range(3):
+            for j in range(3):
+                F[i, j] = A[o + i, o + j]
+        if not cholesky_factor(F):
+            continue  # a lost rank of J_v or J_w: no stiffness in that block
+        for k in range(3):
+            for r in range(3):
+                b[r] = 1.0 if r == k else 0.0
+            cholesky_substitute(F, b)
+            for r in range(3):
+                H[o + r, o + k] = b[r]
 
 
 @kernel
@@ -357,7 +401,7 @@ def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         u[r] /= d
     _latch(view, memory, u)
     zeta = params[4]
-    Lam = memory[_L : _L + 36].reshape((6, 6))
+    Lam = memory[_H : _H + 36].reshape((6, 6))
     # --- position: K_v (x_d - x) + D_v (v_d - v)
     ex = memory[_C : _C + 3]
     ev = memory[_C + 3 : _C + 6]
@@ -396,6 +440,11 @@ def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
             mr += Ji[k, r] * force[k]
         for j in range(_N):
             tau_out[j] += view[slots.JAC_W + _N * r + j] * mr
+    for j in range(_N):  # the reference's acceleration: M(q^) qdd_d
+        s = 0.0
+        for k in range(_N):
+            s += view[slots.MASS + _N * j + k] * view[slots.DDQ_D + k]
+        tau_out[j] += s
     tau0 = memory[_T0 : _T0 + _N]
     for j in range(_N):
         tau0[j] = params[8 + j] * e[j] + params[8 + _N + j] * de[j]
@@ -418,7 +467,8 @@ _BANDWIDTHS = (
 
 
 def check_delay(config: ControllerConfig, delay: float) -> None:
-    """The stability rule: every task loop keeps ``min_phase_margin_deg`` under ``delay`` [s].
+    """The stability rule: every task loop, at :math:`\\sqrt 2` its bandwidth (the coupling's
+    bound), keeps ``min_phase_margin_deg`` under ``delay`` [s].
 
     Raises :class:`~bimanual.validation.KeyedError` naming ``controller.grasp.damping_ratio``
     when the ratio alone cannot give the margin (a loop with no delay keeps
@@ -428,14 +478,14 @@ def check_delay(config: ControllerConfig, delay: float) -> None:
     t: GraspTable = config.table("grasp")
     need = math.radians(t.min_phase_margin_deg)
     for key in _BANDWIDTHS:
-        w = getattr(t, key)
+        w = math.sqrt(2.0) * getattr(t, key)  # the blocks' coupling, at most sqrt 2
         margin = phase_margin(w, t.damping_ratio, delay)
         if margin < need:
             undelayed = phase_margin(w, t.damping_ratio, 0.0)
             at = "damping_ratio" if undelayed < need or t.damping_ratio > 1.0 else key
             raise KeyedError(
                 f"controller.grasp.{at}",
-                f"damping ratio {t.damping_ratio:g} at {key} = {w:g} keeps "
+                f"damping ratio {t.damping_ratio:g} at sqrt 2 x {key} = {w:.4g} keeps "
                 f"{math.degrees(margin):.1f} deg of phase margin under the controller's "
                 f"{1e3 * delay:g} ms delay, below min_phase_margin_deg = "
                 f"{t.min_phase_margin_deg:g}",
