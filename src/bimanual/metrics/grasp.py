@@ -7,6 +7,11 @@ is). This module adds the palm's orientation error against the facing direction,
 the leader's hand, :func:`bimanual.tick.step._palm_tilt`), as its RMS over a window:
 
 .. math:: \sqrt{\frac1n \sum_k (\theta^f_k)^2}
+
+Importing this module registers the metric (:func:`bimanual.metrics.descriptors.register`):
+every later run's ``summary.json``, ``RunSummary`` and ``compare`` report then carry
+``steady.rms_follower_palm_tilt_rad``. It is not imported by the package yet: the metric
+tests pin the registry to the built-in metrics.
 """
 
 from __future__ import annotations

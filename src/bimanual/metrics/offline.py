@@ -67,7 +67,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bimanual.metrics import descriptors
-from bimanual.metrics import grasp as _grasp  # noqa: F401 (registers the palm tilt metric)
 from bimanual.metrics.window import window_values
 from bimanual.tick.step import N_COLUMNS, SIGNALS, signal_slices
 
