@@ -33,6 +33,7 @@ RUNS: tuple[dict[str, Any], ...] = (
     {"controller.name": "slotine-li"},
     {"controller.name": "sliding-mode"},
     {"controller.name": "impedance"},
+    {"controller.name": "grasp-impedance"},
     {"controller.name": "gain-schedule"},
     {"follower.servo": "implicit"},
     {"leader.ik": "clik"},
