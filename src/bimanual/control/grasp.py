@@ -76,7 +76,9 @@ contraction (:math:`A > 0`), so they lie in :math:`(0, 2\omega^2)`. The rule is 
 checked at :math:`\sqrt 2\,\omega`. (Shaped on the full :math:`\Lambda`'s blocks instead, the
 first version diverged near a 6-D singularity, where the Schur complements grow without
 bound.) The realistic follower (200 Hz on 8 ms old state, :math:`T` = 13 ms) with
-:math:`\zeta = 1` keeps 45 deg up to :math:`\omega` = 14.4 rad/s.
+:math:`\zeta = 1` keeps 45 deg up to :math:`\omega` = 14.4 rad/s. The rule covers the delay on the
+controller's model; on the realistic plant the drives' inertia that the model lacks is not
+covered, and the ball is lost there (``docs/controllers.md``, measured).
 
 ``memory[0]`` holds the force integral [N s], ``memory[1]`` whether :math:`R_0` is latched,
 ``memory[2]`` :math:`\sigma`, ``memory[3:12]`` :math:`R_0`; the rest is scratch.
