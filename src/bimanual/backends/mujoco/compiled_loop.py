@@ -31,6 +31,7 @@ from bimanual.backends.mujoco.controllers import EngineController, LeaderServo
 from bimanual.backends.mujoco.native import (
     MAX_CONTACTS,
     call_contact_force,
+    call_forward_skip,
     call_model_data,
     data_layout,
     data_views,
@@ -73,11 +74,18 @@ TAU_L, Q_C = _E["tau_l"].start, _E["q_c"].start
 #: Slots of :attr:`EngineArgs.ints`.
 I_SITE_L, I_SITE_F, I_PALM_L, I_PALM_F, I_BALL, I_SUBSTEPS = range(6)
 I_DIST, I_FRAME, I_GEOM = 6, 7, 8  # mjContact offsets in float64 / int32 words
+I_EULER = 9  # 1: the integrator is Euler (the first step reuses the measuring pass)
 #: Slots of :attr:`EngineArgs.reals`.
 R_RADIUS, R_DAMAGE, R_DISTANCE0, R_SPEED, R_LOSS_S, R_DT = range(6)
 R_SIGN_L, R_SIGN_F, R_ALPHA = 6, 7, 8
 #: Slots of :attr:`EngineArgs.calls` (function and struct addresses).
 F_STEP, F_FORWARD, F_CONTACT_FORCE, P_MODEL, P_DATA = range(5)
+F_CHECK_POS, F_CHECK_VEL, F_FORWARD_SKIP, F_CHECK_ACC, F_EULER = range(5, 10)
+#: The C functions of the ``calls`` slots, in order (then the model's and data's addresses).
+FUNCTIONS = ("mj_step", "mj_forward", "mj_contactForce")
+STEP_PARTS = ("mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_Euler")
+#: ``mjSTAGE_VEL``: mj_forwardSkip from the acceleration stage on.
+STAGE_VEL = 2
 
 
 class EngineArgs(NamedTuple):
@@ -89,7 +97,7 @@ class EngineArgs(NamedTuple):
     state, the leader model, and the run's status ``[status, lost ticks as time]``.
     """
 
-    calls: np.ndarray  # int64 (5,): F_* and P_* slots
+    calls: np.ndarray  # int64 (10,): F_* and P_* slots
     ints: np.ndarray  # int64: I_* slots
     reals: np.ndarray  # float64: R_* slots
     qpos: np.ndarray
@@ -126,6 +134,9 @@ class EngineArgs(NamedTuple):
     force_l: np.ndarray  # (3,) the ball's measured force on the leader's palm
     palm: np.ndarray  # (2, 3) scratch: force and friction on one palm
     result: np.ndarray  # (6,) mj_contactForce's output
+    toward: np.ndarray  # (3,) scratch: the unit vector from the leader's hand to the follower's
+    q: np.ndarray  # (7,) scratch: the leader's measured joints
+    tau_l: np.ndarray  # (7,) the leader servo's torque
     state: np.ndarray  # float64 (2,): [status, seconds without both contacts]
 
 
@@ -217,7 +228,7 @@ def _measure(eng, row, ex):
     _to_root(eng, eng.xpos[ints[I_BALL]], ex, BALL)
     n_l = _palm(eng, ints[I_PALM_L], row, ex, NORMAL_L, FRICTION_L, PEN_L, eng.force_l, 0)
     n_f = _palm(eng, ints[I_PALM_F], row, ex, NORMAL_F, FRICTION_F, PEN_F, row, FORCE)
-    between = np.empty(3)
+    between = eng.toward
     for i in range(3):
         eng.hand_l[i] = row[HAND_L + i]
         between[i] = row[HAND_F + i] - row[HAND_L + i]
@@ -244,15 +255,16 @@ def _measure(eng, row, ex):
 
 @compiled
 def _servo(eng, q_c, dq_cmd, row):
-    """The leader servo's torque (LeaderServo.torque) into ``ex[TAU_L:]`` via ``out``."""
+    """The leader servo's torque (:meth:`LeaderServo.torque`) toward ``q_c``, ``dq_cmd``,
+    at the joints measured in ``row``, into ``eng.tau_l`` (returned)."""
     alpha, dt = eng.reals[R_ALPHA], eng.reals[R_DT]
-    dq_c, ddq_c, out = eng.dq_c, eng.ddq_c, np.empty(7)
+    dq_c, ddq_c, out = eng.dq_c, eng.ddq_c, eng.tau_l
     for i in range(7):
         ddq_c[i] += alpha * ((dq_cmd[i] - dq_c[i]) / dt - ddq_c[i])
         dq_c[i] = dq_cmd[i]
     link_trig(eng.leader, eng.leader_data, q_c)
     rnea(eng.leader, eng.leader_data, dq_c, ddq_c, eng.zero3, out)
-    q = np.empty(7)
+    q = eng.q
     for i in range(7):
         q[i] = row[Q_L + i]
     jacobian(eng.leader, q, eng.T, eng.J)
@@ -292,6 +304,31 @@ def _status(eng, row, ex):
 
 
 @compiled
+def _plant(eng):
+    r"""``substeps`` engine steps with the torques in ``ctrl``.
+
+    With Euler's integrator the first is ``mj_step``'s own sequence (``mj_checkPos``,
+    ``mj_checkVel``, the forward pass, ``mj_checkAcc``, ``mj_Euler``) with the forward pass
+    from the acceleration stage on (``mj_forwardSkip``): its position and velocity stages,
+    functions of ``qpos`` and ``qvel`` alone, are what the tick's measuring ``mj_forward``
+    computed at this same state. The step's result is the same to the bit (the loop's
+    equivalence test), for one forward pass fewer a tick.
+    """
+    c = eng.calls
+    m, d = c[P_MODEL], c[P_DATA]
+    first = 0
+    if eng.ints[I_EULER] == 1:
+        call_model_data(c[F_CHECK_POS], m, d)
+        call_model_data(c[F_CHECK_VEL], m, d)
+        call_forward_skip(c[F_FORWARD_SKIP], m, d, STAGE_VEL)
+        call_model_data(c[F_CHECK_ACC], m, d)
+        call_model_data(c[F_EULER], m, d)
+        first = 1
+    for _ in range(first, eng.ints[I_SUBSTEPS]):
+        call_model_data(c[F_STEP], m, d)
+
+
+@compiled
 def _tick(loop, eng, targets, rec, extra, j):
     """Tick ``j``: the leader from ``targets[j]`` to ``targets[j + 1]``, then the plant;
     writes row ``j + 1``."""
@@ -307,9 +344,7 @@ def _tick(loop, eng, targets, rec, extra, j):
     for i in range(7):
         eng.ctrl[eng.act_l[i]] = tau_l[i]
         eng.ctrl[eng.act_f[i]] = s.tau[i]
-    calls = eng.calls
-    for _ in range(eng.ints[I_SUBSTEPS]):
-        call_model_data(calls[F_STEP], calls[P_MODEL], calls[P_DATA])
+    _plant(eng)
     row, ex = rec[j + 1], extra[j + 1]
     touching = _measure(eng, row, ex)
     eng.state[1] = 0.0 if touching else eng.state[1] + eng.reals[R_DT]
@@ -374,15 +409,17 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
     layout = data_layout()
     limits = np.asarray(scenario.config.follower.torque_limit_nm, dtype=np.float64)
     servo = LeaderServo(scenario, config.leader.servo_hz, limits)
-    calls = [function_address(f) for f in ("mj_step", "mj_forward", "mj_contactForce")]
+    calls = [function_address(f) for f in FUNCTIONS]
+    parts = [function_address(f) for f in STEP_PARTS]
     ints = [world.hand_site["left"], world.hand_site["right"], *world.palm_geom, world.ball_body,
-            world.substeps, layout.dist // 8, layout.frame // 8, layout.geom // 4]  # fmt: skip
+            world.substeps, layout.dist // 8, layout.frame // 8, layout.geom // 4,
+            int(config.integrator == "Euler")]  # fmt: skip
     reals = [scenario.ball.radius, scenario.ball.damage_compression, scenario.distance0,
              scenario.config.follower.max_joint_speed_rad_per_s, config.ball.contact_loss_s,
              scenario.dt, PALM_NORMAL_SIGN["left"], PALM_NORMAL_SIGN["right"], servo.alpha]  # fmt: skip
     i64 = np.int64
     return EngineArgs(
-        calls=np.array([*calls, int(model._address), int(data._address)], dtype=i64),
+        calls=np.array([*calls, int(model._address), int(data._address), *parts], dtype=i64),
         ints=np.array(ints, dtype=i64),
         reals=np.array(reals, dtype=np.float64),
         qpos=data.qpos, qvel=data.qvel, ctrl=data.ctrl, site_xpos=data.site_xpos,
@@ -397,7 +434,8 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
         kp=servo.kp, kd=servo.kd, limit=limits, dq_c=servo.dq_c.copy(), ddq_c=servo.ddq_c.copy(),
         leader=servo.terms.model, leader_data=servo.terms.data, zero3=np.zeros(3),
         T=np.empty((3, 4)), J=np.empty((6, 7)), hand_l=np.zeros(3), force_l=np.zeros(3),
-        palm=np.zeros((2, 3)), result=np.zeros(6), state=np.zeros(2),
+        palm=np.zeros((2, 3)), result=np.zeros(6), toward=np.zeros(3), q=np.zeros(7),
+        tau_l=np.zeros(7), state=np.zeros(2),
     )  # fmt: skip
 
 

@@ -224,3 +224,20 @@ def call_contact_force(
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+@intrinsic
+def call_forward_skip(typingctx: Any, fn: Any, model: Any, data: Any, stage: Any) -> Any:
+    """Call ``mj_forwardSkip(m, d, stage, 0)`` at address ``fn``: the forward pass from
+    ``stage`` on (``mjtStage``), sensors included."""
+    sig = types.void(types.int64, types.int64, types.int64, types.int64)
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        i32 = ir.IntType(32)
+        fnty = ir.FunctionType(ir.VoidType(), [_VOID_P, _VOID_P, i32, i32])
+        callee = builder.inttoptr(args[0], fnty.as_pointer())
+        m, d = (builder.inttoptr(a, _VOID_P) for a in args[1:3])
+        builder.call(callee, [m, d, builder.trunc(args[3], i32), ir.Constant(i32, 0)])
+        return context.get_dummy_value()
+
+    return sig, codegen
