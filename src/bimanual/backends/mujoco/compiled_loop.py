@@ -282,9 +282,8 @@ def _status(eng, row, ex):
     """The run's status after a tick (closed_loop's step 5), with MuJoCo's bad-state
     warnings (it resets the data on them) as a divergence."""
     speed = eng.reals[R_SPEED]
-    for w in range(eng.bad_warnings.shape[0]):
-        if eng.warnings[eng.bad_warnings[w]] != eng.warnings0[w]:
-            return DIVERGED
+    if _warned(eng):
+        return DIVERGED
     fine = True
     fastest_f, fastest_l = 0.0, 0.0
     for i in range(7):
@@ -304,6 +303,15 @@ def _status(eng, row, ex):
 
 
 @compiled
+def _warned(eng):
+    """True if MuJoCo raised a bad-state warning since the run's start."""
+    for w in range(eng.bad_warnings.shape[0]):
+        if eng.warnings[eng.bad_warnings[w]] != eng.warnings0[w]:
+            return True
+    return False
+
+
+@compiled
 def _plant(eng):
     r"""``substeps`` engine steps with the torques in ``ctrl``.
 
@@ -312,7 +320,8 @@ def _plant(eng):
     from the acceleration stage on (``mj_forwardSkip``): its position and velocity stages,
     functions of ``qpos`` and ``qvel`` alone, are what the tick's measuring ``mj_forward``
     computed at this same state. The step's result is the same to the bit (the loop's
-    equivalence test), for one forward pass fewer a tick.
+    equivalence test), for one forward pass fewer a tick. If the checks found a bad state
+    (MuJoCo then resets the data), the whole forward pass runs, as in ``mj_step``.
     """
     c = eng.calls
     m, d = c[P_MODEL], c[P_DATA]
@@ -320,7 +329,10 @@ def _plant(eng):
     if eng.ints[I_EULER] == 1:
         call_model_data(c[F_CHECK_POS], m, d)
         call_model_data(c[F_CHECK_VEL], m, d)
-        call_forward_skip(c[F_FORWARD_SKIP], m, d, STAGE_VEL)
+        if _warned(eng):  # MuJoCo reset the data: nothing of the measuring pass holds
+            call_model_data(c[F_FORWARD], m, d)
+        else:
+            call_forward_skip(c[F_FORWARD_SKIP], m, d, STAGE_VEL)
         call_model_data(c[F_CHECK_ACC], m, d)
         call_model_data(c[F_EULER], m, d)
         first = 1
@@ -395,11 +407,16 @@ def engine_start(eng, targets, rec, extra, q_d, dq_d):
 
 
 @compiled
-def raw_steps(eng, n):
-    """``n`` calls of ``mj_step`` and nothing else (the benchmark's compiled baseline)."""
-    calls = eng.calls
-    for _ in range(n):
-        call_model_data(calls[F_STEP], calls[P_MODEL], calls[P_DATA])
+def replay_steps(eng, ctrl):
+    """The engine alone: for each row of ``ctrl`` (a tick's torques, by actuator id), that
+    row into ``data.ctrl`` and ``substeps`` calls of ``mj_step`` (the benchmark's compiled
+    baseline, ``benchmarks/mujoco_loop.py``)."""
+    c = eng.calls
+    for k in range(ctrl.shape[0]):
+        for a in range(ctrl.shape[1]):
+            eng.ctrl[a] = ctrl[k, a]
+        for _ in range(eng.ints[I_SUBSTEPS]):
+            call_model_data(c[F_STEP], c[P_MODEL], c[P_DATA])
 
 
 def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> EngineArgs:

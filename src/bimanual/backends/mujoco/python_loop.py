@@ -8,8 +8,11 @@ stays as the reference that the compiled loop's traces are tested against
 (``tests/mujoco/test_mujoco_compiled_loop.py``) and as the benchmark's old loop
 (``benchmarks/mujoco_loop.py``); :func:`simulate_engine_python` runs it.
 
-One difference: the compiled loop also ends a run ``diverged`` on MuJoCo's bad-state
-warnings (on which MuJoCo resets the data); this loop checks only the state's values.
+One addition to the loop as it was: a run ends ``diverged`` on MuJoCo's bad-state warnings
+(:data:`~bimanual.backends.mujoco.native.BAD_STATE_WARNINGS`, on which MuJoCo resets its
+data to the rest pose) as the compiled loop's does, at the tick it happens; before, the reset
+state was read as the plant's (a NaN in the ball's velocity ended the run a tick later, on the
+arms' speed, with the reset pose recorded).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import numpy as np
 from bimanual.backends.mujoco.closed_loop import run_engine
 from bimanual.backends.mujoco.contact import palm_contacts
 from bimanual.backends.mujoco.controllers import EngineController, LeaderServo
+from bimanual.backends.mujoco.native import BAD_STATE_WARNINGS
 from bimanual.backends.mujoco.results import ENGINE_SIGNALS, EngineResults, engine_columns
 from bimanual.backends.mujoco.settings import MujocoTable
 from bimanual.backends.mujoco.world import World, build_world
@@ -132,6 +136,8 @@ class PythonRun:
         st = self.control.state
         self.rec.write(0, 0.0, targets[0], {**self.m, "q_d": st.q_d, "dq_d": st.dq_d})
         self.lost_s, self.status = 0.0, RUNNING
+        self.bad = [int(getattr(self.world.mj.mjtWarning, w)) for w in BAD_STATE_WARNINGS]
+        self.warnings0 = self.world.data.warning.number[self.bad].copy()
 
     @property
     def rows(self) -> np.ndarray:
@@ -185,6 +191,8 @@ class PythonRun:
         }
         self.rec.write(j + 1, (j + 1) * self.scenario.dt, self.targets[j + 1], row)
         self.status = _status(self.scenario, m, self.lost_s, self.config.ball.contact_loss_s)
+        if not np.array_equal(world.data.warning.number[self.bad], self.warnings0):
+            self.status = DIVERGED
 
 
 def simulate_engine_python(
