@@ -37,10 +37,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numba
 import numpy as np
 
+import mujoco
 from bimanual.backends.mujoco import load_engine_config
 from bimanual.backends.mujoco.compiled_loop import CompiledRun, engine_args, replay_steps
 from bimanual.backends.mujoco.python_loop import PythonRun
@@ -179,14 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         "replay_exact": exact,
         "machine": {
             "platform": platform.platform(),
-            "note": "2 cores, shared and noisy: medians of interleaved rounds; CPU time beside wall",
+            "note": "2 cores, shared and noisy: medians of interleaved rounds, CPU beside wall",
         },
         "versions": {
             "python": platform.python_version(),
             "numba": numba.__version__,
             "numpy": np.__version__,
             "mujoco": mujoco.__version__,
-        },  # fmt: skip
+        },
         "targets": TARGETS,
         "meets_targets": {
             "real_time_factor": compiled["real_time_factor_cpu"] >= TARGETS["real_time_factor"],
@@ -194,14 +194,20 @@ def main(argv: list[str] | None = None) -> int:
         },
         "rows": rows,
     }
-    print(f"{duration:g} s of configs/paper.toml on MuJoCo, {ticks} ticks, {repeats} rounds "
-          f"(medians; ratio: the case's speed over {BASELINE!r})")  # fmt: skip
-    print(f"{'case':28s} {'wall s':>8s} {'us/tick':>8s} {'x real':>7s} {'vs step':>8s}  "
-          f"{'cpu s':>7s} {'x real':>7s} {'vs step':>8s}")  # fmt: skip
+    print(
+        f"{duration:g} s of configs/paper.toml on MuJoCo, {ticks} ticks, {repeats} rounds "
+        f"(medians; ratio: the case's speed over {BASELINE!r})"
+    )
+    print(
+        f"{'case':28s} {'wall s':>8s} {'us/tick':>8s} {'x real':>7s} {'vs step':>8s}  "
+        f"{'cpu s':>7s} {'x real':>7s} {'vs step':>8s}"
+    )
     for r in rows:
-        print(f"{r['case']:28s} {r['run_wall_s']:8.3f} {r['us_per_tick_wall']:8.1f} "
-              f"{r['real_time_factor_wall']:7.1f} {r['vs_mj_step_wall']:8.2f}  "
-              f"{r['run_cpu_s']:7.3f} {r['real_time_factor_cpu']:7.1f} {r['vs_mj_step_cpu']:8.2f}")  # fmt: skip
+        print(
+            f"{r['case']:28s} {r['run_wall_s']:8.3f} {r['us_per_tick_wall']:8.1f} "
+            f"{r['real_time_factor_wall']:7.1f} {r['vs_mj_step_wall']:8.2f}  "
+            f"{r['run_cpu_s']:7.3f} {r['real_time_factor_cpu']:7.1f} {r['vs_mj_step_cpu']:8.2f}"
+        )
     print(f"replay exact: {exact}; targets {TARGETS}: {result['meets_targets']}")
     if not args.quick:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)

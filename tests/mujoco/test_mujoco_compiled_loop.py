@@ -47,10 +47,13 @@ def _same(a: Any, b: Any) -> None:
 #: a model-based structure with a payload on the follower, and a ball that slips out.
 CASES = (
     ("paper, fuzzy", {}, {}),
-    ("computed torque, 0.2 kg payload", {"controller.name": "computed-torque",
-                                          "follower.plant.payload_kg": 0.2}, {}),
+    (
+        "computed torque, 0.2 kg payload",
+        {"controller.name": "computed-torque", "follower.plant.payload_kg": 0.2},
+        {},
+    ),
     ("friction 0.2: dropped", {}, {"ball": {"friction": 0.2}}),
-)  # fmt: skip
+)
 
 
 @pytest.mark.parametrize(("case", "overrides", "table"), CASES, ids=[c[0] for c in CASES])

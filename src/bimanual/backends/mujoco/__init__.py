@@ -21,7 +21,13 @@ Modules:
 - :mod:`~bimanual.backends.mujoco.contact`: solref from stiffness and damping, contact readings;
 - :mod:`~bimanual.backends.mujoco.controllers`: the analytic tick's controller code on the
   engine's measured state, and the leader's joint servo;
-- :mod:`~bimanual.backends.mujoco.closed_loop`: the closed loop, tick by tick;
+- :mod:`~bimanual.backends.mujoco.closed_loop`: the closed loop, tick by tick, and its run;
+- :mod:`~bimanual.backends.mujoco.compiled_loop`: that loop compiled around libmujoco's step
+  (what :func:`simulate_engine` runs);
+- :mod:`~bimanual.backends.mujoco.native`: libmujoco's functions and mjData's header and
+  contacts as compiled code reads them;
+- :mod:`~bimanual.backends.mujoco.python_loop`: the loop stepped in Python, the compiled
+  one's reference;
 - :mod:`~bimanual.backends.mujoco.results`: the run's results, the analytic backend's and more;
 - :mod:`~bimanual.backends.mujoco.dynamics_check`: M, C dq, G and FK against the project's model;
 - :mod:`~bimanual.backends.mujoco.squeeze`: the ball's force against its compression.

@@ -63,9 +63,17 @@ def check_supported(scenario: Scenario) -> None:
 class EngineRun(Protocol):
     """A closed loop that :func:`run_engine` steps: the compiled one or the Python one."""
 
-    world: World
-    rows: np.ndarray  # (n + 1, N_COLUMNS): the analytic columns, row 0 the initial state
-    extra: np.ndarray  # (n + 1, ...): the engine's own (ENGINE_SIGNALS)
+    @property
+    def world(self) -> World:
+        """The run's world."""
+
+    @property
+    def rows(self) -> np.ndarray:
+        """(n + 1, N_COLUMNS): the analytic columns, row 0 the initial state."""
+
+    @property
+    def extra(self) -> np.ndarray:
+        """(n + 1, ...): the engine's own columns (ENGINE_SIGNALS)."""
 
     @property
     def status(self) -> int:

@@ -65,8 +65,12 @@ CONTACT_FORCE, FORCE = _C["contact_force"].start, _C["force"].start
 DISTANCE_ERROR, BALL_STATE = _C["distance_error"].start, _C["ball_state"].start
 TILT_L, TILT_F = _C["palm_tilt_l"].start, _C["palm_tilt_f"].start
 TAU_CMD, TAU_FB = _C["tau_cmd"].start, _C["tau_fb"].start
-BALL, PEN_L, PEN_F, SQUEEZE = _E["ball"].start, _E["penetration_l"].start, \
-    _E["penetration_f"].start, _E["squeeze"].start  # fmt: skip
+BALL, PEN_L, PEN_F, SQUEEZE = (
+    _E["ball"].start,
+    _E["penetration_l"].start,
+    _E["penetration_f"].start,
+    _E["squeeze"].start,
+)
 NORMAL_L, NORMAL_F = _E["normal_force_l"].start, _E["normal_force_f"].start
 FRICTION_L, FRICTION_F = _E["friction_force_l"].start, _E["friction_force_f"].start
 TAU_L, Q_C = _E["tau_l"].start, _E["q_c"].start
@@ -169,8 +173,11 @@ def _palm(eng, palm, row, ex, normal_col, friction_col, pen_col, force_to, force
         call_contact_force(calls[F_CONTACT_FORCE], calls[P_MODEL], calls[P_DATA], c, res)
         f = ints[I_FRAME]
         for j in range(3):
-            on[0, j] += sign * cf[c, f + j] * res[0] + sign * cf[c, f + 3 + j] * res[1] \
-                + sign * cf[c, f + 6 + j] * res[2]  # fmt: skip
+            on[0, j] += (
+                sign * cf[c, f + j] * res[0]
+                + sign * cf[c, f + 3 + j] * res[1]
+                + sign * cf[c, f + 6 + j] * res[2]
+            )
             on[1, j] += sign * cf[c, f + 3 + j] * res[1] + sign * cf[c, f + 6 + j] * res[2]
         normal += res[0]
         depth = -cf[c, ints[I_DIST]]
@@ -428,32 +435,72 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
     servo = LeaderServo(scenario, config.leader.servo_hz, limits)
     calls = [function_address(f) for f in FUNCTIONS]
     parts = [function_address(f) for f in STEP_PARTS]
-    ints = [world.hand_site["left"], world.hand_site["right"], *world.palm_geom, world.ball_body,
-            world.substeps, layout.dist // 8, layout.frame // 8, layout.geom // 4,
-            int(config.integrator == "Euler")]  # fmt: skip
-    reals = [scenario.ball.radius, scenario.ball.damage_compression, scenario.distance0,
-             scenario.config.follower.max_joint_speed_rad_per_s, config.ball.contact_loss_s,
-             scenario.dt, PALM_NORMAL_SIGN["left"], PALM_NORMAL_SIGN["right"], servo.alpha]  # fmt: skip
+    ints = [
+        world.hand_site["left"],
+        world.hand_site["right"],
+        *world.palm_geom,
+        world.ball_body,
+        world.substeps,
+        layout.dist // 8,
+        layout.frame // 8,
+        layout.geom // 4,
+        int(config.integrator == "Euler"),
+    ]
+    reals = [
+        scenario.ball.radius,
+        scenario.ball.damage_compression,
+        scenario.distance0,
+        scenario.config.follower.max_joint_speed_rad_per_s,
+        config.ball.contact_loss_s,
+        scenario.dt,
+        PALM_NORMAL_SIGN["left"],
+        PALM_NORMAL_SIGN["right"],
+        servo.alpha,
+    ]
     i64 = np.int64
     return EngineArgs(
         calls=np.array([*calls, int(model._address), int(data._address), *parts], dtype=i64),
         ints=np.array(ints, dtype=i64),
         reals=np.array(reals, dtype=np.float64),
-        qpos=data.qpos, qvel=data.qvel, ctrl=data.ctrl, site_xpos=data.site_xpos,
-        site_xmat=data.site_xmat, xpos=data.xpos,
-        qpos_l=world.qpos["left"].astype(i64), qpos_f=world.qpos["right"].astype(i64),
-        dof_l=world.dof["left"].astype(i64), dof_f=world.dof["right"].astype(i64),
-        act_l=world.actuator["left"].astype(i64), act_f=world.actuator["right"].astype(i64),
-        root_r=np.ascontiguousarray(world.root_rotation), root_p=world.root_position.copy(),
-        ncon=views.ncon, contact_f=views.contact_f, contact_i=views.contact_i,
-        warnings=views.warnings, bad_warnings=views.bad_warnings,
+        qpos=data.qpos,
+        qvel=data.qvel,
+        ctrl=data.ctrl,
+        site_xpos=data.site_xpos,
+        site_xmat=data.site_xmat,
+        xpos=data.xpos,
+        qpos_l=world.qpos["left"].astype(i64),
+        qpos_f=world.qpos["right"].astype(i64),
+        dof_l=world.dof["left"].astype(i64),
+        dof_f=world.dof["right"].astype(i64),
+        act_l=world.actuator["left"].astype(i64),
+        act_f=world.actuator["right"].astype(i64),
+        root_r=np.ascontiguousarray(world.root_rotation),
+        root_p=world.root_position.copy(),
+        ncon=views.ncon,
+        contact_f=views.contact_f,
+        contact_i=views.contact_i,
+        warnings=views.warnings,
+        bad_warnings=views.bad_warnings,
         warnings0=views.warnings[views.bad_warnings].astype(np.int32),
-        kp=servo.kp, kd=servo.kd, limit=limits, dq_c=servo.dq_c.copy(), ddq_c=servo.ddq_c.copy(),
-        leader=servo.terms.model, leader_data=servo.terms.data, zero3=np.zeros(3),
-        T=np.empty((3, 4)), J=np.empty((6, 7)), hand_l=np.zeros(3), force_l=np.zeros(3),
-        palm=np.zeros((2, 3)), result=np.zeros(6), toward=np.zeros(3), q=np.zeros(7),
-        tau_l=np.zeros(7), state=np.zeros(2),
-    )  # fmt: skip
+        kp=servo.kp,
+        kd=servo.kd,
+        limit=limits,
+        dq_c=servo.dq_c.copy(),
+        ddq_c=servo.ddq_c.copy(),
+        leader=servo.terms.model,
+        leader_data=servo.terms.data,
+        zero3=np.zeros(3),
+        T=np.empty((3, 4)),
+        J=np.empty((6, 7)),
+        hand_l=np.zeros(3),
+        force_l=np.zeros(3),
+        palm=np.zeros((2, 3)),
+        result=np.zeros(6),
+        toward=np.zeros(3),
+        q=np.zeros(7),
+        tau_l=np.zeros(7),
+        state=np.zeros(2),
+    )
 
 
 class CompiledRun:

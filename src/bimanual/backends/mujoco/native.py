@@ -52,7 +52,7 @@ BAD_STATE_WARNINGS = ("mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC")
 @functools.cache
 def library() -> ctypes.CDLL:
     """The ``libmujoco`` shared library of the installed ``mujoco`` package."""
-    folder = Path(mujoco().__file__).parent
+    folder = Path(str(mujoco().__file__)).parent
     found = sorted(
         p for p in folder.glob("libmujoco.so*") if p.name[len("libmujoco") :][:3] == ".so"
     )
@@ -184,8 +184,7 @@ def data_views(data: Any) -> DataViews:
 _VOID_P = ir.IntType(8).as_pointer()
 
 
-@intrinsic
-def call_model_data(typingctx: Any, fn: Any, model: Any, data: Any) -> Any:
+def _call_model_data(typingctx: Any, fn: Any, model: Any, data: Any) -> Any:
     """Call ``void fn(const mjModel*, mjData*)`` at address ``fn`` (all three int64)."""
     sig = types.void(types.int64, types.int64, types.int64)
 
@@ -198,8 +197,7 @@ def call_model_data(typingctx: Any, fn: Any, model: Any, data: Any) -> Any:
     return sig, codegen
 
 
-@intrinsic
-def call_contact_force(
+def _call_contact_force(
     typingctx: Any, fn: Any, model: Any, data: Any, contact: Any, result: Any
 ) -> Any:
     """Call ``mj_contactForce(m, d, contact, result)`` at address ``fn``: contact
@@ -226,8 +224,7 @@ def call_contact_force(
     return sig, codegen
 
 
-@intrinsic
-def call_forward_skip(typingctx: Any, fn: Any, model: Any, data: Any, stage: Any) -> Any:
+def _call_forward_skip(typingctx: Any, fn: Any, model: Any, data: Any, stage: Any) -> Any:
     """Call ``mj_forwardSkip(m, d, stage, 0)`` at address ``fn``: the forward pass from
     ``stage`` on (``mjtStage``), sensors included."""
     sig = types.void(types.int64, types.int64, types.int64, types.int64)
@@ -241,3 +238,10 @@ def call_forward_skip(typingctx: Any, fn: Any, model: Any, data: Any, stage: Any
         return context.get_dummy_value()
 
     return sig, codegen
+
+
+#: The intrinsics as compiled code calls them (typed ``Any``: the call takes no typing
+#: context, which numba's stubs do not say).
+call_model_data: Any = intrinsic(_call_model_data)
+call_contact_force: Any = intrinsic(_call_contact_force)
+call_forward_skip: Any = intrinsic(_call_forward_skip)
