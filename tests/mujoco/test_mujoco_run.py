@@ -63,16 +63,34 @@ def test_simulate_backend_mujoco_writes_the_analytic_run_directory(tmp_path: Pat
     assert pq.read_table(out / "engine.parquet").num_rows == 201
 
 
-def test_bad_engine_input_is_one_line_and_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+def test_bad_backend_input_is_one_line_and_exit_2(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
     bad = tmp_path / "bad.toml"
     bad.write_text("[mujoco]\ntimestep_s = 0.0003\n")  # does not divide the 1 ms tick
     args = ["simulate", "--backend", "mujoco", "--engine", str(bad), "--out", str(tmp_path)]
     assert main([*args, "--scenario", str(ROOT / "configs" / "paper.toml")]) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "mujoco.timestep_s" in err
-    bad.write_text("[mujoco.ball]\nfriction = -1.0\n")
-    assert main([*args, "--scenario", str(ROOT / "configs" / "paper.toml")]) == 2
-    assert "mujoco.ball.friction" in capsys.readouterr().err
+    for key, value in (("friction", "-1.0"), ("friction", "0.0"), ("mass_kg", "0.0")):
+        bad.write_text(f"[mujoco.ball]\n{key} = {value}\n")
+        assert main([*args, "--scenario", str(ROOT / "configs" / "paper.toml")]) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and f"mujoco.ball.{key}" in err
+    scenario = ["--scenario", str(ROOT / "configs" / "paper.toml"), "--out", str(tmp_path)]
+    # a MuJoCo-only option on the analytic backend, and the reverse
+    assert main(["simulate", "--engine", str(bad), *scenario]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--engine" in err
+    assert main(["simulate", "--backend", "mujoco", "--record-every", "2", *scenario]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--record-every" in err
+    # an analytic-only model of the follower on MuJoCo (scenario key follower.servo)
+    assert main(["simulate", "--backend", "mujoco", "--set", 'follower.servo="implicit"',
+                 *scenario]) == 2  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "follower.servo" in err
+    assert main(["simulate", "--backend", "bullet", *scenario]) == 2  # argparse's choices
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "--backend" in err and "bullet" in err
 
 
 def test_a_missing_extra_names_it(monkeypatch: pytest.MonkeyPatch) -> None:

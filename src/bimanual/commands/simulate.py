@@ -89,6 +89,8 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
         raise InputError(
             "--record-every: the analytic backend's option (mujoco records every tick)"
         )
+    if not mujoco and args.engine is not None:
+        raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
     check_run_size(scenario, streamed=not mujoco, record_every=args.record_every)
     # --out is checked (a writable directory, room for the recording, no other run's files)
     # before anything is computed.
