@@ -158,10 +158,12 @@ def _run_engine(
 ) -> dict[str, Any]:
     """MuJoCo (in chunks, so an interrupt keeps its data); the run directory written after."""
     from bimanual.backends.mujoco import load_engine_config, simulate_engine
+    from bimanual.compile_stage import CompileWatch
     from bimanual.report.figures import overview
 
     config = load_engine_config(args.engine)
-    results = simulate_engine(scenario, config, source, stop=interrupts.requested)
+    with CompileWatch():  # shown on the first run only, while the compiled loop compiles
+        results = simulate_engine(scenario, config, source, stop=interrupts.requested)
     if args.plot:  # before the summary, which is written last
         run_dir.write("overview.png", lambda p: overview(results).savefig(p, dpi=120, format="png"))
     results.save(run_dir)

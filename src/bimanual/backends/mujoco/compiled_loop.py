@@ -427,7 +427,11 @@ def replay_steps(eng, ctrl):
 
 
 def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> EngineArgs:
-    """The compiled tick's :class:`EngineArgs` for ``world`` (built for ``scenario``)."""
+    """The compiled tick's :class:`EngineArgs` for ``world`` (built for ``scenario``).
+
+    Its header and contact views are made from ``world.data``'s address and do not hold it:
+    they are valid while ``world`` lives (a :class:`CompiledRun` holds both).
+    """
     model, data = world.model, world.data
     views = data_views(data)
     layout = data_layout()
