@@ -1,8 +1,12 @@
 r"""The closed loop in MuJoCo: the analytic tick's controller on the engine's measured state.
 
 :func:`simulate_engine` runs a scenario with the physics engine as the plant of both arms and
-the ball. One control tick (period :math:`\Delta t`, the scenario's) does, as the analytic
-tick (:mod:`bimanual.tick.step`) does, in order:
+the ball. The loop runs compiled around MuJoCo's C step
+(:mod:`~bimanual.backends.mujoco.compiled_loop`, no Python call per tick);
+:mod:`~bimanual.backends.mujoco.python_loop` is the same loop stepped in Python, its
+reference (the two record the same numbers to the bit). One control tick (period
+:math:`\Delta t`, the scenario's) does, as the analytic tick (:mod:`bimanual.tick.step`)
+does, in order:
 
 1. **Measure** (a forward pass at the current state): both arms' joints and velocities, the
    hands' DH frames, the ball's contacts on each palm (force, penetration).
@@ -17,7 +21,9 @@ tick (:mod:`bimanual.tick.step`) does, in order:
    (:class:`~bimanual.backends.mujoco.controllers.LeaderServo`) computes the leader's torque
    toward its command.
 4. **Plant**: both torques held over the tick, ``substeps`` engine steps.
-5. **Outcome**: the state diverged; the ball is damaged (the two palms' penetrations add up
+5. **Outcome**: the state diverged (a value not finite, a joint faster than
+   ``follower.max_joint_speed_rad_per_s``, or MuJoCo's bad-state warning, on which it resets
+   its data); the ball is damaged (the two palms' penetrations add up
    to more than ``ball.damage_compression_m``); or it is dropped (it touched fewer than two
    palms for ``contact_loss_s``: the hands parted, or it slipped or rolled out). The palm
    tilt is recorded but decides nothing here: the engine's friction does.

@@ -158,7 +158,7 @@ def _palm(eng, palm, row, ex, normal_col, friction_col, pen_col, force_to, force
     """The ball's contacts on geom ``palm`` (:func:`~bimanual.backends.mujoco.contact.
     palm_contacts`): force (root frame) into ``force_to[force_col:]``, the normal sum,
     friction magnitude and deepest penetration into ``ex``; returns the contact count."""
-    n = eng.ncon[0]
+    n = min(eng.ncon[0], eng.contact_f.shape[0])  # more ends the run (engine_ticks)
     cf, ci, ints, calls, res = eng.contact_f, eng.contact_i, eng.ints, eng.calls, eng.result
     on = eng.palm
     for r in range(2):
