@@ -8,6 +8,7 @@ MuJoCo or numpy upgrade would move.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -109,7 +110,7 @@ class _PoisonedPython(PythonRun):
 
 
 def test_a_nan_in_the_engine_ends_the_run_diverged_with_its_data(
-    brief: Scenario, engine: MujocoTable, monkeypatch: pytest.MonkeyPatch
+    brief: Scenario, engine: MujocoTable, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """MuJoCo meets the NaN in its next step, warns and resets its data to the model's rest
     pose: the run ends diverged at that tick, on the warning (a loop that reads only the
@@ -117,6 +118,7 @@ def test_a_nan_in_the_engine_ends_the_run_diverged_with_its_data(
     with the reset pose recorded), with the rows before it as the undisturbed run's."""
     from bimanual.sim import run as run_module
 
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning into MUJOCO_LOG.TXT here
     monkeypatch.setattr(run_module, "CHUNK_S", 0.05)  # chunks of 50 ticks
     whole = simulate_engine(brief, engine)
     hurt = run_engine(brief, engine, _Poisoned)
@@ -128,3 +130,4 @@ def test_a_nan_in_the_engine_ends_the_run_diverged_with_its_data(
         hurt.data[: _Poisoned.POISON_AT + 1], whole.data[: _Poisoned.POISON_AT + 1]
     )
     _same(hurt, run_engine(brief, engine, _PoisonedPython))  # and the reference agrees
+    assert "QVEL" in (tmp_path / "MUJOCO_LOG.TXT").read_text()  # the warning that ended it
