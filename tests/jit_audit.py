@@ -69,6 +69,13 @@ for overrides in RUNS:
     st = control.state
     x = st.hand_l.copy()
     control.torque(x, x, st.q_f.copy(), st.dq_f.copy(), np.zeros(3), st.hand_l.copy())
+try:  # the MuJoCo backend's compiled loop (the [mujoco] extra, installed in CI)
+    import mujoco  # noqa: F401
+except ImportError:
+    pass
+else:
+    from bimanual.backends.mujoco import load_engine_config, simulate_engine
+    simulate_engine(paper.with_overrides({"time.duration_s": 0.005}), load_engine_config())
 arm = icub_arm("right")
 q = 0.5 * (arm.q_min + arm.q_max)
 for call in (arm.fk, arm.jacobian, arm.mass_matrix, arm.gravity):
