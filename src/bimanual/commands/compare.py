@@ -12,6 +12,9 @@ from bimanual.arguments import add_overrides
 from bimanual.rundir import RunDir
 from bimanual.scenario.overrides import PAPER, add_scenario, parse_overrides
 
+#: The plants ``--backend`` names (``both`` runs each).
+BACKENDS = ("analytic", "mujoco")
+
 _EPILOG = """\
 variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax), a controller's name, or
 a control of the scenario's fuzzy controller (its [controller.fuzzy] table):
@@ -28,6 +31,10 @@ defuzzification). The first variant is the reference. Examples:
   bimanual compare --variant fuzzy-pd-ff \\
       --variant 'fuzzy, centre of sets: controller.fuzzy.defuzz="centre-of-sets"' \\
       --set follower.plant.payload_kg=0.1 --humans 20
+  bimanual compare --backend both --variant fuzzy-pd-ff --variant pd-ff --variant impedance
+--backend both runs the comparison on each plant (OUT/analytic/, OUT/mujoco/, each a whole
+comparison) and writes OUT/report.md: what carries over, the variants ranked on both plants
+over the same operators, the rank correlation and the pairs whose order flips.
 """
 
 
@@ -57,6 +64,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--processes", type=arguments.count, help="worker processes (default: CPU count)"
     )
     parser.add_argument(
+        "--backend",
+        choices=(*BACKENDS, "both"),
+        default="analytic",
+        help="the plant of every run: the analytic model (default), MuJoCo with the official "
+        "iCub (needs the [mujoco] extra), or both, with what carries over between them",
+    )
+    parser.add_argument(
+        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
+    )
+    parser.add_argument(
         "--save-runs",
         action="append",
         default=[],
@@ -72,63 +89,121 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the comparison with a progress bar, print the main tables, write the files."""
+    """Run the comparison with a progress bar, print the main tables, write the files.
+
+    With ``--backend both`` each plant's comparison goes into its own folder (``OUT/analytic``,
+    ``OUT/mujoco``), then ``OUT/report.md`` says what carries over between them
+    (:mod:`bimanual.experiments.carryover`) and ``OUT/summary.json`` is written last.
+    """
     from tqdm import tqdm
 
-    from bimanual.errors import InputError
-    from bimanual.experiments.variants import (
-        CompareConfig,
-        compare,
-        markdown,
-        paired_overview,
-        parse_variant,
-        write,
-    )
-    from bimanual.scenario.loading import load_scenario
+    from bimanual.experiments.variants import compare, markdown, paired_overview, write
     from bimanual.sim.run import check_run_size
 
-    if args.humans < 2:
-        raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
-    if args.processes is not None and args.processes < 1:
-        raise InputError(f"--processes must be >= 1, got {args.processes}")
-    base = load_scenario(args.scenario)
-    if args.set:
-        base = base.with_overrides(parse_overrides(args.set))
-    variants = tuple(parse_variant(v) for v in args.variant)
-    config = CompareConfig(
-        base,
-        variants,
-        args.humans,
-        not args.no_scenario_operator,
-        args.processes,
-        tuple(args.save_runs),
-    )
-    n_runs = len(config.scenarios) * len(config.operators())  # checks every variant first
-    for scenario in config.scenarios.values():  # a run too big is refused before the bar
-        check_run_size(scenario)
-    config.check_keep()
+    configs = _configs(args)
+    n_runs = 0
+    for config in configs.values():
+        n_runs += len(config.scenarios) * len(config.operators())  # checks every variant first
+        for scenario in config.scenarios.values():  # a run too big is refused before the bar
+            check_run_size(scenario)
+        config.check_keep()
     # --out is checked (a writable folder, no other run's files, room for the saved runs)
     # before any run.
     run_dir = RunDir.open(
         args.out,
         args.overwrite,
-        need_bytes=_saved_runs_need(config),
+        need_bytes=sum(_saved_runs_need(c) for c in configs.values()),
         need_fix="save fewer runs (--save-runs) or shorten time.duration_s",
     )
     saved: list[Path] = []
-
-    def save(operator: str, variant: str, results: Any) -> None:
-        saved.append(results.save(run_dir.sub(f"runs/{_slug(operator)}/{_slug(variant)}")))
-
+    results: dict[str, dict[str, Any]] = {}
     with tqdm(total=n_runs, desc="compare", unit="run") as bar:
-        result = compare(config, lambda _run: bar.update(1), save)
-    write(result, run_dir)
-    print(markdown(result, metrics=("mean_abs_m",)), end="")
-    print("\n" + paired_overview(result), end="")
-    print(f"\nwrote {args.out / 'report.md'}, runs.csv and summary.json")
+        for plant, config in configs.items():
+            out = run_dir if len(configs) == 1 else run_dir.sub(plant)
+
+            def save(operator: str, variant: str, results: Any, out: RunDir = out) -> None:
+                saved.append(results.save(out.sub(f"runs/{_slug(operator)}/{_slug(variant)}")))
+
+            results[plant] = compare(config, lambda _run: bar.update(1), save)
+            write(results[plant], out)
+    for plant, result in results.items():
+        if len(results) > 1:
+            print(f"\n## {plant}\n")
+        print(markdown(result, metrics=("mean_abs_m",)), end="")
+        print("\n" + paired_overview(result), end="")
+    if len(results) > 1:
+        print("\n" + _write_carry_over(results, run_dir), end="")
+        print(f"\nwrote {args.out / 'report.md'} (what carries over), summary.json and")
+        print(f"  each plant's comparison under {args.out / 'analytic'}, {args.out / 'mujoco'}")
+    else:
+        print(f"\nwrote {args.out / 'report.md'}, runs.csv and summary.json")
     if saved:
-        print(f"wrote {len(saved)} run directories under {args.out / 'runs'}: bimanual view them")
+        print(f"wrote {len(saved)} run directories under {args.out}: bimanual view them")
     return 0
+
+
+def _configs(args: argparse.Namespace) -> dict[str, Any]:
+    """The comparison of each plant ``--backend`` names, every option checked."""
+    from bimanual.errors import InputError
+    from bimanual.experiments.variants import CompareConfig, parse_variant
+    from bimanual.scenario.loading import load_scenario
+
+    if args.humans < 2:
+        raise InputError(f"--humans must be >= 2 for paired statistics, got {args.humans}")
+    if args.processes is not None and args.processes < 1:
+        raise InputError(f"--processes must be >= 1, got {args.processes}")
+    plants = BACKENDS if args.backend == "both" else (args.backend,)
+    if "mujoco" not in plants and args.engine is not None:
+        raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco or both)")
+    engine = None
+    if "mujoco" in plants:
+        from bimanual.backends.mujoco import load_engine_config
+        from bimanual.backends.mujoco.library import mujoco
+
+        mujoco()  # the extra's one-line error before any work
+        engine = load_engine_config(args.engine)
+    base = load_scenario(args.scenario)
+    if args.set:
+        base = base.with_overrides(parse_overrides(args.set))
+    variants = tuple(parse_variant(v) for v in args.variant)
+    return {
+        plant: CompareConfig(
+            base,
+            variants,
+            args.humans,
+            not args.no_scenario_operator,
+            args.processes,
+            tuple(args.save_runs),
+            engine if plant == "mujoco" else None,
+        )
+        for plant in plants
+    }
+
+
+def _write_carry_over(results: dict[str, dict[str, Any]], run_dir: RunDir) -> str:
+    """``report.md`` (what carries over, then where each plant's comparison is) and
+    ``summary.json`` last; returns the section."""
+    import json
+
+    from bimanual.experiments.carryover import carry_over, markdown
+    from bimanual.experiments.variants import provenance_markdown
+    from bimanual.rundir import SUMMARY
+
+    carry = carry_over(results)
+    section = markdown(carry)
+    links = "\n".join(f"- {plant}: [{plant}/report.md]({plant}/report.md)" for plant in results)
+    head = "# Paired comparison on both plants\n\nEach plant's whole comparison:\n\n"
+    tail = "\n".join(provenance_markdown(results["analytic"]))
+    run_dir.write_text("report.md", head + links + "\n\n" + section + "\n" + tail + "\n")
+    summary = {
+        "run_id": run_dir.run_id,
+        "backend": "both",
+        "carry_over": carry,
+        "engine": results["mujoco"].get("engine"),
+        "plants": {plant: f"{plant}/summary.json" for plant in results},
+    }
+    run_dir.write_text(SUMMARY, json.dumps(summary, indent=2, default=float) + "\n")
+    return section
 
 
 def _saved_runs_need(config: Any) -> float:

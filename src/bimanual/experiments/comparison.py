@@ -28,7 +28,7 @@ import multiprocessing as mp
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -44,6 +44,12 @@ from bimanual.scenario.loading import Scenario
 from bimanual.sim.fuzzy_activity import zero_shares
 from bimanual.sim.results import Results
 from bimanual.sim.run import simulate
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.settings import MujocoTable
+
+#: The plants a comparison runs on: the analytic model, or MuJoCo with the official iCub.
+BACKENDS = ("analytic", "mujoco")
 
 #: The compared controllers, in the report's order (the fuzzy one is the reference).
 FUZZY, FIXED = "fuzzy", "fixed (Kp0, Kd0)"
@@ -187,16 +193,44 @@ def controller_scenario(
     )
 
 
-def _mean_gains_of(job: tuple[Scenario, str]) -> tuple[NDArray[np.float64], bool]:
+def run_on(scenario: Scenario, source: Source | None, engine: MujocoTable | None) -> Results:
+    """One run of ``scenario`` on ``source``: on the analytic model if ``engine`` is None,
+    else on MuJoCo with those engine settings (the world built here, in the calling process:
+    a worker builds its own)."""
+    if engine is None:
+        return simulate(scenario, source)
+    from bimanual.backends.mujoco.closed_loop import simulate_engine
+
+    return simulate_engine(scenario, engine, source)
+
+
+def warm_up(scenarios: Iterable[Scenario], engine: MujocoTable | None) -> None:
+    """Load (or compile) the loop and every scenario's law once, in this process, before
+    workers fork: 2 ms of each scenario on the chosen plant (refused there if it asks for
+    what the plant does not model)."""
+    for scenario in scenarios:
+        if engine is not None:
+            from bimanual.backends.mujoco.closed_loop import check_supported
+
+            check_supported(scenario)
+        run_on(scenario.with_overrides({"time.duration_s": 0.002}), None, engine)
+
+
+def _mean_gains_of(
+    job: tuple[Scenario, str, MujocoTable | None],
+) -> tuple[NDArray[np.float64], bool]:
     """One training run of the fuzzy controller: its per-joint time-mean ``[kp, kd]``."""
-    scenario, operator = job
-    results = simulate(scenario, operator_source(scenario, operator))
+    scenario, operator, engine = job
+    results = run_on(scenario, operator_source(scenario, operator), engine)
     kp, kd = results["kp"][1:], results["kd"][1:]
     return np.concatenate([kp.mean(axis=0), kd.mean(axis=0)]), results.outcome == "completed"
 
 
 def time_mean_gains(
-    base: Scenario, seeds: Iterable[int], processes: int | None = None
+    base: Scenario,
+    seeds: Iterable[int],
+    processes: int | None = None,
+    engine: MujocoTable | None = None,
 ) -> FuzzyControls:
     """The fuzzy controller of ``base`` run on the operators ``human-<seed>``: its gains'
     time mean per joint, averaged over the runs (each over the ticks it ran), and its range.
@@ -204,16 +238,17 @@ def time_mean_gains(
     .. math:: \\bar K_{p,i} = \\frac{1}{R} \\sum_r \\frac{1}{T_r} \\sum_t K_{p,i}(t)
 
     ``seeds`` should be the calibration's training seeds, disjoint from the evaluated
-    operators', so that no evaluated run informs the control.
+    operators', so that no evaluated run informs the control. ``engine``: run them on
+    MuJoCo with these settings (None: on the analytic model).
     """
     fuzzy = controller_scenario(base, FUZZY)
     operators = [f"human-{s}" for s in seeds]
-    jobs = [(fuzzy, o) for o in operators]
+    jobs = [(fuzzy, o, engine) for o in operators]
     n = min(processes or os.cpu_count() or 1, len(jobs))
     if n <= 1:
         done = [_mean_gains_of(j) for j in jobs]
     else:
-        simulate(fuzzy.with_overrides({"time.duration_s": 0.002}))  # compile before the fork
+        warm_up([fuzzy], engine)  # compile before the fork
         with mp.get_context("fork").Pool(n, initializer=die_with_parent) as pool:
             done = pool.map(_mean_gains_of, jobs)
     mean = np.mean([g for g, _ in done], axis=0)
@@ -458,11 +493,12 @@ class _Jobs:
 
     variants: dict[str, Scenario]
     keep: frozenset[str]
+    engine: MujocoTable | None = None  # None: the analytic model
 
     def run(self, job: tuple[str, str]) -> tuple[RunSummary, Results | None]:
         operator, variant = job
         scenario = self.variants[variant]
-        results = simulate(scenario, operator_source(scenario, operator))
+        results = run_on(scenario, operator_source(scenario, operator), self.engine)
         return RunSummary.of(operator, variant, results), (
             results if operator in self.keep else None
         )
@@ -490,6 +526,7 @@ def run_paired(
     keep: Iterable[str] = (),
     processes: int | None = None,
     progress: Callable[[RunSummary], None] | None = None,
+    engine: MujocoTable | None = None,
 ) -> PairedRuns:
     """Run every variant on every operator (labels of :func:`operator_source`), paired.
 
@@ -499,11 +536,14 @@ def run_paired(
     processes (default: the CPU count), forked after the compiled loop and every variant's
     law are loaded, so that no worker compiles again; the pool's initializer gives each
     worker the scenarios.
+
+    ``engine``: the runs are on MuJoCo with these settings (None: on the analytic model);
+    each run builds its MuJoCo world in the worker that runs it (only the compiled loop is
+    loaded before the fork), and its summary has the same fields as an analytic run's.
     """
-    jobs = _Jobs(dict(variants), frozenset(keep))
+    jobs = _Jobs(dict(variants), frozenset(keep), engine)
     order = [(o, variant) for o in operators for variant in jobs.variants]
-    for scenario in jobs.variants.values():  # load (or compile) every law and the loop once
-        simulate(scenario.with_overrides({"time.duration_s": 0.002}))
+    warm_up(jobs.variants.values(), engine)  # load (or compile) every law and the loop once
     n = processes or os.cpu_count() or 1
     out = PairedRuns([], {})
 
@@ -532,11 +572,13 @@ def run_comparison(
     keep: Iterable[str] = (PAPER_OPERATOR,),
     processes: int | None = None,
     progress: Callable[[RunSummary], None] | None = None,
+    engine: MujocoTable | None = None,
 ) -> PairedRuns:
     """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators,
-    the controls made from ``controls`` (:func:`time_mean_gains`)."""
+    the controls made from ``controls`` (:func:`time_mean_gains`); on MuJoCo with ``engine``'s
+    settings if given (:func:`run_paired`)."""
     variants = {label: controller_scenario(base, label, controls) for label in CONTROLLERS}
-    return run_paired(variants, operator_labels(n_humans), keep, processes, progress)
+    return run_paired(variants, operator_labels(n_humans), keep, processes, progress, engine)
 
 
 def metric_values(

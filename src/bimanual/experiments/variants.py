@@ -28,7 +28,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bimanual.control import controller_names, get_controller
 from bimanual.errors import InputError
@@ -44,6 +44,9 @@ from bimanual.scenario.loading import Scenario
 from bimanual.scenario.overrides import parse_overrides
 from bimanual.sim.results import Results
 from bimanual.versions import provenance, software_versions
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.settings import MujocoTable
 
 #: The metrics of each run (columns of ``runs.csv``) that the statistics compare: the
 #: whole run's distance error and joint error (the paper's Fig. 7 and 8 measures the
@@ -62,6 +65,11 @@ MAGNITUDE_METRICS: Sequence[str] = descriptors.Live(
 ERROR_EFFORT = ("steady_mean_abs_distance_error_m", "steady_torque_rate_rms_nm_per_s")
 #: Label of a variant's own scenario operator in the tables.
 SCENARIO_OPERATOR = cmp.PAPER_OPERATOR
+#: What the report calls each plant (a result's ``backend``).
+PLANTS = {
+    "analytic": "the analytic model (`--backend analytic`)",
+    "mujoco": "MuJoCo with the official iCub and a rigid ball in contact (`--backend mujoco`)",
+}
 #: Overrides a variant may not make: they would unpair the runs or change what is measured.
 _SHARED_KEYS = ("time.duration_s", "time.control_rate_hz", "seed")
 
@@ -123,18 +131,22 @@ def parse_variant(text: str) -> Variant:
 
 
 def variant_scenarios(
-    base: Scenario, variants: Sequence[Variant], processes: int | None = None
+    base: Scenario,
+    variants: Sequence[Variant],
+    processes: int | None = None,
+    engine: MujocoTable | None = None,
 ) -> dict[str, Scenario]:
     """Each variant's checked scenario, by label (refuses fewer than two or repeated labels).
 
     A control is made from ``base``'s ``[controller.fuzzy]`` table; ``fuzzy-mean`` first runs
     the fuzzy controller on the calibration's training operators
-    (:data:`~bimanual.experiments.calibration.DEFAULT_TRAINING_SEEDS`).
+    (:data:`~bimanual.experiments.calibration.DEFAULT_TRAINING_SEEDS`), on the plant the
+    comparison runs on (MuJoCo with ``engine``'s settings, or the analytic model if None).
     """
     if len(variants) < 2:
         raise InputError("compare needs at least two --variant (the first is the reference)")
     out: dict[str, Scenario] = {}
-    controls = _controls(base, variants, processes)
+    controls = _controls(base, variants, processes, engine)
     for v in variants:
         if v.label in out:
             raise InputError(f"variant label {v.label!r} is used twice")
@@ -149,7 +161,10 @@ def variant_scenarios(
 
 
 def _controls(
-    base: Scenario, variants: Sequence[Variant], processes: int | None
+    base: Scenario,
+    variants: Sequence[Variant],
+    processes: int | None,
+    engine: MujocoTable | None = None,
 ) -> cmp.FuzzyControls | None:
     """What the variants' controls need of ``base``'s fuzzy controller (None: no control)."""
     named = {v.control for v in variants if v.control is not None}
@@ -160,13 +175,14 @@ def _controls(
             f"variant {sorted(named)[0]!r}: the scenario has no [controller.fuzzy] table"
         )
     if "fuzzy-mean" in named:
-        return cmp.time_mean_gains(base, DEFAULT_TRAINING_SEEDS, processes)
+        return cmp.time_mean_gains(base, DEFAULT_TRAINING_SEEDS, processes, engine)
     return cmp.FuzzyControls(cmp.fuzzy_range(base))
 
 
 @dataclass(frozen=True)
 class CompareConfig:
-    """What ``bimanual compare`` runs."""
+    """What ``bimanual compare`` runs (on MuJoCo with ``engine``'s settings if given, else on
+    the analytic model)."""
 
     base: Scenario
     variants: tuple[Variant, ...]
@@ -174,11 +190,26 @@ class CompareConfig:
     scenario_operator: bool = True
     processes: int | None = None
     keep: tuple[str, ...] = ()  # operators whose runs are kept whole (``--save-runs``)
+    engine: MujocoTable | None = None
+
+    @property
+    def backend(self) -> str:
+        """The plant's name: ``"analytic"`` or ``"mujoco"``."""
+        return "analytic" if self.engine is None else "mujoco"
 
     @cached_property
     def scenarios(self) -> dict[str, Scenario]:
         """Each variant's checked scenario, by label (:func:`variant_scenarios`, once)."""
-        return variant_scenarios(self.base, self.variants, self.processes)
+        scenarios = variant_scenarios(self.base, self.variants, self.processes, self.engine)
+        if self.engine is not None:
+            from bimanual.backends.mujoco.closed_loop import check_supported
+
+            for label, scenario in scenarios.items():
+                try:
+                    check_supported(scenario)
+                except InputError as exc:
+                    raise InputError(f"variant {label!r} on mujoco: {exc}") from None
+        return scenarios
 
     def check_keep(self) -> None:
         """Refuse a ``--save-runs`` operator that is not one of :meth:`operators`."""
@@ -203,6 +234,9 @@ def compare(
 
     ``kept(operator, variant, results)`` receives the whole run of every operator named in
     ``config.keep`` (refused if not one of :meth:`CompareConfig.operators`), once all have run.
+    Every run is on ``config``'s plant (:attr:`CompareConfig.backend`), which the result
+    names under ``backend`` (and, on MuJoCo, the engine's settings under ``engine``); the
+    rows have the same fields on either plant.
 
     The result is what ``summary.json`` holds: one row per run (:meth:`RunSummary.row
     <bimanual.experiments.comparison.RunSummary.row>`, the variant's label under
@@ -215,13 +249,17 @@ def compare(
         keep=config.keep,
         processes=config.processes,
         progress=progress,
+        engine=config.engine,
     )
     runs = paired.summaries
     if kept is not None:
         for (operator, variant), results in paired.recordings.items():
             kept(operator, variant, results)
     labels = list(config.scenarios)
+    engine = {} if config.engine is None else {"engine": config.engine.model_dump(mode="json")}
     return {
+        "backend": config.backend,
+        **engine,
         "base_scenario": config.base.raw,  # with the command's --set applied
         "variants": {v.label: v.shown() for v in config.variants},
         "controllers": {label: controller_summary(sc) for label, sc in config.scenarios.items()},
@@ -356,6 +394,8 @@ def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str
     """The variants, their outcomes and one paired table per metric, as Markdown."""
     labels = list(result["variants"])
     lines = ["# Paired comparison", ""]
+    if "backend" in result:
+        lines += [f"Plant: {PLANTS.get(result['backend'], result['backend'])}.", ""]
     for label, overrides in result["variants"].items():
         shown = "; ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items()) or "(base)"
         lines.append(f"- **{label}**: {shown}")
