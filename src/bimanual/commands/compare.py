@@ -14,6 +14,8 @@ from bimanual.scenario.overrides import PAPER, add_scenario, parse_overrides
 
 #: The plants ``--backend`` names (``both`` runs each).
 BACKENDS = ("analytic", "mujoco")
+#: The metric that ranks the variants on each plant (``--backend both``).
+DEFAULT_RANK_METRIC = "steady_mean_abs_distance_error_m"
 
 _EPILOG = """\
 variants: 'LABEL: KEY=VALUE; KEY=VALUE' (values in TOML syntax), a controller's name, or
@@ -69,6 +71,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         default="analytic",
         help="the plant of every run: the analytic model (default), MuJoCo with the official "
         "iCub (needs the [mujoco] extra), or both, with what carries over between them",
+    )
+    parser.add_argument(
+        "--rank-metric",
+        default=DEFAULT_RANK_METRIC,
+        metavar="COLUMN",
+        help="with --backend both: the runs.csv column the plants' rankings use "
+        "(default steady_mean_abs_distance_error_m; a metric of the comparison)",
     )
     parser.add_argument(
         "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
@@ -132,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
         print(markdown(result, metrics=("mean_abs_m",)), end="")
         print("\n" + paired_overview(result), end="")
     if len(results) > 1:
-        print("\n" + _write_carry_over(results, run_dir), end="")
+        print("\n" + _write_carry_over(results, run_dir, args.rank_metric), end="")
         print(f"\nwrote {args.out / 'report.md'} (what carries over), summary.json and")
         print(f"  each plant's comparison under {args.out / 'analytic'}, {args.out / 'mujoco'}")
     else:
@@ -153,6 +162,7 @@ def _configs(args: argparse.Namespace) -> dict[str, Any]:
     if args.processes is not None and args.processes < 1:
         raise InputError(f"--processes must be >= 1, got {args.processes}")
     plants = BACKENDS if args.backend == "both" else (args.backend,)
+    _check_rank_metric(args)
     if "mujoco" not in plants and args.engine is not None:
         raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco or both)")
     engine = None
@@ -180,7 +190,20 @@ def _configs(args: argparse.Namespace) -> dict[str, Any]:
     }
 
 
-def _write_carry_over(results: dict[str, dict[str, Any]], run_dir: RunDir) -> str:
+def _check_rank_metric(args: argparse.Namespace) -> None:
+    """Refuse a ``--rank-metric`` that is not a compared metric, or without both plants."""
+    from bimanual.errors import InputError
+    from bimanual.experiments.variants import METRICS
+
+    if args.rank_metric not in METRICS:
+        raise InputError(
+            f"--rank-metric {args.rank_metric!r}: not a compared metric ({', '.join(METRICS)})"
+        )
+    if args.backend != "both" and args.rank_metric != DEFAULT_RANK_METRIC:
+        raise InputError("--rank-metric: ranks the two plants (with --backend both)")
+
+
+def _write_carry_over(results: dict[str, dict[str, Any]], run_dir: RunDir, metric: str) -> str:
     """``report.md`` (what carries over, then where each plant's comparison is) and
     ``summary.json`` last; returns the section."""
     import json
@@ -189,7 +212,7 @@ def _write_carry_over(results: dict[str, dict[str, Any]], run_dir: RunDir) -> st
     from bimanual.experiments.variants import provenance_markdown
     from bimanual.rundir import SUMMARY
 
-    carry = carry_over(results)
+    carry = carry_over(results, metric)
     section = markdown(carry)
     links = "\n".join(f"- {plant}: [{plant}/report.md]({plant}/report.md)" for plant in results)
     head = "# Paired comparison on both plants\n\nEach plant's whole comparison:\n\n"
