@@ -28,11 +28,17 @@ def _rows(errors: dict[str, list[float | None]]) -> list[dict[str, Any]]:
 
 
 def _result(errors: dict[str, list[float | None]]) -> dict[str, Any]:
-    return {"variants": {v: {} for v in errors}, "operators": list(OPERATORS), "rows": _rows(errors)}
+    return {
+        "variants": {v: {} for v in errors},
+        "operators": list(OPERATORS),
+        "rows": _rows(errors),
+    }
 
 
 def test_a_lost_ball_ranks_below_every_completed_run_and_ties_share_ranks() -> None:
-    rows = _rows({"a": [1.0, 1.0, 2.0, 5.0], "b": [2.0, 1.0, None, 4.0], "c": [3.0, None, None, 3.0]})
+    rows = _rows(
+        {"a": [1.0, 1.0, 2.0, 5.0], "b": [2.0, 1.0, None, 4.0], "c": [3.0, None, None, 3.0]}
+    )
     ranks = operator_ranks(rows, ["a", "b", "c"], OPERATORS, METRIC)
     # o1: 1 < 2 < 3; o2: a = b tie for 1-2, c lost; o3: a first, b and c lost tie for 2-3
     expected = [[1, 2, 3], [1.5, 1.5, 3], [1, 2.5, 2.5], [3, 2, 1]]
@@ -79,6 +85,6 @@ def test_a_ranking_that_depends_on_the_operator_gives_an_interval_around_its_val
     for name in ("spearman", "kendall"):
         c = carry["correlation"][name]
         assert c["ci_low"] < c["ci_high"]  # the operators disagree: a real spread
-        assert -1.0 <= c["ci_low"] and c["ci_high"] <= 1.0
+        assert c["ci_low"] >= -1.0 and c["ci_high"] <= 1.0
     again = carry_over({"analytic": analytic, "mujoco": mujoco}, METRIC, n_bootstrap=500)
     assert again["correlation"] == carry["correlation"]  # seeded

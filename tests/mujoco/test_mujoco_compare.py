@@ -36,7 +36,9 @@ def test_compare_on_both_plants_runs_each_and_ranks_them(
     analytic, mujoco = _rows(out / "analytic" / "runs.csv"), _rows(out / "mujoco" / "runs.csv")
     assert list(analytic[0]) == list(mujoco[0])  # the same columns on either plant
     assert len(analytic) == len(mujoco) == 4  # 2 controllers x 2 operators
-    summaries = {p: json.loads((out / p / "summary.json").read_text()) for p in ("analytic", "mujoco")}
+    summaries = {
+        p: json.loads((out / p / "summary.json").read_text()) for p in ("analytic", "mujoco")
+    }
     assert summaries["analytic"]["backend"] == "analytic" and "engine" not in summaries["analytic"]
     assert summaries["mujoco"]["backend"] == "mujoco"
     assert summaries["mujoco"]["engine"] == engine.model_dump(mode="json")

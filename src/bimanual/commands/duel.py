@@ -39,6 +39,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", type=Path, default=Path("runs/duel"), help="output folder")
     add_study_arguments(parser)
     parser.add_argument(
+        "--backend",
+        choices=("analytic", "mujoco"),
+        default="analytic",
+        help="the plant of every trial and held-out run: the analytic model (default) or "
+        "MuJoCo with the official iCub (needs the [mujoco] extra)",
+    )
+    parser.add_argument(
+        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
+    )
+    parser.add_argument(
         "--overwrite",
         action="store_true",
         help="clear --out first and start the studies afresh (without it, the same command "
@@ -57,9 +67,11 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.controller)) < 2 or len(set(args.controller)) != len(args.controller):
         raise InputError("duel needs two or more different --controller")
+    engine = _engine(args)
     # Every argument is checked before --out is touched (--overwrite clears it).
     configs = {
-        c: study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}") for c in args.controller
+        c: _on_plant(study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}"), engine)
+        for c in args.controller
     }
     test = expand_operators(args.test_operators, "--test-operators")
     run_dir = open_out(args, "duel", SUMMARY, "controllers")
@@ -78,11 +90,39 @@ def run(args: argparse.Namespace) -> int:
             best[c] = trials[0] if trials else None
             if trials:
                 scenario = tuning.tuned_scenario(config, trials[0])
-                held_out[c] = tuning.evaluate(client, scenario, test)
+                held_out[c] = tuning.evaluate(client, scenario, test, engine)
     result = summarise(args, configs, studies, best, held_out, test)
     write(run_dir, result, configs, studies, best)
     print(f"\n{result['verdict']}\nwrote {args.out / 'report.md'}, summary.json, pareto.png")
     return 0
+
+
+def _engine(args: argparse.Namespace) -> Any:
+    """The MuJoCo engine's settings with ``--backend mujoco`` (None: the analytic model)."""
+    from bimanual.errors import InputError
+
+    if args.backend != "mujoco":
+        if args.engine is not None:
+            raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
+        return None
+    from bimanual.backends.mujoco import load_engine_config
+    from bimanual.backends.mujoco.library import mujoco
+
+    mujoco()  # the extra's one-line error before any work
+    return load_engine_config(args.engine)
+
+
+def _on_plant(config: Any, engine: Any) -> Any:
+    """The tuning ``config`` on MuJoCo with ``engine``'s settings (unchanged if None); a
+    scenario the engine does not model is refused here, before any trial."""
+    if engine is None:
+        return config
+    import dataclasses
+
+    from bimanual.backends.mujoco.closed_loop import check_supported
+
+    check_supported(config.base)
+    return dataclasses.replace(config, engine=engine)
 
 
 def summarise(
@@ -103,6 +143,8 @@ def summarise(
     effort = duel.paired(complete, objective.effort_metric) if error is not None else None
     return {
         "command": "duel",
+        "backend": first.backend,
+        **({} if first.engine is None else {"engine": first.engine.model_dump(mode="json")}),
         "controllers": list(configs),
         "scenario": str(args.scenario),
         "set": list(args.set),

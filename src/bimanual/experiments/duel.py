@@ -111,7 +111,8 @@ def markdown(result: Mapping[str, Any]) -> str:
     lines = [
         "# Duel: every controller tuned with the same budget, judged on held-out operators",
         "",
-        f"- scenario: `{result['scenario']}`; overrides: `{result['set'] or 'none'}`",
+        f"- scenario: `{result['scenario']}`; overrides: `{result['set'] or 'none'}`; "
+        f"plant: {result.get('backend', 'analytic')}",
         f"- budget: {result['trials']} finished trials each, sampler seed {result['seed']}, "
         f"objective: mean `{objective['metric']}` over the training operators{penalty} "
         f"(a failed trial: {objective['failure_value']:g} x (1 + share of time not run))",

@@ -38,7 +38,7 @@ import time
 from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 import pyarrow as pa
@@ -65,6 +65,10 @@ from bimanual.scenario.overrides import PAPER_SCENARIO
 from bimanual.sim.run import ScenarioRuns, simulate
 from bimanual.tick.step import N_COLUMNS
 from bimanual.validation import Integer, KeyedError, StrictModel, Text, read_toml, validate
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.settings import MujocoTable
+    from bimanual.sim.results import Results
 
 #: Every metric column of a run's row: :data:`~bimanual.metrics.offline.METRIC_NAMES` and the
 #: ramp of each window (the scenario's periodic operator only; null for the others).
@@ -248,20 +252,43 @@ def _grids(spec: SweepSpec) -> list[list[Any]]:
     return grids
 
 
-def run_batch(base: Scenario, jobs: Sequence[Job]) -> BatchResult:
+class EngineRuns:
+    """Runs of one scenario on MuJoCo (``engine``'s settings), as :class:`~bimanual.sim.run
+    .ScenarioRuns` gives them on the analytic model: each run builds its world here, in the
+    process that runs it (a cluster's worker)."""
+
+    def __init__(self, scenario: Scenario, engine: MujocoTable) -> None:
+        from bimanual.backends.mujoco.closed_loop import check_supported
+
+        check_supported(scenario)
+        self.scenario = scenario
+        self.engine = engine
+
+    def simulate(self, source: Source | None = None, out: np.ndarray | None = None) -> Results:
+        """One run with ``source`` (``out`` is the analytic runs' buffer: not used here)."""
+        from bimanual.backends.mujoco.closed_loop import simulate_engine
+
+        return simulate_engine(self.scenario, self.engine, source)
+
+
+def run_batch(
+    base: Scenario, jobs: Sequence[Job], engine: MujocoTable | None = None
+) -> BatchResult:
     """Run ``jobs`` here, one after the other (a task of the cluster); one row per run.
 
     The runs of one point share its scenario and set-up (:class:`~bimanual.sim.run
     .ScenarioRuns`), and every run records into the batch's one buffer (its metrics are
     taken before the next run): the rows are those of :func:`run_job` to the bit.
+    ``engine``: the runs are on MuJoCo with these settings (:class:`EngineRuns`; None: on
+    the analytic model), their rows of the same columns.
     """
     start = time.perf_counter()
     out = BatchResult([])
-    points: dict[int, ScenarioRuns | _SetUpFailed | str] = {}
+    points: dict[int, ScenarioRuns | EngineRuns | _SetUpFailed | str] = {}
     buffers = _Buffers()
     for job in jobs:
         if job.point not in points:
-            points[job.point] = _point_runs(base, job)
+            points[job.point] = _point_runs(base, job, engine)
         row, ticks, loop_s = _run(points[job.point], job, buffers)
         out.rows.append(row)
         out.ticks += ticks
@@ -281,13 +308,15 @@ def _point_scenario(base: Scenario, job: Job) -> Scenario | str:
         return str(exc)
 
 
-def _point_runs(base: Scenario, job: Job) -> ScenarioRuns | _SetUpFailed | str:
+def _point_runs(
+    base: Scenario, job: Job, engine: MujocoTable | None = None
+) -> ScenarioRuns | EngineRuns | _SetUpFailed | str:
     """The runs of the point's scenario, or why the scenario (or its size) is refused."""
     scenario = _point_scenario(base, job)
     if isinstance(scenario, str):
         return scenario
     try:
-        return ScenarioRuns(scenario)
+        return ScenarioRuns(scenario) if engine is None else EngineRuns(scenario, engine)
     except Exception as exc:  # its runs fail, each a row with the reason, as run_job's would
         return _SetUpFailed(scenario, f"{type(exc).__name__}: {exc}")
 
@@ -325,7 +354,7 @@ def run_job(scenario: Scenario | str, job: Job) -> tuple[dict[str, Any], int, fl
 
 
 def _run(
-    runs: ScenarioRuns | _SetUpFailed | str, job: Job, buffers: _Buffers | None
+    runs: ScenarioRuns | EngineRuns | _SetUpFailed | str, job: Job, buffers: _Buffers | None
 ) -> tuple[dict[str, Any], int, float]:
     """:func:`run_job` on the point's runs, recording into ``buffers`` if given."""
     row: dict[str, Any] = {
@@ -478,10 +507,15 @@ def check_metric(metric: str, where: str) -> None:
         )
 
 
-def warm(scenarios: Sequence[Scenario]) -> None:
-    """Load (or compile) the loop and every law of ``scenarios``: a 2-tick run of each."""
+def warm(scenarios: Sequence[Scenario], engine: MujocoTable | None = None) -> None:
+    """Load (or compile) the loop and every law of ``scenarios``: a 2-tick run of each (on
+    MuJoCo with ``engine``'s settings if given)."""
     for scenario in scenarios:
-        simulate(scenario.with_overrides({"time.duration_s": 2 * scenario.dt}))
+        short = scenario.with_overrides({"time.duration_s": 2 * scenario.dt})
+        if engine is None:
+            simulate(short)
+        else:
+            EngineRuns(short, engine).simulate()
 
 
 def warm_scenarios(sweep: Sweep) -> list[Scenario]:

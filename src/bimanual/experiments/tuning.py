@@ -45,6 +45,7 @@ is as repeatable as a fresh one.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 import os
@@ -56,7 +57,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import optuna
 import tomlkit
@@ -75,6 +76,9 @@ from bimanual.experiments.sweep import (
 )
 from bimanual.resources import check_count
 from bimanual.scenario.loading import Scenario
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.settings import MujocoTable
 from bimanual.scenario.tables import EXTENDS
 from bimanual.validation import StrictModel, Text, read_toml, validate
 
@@ -179,6 +183,12 @@ class TuneConfig:
     study_name: str
     seed: int = 1
     in_flight: int | None = None
+    engine: MujocoTable | None = None  # the runs' plant: MuJoCo with these settings, or None
+
+    @property
+    def backend(self) -> str:
+        """The plant's name: ``"analytic"`` or ``"mujoco"``."""
+        return "analytic" if self.engine is None else "mujoco"
 
     @property
     def controller(self) -> str:
@@ -193,6 +203,7 @@ class TuneConfig:
             "train": list(self.train),
             "objective": vars(self.objective),
             "base_scenario": dict(self.base.raw),
+            **({} if self.engine is None else {"engine": self.engine.model_dump(mode="json")}),
         }
 
 
@@ -417,7 +428,7 @@ def _tune(
     missing = config.trials - len(completed(study))
     if missing <= 0:
         return study
-    cluster.warm_up(client, lambda: warm([config.base]))
+    cluster.warm_up(client, lambda: warm([config.base], config.engine))
     [base] = client.scatter([config.base], broadcast=True, hash=False)
     in_flight = config.in_flight or cluster.n_workers(client)
     planned = config.base.config.time.duration_s
@@ -429,7 +440,7 @@ def _tune(
     def submit() -> None:
         trial = _ask(study)
         jobs = trial_jobs(config, trial.number, _suggest(trial, config.params))
-        future = client.submit(run_batch, base, jobs, pure=False)
+        future = client.submit(run_batch, base, jobs, config.engine, pure=False)
         asked.append(trial)
         trial_of[future.key] = trial
         queue.add(future)
@@ -560,13 +571,23 @@ def check_disjoint(train: Sequence[str], test: Sequence[str]) -> None:
         )
 
 
-def evaluate(client: Any, scenario: Scenario, operators: Sequence[str]) -> list[dict[str, Any]]:
-    """Rows of ``scenario`` run on each of ``operators`` (one task per operator batch)."""
+def evaluate(
+    client: Any,
+    scenario: Scenario,
+    operators: Sequence[str],
+    engine: MujocoTable | None = None,
+) -> list[dict[str, Any]]:
+    """Rows of ``scenario`` run on each of ``operators`` (one task per operator batch), on
+    MuJoCo with ``engine``'s settings if given."""
     seed = scenario.config.seed
     jobs = [Job(0, {}, {}, o, seed) for o in operators]
     size = cluster.batch_size(len(jobs), cluster.n_workers(client))
     results = cluster.map_batches(
-        client, run_batch, scenario, cluster.batches(jobs, size), lambda _i, _r: None
+        client,
+        functools.partial(run_batch, engine=engine),
+        scenario,
+        cluster.batches(jobs, size),
+        lambda _i, _r: None,
     )
     return [row for r in results for row in r.rows]
 
