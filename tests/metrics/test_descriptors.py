@@ -46,20 +46,27 @@ def test_the_registry_lists_exactly_the_keys_run_metrics_writes(
     registry's keys in its order: the descriptors and the kernels agree."""
     got = run_metrics(_recording(1500, finite), DT, period_s=period_s)
     assert tuple(got) == descriptors.flat_names(period_s is not None)
-    assert len(got) == 2 + 3 * (16 + 5 * 8 + (2 if period_s else 0))
+    # per window: 16 pooled built-ins, 5 per-joint ones (pooled + 7 joints), the ramp's 2,
+    # then the added palm tilt (bimanual.metrics.grasp), last
+    assert len(got) == 2 + 3 * (16 + 5 * 8 + (2 if period_s else 0) + 1)
+    assert list(got)[-1] == "steady.rms_follower_palm_tilt_rad"
 
 
-def test_every_builtin_descriptor_is_complete() -> None:
-    """Each unit matches its name's ending; each kernel names a function of the metrics;
-    each headline window is one of its windows."""
+def test_every_registered_descriptor_is_complete() -> None:
+    """Each unit matches its name's ending; each built-in kernel names a function of the
+    metrics, each added one is a function with its running form (streamed runs write it);
+    each headline window is one of its windows. The added ones by default are the grasp's."""
     for m in descriptors.metrics():
         suffix = next(s for s in sorted(UNIT_OF_SUFFIX, key=len, reverse=True)
                       if m.name.endswith(s))  # fmt: skip
         assert m.unit == UNIT_OF_SUFFIX[suffix], m.name
-        assert isinstance(m.kernel, str)
-        module, _, function = m.kernel.rpartition(".")
-        assert callable(getattr(importlib.import_module(module), function)), m.kernel
+        if isinstance(m.kernel, str):
+            module, _, function = m.kernel.rpartition(".")
+            assert callable(getattr(importlib.import_module(module), function)), m.kernel
+        else:
+            assert callable(m.kernel) and m.running is not None, m.name
         assert set(m.headline) <= set(m.windows) and m.formula and m.caption
+    assert [m.name for m in descriptors.added()] == ["rms_follower_palm_tilt_rad"]
 
 
 def test_the_consumers_constants_are_the_descriptors() -> None:
@@ -68,7 +75,8 @@ def test_the_consumers_constants_are_the_descriptors() -> None:
 
     assert "steady.mean_abs_distance_error_m" in cmp.HEADLINE_METRICS
     assert cmp.HEADLINE_METRICS[-1] == "startup.max_abs_distance_error_m"
-    assert len(cmp.HEADLINE_METRICS) == 11
+    assert cmp.HEADLINE_METRICS[-2] == "steady.rms_follower_palm_tilt_rad"  # the added, last
+    assert len(cmp.HEADLINE_METRICS) == 12
     assert list(reproduction.STATISTICS)[-1] == "mean_abs_m"
     assert set(cmp.HEADLINE_FIELDS) - set(reproduction.STATISTICS) == {
         "steady_distance_error_drift_m",
@@ -76,6 +84,9 @@ def test_the_consumers_constants_are_the_descriptors() -> None:
     }
     assert reproduction.STATISTICS["steady_rms_force_error_n"] == (
         "squeeze-force error F - F0, RMS, steady window [N]"
+    )
+    assert reproduction.STATISTICS["steady_rms_follower_palm_tilt_rad"] == (
+        "follower palm's tilt off facing the ball, RMS, steady window [rad]"
     )
 
 
@@ -153,6 +164,12 @@ def test_an_added_metric_reaches_every_consumer(
     assert written[f"steady.{NAME}"] == pytest.approx(float(steady.max()), rel=1e-12)
     assert written[f"all.{NAME}"] == pytest.approx(float(speed.max()), rel=1e-12)
     assert list(written)[-1] == f"steady.{NAME}"  # after the built-in metrics
+    # the palm tilt registered by default (bimanual.metrics.grasp): the RMS of the recorded
+    # tilt over the steady rows, numpy's
+    tilt = results["palm_tilt_f"][t >= 1.0 - 0.5 * base.dt]
+    assert tilt.size == 501 and np.any(tilt != 0.0)
+    want_tilt = float(np.sqrt(np.mean(tilt**2)))
+    assert written["steady.rms_follower_palm_tilt_rad"] == pytest.approx(want_tilt, rel=1e-12)
     # streamed in chunks, the running form gives the same
     running = RunningMetrics(base.dt)
     for start in range(0, len(results.data), 333):
@@ -162,6 +179,8 @@ def test_an_added_metric_reaches_every_consumer(
     summary = cmp.RunSummary.of("paper", "fuzzy", results)
     assert getattr(summary, FIELD) == written[f"steady.{NAME}"]
     assert summary.row()[FIELD] == written[f"steady.{NAME}"]
+    tilt_field = "steady_rms_follower_palm_tilt_rad"
+    assert getattr(summary, tilt_field) == written["steady.rms_follower_palm_tilt_rad"]
     assert cmp.HEADLINE_METRICS[-2] == f"steady.{NAME}"  # the steady ones, then the start-up's
     caption = "follower hand's peak speed, steady window [m/s]"
     assert reproduction.STATISTICS[FIELD] == caption
@@ -178,6 +197,7 @@ def test_an_added_metric_reaches_every_consumer(
     assert f"**{FIELD}** ({caption})" in (tmp_path / "compare" / "report.md").read_text()
     saved = json.loads((tmp_path / "compare" / "summary.json").read_text())
     assert FIELD in saved["statistics"] and FIELD in saved["rows"][0]
+    assert tilt_field in saved["statistics"] and tilt_field in saved["rows"][0]
 
 
 def test_an_unregistered_metric_is_gone(follower_peak_speed: descriptors.Metric) -> None:

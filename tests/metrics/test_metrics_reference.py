@@ -128,6 +128,8 @@ def ref_window(
         ramp = ref_ramp(t, d, period)
         out["distance_error_ramp_m"] = ramp
         out["distance_error_ramp_ratio"] = ref_ratio(ramp, ref_mean(np.abs(d)))
+    # the added metric registered by default (bimanual.metrics.grasp), after the built-ins
+    out["rms_follower_palm_tilt_rad"] = ref_rms(_col(data, "palm_tilt_f")[rows])
     return out
 
 
@@ -199,6 +201,7 @@ def test_runs_that_ended_early_agree(runs: list, rows: int) -> None:
         ("tau", 1000, 1e308),  # finite, but its rates overflow to inf
         ("tau_fb", 1200, np.nan),
         ("t", 2000, np.nan),
+        ("palm_tilt_f", 1500, np.nan),
     ],
 )
 def test_non_finite_samples_agree(runs: list, signal: str, row: int, value: float) -> None:

@@ -9,15 +9,29 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bimanual.metrics import descriptors
 from bimanual.metrics import offline as m
 from bimanual.metrics.window import pairwise_sum
 from bimanual.tick.step import N_COLUMNS
 
 ROOT = Path(__file__).resolve().parents[2]
+TILT = "rms_follower_palm_tilt_rad"
+
+
+def _tilt_rms(data: np.ndarray, rows: np.ndarray) -> float:
+    """The palm tilt's RMS over ``rows``, numpy's (NaN if none or not finite)."""
+    x = data[rows, m._SLICES["palm_tilt_f"].start]
+    return float(np.sqrt(np.mean(x * x))) if x.size and np.all(np.isfinite(x)) else np.nan
 
 
 def _checked(data: np.ndarray, dt: float, startup_s: float, period: float | None) -> dict:
-    return m._checked_run_metrics(data, dt, startup_s, m.Initial.from_recording(data), period)
+    """The definitions: the built-ins' checked evaluation, then the palm tilt registered by
+    default (:mod:`bimanual.metrics.grasp`), each window's rows by ``t < startup_s``."""
+    out = m._checked_run_metrics(data, dt, startup_s, m.Initial.from_recording(data), period)
+    early = data[:, 0] < startup_s - 0.5 * dt
+    for window, rows in (("all", np.ones_like(early)), ("startup", early), ("steady", ~early)):
+        out[f"{window}.{TILT}"] = _tilt_rms(data, rows)
+    return {name: out[name] for name in descriptors.flat_names(period is not None)}
 
 
 def _same(got: dict, want: dict) -> None:

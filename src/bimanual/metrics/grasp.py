@@ -10,8 +10,8 @@ the leader's hand, :func:`bimanual.tick.step._palm_tilt`), as its RMS over a win
 
 Importing this module registers the metric (:func:`bimanual.metrics.descriptors.register`):
 every later run's ``summary.json``, ``RunSummary`` and ``compare`` report then carry
-``steady.rms_follower_palm_tilt_rad``. It is not imported by the package yet: the metric
-tests pin the registry to the built-in metrics.
+``steady.rms_follower_palm_tilt_rad``. The package's ``__init__`` imports it, so every run
+has it (after the built-in metrics of each window).
 """
 
 from __future__ import annotations
