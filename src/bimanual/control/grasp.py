@@ -112,7 +112,11 @@ _N = 7
 #: of M^-1 J^T, J M^-1 J^T's factor, Lambda, a 7- and two 6-vectors, tau_0, the rotations.
 _LATCH, _SIGMA, _R0 = 1, 2, 3
 _M, _W, _A, _L, _Y, _C, _B, _T0 = 12, 61, 103, 139, 175, 182, 188, 194
-_U, _RD, _RE, _H, _MEMORY = 201, 204, 222, 231, 267
+_U, _RD, _RE, _H = 201, 204, 222, 231
+#: The task's errors (:func:`task_errors`): position, velocity, orientation, angular velocity.
+_EX, _EV, _EO, _EW, _MEMORY = 267, 270, 273, 276, 279
+#: The length of ``grasp_law``'s parameters (:func:`build_params`).
+N_PARAMS = 8 + 2 * _N
 #: The projector's regularisation of J M^-1 J^T, relative to its mean diagonal: keeps the
 #: factorisation alive at a singular 6-D Jacobian, negligible elsewhere (numerical, no tuning).
 _EPS = 1e-9
@@ -381,16 +385,13 @@ def orientation_error(view, memory, u, e):
     return rotation_log(Re, e)
 
 
-@kernel  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
-def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
-    """Law: ``tau_x = J_v^T F + J_w^T m + N^T tau_0``, no joint PD (module docstring).
-
-    ``params = [omega_a, omega_c, omega_t, omega_w, zeta, F_s, k_f, k_i, K_n (7), D_n (7)]``.
-    """
-    for j in range(_N):
-        kp_out[j] = 0.0
-        kd_out[j] = 0.0
-        tau_out[j] = 0.0
+@kernel
+def task_errors(view, memory):
+    r"""The task's errors into ``memory``: :math:`u` at ``_U``, :math:`x_d - x` at ``_EX``,
+    :math:`\dot x_d - J_v \hat{\dot q}` at ``_EV``, :math:`e_o` at ``_EO`` and
+    :math:`-J_\omega \hat{\dot q}` at ``_EW`` (the target's angular velocity taken as 0);
+    :math:`\Lambda_v, \Lambda_\omega` at ``_H`` (:func:`task_inertia`). False (nothing to
+    do) with the hands at one point or a singular model."""
     u = memory[_U : _U + 3]
     d = 0.0
     for r in range(3):
@@ -398,25 +399,41 @@ def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         d += u[r] * u[r]
     d = np.sqrt(d)
     if not d > 0.0 or not task_inertia(view, memory):
-        return
+        return False
     for r in range(3):
         u[r] /= d
     _latch(view, memory, u)
+    for r in range(3):
+        memory[_EX + r] = view[slots.TARGET + r] - view[slots.HAND + r]
+        v = 0.0
+        w = 0.0
+        for j in range(_N):
+            v += view[slots.JAC + _N * r + j] * view[slots.DQ + j]
+            w += view[slots.JAC_W + _N * r + j] * view[slots.DQ + j]
+        memory[_EV + r] = view[slots.TARGET_VEL + r] - v
+        memory[_EW + r] = -w
+    orientation_error(view, memory, u, memory[_EO : _EO + 3])
+    return True
+
+
+@kernel
+def task_torque(params, memory, e, de, view, dt, s_kv, s_dv, s_kw, s_dw, tau_out):
+    r"""``tau_out`` += the law's torque (module docstring) on :func:`task_errors`' errors,
+    the position block's stiffness and damping scaled by ``s_kv``, ``s_dv`` and the
+    orientation block's by ``s_kw``, ``s_dw`` (1 for ``grasp-impedance``: exact in floating
+    point, so its torque is the unscaled one bit for bit).
+
+    ``params = [omega_a, omega_c, omega_t, omega_w, zeta, F_s, k_f, k_i, K_n (7), D_n (7)]``.
+    """
+    u = memory[_U : _U + 3]
     zeta = params[4]
     Lam = memory[_H : _H + 36].reshape((6, 6))
     # --- position: K_v (x_d - x) + D_v (v_d - v)
-    ex = memory[_C : _C + 3]
-    ev = memory[_C + 3 : _C + 6]
-    for r in range(3):
-        ex[r] = view[slots.TARGET + r] - view[slots.HAND + r]
-        v = 0.0
-        for j in range(_N):
-            v += view[slots.JAC + _N * r + j] * view[slots.DQ + j]
-        ev[r] = view[slots.TARGET_VEL + r] - v
     force = memory[_B : _B + 3]
     damp = memory[_B + 3 : _B + 6]
-    _shaped(Lam, 0, u, params[0] * params[0], params[1] * params[1], ex, force)
-    _shaped(Lam, 0, u, 2.0 * zeta * params[0], 2.0 * zeta * params[1], ev, damp)
+    wa, wc = params[0], params[1]
+    _shaped(Lam, 0, u, wa * wa * s_kv, wc * wc * s_kv, memory[_EX : _EX + 3], force)
+    _shaped(Lam, 0, u, 2.0 * zeta * wa * s_dv, 2.0 * zeta * wc * s_dv, memory[_EV : _EV + 3], damp)
     f_n = -(view[slots.FORCE] * u[0] + view[slots.FORCE + 1] * u[1] + view[slots.FORCE + 2] * u[2])
     push = params[6] * (params[5] - f_n) + params[7] * memory[0]
     memory[0] += dt * (params[5] - f_n)
@@ -425,15 +442,10 @@ def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         for j in range(_N):
             tau_out[j] += view[slots.JAC + _N * r + j] * fr
     # --- orientation: J_r^-T(e_o) K_w e_o - D_w omega
-    eo = ex
-    orientation_error(view, memory, u, eo)
-    _shaped(Lam, 3, u, params[3] * params[3], params[2] * params[2], eo, force)
-    for r in range(3):
-        w = 0.0
-        for j in range(_N):
-            w += view[slots.JAC_W + _N * r + j] * view[slots.DQ + j]
-        ev[r] = -w
-    _shaped(Lam, 3, u, 2.0 * zeta * params[3], 2.0 * zeta * params[2], ev, damp)
+    eo = memory[_EO : _EO + 3]
+    wt, ww = params[2], params[3]
+    _shaped(Lam, 3, u, ww * ww * s_kw, wt * wt * s_kw, eo, force)
+    _shaped(Lam, 3, u, 2.0 * zeta * ww * s_dw, 2.0 * zeta * wt * s_dw, memory[_EW : _EW + 3], damp)
     Ji = memory[_RD : _RD + 9].reshape((3, 3))  # R_d is used up
     right_jacobian_inverse(eo, Ji)
     for r in range(3):
@@ -451,6 +463,20 @@ def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
     for j in range(_N):
         tau0[j] = params[8 + j] * e[j] + params[8 + _N + j] * de[j]
     _null_space(view, memory, tau0, tau_out)
+
+
+@kernel  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
+def grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
+    """Law: ``tau_x = J_v^T F + J_w^T m + N^T tau_0``, no joint PD (module docstring).
+
+    ``params = [omega_a, omega_c, omega_t, omega_w, zeta, F_s, k_f, k_i, K_n (7), D_n (7)]``.
+    """
+    for j in range(_N):
+        kp_out[j] = 0.0
+        kd_out[j] = 0.0
+        tau_out[j] = 0.0
+    if task_errors(view, memory):
+        task_torque(params, memory, e, de, view, dt, 1.0, 1.0, 1.0, 1.0, tau_out)
 
 
 def phase_margin(bandwidth: float, zeta: float, delay: float) -> float:
