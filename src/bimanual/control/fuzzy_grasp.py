@@ -122,7 +122,7 @@ def fuzzy_grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
 
 
 class FuzzyGraspTable(StrictModel):
-    """The scenario's ``[controller.fuzzy_grasp]`` table (the impedance is ``[controller.grasp]``)."""
+    """The scenario's ``[controller.fuzzy_grasp]`` table (the impedance: ``[controller.grasp]``)."""
 
     owner: ClassVar[str | None] = "fuzzy-grasp controller"
 
@@ -174,7 +174,10 @@ class FuzzyGraspTable(StrictModel):
             dkd_fis=self.dkd_fis,
             defuzz=self.defuzz,
             e_scale_rad=(self.position_e_scale_m, self.orientation_e_scale_rad),
-            de_scale_rad_per_s=(self.position_de_scale_m_per_s, self.orientation_de_scale_rad_per_s),
+            de_scale_rad_per_s=(
+                self.position_de_scale_m_per_s,
+                self.orientation_de_scale_rad_per_s,
+            ),
             dkp_max_nm_per_rad=scales * N_BLOCKS,
             dkd_max_nm_s_per_rad=damps * N_BLOCKS,
         )
@@ -203,9 +206,10 @@ def check_delay(config: ControllerConfig, delay: float) -> None:
     unscaled loops, then at every point of the scale box's grid: a loop of bandwidth
     :math:`\\omega\\sqrt\\kappa` and damping ratio :math:`\\zeta\\delta/\\sqrt\\kappa`.
 
-    Raises :class:`~bimanual.validation.KeyedError` naming
-    ``controller.fuzzy_grasp.stiffness_scale_max`` (or ``damping_scale_max``) when a scaled
-    loop keeps less than ``min_phase_margin_deg`` under ``delay`` [s].
+    Raises :class:`~bimanual.validation.KeyedError` naming the box's side at fault
+    (``controller.fuzzy_grasp.stiffness_scale_max``, ``damping_scale_min`` or
+    ``damping_scale_max``, :func:`_at_fault`) when a scaled loop keeps less than
+    ``min_phase_margin_deg`` under ``delay`` [s].
     """
     grasp.check_delay(config, delay)
     g: grasp.GraspTable = config.table("grasp")
@@ -221,14 +225,32 @@ def check_delay(config: ControllerConfig, delay: float) -> None:
                     zeta = g.damping_ratio * delta / math.sqrt(kappa)
                     margin = grasp.phase_margin(w * math.sqrt(kappa), zeta, delay)
                     if margin < need:
-                        at = "stiffness" if grasp.phase_margin(w, zeta, 0.0) >= need else "damping"
+                        at = _at_fault(g, w, delay, need, kappas[0], delta, delta == deltas[0])
                         raise KeyedError(
-                            f"controller.fuzzy_grasp.{at}_scale_max",
+                            f"controller.fuzzy_grasp.{at}",
                             f"at stiffness x {kappa:.3g}, damping x {delta:.3g} the loop of "
                             f"{key} keeps {math.degrees(margin):.1f} deg of phase margin under "
                             f"the controller's {1e3 * delay:g} ms delay, below "
                             f"controller.grasp.min_phase_margin_deg = {g.min_phase_margin_deg:g}",
                         )
+
+
+def _at_fault(
+    g: grasp.GraspTable,
+    w: float,
+    delay: float,
+    need: float,
+    kappa_min: float,
+    delta: float,
+    lowest: bool,
+) -> str:
+    """The key of the box's side at fault for a failing point at damping scale ``delta``:
+    the stiffness's top if the point's damping holds at the lowest stiffness, else the
+    damping's bottom (``lowest``) or top."""
+    zeta = g.damping_ratio * delta / math.sqrt(kappa_min)
+    if grasp.phase_margin(w * math.sqrt(kappa_min), zeta, delay) >= need:
+        return "stiffness_scale_max"
+    return "damping_scale_min" if lowest else "damping_scale_max"
 
 
 CONTROLLER = register(
