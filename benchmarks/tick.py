@@ -95,6 +95,7 @@ BASELINES = (
     "sliding-mode",
     "impedance",
     "grasp-impedance",
+    "fuzzy-grasp",
 )
 BASELINE_TARGET = 2.0
 
