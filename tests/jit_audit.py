@@ -34,6 +34,7 @@ RUNS: tuple[dict[str, Any], ...] = (
     {"controller.name": "sliding-mode"},
     {"controller.name": "impedance"},
     {"controller.name": "grasp-impedance"},
+    {"controller.name": "fuzzy-grasp"},
     {"controller.name": "gain-schedule"},
     {"follower.servo": "implicit"},
     {"leader.ik": "clik"},

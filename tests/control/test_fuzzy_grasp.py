@@ -93,8 +93,8 @@ def test_the_scales_are_the_rule_bases_outputs_within_their_range(
         kappa = memory[fuzzy_grasp._OUT : fuzzy_grasp._OUT + 2]
         delta = memory[fuzzy_grasp._OUT + 2 : fuzzy_grasp._OUT + 4]
         # the inputs are the errors' norms the grasp law computed
-        assert x[0] == pytest.approx(np.linalg.norm(memory[grasp._EX : grasp._EX + 3]))
-        assert x[1] == pytest.approx(np.linalg.norm(memory[grasp._EO : grasp._EO + 3]))
+        assert x[0] == pytest.approx(np.linalg.norm(memory[grasp.EX : grasp.EX + 3]))
+        assert x[1] == pytest.approx(np.linalg.norm(memory[grasp.EO : grasp.EO + 3]))
         points = np.column_stack(
             [np.minimum(x[:2] / e_scale, 1.0), np.minimum(x[2:] / de_scale, 1.0)]
         )
@@ -117,7 +117,7 @@ def test_a_fixed_output_is_grasp_impedance_with_scaled_loops(paper: Scenario, mo
     fuzzy_law = fuzzy_grasp.CONTROLLER.compiled_law()
     grasp_law = grasp.CONTROLLER.compiled_law()
     g = paper.config.controller.table("grasp")
-    faster = {f"controller.grasp.{k}": 1.2 * getattr(g, k) for k in grasp._BANDWIDTHS}
+    faster = {f"controller.grasp.{k}": 1.2 * getattr(g, k) for k in grasp.BANDWIDTHS}
     faster["controller.grasp.damping_ratio"] = g.damping_ratio * 1.5 / 1.2
     pairs = (
         (_fuzzy(paper, **_box((1.0, 1.0), (1.0, 1.0))), _fuzzy(paper), 0.0),

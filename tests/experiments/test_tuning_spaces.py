@@ -39,7 +39,7 @@ def _tuned(base: Scenario) -> list[str]:
 def test_the_baselines_are_among_the_tuned(base: Scenario) -> None:
     """The test covers what it should: the baselines read parameters, and are tuned."""
     baselines = {"computed-torque", "slotine-li", "sliding-mode", "impedance", "gain-schedule"}
-    baselines |= {"grasp-impedance"}
+    baselines |= {"grasp-impedance", "fuzzy-grasp"}
     assert baselines | {"pd-ff", "fuzzy-pd-ff"} <= set(_tuned(base))
 
 

@@ -108,10 +108,10 @@ def fuzzy_grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         shared_inputs=float1(params, b, n + 4)[0] != 0.0,
     )
     x = memory[_IN : _IN + 2 * N_BLOCKS]
-    x[0] = _norm3(memory, grasp._EX)
-    x[1] = _norm3(memory, grasp._EO)
-    x[2] = _norm3(memory, grasp._EV)
-    x[3] = _norm3(memory, grasp._EW)
+    x[0] = _norm3(memory, grasp.EX)
+    x[1] = _norm3(memory, grasp.EO)
+    x[2] = _norm3(memory, grasp.EV)
+    x[3] = _norm3(memory, grasp.EW)
     kappa = memory[_OUT : _OUT + N_BLOCKS]
     delta = memory[_OUT + N_BLOCKS : _OUT + 2 * N_BLOCKS]
     k0, d0 = params[_NG : _NG + N_BLOCKS], params[_NG + N_BLOCKS : _BASE]
@@ -198,7 +198,7 @@ def build_params(config: ControllerConfig) -> np.ndarray:
 
 
 #: The bandwidths each block's scales multiply (grasp-impedance's keys).
-_BLOCK_BANDWIDTHS = (grasp._BANDWIDTHS[:2], grasp._BANDWIDTHS[2:])
+_BLOCK_BANDWIDTHS = (grasp.BANDWIDTHS[:2], grasp.BANDWIDTHS[2:])
 
 
 def check_delay(config: ControllerConfig, delay: float) -> None:

@@ -104,8 +104,9 @@ from pydantic import Field
 from bimanual._jit import kernel
 from bimanual.control import view as slots
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
+from bimanual.control.squeeze_posture import SqueezeAndPosture
 from bimanual.robot.dynamics import cholesky_factor, cholesky_substitute
-from bimanual.validation import KeyedError, NonNegative, Positive, StrictModel, joints
+from bimanual.validation import KeyedError, Positive
 
 _N = 7
 #: The law's memory: the integral, the latch, sigma, R_0, then scratch: M's factor, the rows
@@ -114,7 +115,7 @@ _LATCH, _SIGMA, _R0 = 1, 2, 3
 _M, _W, _A, _L, _Y, _C, _B, _T0 = 12, 61, 103, 139, 175, 182, 188, 194
 _U, _RD, _RE, _H = 201, 204, 222, 231
 #: The task's errors (:func:`task_errors`): position, velocity, orientation, angular velocity.
-_EX, _EV, _EO, _EW, _MEMORY = 267, 270, 273, 276, 279
+EX, EV, EO, EW, _MEMORY = 267, 270, 273, 276, 279
 #: The length of ``grasp_law``'s parameters (:func:`build_params`).
 N_PARAMS = 8 + 2 * _N
 #: The projector's regularisation of J M^-1 J^T, relative to its mean diagonal: keeps the
@@ -122,8 +123,8 @@ N_PARAMS = 8 + 2 * _N
 _EPS = 1e-9
 
 
-class GraspTable(StrictModel):
-    """The scenario's ``[controller.grasp]`` table."""
+class GraspTable(SqueezeAndPosture):
+    """The scenario's ``[controller.grasp]`` table (and :class:`SqueezeAndPosture`'s)."""
 
     owner: ClassVar[str | None] = "grasp-impedance controller"
 
@@ -142,17 +143,6 @@ class GraspTable(StrictModel):
     damping_ratio: Positive = Field(description="[-] zeta of every task direction's loop")
     min_phase_margin_deg: Positive = Field(
         description="[deg] the stability rule: each loop's phase margin under the delay"
-    )
-    squeeze_force_n: Positive = Field(description="[N] F_s, the squeeze force's set point")
-    force_gain: NonNegative = Field(description="[-] k_f, proportional gain of the force loop")
-    force_integral_gain_per_s: NonNegative = Field(
-        description="[1/s] k_i, integral gain of the force loop"
-    )
-    nullspace_stiffness_nm_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
-        description="[N m/rad] per joint, K_n: the null-space posture servo towards q_d"
-    )
-    nullspace_damping_nm_s_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
-        description="[N m s/rad] per joint, D_n"
     )
 
 
@@ -387,9 +377,9 @@ def orientation_error(view, memory, u, e):
 
 @kernel
 def task_errors(view, memory):
-    r"""The task's errors into ``memory``: :math:`u` at ``_U``, :math:`x_d - x` at ``_EX``,
-    :math:`\dot x_d - J_v \hat{\dot q}` at ``_EV``, :math:`e_o` at ``_EO`` and
-    :math:`-J_\omega \hat{\dot q}` at ``_EW`` (the target's angular velocity taken as 0);
+    r"""The task's errors into ``memory``: :math:`u` at ``_U``, :math:`x_d - x` at ``EX``,
+    :math:`\dot x_d - J_v \hat{\dot q}` at ``EV``, :math:`e_o` at ``EO`` and
+    :math:`-J_\omega \hat{\dot q}` at ``EW`` (the target's angular velocity taken as 0);
     :math:`\Lambda_v, \Lambda_\omega` at ``_H`` (:func:`task_inertia`). False (nothing to
     do) with the hands at one point or a singular model."""
     u = memory[_U : _U + 3]
@@ -404,15 +394,15 @@ def task_errors(view, memory):
         u[r] /= d
     _latch(view, memory, u)
     for r in range(3):
-        memory[_EX + r] = view[slots.TARGET + r] - view[slots.HAND + r]
+        memory[EX + r] = view[slots.TARGET + r] - view[slots.HAND + r]
         v = 0.0
         w = 0.0
         for j in range(_N):
             v += view[slots.JAC + _N * r + j] * view[slots.DQ + j]
             w += view[slots.JAC_W + _N * r + j] * view[slots.DQ + j]
-        memory[_EV + r] = view[slots.TARGET_VEL + r] - v
-        memory[_EW + r] = -w
-    orientation_error(view, memory, u, memory[_EO : _EO + 3])
+        memory[EV + r] = view[slots.TARGET_VEL + r] - v
+        memory[EW + r] = -w
+    orientation_error(view, memory, u, memory[EO : EO + 3])
     return True
 
 
@@ -432,8 +422,8 @@ def task_torque(params, memory, e, de, view, dt, s_kv, s_dv, s_kw, s_dw, tau_out
     force = memory[_B : _B + 3]
     damp = memory[_B + 3 : _B + 6]
     wa, wc = params[0], params[1]
-    _shaped(Lam, 0, u, wa * wa * s_kv, wc * wc * s_kv, memory[_EX : _EX + 3], force)
-    _shaped(Lam, 0, u, 2.0 * zeta * wa * s_dv, 2.0 * zeta * wc * s_dv, memory[_EV : _EV + 3], damp)
+    _shaped(Lam, 0, u, wa * wa * s_kv, wc * wc * s_kv, memory[EX : EX + 3], force)
+    _shaped(Lam, 0, u, 2.0 * zeta * wa * s_dv, 2.0 * zeta * wc * s_dv, memory[EV : EV + 3], damp)
     f_n = -(view[slots.FORCE] * u[0] + view[slots.FORCE + 1] * u[1] + view[slots.FORCE + 2] * u[2])
     push = params[6] * (params[5] - f_n) + params[7] * memory[0]
     memory[0] += dt * (params[5] - f_n)
@@ -442,10 +432,10 @@ def task_torque(params, memory, e, de, view, dt, s_kv, s_dv, s_kw, s_dw, tau_out
         for j in range(_N):
             tau_out[j] += view[slots.JAC + _N * r + j] * fr
     # --- orientation: J_r^-T(e_o) K_w e_o - D_w omega
-    eo = memory[_EO : _EO + 3]
+    eo = memory[EO : EO + 3]
     wt, ww = params[2], params[3]
     _shaped(Lam, 3, u, ww * ww * s_kw, wt * wt * s_kw, eo, force)
-    _shaped(Lam, 3, u, 2.0 * zeta * ww * s_dw, 2.0 * zeta * wt * s_dw, memory[_EW : _EW + 3], damp)
+    _shaped(Lam, 3, u, 2.0 * zeta * ww * s_dw, 2.0 * zeta * wt * s_dw, memory[EW : EW + 3], damp)
     Ji = memory[_RD : _RD + 9].reshape((3, 3))  # R_d is used up
     right_jacobian_inverse(eo, Ji)
     for r in range(3):
@@ -486,7 +476,7 @@ def phase_margin(bandwidth: float, zeta: float, delay: float) -> float:
     return math.atan(2.0 * zeta * crossover / bandwidth) - crossover * delay
 
 
-_BANDWIDTHS = (
+BANDWIDTHS = (
     "bandwidth_along_rad_per_s",
     "bandwidth_across_rad_per_s",
     "bandwidth_tilt_rad_per_s",
@@ -505,7 +495,7 @@ def check_delay(config: ControllerConfig, delay: float) -> None:
     """
     t: GraspTable = config.table("grasp")
     need = math.radians(t.min_phase_margin_deg)
-    for key in _BANDWIDTHS:
+    for key in BANDWIDTHS:
         w = math.sqrt(2.0) * getattr(t, key)  # the blocks' coupling, at most sqrt 2
         margin = phase_margin(w, t.damping_ratio, delay)
         if margin < need:
@@ -523,7 +513,7 @@ def check_delay(config: ControllerConfig, delay: float) -> None:
 def build_params(config: ControllerConfig) -> np.ndarray:
     """Pack ``[omega_a, omega_c, omega_t, omega_w, zeta, F_s, k_f, k_i, K_n, D_n]``."""
     t: GraspTable = config.table("grasp")
-    scalars = [getattr(t, key) for key in _BANDWIDTHS]
+    scalars = [getattr(t, key) for key in BANDWIDTHS]
     scalars += [t.damping_ratio, t.squeeze_force_n, t.force_gain, t.force_integral_gain_per_s]
     parts = [scalars, t.nullspace_stiffness_nm_per_rad, t.nullspace_damping_nm_s_per_rad]
     return np.ascontiguousarray(np.concatenate(parts), dtype=np.float64)

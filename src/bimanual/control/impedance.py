@@ -38,8 +38,9 @@ from pydantic import Field
 from bimanual._jit import kernel
 from bimanual.control import view as slots
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
+from bimanual.control.squeeze_posture import SqueezeAndPosture
 from bimanual.robot.dynamics import cholesky_factor, cholesky_solve, cholesky_substitute
-from bimanual.validation import NonNegative, Positive, StrictModel, joints
+from bimanual.validation import NonNegative, Positive
 
 _N = 7
 #: The law's memory: the force integral, then scratch (M's copy, M^-1 tau_0, M^-1 J^T,
@@ -47,8 +48,8 @@ _N = 7
 _M, _Y, _W, _A, _C, _MEMORY = 1, 50, 57, 78, 87, 90
 
 
-class ImpedanceTable(StrictModel):
-    """The scenario's ``[controller.impedance]`` table."""
+class ImpedanceTable(SqueezeAndPosture):
+    """The scenario's ``[controller.impedance]`` table (and :class:`SqueezeAndPosture`'s)."""
 
     owner: ClassVar[str | None] = "impedance controller"
 
@@ -57,17 +58,6 @@ class ImpedanceTable(StrictModel):
     )
     damping_n_s_per_m: tuple[NonNegative, NonNegative, NonNegative] = Field(
         description="[N s/m] D, the hand's damping along x, y, z"
-    )
-    squeeze_force_n: Positive = Field(description="[N] F_s, the squeeze force's set point")
-    force_gain: NonNegative = Field(description="[-] k_f, proportional gain of the force loop")
-    force_integral_gain_per_s: NonNegative = Field(
-        description="[1/s] k_i, integral gain of the force loop"
-    )
-    nullspace_stiffness_nm_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
-        description="[N m/rad] per joint, K_n: the null-space servo towards q_d"
-    )
-    nullspace_damping_nm_s_per_rad: joints(NonNegative) = Field(  # type: ignore[valid-type]
-        description="[N m s/rad] per joint, D_n"
     )
 
 
