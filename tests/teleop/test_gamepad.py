@@ -72,3 +72,39 @@ def test_opening_without_a_joystick_says_so(monkeypatch: pytest.MonkeyPatch) -> 
         pytest.skip("a joystick is attached to this machine")
     with pytest.raises(InputError, match=r"no joystick at index 0: SDL sees 0 joystick"):
         device.open()
+
+
+class _Session:
+    """The part of a session the gamepad reads: its state's reset count."""
+
+    def __init__(self) -> None:
+        self.resets = 0
+
+    def state(self) -> dict:
+        return {"resets": self.resets}
+
+
+def test_velocity_mode_starts_again_from_the_centre_after_a_reset() -> None:
+    session = _Session()
+    config = GamepadConfig(mode="velocity", dead_zone=0.0, speed_m_s=0.1, half_m=0.05)
+    device = GamepadDevice(session=session, config=config)  # type: ignore[arg-type]
+    for _ in range(50):  # full right for 50 polls of 4 ms: 0.1 m/s * 0.2 s = 20 mm
+        device.update([1.0, 0.0, 0.0, 0.0], 0.004)
+    assert device.position == pytest.approx((0.0, 0.02, 0.0))
+    session.resets = 1  # Reset (or Record): the leader is back at its home, device 0
+    assert device.update([0.0, 0.0, 0.0, 0.0], 0.004) == (0.0, 0.0, 0.0)
+    for _ in range(10):  # and the stick moves it from there: 4 mm
+        device.update([1.0, 0.0, 0.0, 0.0], 0.004)
+    assert device.position == pytest.approx((0.0, 0.004, 0.0))
+    # the count seen first is not a reset: a session already reset twice at the gamepad's start
+    late = GamepadDevice(session=session, config=config)  # type: ignore[arg-type]
+    late.position = (0.0, 0.01, 0.0)
+    assert late.update([0.0, 0.0, 0.0, 0.0], 0.004) == (0.0, 0.01, 0.0)
+
+
+def test_position_mode_is_the_stick_whatever_the_resets() -> None:
+    session = _Session()
+    device = GamepadDevice(session=session, config=GamepadConfig(dead_zone=0.0, half_m=0.05))  # type: ignore[arg-type]
+    device.update([0.5, 0.0, 0.0, 0.0], 0.004)
+    session.resets = 3
+    assert device.update([0.5, 0.0, 0.0, 0.0], 0.004) == pytest.approx((0.0, 0.025, 0.0))

@@ -8,7 +8,8 @@ Two modes:
 
 - ``position``: full deflection is the edge of the workspace, ``p_i = h s_i a_i``;
 - ``velocity``: full deflection is a speed, ``p_i <- clip(p_i + v s_i a_i dt, -h, h)``,
-  so the operator can release the stick and the hand stays where it is.
+  so the operator can release the stick and the hand stays where it is; a reset of the
+  session (Reset, Record) sets ``p`` back to 0, where the reset leader starts.
 
 with ``a_i`` the axis after the dead zone, ``s_i = +-1`` the axis sign, ``h`` the workspace
 half-width and ``v`` the full-deflection speed.
@@ -116,6 +117,7 @@ class GamepadDevice:
         self.config = config
         self.position: Vec3 = (0.0, 0.0, 0.0)
         self._joystick: Any = None
+        self._resets: Any = None  # the session's reset count last seen
 
     def open(self) -> None:
         """Open the joystick, or raise :class:`InputError` naming what SDL sees."""
@@ -149,15 +151,30 @@ class GamepadDevice:
         """A thread that polls at ``poll_hz`` until ``stop`` is set."""
         return threading.Thread(target=self._run, args=(stop,), name="teleop-gamepad")
 
+    def update(self, axes: list[float], dt: float) -> Vec3:
+        """The device position after one poll of ``dt`` [s] with the stick at ``axes``.
+
+        In velocity mode the integrated position starts again from the centre after a reset
+        of the session (its ``resets`` count changed): the reset leader is back at its home,
+        which is device position 0, and the stick moves it from there, not from where it
+        was before the reset.
+        """
+        if self.config.mode == "position":
+            self.position = position_from_axes(axes, self.config)
+            return self.position
+        resets = self.session.state().get("resets")
+        if resets != self._resets:
+            if self._resets is not None:
+                self.position = (0.0, 0.0, 0.0)
+            self._resets = resets
+        self.position = integrate_velocity(self.position, axes, self.config, dt)
+        return self.position
+
     def _run(self, stop: threading.Event) -> None:
         period = 1.0 / self.config.poll_hz
         seq = 0
         while not stop.is_set():
-            axes = self.read_axes()
-            if self.config.mode == "position":
-                self.position = position_from_axes(axes, self.config)
-            else:
-                self.position = integrate_velocity(self.position, axes, self.config, period)
-            self.session.submit(DeviceCommand(seq, self.position, time.monotonic_ns()))
+            position = self.update(self.read_axes(), period)
+            self.session.submit(DeviceCommand(seq, position, time.monotonic_ns()))
             seq += 1
             time.sleep(period)
