@@ -3,11 +3,13 @@
 One browser for the module (its window resized per check), over the fake backend (no
 compilation). Live: a Reset during a recording saves it first, every tick and both
 controllers of a switch; Record while paused says so and saves no empty run; the readout
-shows paused as a state; the keyboard's shortcuts and their help. Layout at 1920 x 1080 (the
-side panel full, the camera on the hands), 1280 x 800 (everything on screen) and 1024 x 700
-(the side panel scrolls to its last row). Replay: each plot's legend names the runs (or the
-joints), each view says its run's colour, and a magnification of the follower's deviation
-makes runs micrometres apart differ on screen by that factor.
+shows paused as a state; the keyboard's shortcuts and their help; the gains' plots in the
+controller's own units, changed with it. Layout at 1920 x 1080 (the side panel full, the
+camera on the hands), 1280 x 800 (everything on screen) and 1024 x 700 (the side panel
+scrolls to its last row). Replay: each plot's legend names the runs (or the joints), the
+gains are in the first run's controller's units, each view says its run's colour, and a
+magnification of the follower's deviation makes runs micrometres apart differ on screen by
+that factor.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from bimanual.teleop.viewer import ViewerServer
 
 from .fakes import FakeBackend
 from .test_browser_e2e import ARGS, CHROMIUM
-from .test_page_e2e import OFF_SCREEN_JS, WEBGL_ARGS
+from .test_page_e2e import FRAMES_JS, OFF_SCREEN_JS, WEBGL_ARGS
 
 pytestmark = pytest.mark.skipif(
     not Path(CHROMIUM).exists(), reason="Debian's chromium is not installed (.ci/run does)"
@@ -66,7 +68,9 @@ def live(browser: Any, tmp_path: Path) -> Iterator[tuple[TeleopApp, Any]]:
     """A started app over the fake backend (its loop a thread: the test reads its session)
     and a page on it with control."""
     config = AppConfig(port=0, out_dir=tmp_path / "runs", loop="thread")
-    app = TeleopApp(FakeBackend(), config, SafetyConfig(timeout_s=0.3))
+    backend = FakeBackend()
+    backend.controllers = (*backend.controllers, "computed-torque")  # type: ignore[assignment]
+    app = TeleopApp(backend, config, SafetyConfig(timeout_s=0.3))
     app.start()
     page = browser.new_page()
     try:
@@ -132,7 +136,9 @@ def test_record_while_paused_says_so_and_saves_no_empty_run(live: Any) -> None:
         "document.getElementById('notice').textContent.startsWith('Record: the session was reset')",
         timeout=5_000,
     )
-    time.sleep(0.3)  # the readout's next update
+    page.wait_for_function(  # the readout's next update
+        "document.getElementById('r-rec').textContent.startsWith('recording')", timeout=5_000
+    )
     readout = {k: page.inner_text(f"#r-{k}") for k in ("session", "outcome", "rec")}
     badge = page.inner_text("#run-state")
     recording_notice = page.inner_text("#notice")
@@ -151,6 +157,13 @@ def test_record_while_paused_says_so_and_saves_no_empty_run(live: Any) -> None:
     assert app.session.saved == [] and not (out.exists() and any(out.iterdir()))
 
 
+#: The titles of the gains' plots, Kp's and Kd's.
+GAIN_TITLES_JS = (
+    "() => ['kp', 'kd'].map((id) =>"
+    " document.querySelector(`.plot[data-plot=${id}] .plot-title`).textContent)"
+)
+
+
 def test_the_shortcuts_and_their_help(live: Any) -> None:
     app, page = live
     page.keyboard.press("?")
@@ -166,9 +179,18 @@ def test_the_shortcuts_and_their_help(live: Any) -> None:
     page.keyboard.press("r")
     time.sleep(0.5)
     resets = _state(page, "resets")
+    before = page.evaluate(GAIN_TITLES_JS)
+    page.select_option("#controller", "computed-torque")
+    page.wait_for_function("liveState().controller === 'computed-torque'", timeout=5_000)
+    page.wait_for_function(f"({GAIN_TITLES_JS})()[0] !== {json.dumps(before[0])}", timeout=5_000)
+    after = page.evaluate(GAIN_TITLES_JS)
+    print(f"gain plots' titles: {before} -> {after}")
     assert help_shown and help_hidden
     assert all(k in keys for k in ("space", "start / pause", "reset", "?"))
     assert resets == 0 and app.session.resets == 0
+    # each controller's gains in its own unit (ControllerSpec.gain_units)
+    assert before == ["follower Kp [N·m/rad]", "follower Kd [N·m·s/rad]"]
+    assert after == ["follower Kp [1/s²]", "follower Kd [1/s]"]
 
 
 #: The side panel's visible content's height over the panel's, the readout's last row's box,
@@ -205,11 +227,11 @@ def test_the_layout_at_a_monitor_a_laptop_and_a_small_window(live: Any) -> None:
     found = {}
     for width, height in ((1920, 1080), (1280, 800), (1024, 700)):
         page.set_viewport_size({"width": width, "height": height})
-        time.sleep(0.5)  # the resize observers' frame
+        page.evaluate(FRAMES_JS)  # the resize observers' frame
         found[width] = {**page.evaluate(LAYOUT_JS), "off": page.evaluate(OFF_SCREEN_JS)}
         if width == 1024:  # scroll the side panel to its end: the readout's last row shows
             page.evaluate("document.querySelector('aside').scrollTop = 1e6")
-            time.sleep(0.2)
+            page.evaluate(FRAMES_JS)
             found["scrolled"] = page.evaluate(LAYOUT_JS)
     print(json.dumps(found, indent=1))
     wide, laptop, small, scrolled = found[1920], found[1280], found[1024], found["scrolled"]
@@ -222,7 +244,7 @@ def test_the_layout_at_a_monitor_a_laptop_and_a_small_window(live: Any) -> None:
     assert top <= scrolled["last"][0] and scrolled["last"][1] <= min(bottom, 700) + 0.5  # ... to it
 
 
-def _run_dir(path: Path, deviation_rad: float) -> Path:
+def _run_dir(path: Path, deviation_rad: float, controller: str = "pd-ff") -> Path:
     """A 1 s run directory (1 kHz) of the facing pose; its follower's joints off by
     ``deviation_rad``: what the replay reads, without a simulation."""
     n = 1001
@@ -239,7 +261,7 @@ def _run_dir(path: Path, deviation_rad: float) -> Path:
     pq.write_table(pa.table(columns), path / "timeseries.parquet")
     summary = {
         "outcome": "completed",
-        "controller": "pd-ff",
+        "controller": controller,
         "events": [],
         "scenario": {"ball": {"radius_m": 0.035}},
     }
@@ -250,7 +272,10 @@ def _run_dir(path: Path, deviation_rad: float) -> Path:
 def test_the_replay_says_which_colour_is_which_run_and_magnifies_the_error(
     browser: Any, tmp_path: Path
 ) -> None:
-    runs = [_run_dir(tmp_path / "a-fixed", 0.0), _run_dir(tmp_path / "b-tuned", DEVIATION_RAD)]
+    runs = [
+        _run_dir(tmp_path / "a-fixed", 0.0, controller="computed-torque"),
+        _run_dir(tmp_path / "b-tuned", DEVIATION_RAD),
+    ]
     recordings, _ = read_runs(runs)
     server = ViewerServer(recordings, open_scene(True), port=0)
     server.start()
@@ -268,11 +293,12 @@ def test_the_replay_says_which_colour_is_which_run_and_magnifies_the_error(
             "[...document.querySelectorAll('.viewport .caption b')].map((b) =>"
             " [b.textContent, getComputedStyle(b).color])"
         )
+        titles = page.evaluate(GAIN_TITLES_JS)
         page.fill("#seek-t", "0.5")
         page.press("#seek-t", "Enter")
         plain = page.evaluate("replayHands()")
         page.select_option("#magnify", str(MAGNIFY))
-        time.sleep(0.2)
+        page.evaluate(FRAMES_JS)
         magnified = page.evaluate("replayHands()")
         caption = page.inner_text(".viewport:nth-child(2) .caption")
     finally:
@@ -290,6 +316,8 @@ def test_the_replay_says_which_colour_is_which_run_and_magnifies_the_error(
     assert [e[0] for e in legends["kp"]][:2] == ["sh. pitch", "sh. roll"] and len(
         legends["kp"]
     ) == 7
+    # the gains drawn are the first run's, in its controller's units
+    assert titles == ["follower Kp [1/s²] — a-fixed", "follower Kd [1/s] — a-fixed"]
     assert captions == [["a-fixed", "rgb(255, 154, 60)"], ["b-tuned", "rgb(78, 161, 255)"]]
     assert f"deviation from a-fixed \u00d7{MAGNIFY}" in caption
     assert 1e-7 < gap[0] < 1e-4  # micrometres apart: not visible

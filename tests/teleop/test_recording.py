@@ -43,6 +43,7 @@ def test_every_kept_row_is_the_files_row(tmp_path: Path) -> None:
     np.testing.assert_array_equal(series.T, rec.data)  # column-major, as the page reads it
     meta = rec.meta("run")
     assert meta["rows"] == 10 and meta["ball_radius_m"] == 0.065 and meta["kind"] == "simulate"
+    assert meta["gain_units"] == ["N m/rad", "N m s/rad"]  # pd-ff's: torque per unit error
 
 
 def test_a_folder_lists_its_runs(tmp_path: Path) -> None:

@@ -12,7 +12,7 @@ import pytest
 from bimanual.errors import InputError
 from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.safety import SafetyConfig
-from bimanual.teleop.session import TeleopSession
+from bimanual.teleop.session import TeleopSession, gain_units
 
 from .fakes import FakeBackend
 
@@ -178,3 +178,22 @@ def test_record_while_paused_saves_no_empty_run_and_says_so(tmp_path: Path) -> N
     assert reset.result(timeout=1)["saved"] is None
     assert list(tmp_path.iterdir()) == [] and session.saved == [] and backend.ticks == 0
     assert session.status()["notice"]["text"].startswith("Reset:")
+
+
+@pytest.mark.parametrize(
+    ("controller", "units"),
+    [("pd-ff", ["N m/rad", "N m s/rad"]), ("computed-torque", ["1/s^2", "1/s"])],
+)
+def test_the_state_gives_the_controllers_own_gain_units(
+    tmp_path: Path, controller: str, units: list[str]
+) -> None:
+    # computed torque's K_p, K_d multiply the inertia: accelerations per unit error
+    backend, session = running_session(tmp_path)
+    backend.controllers = ("pd-ff", "computed-torque")  # type: ignore[assignment]
+    session.control("controller", controller)
+    session.tick(1)
+    assert session.state()["gain_units"] == units
+
+
+def test_a_controller_not_registered_has_no_gain_units() -> None:
+    assert gain_units("pd-ff-of-another-version") is None and gain_units(None) is None

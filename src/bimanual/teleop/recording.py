@@ -26,6 +26,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from bimanual.errors import InputError
+from bimanual.teleop.session import gain_units
 
 TIMESERIES = "timeseries.parquet"
 SUMMARY = "summary.json"
@@ -96,11 +97,13 @@ class Recording:
         ball = scenario.get("ball") or {}
         robot = scenario.get("robot") or {}
         controller = scenario.get("controller") or {}
+        name = self.summary.get("controller", controller.get("name"))
         return {
             "label": label,
             "path": str(self.path),
             "kind": "teleop" if (self.path / "teleop.json").is_file() else "simulate",
-            "controller": self.summary.get("controller", controller.get("name")),
+            "controller": name,
+            "gain_units": gain_units(name),
             "outcome": self.summary.get("outcome"),
             "events": self.summary.get("events", []),
             "duration_s": float(self.data[-1, 1]) if len(self.data) else 0.0,

@@ -54,6 +54,18 @@ def latency_summary(
     }
 
 
+def gain_units(controller: str | None) -> list[str] | None:
+    """The units of ``controller``'s gains ``[K_p, K_d]`` as the page labels its plots
+    (:attr:`~bimanual.control.registry.ControllerSpec.gain_units`: torque per unit error,
+    or acceleration per unit error for computed torque); None for a name not registered
+    (a run of another version), whose gains the page then shows without a unit."""
+    from bimanual.control import controller_names, get_controller
+
+    if controller is None or controller not in controller_names():
+        return None
+    return list(get_controller(controller).gain_units)
+
+
 ACTIONS = ("start", "pause", "reset", "controller", "record_start", "record_stop")
 TERMINAL = ("ball_dropped", "ball_damaged", "diverged")
 """Outcomes after which the session pauses until a reset (``input_lost`` is recoverable)."""
@@ -217,6 +229,7 @@ class TeleopSession:
             "input_lost": self.watchdog.lost,
             "waiting_for_device": self._latest is None,
             "controllers": list(self.backend.controllers),
+            "gain_units": gain_units(self.backend.controller),
             "drops": self.drops.as_dict(),
             "rate_limited_ticks": self.limiter.limited_ticks,
             "input_lost_episodes": self.watchdog.episodes,

@@ -1,7 +1,7 @@
 // Live teleoperation: the operator's device (pad + depth slider + keys), the controls, the
 // robot's view and the plots of the last seconds. Protocol: docs/teleop.md.
 import { addViewport, wireToggles } from "./views.js";
-import { Plots } from "./plots.js";
+import { Plots, plotSpecs } from "./plots.js";
 import { lossCause } from "./causes.js";
 import { installShortcuts } from "./keys.js";
 
@@ -19,6 +19,7 @@ export function startLive(info) {
   const view = addViewport(info, `leader <b class="lead">left arm</b> · follower <b class="foll">right arm</b> · drag to orbit, wheel to zoom`);
   wireToggles(() => [view.robot]);
   const plots = new Plots($("plots"), null);
+  let gainUnits;   // the units the gains' plots are titled with: the controller's own
   window.livePlots = plots;
   window.liveView = view.robot;
   window.liveDevice = () => [...device];
@@ -50,6 +51,13 @@ export function startLive(info) {
     } else if (msg.type === "state") {
       state = msg;
       stateCount++;
+      const units = JSON.stringify(msg.gain_units || null);
+      // Another controller's units: the gains so far (in the old units) leave the plots.
+      if (units !== gainUnits) {
+        if (gainUnits !== undefined) { hist.kp = hist.kp.map(() => []); hist.kd = hist.kd.map(() => []); }
+        gainUnits = units;
+        plots.retitle(plotSpecs([""], msg.gain_units || null));
+      }
       const n = hist.t.length;
       if (n && msg.t < hist.t[n - 1]) clearHistory();   // a reset
       if (!n || msg.t > hist.t[hist.t.length - 1]) {

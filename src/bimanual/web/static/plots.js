@@ -8,20 +8,29 @@ const JOINTS = ["sh. pitch", "sh. roll", "sh. yaw", "elbow", "wr. prosup", "wr. 
 
 export const RUN_COLORS = ["#ff9a3c", "#4ea1ff"];
 
+// A unit as the registry spells it ("N m/rad", "1/s^2") as the page writes it ("N·m/rad",
+// "1/s²").
+export function unitText(unit) {
+  return unit.replace(/ /g, "·").replace(/\^2/g, "²").replace(/\^3/g, "³");
+}
+
 // The four plots, each with its title (and unit), its series (label, color) after time and
 // its legend ([text, color], drawn under the title; none for a single unnamed series).
 // runs: the labels of the runs drawn (one series per run in the error and force plots); the
-// gains are of the first run. units: the gains' units (Kp, Kd), the controller's own.
-export function plotSpecs(runs = [""], units = ["N·m/rad", "N·m·s/rad"]) {
+// gains are of the first run. units: the gains' units [Kp, Kd], the controller's own
+// (ControllerSpec.gain_units, sent by the server); null when the controller is not known,
+// then the titles say so rather than name a unit that may be wrong.
+export function plotSpecs(runs = [""], units = null) {
   const per = (name) => runs.map((r, k) => [`${name} ${r}`.trim(), RUN_COLORS[k % 2]]);
   const runLegend = runs.length > 1 || runs[0] ? runs.map((r, k) => [r, RUN_COLORS[k % 2]]) : [];
   const jointLegend = JOINTS.map((j, i) => [j, JOINT_COLORS[i]]);
   const gains = runs.length > 1 ? ` — ${runs[0]}` : "";
+  const unit = (k) => (units ? `[${unitText(units[k])}]` : "[unit unknown]");
   return [
     { id: "err", title: "distance error d [mm]", series: per("d"), legend: runLegend },
     { id: "force", title: "contact force |f| [N]", series: per("|f|"), legend: runLegend },
-    { id: "kp", title: `follower Kp [${units[0]}]${gains}`, series: JOINTS.map((j, i) => [`Kp ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
-    { id: "kd", title: `follower Kd [${units[1]}]${gains}`, series: JOINTS.map((j, i) => [`Kd ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
+    { id: "kp", title: `follower Kp ${unit(0)}${gains}`, series: JOINTS.map((j, i) => [`Kp ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
+    { id: "kd", title: `follower Kd ${unit(1)}${gains}`, series: JOINTS.map((j, i) => [`Kd ${j}`, JOINT_COLORS[i]]), legend: jointLegend },
   ];
 }
 
@@ -52,6 +61,7 @@ export class Plots {
     this.container = container;
     container.replaceChildren();
     this.charts = [];
+    this.titles = {};
     this.cursorT = null;
     for (const spec of specs) {
       const box = document.createElement("div");
@@ -61,6 +71,7 @@ export class Plots {
       title.className = "plot-title";
       title.textContent = spec.title;
       box.appendChild(title);
+      this.titles[spec.id] = title;
       if (spec.legend && spec.legend.length) box.appendChild(legendOf(spec.legend));
       const area = document.createElement("div");
       area.className = "plot-area";
@@ -105,6 +116,11 @@ export class Plots {
       const w = Math.max(120, area.clientWidth), h = Math.max(60, area.clientHeight);
       chart.setSize({ width: w, height: h });
     }
+  }
+
+  // The plots' titles from specs (plotSpecs(...) again, e.g. for another controller's units).
+  retitle(specs) {
+    for (const spec of specs) if (this.titles[spec.id]) this.titles[spec.id].textContent = spec.title;
   }
 
   // data[id] = [t[], series1[], ...] in the plots' units.

@@ -115,7 +115,7 @@ export async function startReplay(info) {
 
   function buildPlots() {
     if (plots) plots.destroy();
-    plots = new Plots($("plots"), (s) => seek(s), plotSpecs(shown.map((s) => s.run.meta.label)));
+    plots = new Plots($("plots"), (s) => seek(s), plotSpecs(shown.map((s) => s.run.meta.label), shown[0].run.meta.gain_units));
     window.replayPlots = plots;
     const first = shown[0].run.cols;
     // Runs of different lengths or strides share the first run's time axis in a plot: each
@@ -194,6 +194,7 @@ export async function startReplay(info) {
     show();
   }
   window.replaySeek = seek;
+  window.replayTime = () => t;   // the clock [s of the run], read by a frame (tests)
   // For the tests: each shown run's meshes' hands, and each view's camera (eye, target).
   window.replayHands = () => shown.map(({ view }) => ({
     left: view.robot.handPosition("left"), right: view.robot.handPosition("right"),
