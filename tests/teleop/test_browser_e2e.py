@@ -62,7 +62,7 @@ def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path:
             )
             page = context.new_page()
             page.goto(app.url)
-            page.wait_for_selector("#role.on", timeout=10_000)
+            page.wait_for_selector("#role.on", timeout=30_000)
             before = app.session.state()
             page.click("#btn-start")
             box = page.locator("#pad").bounding_box()
@@ -71,9 +71,10 @@ def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path:
             page.mouse.move(cx, cy)
             page.mouse.down()
             # Drag 30% of the pad to the right (device +y) over ~1 s, as a hand would.
-            for k in range(1, 41):
-                page.mouse.move(cx + 0.3 * box["width"] / 2 * k / 40, cy)
-                time.sleep(0.025)
+            # (ten moves: each waits for the page's frame, up to 1.8 s on the loaded machine)
+            for k in range(1, 11):
+                page.mouse.move(cx + 0.3 * box["width"] / 2 * k / 10, cy)
+                time.sleep(0.1)
             page.mouse.up()
             time.sleep(1.0)  # the follower settles
             page.wait_for_function("document.getElementById('r-t').textContent !== '—'")
