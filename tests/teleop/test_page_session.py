@@ -63,10 +63,11 @@ def browser(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
         context.close()
 
 
-def _live(browser: Any, tmp_path: Path, meshes: bool) -> Iterator[tuple[TeleopApp, Any]]:
+@pytest.fixture
+def live(browser: Any, tmp_path: Path) -> Iterator[tuple[TeleopApp, Any]]:
     """A started app over the fake backend (its loop a thread: the test reads its session)
-    and a page on it with control; the robot drawn with its meshes or as stick figures."""
-    config = AppConfig(port=0, out_dir=tmp_path / "runs", loop="thread", meshes=meshes)
+    and a page on it with control."""
+    config = AppConfig(port=0, out_dir=tmp_path / "runs", loop="thread")
     backend = FakeBackend()
     backend.controllers = (*backend.controllers, "computed-torque")  # type: ignore[assignment]
     app = TeleopApp(backend, config, SafetyConfig(timeout_s=0.3))
@@ -80,20 +81,6 @@ def _live(browser: Any, tmp_path: Path, meshes: bool) -> Iterator[tuple[TeleopAp
     finally:
         page.close()
         app.stop()
-
-
-@pytest.fixture
-def live(browser: Any, tmp_path: Path) -> Iterator[tuple[TeleopApp, Any]]:
-    """The session's checks, with stick figures: what they check does not depend on the
-    meshes, whose loading on the CPU renderer takes seconds a page (the layout's check and
-    test_page_e2e.py draw them)."""
-    yield from _live(browser, tmp_path, meshes=False)
-
-
-@pytest.fixture
-def live_meshes(browser: Any, tmp_path: Path) -> Iterator[tuple[TeleopApp, Any]]:
-    """The page with the iCub's meshes (the layout frames its camera on them)."""
-    yield from _live(browser, tmp_path, meshes=True)
 
 
 def _state(page: Any, key: str) -> Any:
@@ -234,8 +221,8 @@ MESHES_JS = (
 )
 
 
-def test_the_layout_at_a_monitor_a_laptop_and_a_small_window(live_meshes: Any) -> None:
-    _, page = live_meshes
+def test_the_layout_at_a_monitor_a_laptop_and_a_small_window(live: Any) -> None:
+    _, page = live
     page.wait_for_function(MESHES_JS, timeout=30_000)
     found = {}
     for width, height in ((1920, 1080), (1280, 800), (1024, 700)):
