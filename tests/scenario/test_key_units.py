@@ -54,6 +54,7 @@ DIMENSIONLESS = {
     "force_feedback_gain": "a ratio: device newtons per newton on the hand",
     "damping_ratio": "zeta of the error dynamics",
     "force_gain": "k_f: newtons of push per newton of force error",
+    "loss_probability": "a probability: a channel's packets lost, in [0, 1]",
 }
 #: EnvConfig's numeric fields without a unit suffix: the reward's weights and ratios.
 ENV_DIMENSIONLESS = {

@@ -15,6 +15,7 @@ from typing import Annotated, Any, ClassVar, Literal, get_args
 from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
 from bimanual.errors import InputError
+from bimanual.operator.reactive import ReactiveHuman
 from bimanual.operator.replay import CsvReplay
 from bimanual.operator.source import Source, params_from_mapping
 from bimanual.operator.synthetic import (
@@ -41,6 +42,7 @@ from bimanual.validation import (
 SOURCES: dict[str, type] = {
     "back-and-forth": BackAndForth,
     "human": HumanOperator,
+    "reactive-human": ReactiveHuman,
     "csv": CsvReplay,
 }
 
@@ -183,6 +185,17 @@ class HumanTable(StrictModel):
         return self
 
 
+class ReactiveHumanTable(HumanTable):
+    """``[operator]`` of ``kind = "reactive-human"`` (:class:`ReactiveHuman`): the human
+    operator's plan, held by an arm the rendered force pushes (``[human_arm]``)."""
+
+    owner: ClassVar[str | None] = "reactive human operator"
+
+    kind: Literal["reactive-human"] = Field(  # type: ignore[assignment]
+        description="a human operator's plan, held by a seeded arm that feels the force"
+    )
+
+
 class CsvTable(StrictModel):
     """``[operator]`` of ``kind = "csv"`` (:class:`CsvReplay`)."""
 
@@ -193,12 +206,15 @@ class CsvTable(StrictModel):
 
 
 #: The ``[operator]`` table: one source, tagged by ``kind``.
-OperatorTable = Annotated[BackAndForthTable | HumanTable | CsvTable, Field(discriminator="kind")]
+OperatorTable = Annotated[
+    BackAndForthTable | HumanTable | ReactiveHumanTable | CsvTable, Field(discriminator="kind")
+]
 
 #: Each table model by the source it builds.
 _TABLE_SOURCES: dict[type[StrictModel], type] = {
     BackAndForthTable: BackAndForth,
     HumanTable: HumanOperator,
+    ReactiveHumanTable: ReactiveHuman,
     CsvTable: CsvReplay,
 }
 assert {get_args(m.model_fields["kind"].annotation)[0] for m in _TABLE_SOURCES} == set(SOURCES)

@@ -239,6 +239,60 @@ class SamplingTable(StrictModel):
     quantum_m: NonNegative = Field(description="[m] encoder quantum (0 = none)")
 
 
+class PassivityTable(StrictModel):
+    """``[device.passivity]``: the time-domain passivity controller on the force port."""
+
+    owner: ClassVar[str | None] = "passivity controller"
+
+    enabled: Flag = Field(
+        description="[-] the variable damper that dissipates what the passivity observer "
+        "finds generated (the observer's energy is recorded either way)"
+    )
+    min_speed_m_per_s: NonNegative = Field(
+        description="[m/s] below this handle speed the controller adds no damping (its "
+        "damping -E / (dt |v|^2) grows without bound as |v| -> 0)"
+    )
+    max_damping_n_s_per_m: Positive = Field(
+        description="[N s/m] the controller's largest damping (held over a tick, a larger "
+        "one than the hand's mass / dt reverses the hand within the tick)"
+    )
+
+
+class HumanArmTable(StrictModel):
+    """``[human_arm]``: the ranges a reactive operator's endpoint impedance is drawn from."""
+
+    owner: ClassVar[str | None] = "human arm"
+
+    stiffness_min_n_per_m: Positive = Field(description="[N/m] lowest endpoint stiffness")
+    stiffness_max_n_per_m: Positive = Field(description="[N/m] highest endpoint stiffness")
+    damping_min_n_s_per_m: NonNegative = Field(description="[N s/m] lowest endpoint damping")
+    damping_max_n_s_per_m: NonNegative = Field(description="[N s/m] highest endpoint damping")
+    mass_min_kg: Positive = Field(description="[kg] lowest endpoint mass")
+    mass_max_kg: Positive = Field(description="[kg] highest endpoint mass")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> HumanArmTable:
+        for name in ("stiffness", "damping", "mass"):
+            unit = {"stiffness": "n_per_m", "damping": "n_s_per_m", "mass": "kg"}[name]
+            lo, hi = getattr(self, f"{name}_min_{unit}"), getattr(self, f"{name}_max_{unit}")
+            if lo > hi:
+                raise KeyedError(f"{name}_max_{unit}", f"must be >= {name}_min_{unit} = {lo:g}")
+        return self
+
+
+class ChannelTable(StrictModel):
+    """``[channel]``: the link between device and simulation, both ways (seeded)."""
+
+    owner: ClassVar[str | None] = "channel"
+
+    delay_s: NonNegative = Field(description="[s] one-way delay of every packet, each way")
+    jitter_s: NonNegative = Field(description="[s] extra delay of a packet, uniform in [0, jitter]")
+    loss_probability: NonNegative = Field(
+        le=1.0, description="[-] probability that a packet is lost, each independently"
+    )
+    seed: Integer = Field(ge=0, description="[-] seed of the jitter and the losses")
+
+
 class DeviceTable(DeviceMapConfig):
     """``[device]``: the haptic device's map onto the left hand, its sampling, its feedback."""
 
@@ -258,6 +312,9 @@ class DeviceTable(DeviceMapConfig):
         "at most 100",
     )
     sampling: SamplingTable = Field(description="the device's noise and quantisation")
+    passivity: PassivityTable | None = Field(
+        None, description="the passivity controller on the force-feedback port"
+    )
 
 
 class Grasp(NamedTuple):
@@ -283,6 +340,12 @@ class ScenarioTables(StrictModel):
     ball: BallTable
     device: DeviceTable
     operator: OperatorTable = Field(description="the operator's motion, by kind")
+    human_arm: HumanArmTable | None = Field(
+        None, description="a reactive operator's arm at the handle (reactive-human)"
+    )
+    channel: ChannelTable | None = Field(
+        None, description="the delayed, jittered, lossy link of a reactive operator's runs"
+    )
     controller: ControllerConfig = Field(description="the follower's controller")
 
     _grasp: Grasp | None = PrivateAttr(None)

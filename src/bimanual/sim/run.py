@@ -19,10 +19,12 @@ from bimanual.ball import ball_state, contact_force
 from bimanual.control import get_controller
 from bimanual.control.registry import STRUCTURES
 from bimanual.operator import BackAndForth, Source, lowpass_alpha
+from bimanual.operator.reactive import ReactiveHuman
 from bimanual.resources import check_memory
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
 from bimanual.scenario.loading import PALM_NORMAL_SIGN, Scenario
+from bimanual.sim.reactive import reactive_stepper
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.tick import hardware
 from bimanual.tick.loop import loop_params, make_loop
@@ -457,18 +459,40 @@ class ScenarioRuns:
         ~2 MB array a run being a page fault per 4 kB under Dask's malloc settings,
         :mod:`bimanual.experiments.cluster`). Default: a new array.
         """
+        return self.simulate_traced(source, stop, out)[0]
+
+    def simulate_traced(
+        self,
+        source: Source | None = None,
+        stop: Callable[[], bool] | None = None,
+        out: np.ndarray | None = None,
+    ) -> tuple[Results, np.ndarray | None]:
+        """:meth:`simulate`, with a reactive operator's trace (rows as the results'; None
+        for any other operator: its targets are made before the run)."""
         scenario = self.scenario
         source = scenario.operator if source is None else source
         n = scenario.n_ticks
-        targets, n_clipped = operator_targets(scenario, source, n)
         state = fresh_state(self._state)
         loop = make_loop(self._params, self._law, state)
         rec = _recording(n, out)
-        record_start(loop, targets[0], rec)
-        run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
+        if isinstance(source, ReactiveHuman):  # the operator's tick between the robot's
+            stepper = reactive_stepper(scenario, source)
+            record_start(loop, stepper.first_target(), rec)
+            n_clipped = 0
+            stepper(loop, rec, 0)  # compile (or load from the cache) untimed
 
-        def step(done: int, m: int) -> int:
-            return int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
+            def step(done: int, m: int) -> int:
+                return stepper(loop, rec[done : done + m + 1], m)
+        else:
+            stepper = None
+            targets, n_clipped = operator_targets(scenario, source, n)
+            record_start(loop, targets[0], rec)
+            run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) untimed
+
+            def step(done: int, m: int) -> int:
+                return int(
+                    run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m)
+                )
 
         start = time.perf_counter()
         status = state.status
@@ -480,7 +504,8 @@ class ScenarioRuns:
         outcome, events = end_events(scenario, rec[done], code, interrupted, n_clipped)
         # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
         data = rec if done == n else rec[: done + 1].copy()
-        return Results(scenario, data, outcome, events, wall, operator_period(source))
+        trace = None if stepper is None else stepper.trace[: done + 1]
+        return Results(scenario, data, outcome, events, wall, operator_period(source)), trace
 
 
 def fresh_state(state: TickState) -> TickState:

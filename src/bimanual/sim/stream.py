@@ -29,8 +29,10 @@ import pyarrow.parquet as pq
 from bimanual.errors import InputError
 from bimanual.metrics.running import RunningMetrics
 from bimanual.operator import Source
+from bimanual.operator.reactive import ReactiveHuman
 from bimanual.rundir import SUMMARY, RunDir
 from bimanual.scenario.loading import Scenario
+from bimanual.sim.reactive import reactive_stepper
 from bimanual.sim.results import RecordingWriter, Results, nest_metrics, summary_fields
 from bimanual.sim.run import (
     TargetStream,
@@ -161,18 +163,27 @@ def _stream(
     prep = tick_inputs(scenario)
     loop = make_loop(prep.params, prep.law, prep.state)
     buf = np.zeros((chunk + 1, N_COLUMNS))
-    first = targets.rows(min(chunk, n))
+    # A reactive operator's targets depend on the run: its stepper makes them tick by tick.
+    stepper = reactive_stepper(scenario, source) if isinstance(source, ReactiveHuman) else None
+    first = targets.rows(min(chunk, n)) if stepper is None else stepper.first_target()[None]
     record_start(loop, first[0], buf)
-    run_ticks(loop, first, buf, 0)  # compile (or load from the cache) outside the timing
+    if stepper is None:
+        run_ticks(loop, first, buf, 0)  # compile (or load from the cache) outside the timing
+    else:
+        stepper(loop, buf, 0)
+        first = None
     metrics = RunningMetrics(scenario.dt, operator_period(source))
-    pending = [first]
+    pending = [] if first is None else [first]
     with RecordingWriter(path, run.run_id) as writer:
         metrics.add(buf[:1])
         writer.add(buf[:1])
 
         def step(done: int, m: int) -> int:
-            tg = pending.pop() if pending else targets.rows(m)
-            ran = int(run_ticks(loop, tg[: m + 1], buf, m))
+            if stepper is not None:
+                ran = stepper(loop, buf, m)
+            else:
+                tg = pending.pop() if pending else targets.rows(m)
+                ran = int(run_ticks(loop, tg[: m + 1], buf, m))
             block = buf[1 : ran + 1]
             metrics.add(block)
             ticks = done + 1 + np.arange(ran)

@@ -1,0 +1,310 @@
+r"""The reactive operator: the human arm at the device handle as a seeded mass-damper-spring.
+
+The operator intends a plan :math:`p(t)` (a seeded :class:`HumanOperator`'s minimum-jerk
+reaches, dwells and tremor, in the device frame) and holds the handle with an arm of
+endpoint mass :math:`m`, damping :math:`b` and stiffness :math:`k` (one value per axis:
+an isotropic arm, assumed) pulled towards that plan; the device pushes the hand with the
+rendered force :math:`F`:
+
+.. math:: m \ddot x = k (p - x) + b (\dot p - \dot x) + m \ddot p + F
+
+The :math:`m \ddot p` term is the operator's internal model of its own arm's inertia (the
+planned motion is the one the arm makes when nothing pushes it; assumed, after the
+equilibrium-trajectory models of Flash 1987 with a feed-forward of the planned
+acceleration). In the deviation :math:`e = x - p` the plan drops out:
+
+.. math:: m \ddot e + b \dot e + k e = F
+
+which is stepped exactly for a force held over each tick (zero-order hold,
+:func:`handle_matrices`): with :math:`F = 0` and :math:`e(0) = \dot e(0) = 0` the handle is
+the plan to the bit, and a constant :math:`F` settles at :math:`e = F / k`.
+
+:func:`sample_arm` draws :math:`k, b, m` for one seeded human from the scenario's ranges
+(``[human_arm]``); :func:`channel_schedule` is the seeded delayed, jittered and lossy link
+between device and simulation; :func:`reactive_tick` is the per-tick stage: the channel,
+the passivity observer and controller on the force-feedback port, and the handle's step.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+
+from bimanual._jit import compiled
+from bimanual.operator.source import require
+from bimanual.operator.synthetic import HumanOperator
+
+#: Added to the operator's seed to draw its arm, so the arm and the plan's draws differ.
+ARM_STREAM = 0xA3
+
+
+@dataclass(frozen=True)
+class ReactiveHuman(HumanOperator):
+    """A seeded human-like operator whose handle reacts to the rendered force.
+
+    As a :class:`~bimanual.operator.source.Source`, its positions are the intended plan
+    (the :class:`HumanOperator` of the same seed and parameters, to the bit); the handle's
+    motion exists only in a run, where the simulation's force pushes it
+    (:func:`reactive_tick`). Its arm (:func:`sample_arm`) is drawn from the same seed.
+    """
+
+
+class ArmRanges(NamedTuple):
+    """The ranges one seeded human's arm is drawn from (``[human_arm]``, SI)."""
+
+    stiffness_n_per_m: tuple[float, float]
+    damping_n_s_per_m: tuple[float, float]
+    mass_kg: tuple[float, float]
+
+
+class Arm(NamedTuple):
+    """One human's endpoint impedance at the handle."""
+
+    stiffness: float  # k [N/m]
+    damping: float  # b [N s/m]
+    mass: float  # m [kg]
+
+
+def check_arm(arm: Arm, where: str = "human_arm") -> None:
+    """Refuse a stiffness, damping or mass that is not finite and > 0 (damping >= 0)."""
+    for key, value, low in (
+        ("stiffness_n_per_m", arm.stiffness, 0.0),
+        ("mass_kg", arm.mass, 0.0),
+    ):
+        require(math.isfinite(value) and value > low, f"{where}.{key}: must be > 0, got {value}")
+    require(
+        math.isfinite(arm.damping) and arm.damping >= 0.0,
+        f"{where}.damping_n_s_per_m: must be >= 0, got {arm.damping}",
+    )
+
+
+def sample_arm(seed: int, ranges: ArmRanges) -> Arm:
+    """The arm of human ``seed``: each value uniform in its range, from its own stream.
+
+    .. math:: k \\sim U(k_{min}, k_{max}),\\; b \\sim U(b_{min}, b_{max}),\\;
+              m \\sim U(m_{min}, m_{max})
+    """
+    rng = np.random.default_rng([int(seed), ARM_STREAM])
+    k, b, m = (float(rng.uniform(lo, hi)) for lo, hi in ranges)
+    arm = Arm(k, b, m)
+    check_arm(arm)
+    return arm
+
+
+def handle_matrices(arm: Arm, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""Exact zero-order-hold step of :math:`m \ddot e + b \dot e + k e = F` over ``dt``.
+
+    .. math:: \begin{pmatrix} e \\ \dot e \end{pmatrix}_{j+1}
+              = \Phi \begin{pmatrix} e \\ \dot e \end{pmatrix}_j + \Gamma F_j, \quad
+              \exp\left(\begin{pmatrix} A & B \\ 0 & 0 \end{pmatrix} \Delta t\right)
+              = \begin{pmatrix} \Phi & \Gamma \\ 0 & 1 \end{pmatrix}
+
+    with :math:`A = ((0, 1), (-k/m, -b/m))`, :math:`B = (0, 1/m)`. Returns ``(Phi (2, 2),
+    Gamma (2,))``.
+    """
+    check_arm(arm)
+    block = np.zeros((3, 3))
+    block[0, 1] = 1.0
+    block[1, 0] = -arm.stiffness / arm.mass
+    block[1, 1] = -arm.damping / arm.mass
+    block[1, 2] = 1.0 / arm.mass
+    step = scipy.linalg.expm(block * dt)
+    return np.ascontiguousarray(step[:2, :2]), np.ascontiguousarray(step[:2, 2])
+
+
+def channel_schedule(
+    n: int, dt: float, delay_s: float, jitter_s: float, loss: float, rng: np.random.Generator
+) -> np.ndarray:
+    r"""Which packet a receiver holds at each tick: ``latest[j]``, -1 before the first.
+
+    Packet :math:`i` is sent at tick :math:`i` (:math:`i = 0..n`) and arrives at tick
+    :math:`a_i = i + \lceil (d + u_i) / \Delta t \rceil`, :math:`u_i \sim U(0, \sigma)`
+    (``jitter_s``), unless lost (probability ``loss``, each packet independently). The
+    receiver keeps the newest packet it has (by send tick) and holds it:
+
+    .. math:: \text{latest}_j = \max\{i : a_i \le j,\ i \text{ not lost}\}
+
+    The draws do not depend on what is sent, so the schedule is made before the run and a
+    run over the channel repeats exactly for a seed.
+    """
+    require(
+        delay_s >= 0.0 and math.isfinite(delay_s), f"channel.delay_s: must be >= 0, got {delay_s}"
+    )
+    require(
+        jitter_s >= 0.0 and math.isfinite(jitter_s),
+        f"channel.jitter_s: must be >= 0, got {jitter_s}",
+    )
+    require(0.0 <= loss <= 1.0, f"channel.loss_probability: must be in [0, 1], got {loss}")
+    sent = np.arange(n + 1)
+    lag = np.ceil((delay_s + rng.uniform(0.0, 1.0, size=n + 1) * jitter_s) / dt - 1e-9)
+    arrival = sent + lag.astype(np.int64)
+    kept = rng.uniform(0.0, 1.0, size=n + 1) >= loss
+    latest = np.full(n + 1, -1, dtype=np.int64)
+    ok = kept & (arrival <= n)
+    np.maximum.at(latest, arrival[ok], sent[ok])
+    return np.maximum.accumulate(latest)
+
+
+#: Columns of the reactive trace, one row per tick (row 0 the initial state), by name.
+TRACE: tuple[tuple[str, int], ...] = (
+    ("plan", 3),  # [m] the intended handle position p, device frame
+    ("handle", 3),  # [m] the handle position x, device frame
+    ("deviation", 3),  # [m] e = x - p
+    ("deviation_v", 3),  # [m/s] de/dt
+    ("handle_v", 3),  # [m/s] the handle velocity as the device estimates it: (x_j - x_j-1) / dt
+    ("force_sent", 3),  # [N] the force the simulation renders (gain, limit), device frame
+    ("force_handle", 3),  # [N] the force on the hand over the tick: received, damped
+    ("energy", 1),  # [J] the passivity observer's energy, into the network from the hand
+    ("pc_damping", 1),  # [N s/m] the passivity controller's damping over the tick
+)
+TRACE_COLUMNS = sum(w for _, w in TRACE)
+
+
+def trace_slices() -> dict[str, slice]:
+    """Each trace column's slice, by name."""
+    out, start = {}, 0
+    for name, width in TRACE:
+        out[name] = slice(start, start + width)
+        start += width
+    return out
+
+
+_T = trace_slices()
+_PLAN, _X, _E3, _DE = (
+    _T["plan"].start,
+    _T["handle"].start,
+    _T["deviation"].start,
+    _T["deviation_v"].start,
+)
+_V, _FS, _FH = _T["handle_v"].start, _T["force_sent"].start, _T["force_handle"].start
+_E, _ALPHA = _T["energy"].start, _T["pc_damping"].start
+
+
+class Stage(NamedTuple):
+    """What :func:`reactive_tick` reads: the arm's step, the channel, the port's settings."""
+
+    phi: np.ndarray  # (2, 2) exact step of the deviation (handle_matrices)
+    gamma: np.ndarray  # (2,)
+    down: np.ndarray  # (n + 1,) int64 channel_schedule of the force, simulation -> device
+    up: np.ndarray  # (n + 1,) int64 channel_schedule of the position, device -> simulation
+    half: np.ndarray  # (3,) device workspace half sides [m]
+    rotation: np.ndarray  # (3, 3) device-to-root rotation
+    scale: float  # root metres per device metre
+    origin: np.ndarray  # (3,) root target of the device origin [m]
+    gain: float  # device force per newton on the leader's hand
+    limit: float  # [N] the largest rendered force (norm)
+    passivity: bool  # the passivity controller on
+    min_speed2: float  # [m^2/s^2] below this squared speed the controller adds no damping
+    max_damping: float  # [N s/m] the controller's largest damping
+    dt: float  # [s] the tick
+
+
+def start_trace(plan: np.ndarray) -> np.ndarray:
+    r"""The trace of a run whose intended plan is ``plan`` (n + 1, 3): the hand on the plan
+    at rest relative to it (:math:`e = \dot e = 0`), no force, no energy."""
+    trace = np.zeros((plan.shape[0], TRACE_COLUMNS))
+    trace[:, _PLAN : _PLAN + 3] = plan
+    trace[0, _X : _X + 3] = plan[0]
+    return trace
+
+
+@compiled
+def render(force, rotation, gain, limit, out):
+    r"""The force the device renders for the ball's force ``f`` on the follower's hand.
+
+    .. math:: F = -g R^T f \min(1, F_{max} / \lVert g R^T f \rVert)
+
+    (the live loop's rendering: the ball pushes the leader's hand with :math:`-f`); a
+    force that is not finite renders as none.
+    """
+    norm2 = 0.0
+    for i in range(3):
+        v = 0.0
+        for r in range(3):
+            v -= gain * rotation[r, i] * force[r]
+        out[i] = v
+        norm2 += v * v
+    if not math.isfinite(norm2):
+        for i in range(3):
+            out[i] = 0.0
+        return
+    norm = math.sqrt(norm2)
+    if norm > limit:
+        for i in range(3):
+            out[i] *= limit / norm
+
+
+@compiled
+def reactive_tick(st, trace, j, force_sim, target):
+    r"""The operator's tick ``j``: from the state at :math:`t_j` to the handle at
+    :math:`t_{j+1}` and the leader's target the simulation receives for it.
+
+    ``trace[j]`` holds the state at :math:`t_j` (``plan`` filled for every row beforehand,
+    :func:`start_trace`); ``force_sim`` (3,) the ball's force on the follower's hand at
+    :math:`t_j` [N]; ``target`` (3,) receives the root-frame target. In order:
+
+    1. the simulation renders :math:`F^s_j` (:func:`render`) and sends it; the device
+       holds the newest force received, :math:`F_j = F^s_{down_j}` (0 before any);
+    2. passivity controller (when on): with the observer's energy :math:`E_j` and the
+       handle's velocity :math:`v_j`, the port's energy after the tick is predicted as
+       :math:`E_j - F_j \cdot v_j \Delta t`; when that is negative, the device adds the
+       damping :math:`\alpha = -(E_j - F_j \cdot v_j \Delta t) / (\Delta t
+       \lVert v_j \rVert^2)`, at most :math:`\alpha_{max}` (the damper acts over the
+       tick at the velocity it saw: above :math:`m / \Delta t` it would reverse a hand of
+       mass :math:`m` within the tick, and the controller itself would generate energy),
+       :math:`F_j \leftarrow F_j - \alpha v_j` (the variable damper of Hannaford and Ryu
+       2002, one step ahead);
+    3. the hand under :math:`F_j`: per axis :math:`(e, \dot e)_{j+1} = \Phi (e, \dot
+       e)_j + \Gamma F_j`, :math:`x = p + e`, held inside the workspace (an axis at its
+       stop stays there, at rest: :math:`\dot e = -\Delta p / \Delta t`);
+    4. passivity observer: :math:`E_{j+1} = E_j - F_j \cdot (x_{j+1} - x_j)`, the work
+       the hand did on the device (the running integral of the port's power
+       :math:`-F \cdot v`, exact for a force held over the tick);
+    5. the device sends :math:`x_{j+1}`; the simulation's target is the newest position
+       received, mapped to the root frame: :math:`X_d = o + s R x_{up_{j+1}}`.
+    """
+    render(force_sim, st.rotation, st.gain, st.limit, trace[j, _FS : _FS + 3])
+    i = st.down[j]
+    power = 0.0
+    speed2 = 0.0
+    for a in range(3):
+        trace[j, _FH + a] = trace[i, _FS + a] if i >= 0 else 0.0
+        power += trace[j, _FH + a] * trace[j, _V + a]
+        speed2 += trace[j, _V + a] * trace[j, _V + a]
+    alpha = 0.0
+    if st.passivity:
+        predicted = trace[j, _E] - power * st.dt
+        if predicted < 0.0 and speed2 > st.min_speed2:
+            alpha = min(-predicted / (st.dt * speed2), st.max_damping)
+            for a in range(3):
+                trace[j, _FH + a] -= alpha * trace[j, _V + a]
+    trace[j, _ALPHA] = alpha
+    work = 0.0
+    for a in range(3):
+        f = trace[j, _FH + a]
+        e, de = trace[j, _E3 + a], trace[j, _DE + a]
+        e1 = st.phi[0, 0] * e + st.phi[0, 1] * de + st.gamma[0] * f
+        de1 = st.phi[1, 0] * e + st.phi[1, 1] * de + st.gamma[1] * f
+        p1 = trace[j + 1, _PLAN + a]
+        x1 = p1 + e1
+        if x1 > st.half[a] or x1 < -st.half[a]:
+            x1 = min(max(x1, -st.half[a]), st.half[a])
+            e1 = x1 - p1
+            de1 = -(p1 - trace[j, _PLAN + a]) / st.dt
+        trace[j + 1, _E3 + a] = e1
+        trace[j + 1, _DE + a] = de1
+        trace[j + 1, _X + a] = x1
+        trace[j + 1, _V + a] = (x1 - trace[j, _X + a]) / st.dt
+        work += f * (x1 - trace[j, _X + a])
+    trace[j + 1, _E] = trace[j, _E] - work
+    k = st.up[j + 1]
+    k = k if k >= 0 else 0
+    for r in range(3):
+        v = st.origin[r]
+        for a in range(3):
+            v += st.scale * st.rotation[r, a] * trace[k, _X + a]
+        target[r] = v
