@@ -171,9 +171,8 @@ def _stream(
         run_ticks(loop, first, buf, 0)  # compile (or load from the cache) outside the timing
     else:
         stepper(loop, buf, 0)
-        first = None
     metrics = RunningMetrics(scenario.dt, operator_period(source))
-    pending = [] if first is None else [first]
+    pending = [first] if stepper is None else []
     with RecordingWriter(path, run.run_id) as writer:
         metrics.add(buf[:1])
         writer.add(buf[:1])
