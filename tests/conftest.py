@@ -70,6 +70,8 @@ SLOW = frozenset(
         "tests/experiments/test_duel.py::test_a_short_duel_reports_paired_held_out_statistics",
         "tests/metrics/test_descriptors.py::test_an_added_metric_reaches_every_consumer",
         "tests/sim/test_simulate_cli.py::test_bad_input_is_one_line_and_exit_2",
+        "tests/operator/test_reactive.py::"
+        "test_in_a_run_with_no_force_feedback_the_leader_follows_the_plan",
         "tests/sim/test_simulate_interrupts.py::"
         "test_a_sigkill_at_any_moment_leaves_no_false_complete_run",
         "tests/sim/test_simulate_interrupts.py::test_a_real_signal_saves_the_run_so_far",

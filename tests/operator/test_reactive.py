@@ -236,3 +236,44 @@ def test_the_passivity_controller_keeps_the_energy_non_negative_where_plain_feed
     assert np.min(free[:, T["energy"]]) > -1e-5
     assert np.min(capped[:, T["energy"]]) > -1e-3
     assert np.max(capped[:, T["pc_damping"]]) == 200.0
+
+
+def test_bad_arm_and_channel_values_in_the_scenario_are_one_line_and_exit_2(
+    tmp_path: Path, cli: Any
+) -> None:
+    for key, value in (
+        ("human_arm.stiffness_min_n_per_m", "0"),
+        ("human_arm.mass_max_kg", "-1"),
+        ("channel.delay_s", "-0.01"),
+        ("channel.loss_probability", "1.5"),
+        ("device.passivity.max_damping_n_s_per_m", "0"),
+    ):
+        proc = cli(
+            "simulate", "--scenario", str(PAPER), "--operator", "reactive-human:seed=1",
+            "--set", f"{key}={value}", "--out", str(tmp_path / "run"),
+        )  # fmt: skip
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.count("\n") == 1 and key in proc.stderr, proc.stderr
+
+
+def test_in_a_run_with_no_force_feedback_the_leader_follows_the_plan() -> None:
+    """force_feedback_gain = 0: the reactive human's targets are the scripted human's of the
+    same seed to 1e-12 m (the same plan through the same map); with the paper's gain the
+    hand is pushed off it by the ball's squeeze (3 N / k, a few millimetres)."""
+    from bimanual.scenario import load_scenario
+    from bimanual.sim.reactive import human_effort
+    from bimanual.sim.run import ScenarioRuns
+
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 1.0})
+    off = ScenarioRuns(base.with_overrides({"device.force_feedback_gain": 0.0}))
+    reactive, trace = off.simulate_traced(parse_operator_spec("reactive-human:seed=5,duration_s=1"))
+    scripted = off.simulate(parse_operator_spec("human:seed=5,duration_s=1"))
+    assert trace is not None and reactive.outcome == scripted.outcome == "completed"
+    assert np.max(np.abs(reactive["x_cmd"] - scripted["x_cmd"])) < 1e-12
+    pushed, trace = ScenarioRuns(base).simulate_traced(
+        parse_operator_spec("reactive-human:seed=5,duration_s=1")
+    )
+    assert trace is not None and pushed.outcome == "completed"
+    effort = human_effort(trace, base.dt)
+    assert 1e-3 < effort["plan_deviation_max_m"] < 0.02
+    assert effort["handle_force_max_n"] <= 9.0 + 1e-12

@@ -39,6 +39,7 @@ from bimanual.fuzzy.scheduler import load_rule_base
 from bimanual.interrupts import die_with_parent
 from bimanual.metrics import descriptors
 from bimanual.operator import HumanOperator, Source
+from bimanual.operator.reactive import ReactiveHuman
 from bimanual.operator.synthetic import RAMP_S, START_STEP
 from bimanual.scenario.loading import Scenario
 from bimanual.sim.fuzzy_activity import zero_shares
@@ -227,6 +228,10 @@ def time_mean_gains(
     )
 
 
+#: The prefix of a reactive operator's label, ``reactive-human-<seed>``.
+REACTIVE_PREFIX = "reactive-human-"
+
+
 def human_operator(base: Scenario, seed: int) -> HumanOperator:
     """The seeded human-like operator ``human-<seed>`` for a run of ``base``.
 
@@ -249,9 +254,15 @@ def _human(seed: int, duration: float, start: str, ramp_s: float) -> HumanOperat
 
 
 def operator_source(base: Scenario, label: str) -> Source:
-    """The operator called ``label``: the scenario's own, or ``human-<seed>``."""
+    """The operator called ``label``: the scenario's own, ``human-<seed>`` or
+    ``reactive-human-<seed>`` (the same plan, held by an arm that feels the rendered force)."""
     if label == PAPER_OPERATOR:
         return base.operator
+    if label.startswith(REACTIVE_PREFIX):
+        plan = human_operator(base, int(label.removeprefix(REACTIVE_PREFIX)))
+        return ReactiveHuman(
+            seed=plan.seed, duration=plan.duration, start=plan.start, ramp_s=plan.ramp_s
+        )
     return human_operator(base, int(label.removeprefix("human-")))
 
 

@@ -206,7 +206,8 @@ def expand_operators(items: Iterable[str], where: str = "operators") -> list[str
     before it is made, :func:`~bimanual.resources.check_count`) and a repeated operator (in
     linear time, one set).
     """
-    ranges = [_operator_range(t.strip(), where) for item in items for t in item.split(",")]
+    named = [_named_range(t.strip(), where) for item in items for t in item.split(",")]
+    ranges = [r for _, r in named]
     total = sum(1 if r is None else r.stop - r.start for r in ranges)
     check_count(
         total,
@@ -215,8 +216,8 @@ def expand_operators(items: Iterable[str], where: str = "operators") -> list[str
         "name fewer operators (a shorter human-A..B)",
     )
     out: list[str] = []
-    for r in ranges:
-        out += [SCENARIO_OPERATOR] if r is None else [f"human-{s}" for s in r]
+    for prefix, r in named:
+        out += [SCENARIO_OPERATOR] if r is None else [f"{prefix}{s}" for s in r]
     if not out:
         raise InputError(f"{where}: no operator given")
     seen: set[str] = set()
@@ -227,6 +228,15 @@ def expand_operators(items: Iterable[str], where: str = "operators") -> list[str
     return out
 
 
+def _named_range(text: str, where: str) -> tuple[str, range | None]:
+    """``(prefix, seeds)`` of ``human-A..B`` or ``reactive-human-A..B`` (the seeded human
+    operators, open-loop or reactive: :mod:`bimanual.operator.reactive`)."""
+    reactive = "reactive-"
+    if text.startswith(reactive):
+        return reactive + "human-", _operator_range(text.removeprefix(reactive), where)
+    return "human-", _operator_range(text, where)
+
+
 def _operator_range(text: str, where: str) -> range | None:
     """The seeds of ``human-N`` or ``human-A..B`` (None for ``paper``); InputError otherwise."""
     if text == SCENARIO_OPERATOR:
@@ -234,7 +244,10 @@ def _operator_range(text: str, where: str) -> range | None:
     head, sep, seeds = text.partition("-")
     first, dots, last = seeds.partition("..")
     if head != "human" or not sep or not _digits(first) or (dots and not _digits(last)):
-        raise InputError(f"{where}: {text!r}: expected 'paper', 'human-N' or 'human-A..B'")
+        raise InputError(
+            f"{where}: {text!r}: expected 'paper', 'human-N' or 'human-A..B' "
+            "(or reactive-human-N, reactive-human-A..B)"
+        )
     if max(len(first), len(last)) > MAX_SEED_DIGITS:
         raise InputError(f"{where}: {text[:40]!r}: a seed has at most {MAX_SEED_DIGITS} digits")
     stop = int(last) if dots else int(first)

@@ -18,6 +18,7 @@ import numpy as np
 from bimanual.ball import ball_state, contact_force
 from bimanual.control import get_controller
 from bimanual.control.registry import STRUCTURES
+from bimanual.errors import InputError
 from bimanual.operator import BackAndForth, Source, lowpass_alpha
 from bimanual.operator.reactive import ReactiveHuman
 from bimanual.resources import check_memory
@@ -262,6 +263,7 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     targets are shifted so that the first one is the leader's starting hand, the paper's
     :math:`X_d(0) = fkine(q(0))` (Eq. 8), wherever the device starts.
     """
+    open_loop(source)
     t = np.arange(n_ticks + 1) * scenario.dt
     rng = np.random.default_rng(scenario.config.seed)
     device = scenario.sampler.corrupt(source.positions(t), rng)
@@ -269,6 +271,17 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     if scenario.device_anchored:
         targets += scenario.device.translation - targets[0]
     return np.ascontiguousarray(targets), n_clipped
+
+
+def open_loop(source: Source) -> None:
+    """Refuse to make targets before the run of a reactive operator (its hand depends on
+    the run: :func:`bimanual.sim.reactive.reactive_stepper`), so that no driver plays its
+    plan open-loop unnoticed."""
+    if isinstance(source, ReactiveHuman):
+        raise InputError(
+            "reactive-human: this run makes its operator's targets before it starts; a "
+            "reactive operator runs in the analytic backend's simulate (and compare, reproduce)"
+        )
 
 
 class TargetStream:
@@ -289,6 +302,7 @@ class TargetStream:
 
     def rows(self, m: int) -> np.ndarray:
         """The targets of the next ``m`` ticks with the one before them: ``(m + 1, 3)``."""
+        open_loop(self.source)
         first = self._next
         new = m + 1 if self._last is None else m
         t = np.arange(first, first + new) * self.scenario.dt
