@@ -277,3 +277,23 @@ def test_in_a_run_with_no_force_feedback_the_leader_follows_the_plan() -> None:
     effort = human_effort(trace, base.dt)
     assert 1e-3 < effort["plan_deviation_max_m"] < 0.02
     assert effort["handle_force_max_n"] <= 9.0 + 1e-12
+
+
+def test_the_human_effort_metrics_of_a_constant_force() -> None:
+    """Under a constant 2 N on a resting plan: the force's RMS and peak are 2 N, the
+    deviation's largest is the step response's peak F/k (1 + exp(-pi zeta / sqrt(1 -
+    zeta^2))) (to 1e-6 m), and the hand's positive work is its work while it moves back
+    against the force on each rebound (> 0, < F x the path)."""
+    from bimanual.sim.reactive import human_effort
+
+    plan = np.zeros((4001, 3))
+    trace = run(stage(4000), plan, lambda x: np.array([0.0, 0.0, -2.0]))
+    effort = human_effort(trace, DT)
+    k, b, m = ARM
+    zeta = b / (2.0 * math.sqrt(k * m))
+    peak = 2.0 / k * (1.0 + math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)))
+    assert effort["handle_force_rms_n"] == pytest.approx(2.0, abs=1e-12)
+    assert effort["handle_force_max_n"] == pytest.approx(2.0, abs=1e-12)
+    assert effort["plan_deviation_max_m"] == pytest.approx(peak, abs=1e-6)
+    path = np.abs(np.diff(trace[:, T["handle"]][:, 2])).sum()
+    assert 0.0 < effort["handle_work_positive_j"] < 2.0 * path

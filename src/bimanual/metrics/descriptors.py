@@ -42,6 +42,8 @@ from typing import Any, Protocol, TypeVar, overload
 import numpy as np
 from numpy.typing import NDArray
 
+from bimanual.operator.reactive import trace_slices
+
 Array = NDArray[np.float64]
 Rows = NDArray[np.bool_]
 
@@ -466,3 +468,77 @@ class LiveMapping(Mapping[str, str]):
 
     def __repr__(self) -> str:
         return repr(self._now())
+
+
+# The human's side of a reactive operator's run (:mod:`bimanual.operator.reactive`): metrics
+# of its trace, not of the recording, so they are not registered (a scripted operator's run
+# has no hand to measure); :func:`bimanual.sim.reactive.human_effort` evaluates them.
+
+
+def _trace(name: str) -> slice:
+    """A column of the reactive trace."""
+    return trace_slices()[name]
+
+
+def _handle_force(data: Array, rows: Rows) -> Array:
+    """:math:`\\lVert F_j \\rVert` over the window's ticks that have a next row."""
+    force = data[:-1, _trace("force_handle")]
+    return np.asarray(np.linalg.norm(force[rows[:-1]], axis=1))
+
+
+def handle_force_rms(data: Array, rows: Rows, dt: float) -> float:
+    """RMS of the force on the hand at the handle [N]."""
+    f = _handle_force(data, rows)
+    return float(np.sqrt(np.mean(f**2))) if f.size else float("nan")
+
+
+def handle_force_max(data: Array, rows: Rows, dt: float) -> float:
+    """Largest force on the hand at the handle [N]."""
+    f = _handle_force(data, rows)
+    return float(np.max(f)) if f.size else float("nan")
+
+
+def handle_work_positive(data: Array, rows: Rows, dt: float) -> float:
+    """The hand's positive work on the device against the rendered force [J]."""
+    force = data[:-1, _trace("force_handle")]
+    dx = np.diff(data[:, _trace("handle")], axis=0)
+    work = -(force * dx).sum(axis=1)
+    return float(np.maximum(work[rows[:-1]], 0.0).sum())
+
+
+def plan_deviation_rms(data: Array, rows: Rows, dt: float) -> float:
+    """RMS of the hand's distance from its plan [m]."""
+    dev = np.linalg.norm(data[rows][:, _trace("deviation")], axis=1)
+    return float(np.sqrt(np.mean(dev**2))) if dev.size else float("nan")
+
+
+def plan_deviation_max(data: Array, rows: Rows, dt: float) -> float:
+    """Largest distance of the hand from its plan [m]."""
+    dev = np.linalg.norm(data[rows][:, _trace("deviation")], axis=1)
+    return float(np.max(dev)) if dev.size else float("nan")
+
+
+def port_energy_min(data: Array, rows: Rows, dt: float) -> float:
+    """The passivity observer's least energy [J]: negative, the port generated energy."""
+    energy = data[rows][:, _trace("energy")]
+    return float(np.min(energy)) if energy.size else float("nan")
+
+
+#: The human's effort and the plan's deviation, and the force port's energy, of a reactive
+#: operator's run (kernels of its trace, ``kernel(trace, rows, dt)``).
+HUMAN_EFFORT = (
+    Metric("handle_force_rms_n", "N", r"\sqrt{\frac1n \sum_j \lVert F_j \rVert^2}",
+           "force on the hand at the handle, RMS", handle_force_rms, windows=("all",)),
+    Metric("handle_force_max_n", "N", r"\max_j \lVert F_j \rVert",
+           "force on the hand at the handle, largest", handle_force_max, windows=("all",)),
+    Metric("handle_work_positive_j", "J", r"\sum_j \max(0, -F_j \cdot (x_{j+1} - x_j))",
+           "the hand's work against the rendered force (effort)", handle_work_positive,
+           windows=("all",)),
+    Metric("plan_deviation_rms_m", "m", r"\sqrt{\frac1n \sum_j \lVert x_j - p_j \rVert^2}",
+           "the hand's deviation from its plan, RMS", plan_deviation_rms, windows=("all",)),
+    Metric("plan_deviation_max_m", "m", r"\max_j \lVert x_j - p_j \rVert",
+           "the hand's deviation from its plan, largest", plan_deviation_max, windows=("all",)),
+    Metric("port_energy_min_j", "J", r"\min_j E_j, E_{j+1} = E_j - F_j \cdot (x_{j+1} - x_j)",
+           "passivity observer's least energy (< 0: energy generated)", port_energy_min,
+           windows=("all",), lower_is_better=False),
+)  # fmt: skip

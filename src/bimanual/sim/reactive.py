@@ -4,7 +4,8 @@
 ``[device.passivity]``) and a :class:`~bimanual.operator.reactive.ReactiveHuman` into the
 :class:`~bimanual.tick.reactive.ReactiveStepper` that :class:`bimanual.sim.run.ScenarioRuns`
 and the streamed run step their loop with. :func:`human_effort` is the human's side of a
-run: the force and work at the handle, the deviation from the plan, the port's energy.
+run: the force and work at the handle, the deviation from the plan, the port's energy
+(:data:`bimanual.metrics.descriptors.HUMAN_EFFORT`).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from bimanual.errors import InputError
+from bimanual.metrics.descriptors import HUMAN_EFFORT
 from bimanual.operator.reactive import (
     Arm,
     ArmRanges,
@@ -21,12 +23,9 @@ from bimanual.operator.reactive import (
     handle_matrices,
     sample_arm,
     start_trace,
-    trace_slices,
 )
 from bimanual.scenario.loading import Scenario
 from bimanual.tick.reactive import ReactiveStepper
-
-_T = trace_slices()
 
 
 def arm_of(scenario: Scenario, seed: int) -> Arm:
@@ -95,28 +94,11 @@ def reactive_stepper(
 
 
 def human_effort(trace: np.ndarray, dt: float) -> dict[str, float]:
-    r"""The human's side of a run from its trace (rows up to the last tick run).
-
-    .. math:: F_{rms} = \sqrt{\overline{\lVert F \rVert^2}},\quad
-              W^+ = \sum_j \max(0, -F_j \cdot \Delta x_j),\quad
-              e_{rms} = \sqrt{\overline{\lVert x - p \rVert^2}}
-
-    ``W+`` is the positive work the hand did on the device (its effort against the
-    rendered force); ``energy_min_j`` the passivity observer's least energy (negative:
-    the port generated energy).
-    """
-    f = trace[:-1, _T["force_handle"]]
-    dx = np.diff(trace[:, _T["handle"]], axis=0)
-    work = -(f * dx).sum(axis=1)
-    dev = np.linalg.norm(trace[:, _T["deviation"]], axis=1)
-    energy = trace[:, _T["energy"]][:, 0]
-    return {
-        "handle_force_rms_n": float(np.sqrt(np.mean((f**2).sum(axis=1)))) if len(f) else 0.0,
-        "handle_force_max_n": float(np.max(np.linalg.norm(f, axis=1))) if len(f) else 0.0,
-        "handle_work_positive_j": float(np.maximum(work, 0.0).sum()),
-        "plan_deviation_rms_m": float(np.sqrt(np.mean(dev**2))),
-        "plan_deviation_max_m": float(np.max(dev)),
-        "port_energy_min_j": float(np.min(energy)),
-        "port_energy_final_j": float(energy[-1]),
-        "duration_s": float((len(trace) - 1) * dt),
-    }
+    """The human's side of a run from its trace (rows up to the last tick run), over the
+    whole run: the metrics of :data:`bimanual.metrics.descriptors.HUMAN_EFFORT` by name."""
+    rows = np.ones(trace.shape[0], dtype=bool)
+    out = {}
+    for metric in HUMAN_EFFORT:
+        assert not isinstance(metric.kernel, str)
+        out[metric.name] = float(metric.kernel(trace, rows, dt))
+    return out
