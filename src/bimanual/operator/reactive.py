@@ -257,7 +257,8 @@ def reactive_tick(st, trace, j, force_sim, target):
        tick at the velocity it saw: above :math:`m / \Delta t` it would reverse a hand of
        mass :math:`m` within the tick, and the controller itself would generate energy),
        :math:`F_j \leftarrow F_j - \alpha v_j` (the variable damper of Hannaford and Ryu
-       2002, one step ahead);
+       2002, one step ahead), scaled back to the device's limit if it exceeds it (then,
+       as at the damping's cap, the energy may stay below zero);
     3. the hand under :math:`F_j`: per axis :math:`(e, \dot e)_{j+1} = \Phi (e, \dot
        e)_j + \Gamma F_j`, :math:`x = p + e`, held inside the workspace (an axis at its
        stop stays there, at rest: :math:`\dot e = -\Delta p / \Delta t`);
@@ -280,8 +281,13 @@ def reactive_tick(st, trace, j, force_sim, target):
         predicted = trace[j, _E] - power * st.dt
         if predicted < 0.0 and speed2 > st.min_speed2:
             alpha = min(-predicted / (st.dt * speed2), st.max_damping)
+            norm2 = 0.0
             for a in range(3):
                 trace[j, _FH + a] -= alpha * trace[j, _V + a]
+                norm2 += trace[j, _FH + a] * trace[j, _FH + a]
+            if norm2 > st.limit * st.limit:  # the device renders no more than its limit
+                for a in range(3):
+                    trace[j, _FH + a] *= st.limit / math.sqrt(norm2)
     trace[j, _ALPHA] = alpha
     work = 0.0
     for a in range(3):
