@@ -82,6 +82,7 @@ nav:
       - Cross-check: crosscheck.md
   - Use:
       - Teleoperation: teleop.md
+      - Operators: operators.md
       - Research use: research.md
       - Sweeps and tuning: sweeps.md
       - Learning: learning.md

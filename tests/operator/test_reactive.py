@@ -275,6 +275,10 @@ def test_in_a_run_with_no_force_feedback_the_leader_follows_the_plan() -> None:
     )
     assert trace is not None and pushed.outcome == "completed"
     effort = human_effort(trace, base.dt)
+    recorded = [e for e in pushed.events if e["event"] == "reactive_operator"]
+    assert (
+        len(recorded) == 1 and recorded[0]["plan_deviation_max_m"] == effort["plan_deviation_max_m"]
+    )
     assert 1e-3 < effort["plan_deviation_max_m"] < 0.02
     assert effort["handle_force_max_n"] <= 9.0 + 1e-12
 

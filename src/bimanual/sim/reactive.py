@@ -90,7 +90,7 @@ def reactive_stepper(
         max_damping=float(passivity.max_damping_n_s_per_m),
         dt=dt,
     )
-    return ReactiveStepper(stage, start_trace(np.ascontiguousarray(plan)))
+    return ReactiveStepper(stage, start_trace(np.ascontiguousarray(plan)), arm)
 
 
 def human_effort(trace: np.ndarray, dt: float) -> dict[str, float]:
@@ -102,3 +102,18 @@ def human_effort(trace: np.ndarray, dt: float) -> dict[str, float]:
         assert not isinstance(metric.kernel, str)
         out[metric.name] = float(metric.kernel(trace, rows, dt))
     return out
+
+
+def effort_event(stepper: ReactiveStepper, dt: float) -> dict[str, object]:
+    """The run's event that records the human: its arm and :func:`human_effort` (written
+    with the run's other events to ``summary.json``)."""
+    trace = stepper.trace[: stepper.done + 1]
+    arm = stepper.arm
+    return {
+        "t": stepper.done * dt,
+        "event": "reactive_operator",
+        "stiffness_n_per_m": arm.stiffness,
+        "damping_n_s_per_m": arm.damping,
+        "mass_kg": arm.mass,
+        **human_effort(trace, dt),
+    }

@@ -25,7 +25,7 @@ from bimanual.resources import check_memory
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
 from bimanual.scenario.loading import PALM_NORMAL_SIGN, Scenario
-from bimanual.sim.reactive import reactive_stepper
+from bimanual.sim.reactive import effort_event, reactive_stepper
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.tick import hardware
 from bimanual.tick.loop import loop_params, make_loop
@@ -519,6 +519,8 @@ class ScenarioRuns:
         # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
         data = rec if done == n else rec[: done + 1].copy()
         trace = None if stepper is None else stepper.trace[: done + 1]
+        if stepper is not None:
+            events.append(effort_event(stepper, scenario.dt))
         return Results(scenario, data, outcome, events, wall, operator_period(source)), trace
 
 

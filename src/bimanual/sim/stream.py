@@ -32,7 +32,7 @@ from bimanual.operator import Source
 from bimanual.operator.reactive import ReactiveHuman
 from bimanual.rundir import SUMMARY, RunDir
 from bimanual.scenario.loading import Scenario
-from bimanual.sim.reactive import reactive_stepper
+from bimanual.sim.reactive import effort_event, reactive_stepper
 from bimanual.sim.results import RecordingWriter, Results, nest_metrics, summary_fields
 from bimanual.sim.run import (
     TargetStream,
@@ -199,6 +199,8 @@ def _stream(
         outcome, events = end_events(
             scenario, buf[0], int(status[0]), interrupted, targets.n_clipped
         )
+        if stepper is not None:
+            events.append(effort_event(stepper, scenario.dt))
         writer.finish(outcome)
     return StreamedRun(
         scenario, outcome, events, wall, done, float(buf[0, 0]), every, writer.rows, metrics

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from bimanual._jit import compiled
-from bimanual.operator.reactive import Stage, reactive_tick, trace_slices
+from bimanual.operator.reactive import Arm, Stage, reactive_tick, trace_slices
 from bimanual.tick.step import run_ticks, signal_slices
 
 _F0, _F1 = signal_slices()["force"].start, signal_slices()["force"].stop
@@ -33,9 +33,10 @@ class ReactiveStepper:
     the last one reached, so a run in chunks is the run in one call.
     """
 
-    def __init__(self, stage: Stage, trace: np.ndarray) -> None:
+    def __init__(self, stage: Stage, trace: np.ndarray, arm: Arm) -> None:
         self.stage = stage
         self.trace = trace
+        self.arm = arm  #: the human's arm the stage was made for (for its record)
         self.done = 0
         self._pair = np.zeros((2, 3))
         self._pair[1] = self.first_target()
