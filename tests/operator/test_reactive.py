@@ -301,3 +301,19 @@ def test_the_human_effort_metrics_of_a_constant_force() -> None:
     assert effort["plan_deviation_max_m"] == pytest.approx(peak, abs=1e-6)
     path = np.abs(np.diff(trace[:, T["handle"]][:, 2])).sum()
     assert 0.0 < effort["handle_work_positive_j"] < 2.0 * path
+
+
+def test_reactive_operators_are_named_as_the_seeded_humans_are() -> None:
+    from bimanual.experiments.comparison import operator_source
+    from bimanual.experiments.space import expand_operators
+    from bimanual.scenario import load_scenario
+
+    names = expand_operators(["paper,reactive-human-1..2,human-3"])
+    assert names == ["paper", "reactive-human-1", "reactive-human-2", "human-3"]
+    base = load_scenario(PAPER)
+    source = operator_source(base, "reactive-human-2")
+    assert isinstance(source, ReactiveHuman) and source.seed == 2
+    t = np.linspace(0.0, 5.0, 101)
+    assert np.array_equal(source.positions(t), operator_source(base, "human-2").positions(t))
+    with pytest.raises(InputError, match="reactive-human"):
+        expand_operators(["reactive-robot-1"])
