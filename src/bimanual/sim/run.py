@@ -18,11 +18,14 @@ import numpy as np
 from bimanual.ball import ball_state, contact_force
 from bimanual.control import get_controller
 from bimanual.control.registry import STRUCTURES
+from bimanual.errors import InputError
 from bimanual.operator import BackAndForth, Source, lowpass_alpha
+from bimanual.operator.reactive import ReactiveHuman
 from bimanual.resources import check_memory
 from bimanual.robot.drive import Friction, joint_friction, reflected_inertia
 from bimanual.robot.model import ArmModel, arm_data, plant_model, with_armature
 from bimanual.scenario.loading import PALM_NORMAL_SIGN, Scenario
+from bimanual.sim.reactive import effort_event, reactive_stepper
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.tick import hardware
 from bimanual.tick.loop import loop_params, make_loop
@@ -260,6 +263,7 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     targets are shifted so that the first one is the leader's starting hand, the paper's
     :math:`X_d(0) = fkine(q(0))` (Eq. 8), wherever the device starts.
     """
+    open_loop(source)
     t = np.arange(n_ticks + 1) * scenario.dt
     rng = np.random.default_rng(scenario.config.seed)
     device = scenario.sampler.corrupt(source.positions(t), rng)
@@ -267,6 +271,17 @@ def operator_targets(scenario: Scenario, source: Source, n_ticks: int) -> tuple[
     if scenario.device_anchored:
         targets += scenario.device.translation - targets[0]
     return np.ascontiguousarray(targets), n_clipped
+
+
+def open_loop(source: Source) -> None:
+    """Refuse to make targets before the run of a reactive operator (its hand depends on
+    the run: :func:`bimanual.sim.reactive.reactive_stepper`), so that no driver plays its
+    plan open-loop unnoticed."""
+    if isinstance(source, ReactiveHuman):
+        raise InputError(
+            "reactive-human: this run makes its operator's targets before it starts; a "
+            "reactive operator runs in the analytic backend's simulate (and compare, reproduce)"
+        )
 
 
 class TargetStream:
@@ -287,6 +302,7 @@ class TargetStream:
 
     def rows(self, m: int) -> np.ndarray:
         """The targets of the next ``m`` ticks with the one before them: ``(m + 1, 3)``."""
+        open_loop(self.source)
         first = self._next
         new = m + 1 if self._last is None else m
         t = np.arange(first, first + new) * self.scenario.dt
@@ -457,18 +473,40 @@ class ScenarioRuns:
         ~2 MB array a run being a page fault per 4 kB under Dask's malloc settings,
         :mod:`bimanual.experiments.cluster`). Default: a new array.
         """
+        return self.simulate_traced(source, stop, out)[0]
+
+    def simulate_traced(
+        self,
+        source: Source | None = None,
+        stop: Callable[[], bool] | None = None,
+        out: np.ndarray | None = None,
+    ) -> tuple[Results, np.ndarray | None]:
+        """:meth:`simulate`, with a reactive operator's trace (rows as the results'; None
+        for any other operator: its targets are made before the run)."""
         scenario = self.scenario
         source = scenario.operator if source is None else source
         n = scenario.n_ticks
-        targets, n_clipped = operator_targets(scenario, source, n)
         state = fresh_state(self._state)
         loop = make_loop(self._params, self._law, state)
         rec = _recording(n, out)
-        record_start(loop, targets[0], rec)
-        run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) outside the timing
+        if isinstance(source, ReactiveHuman):  # the operator's tick between the robot's
+            stepper = reactive_stepper(scenario, source)
+            record_start(loop, stepper.first_target(), rec)
+            n_clipped = 0
+            stepper(loop, rec, 0)  # compile (or load from the cache) untimed
 
-        def step(done: int, m: int) -> int:
-            return int(run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m))
+            def step(done: int, m: int) -> int:
+                return stepper(loop, rec[done : done + m + 1], m)
+        else:
+            stepper = None
+            targets, n_clipped = operator_targets(scenario, source, n)
+            record_start(loop, targets[0], rec)
+            run_ticks(loop, targets, rec, 0)  # compile (or load from the cache) untimed
+
+            def step(done: int, m: int) -> int:
+                return int(
+                    run_ticks(loop, targets[done : done + m + 1], rec[done : done + m + 1], m)
+                )
 
         start = time.perf_counter()
         status = state.status
@@ -480,7 +518,10 @@ class ScenarioRuns:
         outcome, events = end_events(scenario, rec[done], code, interrupted, n_clipped)
         # A run that ended early keeps only its rows (a copy, so the full buffer can be freed).
         data = rec if done == n else rec[: done + 1].copy()
-        return Results(scenario, data, outcome, events, wall, operator_period(source))
+        trace = None if stepper is None else stepper.trace[: done + 1]
+        if stepper is not None:
+            events.append(effort_event(stepper, scenario.dt))
+        return Results(scenario, data, outcome, events, wall, operator_period(source)), trace
 
 
 def fresh_state(state: TickState) -> TickState:
