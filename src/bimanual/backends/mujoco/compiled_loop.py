@@ -27,7 +27,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bimanual._jit import compiled
-from bimanual.backends.mujoco.controllers import EngineController, LeaderServo
+from bimanual.backends.mujoco.controllers import EngineController, LeaderServo, servo_feedback
 from bimanual.backends.mujoco.native import (
     MAX_CONTACTS,
     call_contact_force,
@@ -124,9 +124,10 @@ class EngineArgs(NamedTuple):
     warnings: np.ndarray
     bad_warnings: np.ndarray
     warnings0: np.ndarray  # the bad warnings' counts at the run's start
-    kp: np.ndarray  # the leader servo's gains and torque limit (7,)
+    kp: np.ndarray  # the leader servo's gain matrices (7, 7) and torque limit (7,)
     kd: np.ndarray
     limit: np.ndarray
+    feedback: np.ndarray  # (7,) scratch: the servo's feedback torque
     dq_c: np.ndarray  # the servo's state: the command's rate, its filtered derivative
     ddq_c: np.ndarray
     leader: Any  # ArmModel of the leader
@@ -275,10 +276,11 @@ def _servo(eng, q_c, dq_cmd, row):
     for i in range(7):
         q[i] = row[Q_L + i]
     jacobian(eng.leader, q, eng.T, eng.J)
-    J, f = eng.J, eng.force_l
+    J, f, fb = eng.J, eng.force_l, eng.feedback
+    servo_feedback(eng.kp, eng.kd, q_c, q, dq_c, row[DQ_L : DQ_L + 7], fb)
     for i in range(7):
         out[i] -= J[0, i] * f[0] + J[1, i] * f[1] + J[2, i] * f[2]
-        out[i] += eng.kp[i] * (q_c[i] - q[i]) + eng.kd[i] * (dq_c[i] - row[DQ_L + i])
+        out[i] += fb[i]
         lim = eng.limit[i]
         out[i] = min(max(out[i], -lim), lim) if out[i] == out[i] else out[i]
     return out
@@ -489,6 +491,7 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
         kp=servo.kp,
         kd=servo.kd,
         limit=limits,
+        feedback=np.zeros(7),
         dq_c=servo.dq_c.copy(),
         ddq_c=servo.ddq_c.copy(),
         leader=servo.terms.model,

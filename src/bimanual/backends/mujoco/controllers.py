@@ -12,6 +12,7 @@ to those equations is made once, and both backends run it.
 
 What is the engine's own is :class:`LeaderServo`: the leader arm is a body of the engine,
 which a joint servo drives to the IK's command (the analytic leader follows it exactly).
+Its feedback (:func:`servo_feedback`) is one compiled kernel that both MuJoCo loops call.
 
 Everything is in the iCub root frame and SI units.
 """
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from bimanual._jit import kernel
 from bimanual.operator import lowpass_alpha
 from bimanual.robot import Arm, arm_data
 from bimanual.robot.dynamics import rnea
@@ -66,24 +68,37 @@ class LeaderServo:
     with :math:`q_c` the IK's command, :math:`\dot q_c` its rate over the tick,
     :math:`\ddot q_c` that rate's low-passed difference (``follower.accel_filter_hz``, the
     reference's filter), :math:`f^l` the measured force of the ball on the leader's hand,
-    and gains of a critically damped servo of ``servo_hz`` on the joint inertia at the
-    initial pose: :math:`K_p = M_{ii}(q_0)\,\omega^2`, :math:`K_d = 2 M_{ii}(q_0)\,\omega`.
-    (In the analytic model the leader follows its IK exactly; this servo is what makes that
-    nearly true of a body in the engine.)
+    and the gain matrices of a critically damped servo of ``servo_hz`` on the arm's whole
+    inertia matrix at the initial pose,
+
+    .. math:: K_p = \omega^2 M(q_0), \qquad K_d = 2\omega\,M(q_0),
+
+    so that the error obeys :math:`\ddot e + 2\omega\,\dot e + \omega^2 e \approx 0` in
+    every joint mode near :math:`q_0`. Held over a control tick :math:`h`, the velocity
+    feedback is stable while :math:`h\,\lambda_{max}(M(q)^{-1} K_d) < 2`: here
+    :math:`2\omega h\,\lambda_{max}(M(q)^{-1} M(q_0))`, 0.13 at 10 Hz and 1 kHz near
+    :math:`q_0`, 0.36 at most over a human operator's 3 s run (human-1). Gains on the
+    diagonal :math:`M_{ii}(q_0)` alone, as before, ignore the coupling of the joints: with
+    them :math:`h\,\lambda_{max}` was 1.86 at :math:`q_0` (15x the one-joint
+    :math:`2\omega h`) and passed 2 as human-1's reach bent the elbow (at ~1 s); the leader
+    then rang at half the tick rate until a joint passed the speed limit (``diverged``).
+    In the analytic model the leader follows its IK exactly; this servo is what makes that
+    nearly true of a body in the engine.
     """
 
     def __init__(self, scenario: Scenario, servo_hz: float, torque_limit: np.ndarray):
         arm = scenario.leader
         w = 2.0 * np.pi * servo_hz
-        inertia = np.diag(arm.mass_matrix(scenario.q0_leader))
+        inertia = np.ascontiguousarray(arm.mass_matrix(scenario.q0_leader), dtype=np.float64)
         self.terms = ArmTerms(arm)
-        self.kp = inertia * w * w
-        self.kd = 2.0 * inertia * w
+        self.kp = inertia * (w * w)
+        self.kd = inertia * (2.0 * w)
         self.limit = torque_limit
         self.dt = scenario.dt
         self.alpha = lowpass_alpha(scenario.config.follower.accel_filter_hz, scenario.dt)
         self.dq_c = np.zeros(7)
         self.ddq_c = np.zeros(7)
+        self.feedback = np.zeros(7)
 
     def torque(
         self, q_c: np.ndarray, dq_c: np.ndarray, q: np.ndarray, dq: np.ndarray, force: np.ndarray
@@ -94,8 +109,31 @@ class LeaderServo:
         self.dq_c = dq_c.copy()
         tau = self.terms.inverse_dynamics(q_c, self.dq_c, self.ddq_c)
         tau -= self.terms.force_torque(q, force)
-        tau += self.kp * (q_c - q) + self.kd * (self.dq_c - dq)
+        servo_feedback(self.kp, self.kd, q_c, q, self.dq_c, dq, self.feedback)
+        tau += self.feedback
         return np.clip(tau, -self.limit, self.limit)
+
+
+@kernel
+def servo_feedback(
+    kp: np.ndarray,
+    kd: np.ndarray,
+    q_c: np.ndarray,
+    q: np.ndarray,
+    dq_c: np.ndarray,
+    dq: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    r""":math:`K_p (q_c - q) + K_d (\dot q_c - \dot q)` [N m] into ``out`` (7,).
+
+    ``kp``, ``kd``: (7, 7) gain matrices [N m/rad], [N m s/rad]; each row is summed over the
+    joints in order, so that the Python and the compiled loop get the same bits.
+    """
+    for i in range(7):
+        acc = 0.0
+        for j in range(7):
+            acc += kp[i, j] * (q_c[j] - q[j]) + kd[i, j] * (dq_c[j] - dq[j])
+        out[i] = acc
 
 
 class EngineController:

@@ -97,7 +97,7 @@ class LeaderTable(StrictModel):
     servo_hz: Positive = Field(
         10.0,
         description="bandwidth [Hz] of the leader's PD + feed-forward servo on its IK "
-        "joints, critically damped with M_ii(q0)",
+        "joints, critically damped on the arm's inertia matrix M(q0) (Kp = w^2 M, Kd = 2 w M)",
     )
 
 
