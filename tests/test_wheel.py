@@ -60,10 +60,22 @@ def _venv(tmp: Path, wheel: Path) -> Path:
     return venv / "bin"
 
 
+def _interruptible() -> None:
+    """In the child: SIGINT as a terminal's Ctrl-C delivers it (a suite started in the
+    background inherits it ignored, and Python then raises no KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _served(argv: list[str], cwd: Path, env: dict[str, str]) -> str:
     """Start a serving command, fetch the page it prints, stop it with SIGINT; its output."""
     with subprocess.Popen(
-        argv, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        argv,
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        preexec_fn=_interruptible,
     ) as proc:
         assert proc.stdout is not None
         lines = []

@@ -55,6 +55,10 @@ DIMENSIONLESS = {
     "damping_ratio": "zeta of the error dynamics",
     "force_gain": "k_f: newtons of push per newton of force error",
     "loss_probability": "a probability: a channel's packets lost, in [0, 1]",
+    "stiffness_scale_min": "a ratio: fuzzy-grasp's least stiffness over grasp-impedance's",
+    "stiffness_scale_max": "a ratio: fuzzy-grasp's largest stiffness over grasp-impedance's",
+    "damping_scale_min": "a ratio: fuzzy-grasp's least damping over grasp-impedance's",
+    "damping_scale_max": "a ratio: fuzzy-grasp's largest damping over grasp-impedance's",
 }
 #: EnvConfig's numeric fields without a unit suffix: the reward's weights and ratios.
 ENV_DIMENSIONLESS = {
