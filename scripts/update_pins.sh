@@ -18,7 +18,7 @@ python3 -m venv "$venv"
     echo "# Every package's version as the test suite last passed with it (pip constraints)."
     echo "# Written by scripts/update_pins.sh on $(date -u +%Y-%m-%d) with $("$venv/bin/python" --version)."
     echo "# Used by the README's commands and .ci/run: (uv) pip install -c constraints.txt ..."
-    "$venv/bin/pip" freeze --exclude-editable | grep -v '^-e ' | sed 's/+cpu$//'
+    "$venv/bin/pip" freeze --all --exclude-editable | grep -v '^-e ' | sed 's/+cpu$//'
 } > constraints.txt
 rm -rf "$(dirname "$venv")"
 echo "constraints.txt: $(grep -vc '^#' constraints.txt) packages pinned"
