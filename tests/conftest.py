@@ -118,6 +118,33 @@ SLOW = frozenset(
         "tests/test_fuzz_parsers.py::test_udp_numbers_never_stop_the_loop",
         "tests/test_fuzz_parsers.py::test_websocket_numbers_reach_the_shared_slot_whole",
         "tests/test_import_rules.py::test_no_module_uses_another_modules_private_names",
+        # 2 s or more in the fast tier's own run (its -m with --durations=0, 2026-12-24), a
+        # module fixture's set-up counted with the tests that share it
+        "tests/test_tiers.py::test_every_slow_name_and_marked_file_is_collected",
+        "tests/test_tiers.py::test_the_fast_tier_leaves_out_the_slow_and_the_heavy",
+        "tests/test_docs_site.py::test_number_markers_reach_the_pages_whole_and_hidden",
+        "tests/test_docs_site.py::test_api_math_and_references_are_rendered",
+        "tests/experiments/test_reproduce.py::test_report_and_figures_exist",
+        "tests/experiments/test_reproduce.py::test_the_report_is_fit_to_print_and_says_it_is_quick",
+        "tests/experiments/test_reproduce.py::test_summary_holds_finite_numbers",
+        "tests/experiments/test_reproduce.py::test_the_phases_account_for_the_wall_time",
+        "tests/experiments/test_reproduce.py::test_the_realistic_follower_is_compared_the_same_way",
+        "tests/experiments/test_reproduce.py::"
+        "test_outcomes_come_first_and_no_statistic_pairs_an_incomplete_run",
+        "tests/experiments/test_reproduce.py::"
+        "test_the_report_shows_every_operators_outcome_and_the_controls",
+        "tests/experiments/test_compare.py::test_compare_pairs_every_headline_metric",
+        "tests/sim/test_simulate_cli.py::"
+        "test_in_a_process_of_its_own_bad_input_is_one_line_and_exit_2",
+        "tests/experiments/test_carryover.py::"
+        "test_a_ranking_that_depends_on_the_operator_gives_an_interval_around_its_value",
+        "tests/test_fuzz_parsers.py::test_sweep_files",
+        "tests/test_fuzz_parsers.py::test_space_files",
+        "tests/experiments/test_sweep_limits.py::"
+        "test_a_line_whose_value_never_completed_is_drawn_with_a_gap",
+        "tests/experiments/test_shared_study.py::"
+        "test_a_second_process_opening_the_study_leaves_the_first_ones_trial_running",
+        "tests/test_import_rules.py::test_every_allowed_use_still_exists",
     }
 )
 
