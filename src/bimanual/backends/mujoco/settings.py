@@ -60,7 +60,7 @@ class BallTable(StrictModel):
         "(sets impratio): small is stiff static friction",
     )
     friction_damping_per_s: Positive = Field(
-        4000.0,
+        2000.0,
         description="rate [1/s] at which a slip velocity inside the friction cone is "
         "removed (solreffriction, direct form): half the stability limit 2 / timestep_s",
     )
@@ -112,7 +112,9 @@ class MujocoTable(StrictModel):
         "DH tables (the one the FK tests use)",
     )
     timestep_s: Positive = Field(
-        0.00025, description="MuJoCo's step [s]; a whole number of them makes one control tick"
+        0.0005,
+        description="MuJoCo's step [s]; a whole number of them makes one control tick "
+        "(converged: scripts/mujoco_engine_study.py)",
     )
     integrator: Integrator = Field("Euler", description="MuJoCo's integrator")
     joint_damping_nm_s_per_rad: NonNegative = Field(

@@ -240,6 +240,7 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
     # from it.)
     mj.mj_setConst(model, data)
     mj.mj_resetData(model, data)
+    _skip_empty_passive(mj, model)
     world = World(
         mj=mj,
         model=model,
@@ -268,6 +269,26 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
     _calibrate(world, d)
     mj.mj_forward(model, data)
     return world
+
+
+def _skip_empty_passive(mj: Any, model: Any) -> None:
+    """Disable the passive-force stage (``mjDSBL_SPRING | mjDSBL_DAMPER``) if it computes
+    nothing: no joint stiffness or damping, no tendon or flex, no gravity compensation, no
+    fluid. Its forces are then exactly zero and the trace is the same to the bit
+    (``scripts/mujoco_engine_study.py``); it saves ~1 us of an engine step's ~10.
+    """
+    used = (
+        np.any(model.jnt_stiffness)
+        or np.any(model.dof_damping)
+        or model.ntendon > 0
+        or model.nflex > 0
+        or np.any(model.body_gravcomp)
+        or model.opt.density > 0.0
+        or model.opt.viscosity > 0.0
+    )
+    if not used:
+        bits = mj.mjtDisableBit
+        model.opt.disableflags |= int(bits.mjDSBL_SPRING) | int(bits.mjDSBL_DAMPER)
 
 
 def _ancestor_in(model: Any, body: int, roots: set[int]) -> bool:
