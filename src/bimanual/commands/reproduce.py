@@ -40,6 +40,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--no-realistic", action="store_true", help="skip the realistic follower's comparison"
     )
+    parser.add_argument(
+        "--no-contact",
+        action="store_true",
+        help="skip the section on contact physics (the comparison on MuJoCo)",
+    )
     parser.set_defaults(func=run)
 
 
@@ -50,6 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.compile_stage import CompileWatch
     from bimanual.errors import InputError
     from bimanual.experiments import comparison as cmp
+    from bimanual.experiments.contact_section import mujoco_missing, planned_runs
     from bimanual.experiments.reproduction import (
         WRITES,
         ReproduceConfig,
@@ -76,9 +82,13 @@ def run(args: argparse.Namespace) -> int:
         config = replace(config, n_humans=args.humans)
     if args.processes is not None:
         config = replace(config, processes=args.processes)
+    if args.no_contact:
+        config = replace(config, contact=False)
     total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 3  # + calibration, the IK pair
     if realistic is not None:  # the same comparison on the realistic follower
         total += (config.n_humans + 1) * len(cmp.CONTROLLERS)
+    if config.contact and mujoco_missing() is None:  # the comparison on MuJoCo
+        total += planned_runs(config.n_humans, config.smoke_test)
     # --out is checked before computing; an earlier reproduction there is refused, or with
     # --overwrite cleared first, so no old report stays beside new files.
     run_dir = RunDir.open(args.out, args.overwrite)

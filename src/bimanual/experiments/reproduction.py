@@ -40,6 +40,11 @@ from bimanual.experiments.calibration import (
     calibrate,
 )
 from bimanual.experiments.comparison import RunSummary
+from bimanual.experiments.contact_section import (
+    ContactComparison,
+    ContactSkipped,
+    contact_comparison,
+)
 from bimanual.experiments.friction_sensitivity import friction_sensitivity
 from bimanual.experiments.ik_precision import IkPrecisionConfig, run, write_results
 from bimanual.fuzzy import read_fis, shipped_fis
@@ -89,6 +94,8 @@ class ReproduceConfig:
     realistic: Path | None = None
     #: A cut-down smoke test (``--quick``): the report says so, and what was cut.
     smoke_test: bool = False
+    #: The section "On contact physics" (the comparison on MuJoCo; ``--no-contact``: skip it).
+    contact: bool = True
 
     @classmethod
     def quick(cls, scenario: Path, out: Path, realistic: Path | None = None) -> ReproduceConfig:
@@ -337,6 +344,8 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         clock.done("comparison")
         realistic = _realistic(config, tick)
         clock.done("realistic follower")
+        contact = _contact(config, base, controls, tick)
+        clock.done("contact physics")
         choices = _paper_choices(base_file, base, paired, config.processes)
         robustness = _robustness(base, config.payload_kg, controls)
         friction, friction_tab = friction_sensitivity(base, config.payload_kg, controls=controls)
@@ -365,6 +374,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         **analysis,
         "ik": ik,
         "realistic": realistic.summary() if realistic is not None else None,
+        "contact": contact.summary() if contact is not None else None,
         "paper": PAPER,
         "wall_time_s": wall,
         "phase_wall_times_s": timing,
@@ -384,6 +394,10 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         sections = list(report.sections)
         at = _REALISTIC_AT
         report = replace(report, sections=[*sections[:at], realistic.section(), *sections[at:]])
+    if contact is not None:  # after the paired statistics (and the realistic follower's)
+        sections = list(report.sections)
+        at = _REALISTIC_AT + (realistic is not None)
+        report = replace(report, sections=[*sections[:at], contact.section(), *sections[at:]])
     write_html(report, out / "report.html")
     write_markdown(report, out / "report.md")
     # Last, renamed into place when complete: a summary.json means the folder is complete.
@@ -458,6 +472,18 @@ def _realistic(config: ReproduceConfig, tick: Any) -> RealisticComparison | None
     )  # fmt: skip
     analysis = _analysis(paired.summaries, controls, base)
     return RealisticComparison(config.realistic.name, calibration, paired.summaries, analysis)
+
+
+def _contact(
+    config: ReproduceConfig, base: Scenario, controls: cmp.FuzzyControls, tick: Any
+) -> ContactComparison | ContactSkipped | None:
+    """The comparison on MuJoCo (:mod:`~bimanual.experiments.contact_section`; None: not asked)."""
+    if not config.contact:
+        return None
+    return contact_comparison(
+        base, controls, config.n_humans, quick=config.smoke_test, processes=config.processes,
+        progress=lambda _r: tick(1),
+    )  # fmt: skip
 
 
 def _scenario_file(path: Path, config: ReproduceConfig) -> Scenario:
