@@ -5,7 +5,7 @@ one core). Writes ``docs/results/mujoco_engine_study.json`` and prints a table.
 
 Each case runs the paper scenario (``configs/paper.toml``, 20 s) with fuzzy and fixed gains
 (``fuzzy-pd-ff``, ``pd-ff``) on the paper's operator and ``human-1``, ``human-2``, plus the
-fixed gains with an unmodelled 0.3 kg at the follower's hand (a run that loses the ball), and
+fixed gains with an unmodelled 0.3 kg at the follower's hand (held to the end here), and
 compares every run with the shipped settings' run on the same operator:
 
 - the largest difference of the distance error d over the run, ``max |d - d_shipped|`` [m];

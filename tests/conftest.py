@@ -133,6 +133,10 @@ SLOW = frozenset(
         "test_outcomes_come_first_and_no_statistic_pairs_an_incomplete_run",
         "tests/experiments/test_reproduce.py::"
         "test_the_report_shows_every_operators_outcome_and_the_controls",
+        "tests/experiments/test_reproduce.py::"
+        "test_the_contact_section_runs_two_short_runs_on_mujoco_or_says_why_not",
+        "tests/mujoco/test_mujoco_loss_criteria.py::"
+        "test_a_massless_balls_margin_is_the_closed_form_of_the_palms_tilt",
         "tests/experiments/test_compare.py::test_compare_pairs_every_headline_metric",
         "tests/sim/test_simulate_cli.py::"
         "test_in_a_process_of_its_own_bad_input_is_one_line_and_exit_2",

@@ -295,3 +295,26 @@ def test_the_report_shows_every_operators_outcome_and_the_controls(quick_run: Pa
     assert md.count("| human-2 | ") >= 2 and "95% Wilson" in md and "exact McNemar" in md
     assert "the fuzzy gains never go below Kp = 1.2" in md and "level's share" in md
     assert "top of fuzzy range" not in md
+
+
+def test_the_contact_section_runs_two_short_runs_on_mujoco_or_says_why_not(
+    quick_run: Path,
+) -> None:
+    """--quick's section "On contact physics": fuzzy and fixed gains, 0.5 s, the paper's
+    operator, on MuJoCo; without the [mujoco] extra one line saying so."""
+    from bimanual.experiments.contact_section import QUICK_DURATION_S, mujoco_missing
+
+    contact = json.loads((quick_run / "summary.json").read_text())["contact"]
+    report = (quick_run / "report.md").read_text()
+    section = report.split("## On contact physics", 1)[1].split("\n## ", 1)[0]
+    if mujoco_missing() is not None:
+        assert contact["run"] is False and contact["reason"] in section
+        return
+    assert contact["run"] is True
+    rows = contact["rows"]
+    assert [(r["operator"], r["controller"]) for r in rows] == [
+        (cmp.PAPER_OPERATOR, cmp.FUZZY),
+        (cmp.PAPER_OPERATOR, cmp.FIXED),
+    ]
+    assert all(r["outcome"] == "completed" and r["mean_abs_m"] > 0.0 for r in rows)
+    assert f"{len(rows)} runs of {QUICK_DURATION_S} s" in section
