@@ -36,7 +36,11 @@ N_HUMANS = 10
 def _end(r: Results) -> dict[str, Any]:
     event = r.events[0] if r.events else {}
     lost = r.outcome != "completed"
-    return {"outcome": r.outcome, "t_s": event.get("t") if lost else None, "cause": event.get("cause")}
+    return {
+        "outcome": r.outcome,
+        "t_s": event.get("t") if lost else None,
+        "cause": event.get("cause"),
+    }
 
 
 def _cell(t: float | None, cause: str | None = None) -> str:
