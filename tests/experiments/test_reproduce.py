@@ -200,6 +200,7 @@ def test_the_phases_account_for_the_wall_time(quick_run: Path) -> None:
         "the fuzzy controls (range, training time-mean)",
         "comparison",
         "realistic follower",
+        "contact physics",
         "paper's choices and robustness",
         "figures",
         "waiting for the IK experiment",
