@@ -8,7 +8,9 @@ per tick:
    kernels, on the measured follower state, force and leader hand written into its handle;
 2. the leader servo (:class:`~bimanual.backends.mujoco.controllers.LeaderServo`'s law):
    the leader model's Newton-Euler torque on the command, less :math:`J^T f^l`, plus PD;
-3. the torques into ``ctrl``, ``substeps`` calls of ``mj_step``;
+3. the torques into ``ctrl``, ``substeps`` calls of ``mj_step``, each after the follower's
+   motor friction at the step's velocity into ``qfrc_applied`` when the scenario has it
+   (:mod:`bimanual.backends.mujoco.drives`; the rotors are tendons of the world);
 4. the measurement: ``mj_forward`` at the new state, the joints, the hands' sites, and the
    palms' contacts (``mj_contactForce`` for each contact of the ball on a palm, rotated by
    its frame into the world);
@@ -28,6 +30,7 @@ import numpy as np
 
 from bimanual._jit import compiled
 from bimanual.backends.mujoco.controllers import EngineController, LeaderServo, servo_feedback
+from bimanual.backends.mujoco.drives import apply_friction, plant_friction
 from bimanual.backends.mujoco.native import (
     MAX_CONTACTS,
     call_contact_force,
@@ -143,6 +146,10 @@ class EngineArgs(NamedTuple):
     q: np.ndarray  # (7,) scratch: the leader's measured joints
     tau_l: np.ndarray  # (7,) the leader servo's torque
     state: np.ndarray  # float64 (2,): [status, seconds without both contacts]
+    qfrc_applied: np.ndarray  # mjData's applied joint forces: the follower's motor friction
+    friction: Any  # Friction of the follower's motors (drives.plant_friction)
+    fric_v: np.ndarray  # (7,) scratch: the follower's velocity at an engine step
+    fric_tau: np.ndarray  # (7,) scratch: its friction torque
 
 
 @compiled
@@ -336,6 +343,7 @@ def _plant(eng):
     m, d = c[P_MODEL], c[P_DATA]
     first = 0
     if eng.ints[I_EULER] == 1:
+        _drives(eng)
         call_model_data(c[F_CHECK_POS], m, d)
         call_model_data(c[F_CHECK_VEL], m, d)
         if _warned(eng):  # MuJoCo reset the data: nothing of the measuring pass holds
@@ -346,7 +354,18 @@ def _plant(eng):
         call_model_data(c[F_EULER], m, d)
         first = 1
     for _ in range(first, eng.ints[I_SUBSTEPS]):
+        _drives(eng)
         call_model_data(c[F_STEP], m, d)
+
+
+@compiled
+def _drives(eng):
+    """The follower's motor friction at the current velocity into ``qfrc_applied``
+    (:func:`~bimanual.backends.mujoco.drives.apply_friction`), if the scenario has it."""
+    if eng.friction.enabled:
+        apply_friction(
+            eng.friction, eng.qvel, eng.dof_f, eng.qfrc_applied, eng.fric_v, eng.fric_tau
+        )
 
 
 @compiled
@@ -507,6 +526,10 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
         q=np.zeros(7),
         tau_l=np.zeros(7),
         state=np.zeros(2),
+        qfrc_applied=data.qfrc_applied,
+        friction=plant_friction(scenario),
+        fric_v=np.zeros(7),
+        fric_tau=np.zeros(7),
     )
 
 

@@ -25,6 +25,7 @@ import numpy as np
 from bimanual.backends.mujoco.closed_loop import run_engine
 from bimanual.backends.mujoco.contact import palm_contacts
 from bimanual.backends.mujoco.controllers import EngineController, LeaderServo
+from bimanual.backends.mujoco.drives import FOLLOWER, apply_friction, plant_friction
 from bimanual.backends.mujoco.native import BAD_STATE_WARNINGS
 from bimanual.backends.mujoco.results import ENGINE_SIGNALS, EngineResults, engine_columns
 from bimanual.backends.mujoco.settings import MujocoTable
@@ -138,6 +139,9 @@ class PythonRun:
         self.lost_s, self.status = 0.0, RUNNING
         self.bad = [int(getattr(self.world.mj.mjtWarning, w)) for w in BAD_STATE_WARNINGS]
         self.warnings0 = self.world.data.warning.number[self.bad].copy()
+        self.friction = plant_friction(scenario)
+        self.dof_f = self.world.dof[FOLLOWER].astype(np.int64)
+        self.fric = (np.zeros(7), np.zeros(7))
 
     @property
     def rows(self) -> np.ndarray:
@@ -172,6 +176,9 @@ class PythonRun:
         world.data.ctrl[world.actuator["left"]] = tau_l
         world.data.ctrl[world.actuator["right"]] = tau_f
         for _ in range(world.substeps):
+            if self.friction.enabled:  # the motors' friction at this step's velocity
+                data = world.data
+                apply_friction(self.friction, data.qvel, self.dof_f, data.qfrc_applied, *self.fric)
             world.mj.mj_step(world.model, world.data)
         m = self.m = _measure(world, self.scenario)
         self.lost_s = 0.0 if m["touching"] else self.lost_s + self.scenario.dt

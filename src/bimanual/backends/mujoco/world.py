@@ -14,7 +14,9 @@
   (:func:`bimanual.backends.mujoco.contact.direct_solref`) so that each palm's contact has twice the
   scenario's stiffness and damping (:data:`bimanual.backends.mujoco.contact.SERIES`);
 - the follower's plant changes of the scenario (``follower.plant``): every right-arm link's
-  mass and inertia scaled, and a payload at the follower's hand origin.
+  mass and inertia scaled, and a payload at the follower's hand origin;
+- the follower's rotors (``follower.motors``), as fixed tendons with armature
+  (:mod:`bimanual.backends.mujoco.drives`).
 
 Positions the rest of the project sees are in the iCub root frame (``root_link``).
 """
@@ -28,6 +30,7 @@ import numpy as np
 
 from bimanual.backends.mujoco.arm_urdf import ARM_JOINTS, ROOT_LINK, arm_urdf
 from bimanual.backends.mujoco.contact import SERIES, direct_solref, impratio_for
+from bimanual.backends.mujoco.drives import add_rotors
 from bimanual.backends.mujoco.library import mujoco
 from bimanual.backends.mujoco.settings import MujocoTable
 from bimanual.scenario.loading import PALM_NORMAL_SIGN, Scenario
@@ -216,6 +219,8 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
             # the direct form's damping B_s = B d makes the slip rate B (contact module)
             solreffriction=[0.0, -ball_cfg.friction_damping_per_s * d],
         )
+    if not rigid_arms:
+        add_rotors(spec, scenario)  # the follower's drives' inertia (follower.motors)
     # Bodies without a joint (the fixed robot, the DH frames) are fused into their parents:
     # 60 bodies become 16, and an engine step costs about half.
     spec.fuse_static()
