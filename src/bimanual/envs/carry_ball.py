@@ -8,6 +8,11 @@ one seeded human-like operator (:mod:`bimanual.envs.episode`); it terminates whe
 dropped or damaged or the state diverges, and is truncated at its duration. The reward is in
 :mod:`bimanual.envs.reward`, the configuration in :class:`~bimanual.envs.config.EnvConfig`.
 
+With ``backend="mujoco"`` (``gymnasium.make("bimanual/CarryBall-v0", backend="mujoco")``) the
+plant is MuJoCo's (:class:`~bimanual.backends.mujoco.session.EngineSession`, the compiled
+MuJoCo loop advanced one agent step at a time): the same spaces, reward, episodes and
+results, the ball a rigid body held by contact and friction.
+
 With ``record=True`` the environment keeps the episode's recording, and :meth:`results`
 gives it as the :class:`~bimanual.sim.results.Results` of a ``simulate`` run: the same
 metrics, the same paired statistics (:mod:`bimanual.envs.evaluate`).
@@ -16,14 +21,14 @@ metrics, the same paired statistics (:mod:`bimanual.envs.evaluate`).
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.error import ResetNeeded
 
 from bimanual.ball import ball_state
-from bimanual.envs.config import EnvConfig, refuse_renamed_fields
+from bimanual.envs.config import MUJOCO, EnvConfig, refuse_renamed_fields
 from bimanual.envs.episode import Episode, base_scenario, new_episode
 from bimanual.envs.reward import CostWeights, step_rewards
 from bimanual.envs.spaces import (
@@ -39,6 +44,9 @@ from bimanual.scenario.loading import Scenario
 from bimanual.sim.batch import N_SENSED, sensed_of
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results, outcome_event
 from bimanual.tick.step import N_COLUMNS, RUNNING, run_ticks
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.settings import MujocoTable
 
 
 class Problem:
@@ -64,6 +72,24 @@ class Problem:
         self.action_space = action_space(config)
         self.action_shape: tuple[int, ...] = (self.action_space.shape[0],)
         self.observation_space = observation_space()
+        self.engine = engine_of(config, self.base)
+
+
+def engine_of(config: EnvConfig, base: Scenario) -> MujocoTable | None:
+    """The MuJoCo engine's settings of ``backend="mujoco"`` (None: the analytic model).
+
+    The extra's absence, a scenario the engine does not model and a bad engine file are
+    refused here, in one line, before any episode.
+    """
+    if config.backend != MUJOCO:
+        return None
+    from bimanual.backends.mujoco import load_engine_config
+    from bimanual.backends.mujoco.closed_loop import check_supported
+    from bimanual.backends.mujoco.library import mujoco
+
+    mujoco()
+    check_supported(base)
+    return load_engine_config(config.engine)
 
 
 def config_of(config: EnvConfig | None, overrides: dict[str, Any]) -> EnvConfig:
@@ -122,7 +148,9 @@ class CarryBallEnv(gym.Env[np.ndarray, np.ndarray]):
         super().reset(seed=seed)
         forced = (options or {}).get("operator_seed")
         p = self.problem
-        ep = new_episode(p.base, p.config, self.np_random, forced, self._episode)
+        ep = new_episode(
+            p.base, p.config, self.np_random, forced, self._episode, p.engine, self.record
+        )
         self._episode, self._step, self._ended = ep, 0, False
         self._last_row = ep.row0.copy()
         self._rows = [ep.row0[None].copy()] if self.record else []
@@ -151,13 +179,18 @@ class CarryBallEnv(gym.Env[np.ndarray, np.ndarray]):
         ep.state.memory[:] = p.actions.memory(a[None], self._memory)[0]
         hand_l0 = ep.state.hand_l.copy()
         k = self._step * p.ticks
-        done = int(run_ticks(ep.loop, ep.targets[k : k + p.ticks + 1], self._rec[0], p.ticks))
+        if ep.session is None:
+            done = int(run_ticks(ep.loop, ep.targets[k : k + p.ticks + 1], self._rec[0], p.ticks))
+            status = int(ep.state.status[0])
+        else:
+            done = ep.session.step(ep.targets[k + 1 : k + p.ticks + 1])
+            self._rec[0, 1 : done + 1] = ep.session.chunk_rows[1 : done + 1]
+            status = ep.session.status
         sensed_of(ep.state, hand_l0, self._sensed[0])
         if done:
             self._last_row = self._rec[0, done].copy()
-        if self.record:
+        if self.record and ep.session is None:
             self._rows.append(self._rec[0, 1 : done + 1].copy())
-        status = int(ep.state.status[0])
         terminated = status != RUNNING
         reward = step_rewards(
             self._rec,
@@ -178,6 +211,8 @@ class CarryBallEnv(gym.Env[np.ndarray, np.ndarray]):
         if not self.record:
             raise RuntimeError("CarryBallEnv: results() needs record=True")
         ep = self.episode
+        if ep.session is not None:  # it kept every row: an EngineResults, engine.parquet too
+            return ep.session.results()
         data = np.concatenate(self._rows)
         status = int(ep.state.status[0])
         if status == RUNNING:

@@ -25,6 +25,10 @@ from bimanual.validation import RenamedKeyError, refuse_renamed, renamed_message
 GAINS, RESIDUAL = "gains", "residual"
 ACTION_MODES = (GAINS, RESIDUAL)
 
+#: The plants an environment runs on: the analytic model (the default) or MuJoCo.
+ANALYTIC, MUJOCO = "analytic", "mujoco"
+BACKENDS = (ANALYTIC, MUJOCO)
+
 #: Seeds of the operators an episode draws from by default. Disjoint from the seeds the
 #: project evaluates and calibrates on (``human-1`` .. ``human-N`` of ``bimanual compare`` and
 #: ``reproduce``, seeds 1 .. N; ``fuzzy calibrate``'s 1000 - 1009), so those stay held out.
@@ -84,6 +88,14 @@ class EnvConfig:
     ball_radius_m, ball_stiffness_n_per_m, payload_kg : Range or None
         If set, each episode draws the ball's radius [m], its stiffness [N/m] and an
         unmodelled payload at the follower's hand [kg] uniformly in the range.
+    backend : str
+        The plant: ``"analytic"`` (the compiled tick, default) or ``"mujoco"`` (the
+        compiled MuJoCo loop, :class:`~bimanual.backends.mujoco.session.EngineSession`,
+        with the official iCub and a rigid ball; the ``[mujoco]`` extra). The spaces and
+        the reward are the same on both.
+    engine : path or None
+        The MuJoCo engine file (``backend="mujoco"`` only); the shipped
+        ``configs/engine/mujoco.toml`` if None.
     """
 
     scenario: Scenario | str | Path = PAPER_SCENARIO
@@ -105,9 +117,19 @@ class EnvConfig:
     ball_radius_m: Range | None = None
     ball_stiffness_n_per_m: Range | None = None
     payload_kg: Range | None = None
+    backend: str = ANALYTIC
+    engine: str | Path | None = None
 
     def check(self, tick_rate_hz: float, scenario_duration_s: float) -> None:
         """Raise ValueError, naming the argument, unless every value is valid."""
+        if self.backend not in BACKENDS:
+            known = ", ".join(BACKENDS)
+            raise ValueError(f"backend: unknown backend {self.backend!r} (known: {known})")
+        if self.engine is not None and self.backend != MUJOCO:
+            raise ValueError(
+                f"engine: the MuJoCo backend's setting (with backend={MUJOCO!r}), "
+                f"not {self.backend!r}'s"
+            )
         if self.action_mode not in ACTION_MODES:
             known = ", ".join(ACTION_MODES)
             raise ValueError(f"action_mode: unknown mode {self.action_mode!r} (known: {known})")

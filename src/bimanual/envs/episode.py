@@ -5,14 +5,16 @@ as ``simulate``) with the ``external`` controller, one seeded human-like operato
 (:func:`bimanual.experiments.comparison.human_operator`, as ``bimanual compare`` draws them)
 and, when the configuration asks, a ball and a payload drawn in their ranges. Everything is
 drawn from the environment's generator in a fixed order, so ``reset(seed=...)`` determines
-the episode.
+the episode. On MuJoCo (``backend="mujoco"``) the episode's loop is an
+:class:`~bimanual.backends.mujoco.session.EngineSession` of the same scenario and targets,
+the same ``external`` law's code in its controller.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -31,6 +33,11 @@ RANDOMISED = {
     "payload_kg": "follower.plant.payload_kg",
 }
 _FORCE = signal_slices()["contact_force"].start
+
+if TYPE_CHECKING:
+    from bimanual.backends.mujoco.session import EngineSession
+    from bimanual.backends.mujoco.settings import MujocoTable
+    from bimanual.backends.mujoco.world import World
 
 
 def base_scenario(config: EnvConfig) -> Scenario:
@@ -65,6 +72,12 @@ class Episode:
         The recording's first row, the initial state.
     force0 : float
         :math:`F_0`, the initial contact force [N] the squeeze-force error is measured from.
+    session : EngineSession or None
+        The MuJoCo loop of a ``backend="mujoco"`` episode (``state`` and ``loop`` are its
+        controller's); None on the analytic model.
+    world : World or None
+        The episode's MuJoCo world as built, never stepped: the next episode of the same
+        scenario copies it.
     """
 
     scenario: Scenario
@@ -75,6 +88,8 @@ class Episode:
     targets: np.ndarray
     row0: np.ndarray
     force0: float
+    session: EngineSession | None = None
+    world: World | None = None
 
 
 def draw(config: EnvConfig, rng: np.random.Generator, operator_seed: int | None) -> dict[str, Any]:
@@ -100,6 +115,8 @@ def new_episode(
     rng: np.random.Generator,
     operator_seed: int | None,
     previous: Episode | None = None,
+    engine: MujocoTable | None = None,
+    record: bool = False,
 ) -> Episode:
     """Draw an episode (:func:`draw`) and build its loop, its targets and its first row.
 
@@ -108,11 +125,20 @@ def new_episode(
     building a loop costs ~10 ms, mostly numba typing its arguments, about the cost of 150
     agent steps. The loop's scratch needs no reset: every call of the compiled loop measures
     the state again before its first tick (tested: the episode is a fresh ``simulate`` run's).
+
+    ``engine``: the episode runs on MuJoCo with these settings (a new
+    :class:`~bimanual.backends.mujoco.session.EngineSession` each episode, on a copy of the
+    previous episode's world as built if its scenario is the same: compiling one takes
+    ~25 ms, most of an episode's set-up); ``record``: the session keeps every row.
     """
     drawn = draw(config, rng, operator_seed)
     scenario = base.with_overrides(drawn["overrides"]) if drawn["overrides"] else base
     seed = drawn["operator_seed"]
     targets, _ = operator_targets(scenario, human_operator(scenario, seed), scenario.n_ticks)
+    if engine is not None:
+        same = previous is not None and scenario is previous.scenario
+        world = previous.world if same and previous is not None else None
+        return _engine_episode(scenario, seed, drawn["overrides"], targets, engine, record, world)
     if previous is not None and scenario is previous.scenario:
         state, loop = previous.state, previous.loop
         _copy_into(state, initial_state(scenario))
@@ -132,6 +158,37 @@ def new_episode(
         targets=targets,
         row0=row0[0],
         force0=float(row0[0, _FORCE]),
+    )
+
+
+def _engine_episode(
+    scenario: Scenario,
+    seed: int,
+    drawn: dict[str, float],
+    targets: np.ndarray,
+    engine: MujocoTable,
+    record: bool,
+    world: World | None,
+) -> Episode:
+    """The episode on MuJoCo: a session at the scenario's initial state (on a copy of
+    ``world``, a world of the scenario as built, if given), its first row."""
+    from bimanual.backends.mujoco.session import EngineSession
+    from bimanual.backends.mujoco.world import build_world
+
+    world = build_world(scenario, engine) if world is None else world
+    session = EngineSession(scenario, engine, targets[0], record=record, keep_rows=1, world=world)
+    assert session.state.memory.size == MEMORY_SIZE
+    return Episode(
+        scenario=scenario,
+        operator_seed=seed,
+        drawn=drawn,
+        state=session.state,
+        loop=session.control.loop,
+        targets=targets,
+        row0=session.last_row.copy(),
+        force0=float(session.last_row[_FORCE]),
+        session=session,
+        world=world,
     )
 
 

@@ -24,7 +24,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from bimanual.envs.carry_ball import Problem, config_of
-from bimanual.envs.config import EnvConfig
+from bimanual.envs.config import ANALYTIC, EnvConfig
 from bimanual.envs.episode import Episode, new_episode
 from bimanual.envs.reward import step_rewards
 from bimanual.envs.spaces import N_OBS, checked_actions, new_memory
@@ -61,7 +61,13 @@ class CarryBallVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         mode = AutoresetMode(autoreset_mode)
         if mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode: only 'NextStep' and 'SameStep' are supported")
-        self.problem = p = Problem(config_of(config, overrides))
+        chosen = config_of(config, overrides)
+        if chosen.backend != ANALYTIC:
+            raise ValueError(
+                f"backend: the vector environment runs the analytic model, not "
+                f"{chosen.backend!r} (gymnasium.make or a SyncVectorEnv of it runs MuJoCo)"
+            )
+        self.problem = p = Problem(chosen)
         self.num_envs = n = num_envs
         self.autoreset_mode = mode
         self.metadata = {"autoreset_mode": mode}

@@ -19,6 +19,8 @@ a run's targets in chunks of any sizes records that run to the bit
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 import time
 from typing import Any
 
@@ -34,7 +36,7 @@ from bimanual.backends.mujoco.controllers import EngineController
 from bimanual.backends.mujoco.native import MAX_CONTACTS
 from bimanual.backends.mujoco.results import ENGINE_SIGNALS, EngineResults, engine_columns
 from bimanual.backends.mujoco.settings import MujocoTable
-from bimanual.backends.mujoco.world import build_world
+from bimanual.backends.mujoco.world import World, build_world
 from bimanual.scenario.loading import Scenario
 from bimanual.sim.results import OUTCOME_OF_STATUS
 from bimanual.tick.step import N_COLUMNS, RUNNING, TickState, signal_slices
@@ -43,6 +45,12 @@ _T = signal_slices()["t"].start
 _BALL = engine_columns()["ball"]
 #: Width of a row of the engine's own signals.
 N_EXTRA = sum(w for _, w in ENGINE_SIGNALS)
+
+
+def copy_world(world: World) -> World:
+    """``world`` with a copy of its data (``mj_copyData``): the model is shared, which no
+    step changes, so a run on the copy is a run on a world built anew (tested)."""
+    return dataclasses.replace(world, data=copy.copy(world.data))
 
 
 class EngineSession:
@@ -61,6 +69,9 @@ class EngineSession:
         Keep every row for :meth:`results`; otherwise only the last ``keep_rows``.
     keep_rows : int
         Rows kept while not recording (a live session's memory stays flat).
+    world : World, optional
+        A world of ``scenario`` and ``config`` that no run has stepped, whose data the
+        session copies (:func:`copy_world`) instead of compiling the world again (~25 ms).
 
     Attributes
     ----------
@@ -80,11 +91,12 @@ class EngineSession:
         *,
         record: bool = True,
         keep_rows: int = 20_000,
+        world: World | None = None,
     ) -> None:
         check_supported(scenario)
         self.scenario, self.config = scenario, config
         self.dt = scenario.dt
-        self.world = build_world(scenario, config)
+        self.world = build_world(scenario, config) if world is None else copy_world(world)
         self.control = EngineController(scenario)
         self.eng = engine_args(self.world, scenario, config)
         first = scenario.leader.fk(scenario.q0_leader)[:3, 3] if target0 is None else target0
