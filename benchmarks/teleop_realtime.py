@@ -13,8 +13,12 @@ are sampled every second of the session. Prints a table and the medians, and wri
 ``benchmarks/results/teleop_realtime.json``, with the machine's 1-minute load average before
 and after each session (the machine is shared: compare runs made under about the same load).
 
-Backend: the compiled simulation (``bimanual.sim.live.LiveSimulation``), or with ``--fake`` the
+Backend: the compiled simulation (``bimanual.sim.live.LiveSimulation``), with ``--backend
+mujoco`` the compiled MuJoCo loop (``bimanual.backends.mujoco.live.LiveEngine``, what ``teleop
+--backend mujoco`` runs; written to ``teleop_realtime_mujoco.json``), or with ``--fake`` the
 test double (``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
+``--process-only`` measures the loop process alone (its default schedule, with the page, then
+the floor without it), not the thread design.
 """
 
 from __future__ import annotations
@@ -40,12 +44,13 @@ from bimanual.teleop.safety import SafetyConfig  # noqa: E402
 from bimanual.teleop.simulation import open_backend  # noqa: E402
 
 
-def backend(fake: bool = False):  # type: ignore[no-untyped-def]
+def backend(fake: bool = False, plant: str = "analytic"):  # type: ignore[no-untyped-def]
     if fake:
         from tests.teleop.fakes import FakeBackend
 
         return FakeBackend(), "test double (tests/teleop/fakes.py)"
-    return open_backend(ROOT / "configs" / "paper.toml", None), "bimanual.sim.live"
+    name = "bimanual.sim.live" if plant == "analytic" else "bimanual.backends.mujoco.live"
+    return open_backend(ROOT / "configs" / "paper.toml", None, plant), name
 
 
 def _rates(samples: list[float]) -> dict:
@@ -69,10 +74,11 @@ def session(
     priority: int | None = None,
     page: str | None = "meshes",
     spin_us: float = 0.0,
+    plant: str = "analytic",
 ) -> dict:
     """One live session: the loop (``loop``, ``priority``), the network client streaming, and a
     headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page)."""
-    be, name = backend(fake)
+    be, name = backend(fake, plant)
     # Load the compiled loop (numba's cache, or a compile on a fresh machine) before the
     # session: its first tick would otherwise stall the paced loop for seconds.
     be.step(np.zeros(3), 1)
@@ -196,12 +202,16 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--sessions", type=int, default=3, help="of each compared design")
     parser.add_argument("--fake", action="store_true", help="use the test double as backend")
+    parser.add_argument("--backend", choices=("analytic", "mujoco"), default="analytic")
+    parser.add_argument("--process-only", action="store_true", help="no thread design")
     args = parser.parse_args()
     rows: list[tuple[str, dict]] = []
-    plan = [design for _ in range(args.sessions) for design in DESIGNS] + ONCE
+    designs = DESIGNS[1:] if args.process_only else DESIGNS
+    once = ONCE[1:2] if args.process_only else ONCE
+    plan = [design for _ in range(args.sessions) for design in designs] + once
     with tempfile.TemporaryDirectory() as tmp:
         for label, loop, priority, page in plan:
-            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page)
+            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page, 0.0, args.backend)
             rows.append((label, r))
     print(f"backend: {rows[0][1]['backend']}, {args.seconds:.0f} s sessions")
     print(
@@ -212,14 +222,15 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for label, r in rows:
         print(_row(label, r))
-    medians = {label: _medians([r for lab, r in rows if lab == label]) for label, *_ in DESIGNS}
+    medians = {label: _medians([r for lab, r in rows if lab == label]) for label, *_ in designs}
     print("\nmedian of the sessions (targets: lateness p99 <= 1 ms, command latency p99 <= 2 ms)")
     for label, m in medians.items():
         print(
             f"- {label}: lateness p99 {m['lateness_p99_ms']:.3f} ms, "
             f"command latency p99 {m['command_latency_p99_ms']:.3f} ms ({m['sessions']} sessions)"
         )
-    out = ROOT / "benchmarks" / "results" / "teleop_realtime.json"
+    suffix = "" if args.backend == "analytic" else f"_{args.backend}"
+    out = ROOT / "benchmarks" / "results" / f"teleop_realtime{suffix}.json"
     result = {"medians": medians, "sessions": [{"design": lab, **r} for lab, r in rows]}
     out.write_text(json.dumps(result, indent=2))
     print(f"wrote {out}")

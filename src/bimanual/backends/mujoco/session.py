@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -108,9 +109,9 @@ class EngineSession:
         engine_start(self.eng, self._targets, self.chunk_rows, self.chunk_extra, st.q_d, st.dq_d)
         self.ticks = 0
         self.record, self.keep_rows = record, keep_rows
-        self._kept: list[tuple[np.ndarray, np.ndarray]] = [
-            (self.chunk_rows[:1].copy(), self.chunk_extra[:1].copy())
-        ]
+        self._kept: deque[tuple[np.ndarray, np.ndarray]] = deque(
+            [(self.chunk_rows[:1].copy(), self.chunk_extra[:1].copy())]
+        )
         self._kept_rows = 1
         self.last_row, self.last_extra = self.chunk_rows[0].copy(), self.chunk_extra[0].copy()
         self._ball0 = self.last_extra[_BALL].copy()
@@ -175,7 +176,7 @@ class EngineSession:
         self._kept.append((rows.copy(), extra.copy()))
         self._kept_rows += len(rows)
         while not self.record and self._kept_rows - len(self._kept[0][0]) >= self.keep_rows:
-            self._kept_rows -= len(self._kept.pop(0)[0])
+            self._kept_rows -= len(self._kept.popleft()[0])
 
     def recorded(self) -> tuple[np.ndarray, np.ndarray]:
         """The rows kept (all since the start while recording) and their engine columns."""
