@@ -101,6 +101,10 @@ SLOW = frozenset(
         "tests/test_wheel.py::test_the_installed_wheel_runs_from_any_folder",
         # 2 s or more (pytest --durations=0 of the whole suite, 2026-12-24)
         "tests/experiments/test_compare.py::test_compare_end_to_end",
+        "tests/mujoco/test_mujoco_experiments.py::"
+        "test_a_sweep_on_mujoco_writes_the_analytic_sweeps_files_and_columns",
+        "tests/mujoco/test_mujoco_experiments.py::"
+        "test_a_tuning_on_mujoco_runs_its_held_out_operators_on_the_engine",
         "tests/experiments/test_ik_precision.py::test_ik_check_end_to_end",
         "tests/fuzzy/test_fuzzy_equal_gauss.py::test_sweep_matches_fine_integral",
         "tests/sim/test_grip.py::test_bad_grip_values_are_refused_with_exit_2",

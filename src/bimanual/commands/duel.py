@@ -7,7 +7,14 @@ import json
 from pathlib import Path
 from typing import Any
 
-from bimanual.commands.tune import add_study_arguments, open_out, study_config
+from bimanual.commands.tune import (
+    add_backend_arguments,
+    add_study_arguments,
+    engine_of,
+    on_plant,
+    open_out,
+    study_config,
+)
 from bimanual.experiments import cluster
 from bimanual.rundir import SUMMARY
 from bimanual.scenario.overrides import CONFIGS
@@ -38,16 +45,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--out", type=Path, default=Path("runs/duel"), help="output folder")
     add_study_arguments(parser)
-    parser.add_argument(
-        "--backend",
-        choices=("analytic", "mujoco"),
-        default="analytic",
-        help="the plant of every trial and held-out run: the analytic model (default) or "
-        "MuJoCo with the official iCub (needs the [mujoco] extra)",
-    )
-    parser.add_argument(
-        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
-    )
+    add_backend_arguments(parser, "every trial and held-out run")
     parser.add_argument(
         "--overwrite",
         action="store_true",
@@ -67,10 +65,10 @@ def run(args: argparse.Namespace) -> int:
 
     if len(set(args.controller)) < 2 or len(set(args.controller)) != len(args.controller):
         raise InputError("duel needs two or more different --controller")
-    engine = _engine(args)
+    engine = engine_of(args)
     # Every argument is checked before --out is touched (--overwrite clears it).
     configs = {
-        c: _on_plant(study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}"), engine)
+        c: on_plant(study_config(args, c, args.space_dir / f"{c}.toml", f"duel-{c}"), engine)
         for c in args.controller
     }
     test = expand_operators(args.test_operators, "--test-operators")
@@ -95,34 +93,6 @@ def run(args: argparse.Namespace) -> int:
     write(run_dir, result, configs, studies, best)
     print(f"\n{result['verdict']}\nwrote {args.out / 'report.md'}, summary.json, pareto.png")
     return 0
-
-
-def _engine(args: argparse.Namespace) -> Any:
-    """The MuJoCo engine's settings with ``--backend mujoco`` (None: the analytic model)."""
-    from bimanual.errors import InputError
-
-    if args.backend != "mujoco":
-        if args.engine is not None:
-            raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
-        return None
-    from bimanual.backends.mujoco import load_engine_config
-    from bimanual.backends.mujoco.library import mujoco
-
-    mujoco()  # the extra's one-line error before any work
-    return load_engine_config(args.engine)
-
-
-def _on_plant(config: Any, engine: Any) -> Any:
-    """The tuning ``config`` on MuJoCo with ``engine``'s settings (unchanged if None); a
-    scenario the engine does not model is refused here, before any trial."""
-    if engine is None:
-        return config
-    import dataclasses
-
-    from bimanual.backends.mujoco.closed_loop import check_supported
-
-    check_supported(config.base)
-    return dataclasses.replace(config, engine=engine)
 
 
 def summarise(

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 from typing import Any
 
+from bimanual.commands.tune import add_backend_arguments, engine_of
 from bimanual.experiments import cluster
 from bimanual.rundir import RunDir
 from bimanual.scenario.overrides import packaged_or_path, scenario_file
@@ -38,6 +39,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--overwrite", action="store_true", help="replace the sweep already in --out, if any"
     )
     parser.add_argument("--plot", metavar="METRIC", help="the figure's metric (default: [plot])")
+    add_backend_arguments(parser, "every run")
     cluster.add_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -50,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.experiments import sweep as sw
 
     cluster.check_arguments(args)
-    work = sw.load_sweep(args.spec, args.scenario)
+    work = sw.load_sweep(args.spec, args.scenario, engine_of(args))
     if args.plot:
         sw.check_metric(args.plot, "--plot")
     run_dir = RunDir.open(args.out, args.overwrite)  # checked before any run
@@ -70,7 +72,10 @@ def run(args: argparse.Namespace) -> int:
     stamped = {"run_id": run_dir.run_id, **content}
     run_dir.write_text(SWEEP_JSON, json.dumps(stamped, indent=2, default=str) + "\n")
     outcomes = ", ".join(f"{k} {n}" for k, n in sorted(content["outcomes"].items()))
-    print(f"{results.num_rows} runs in {timing['wall_s']:.1f} s ({outcomes}); batches of {batch}")
+    print(
+        f"{work.backend}: {results.num_rows} runs in {timing['wall_s']:.1f} s ({outcomes}); "
+        f"batches of {batch}"
+    )
     print(f"wrote {root} (Parquet, by operator) and {args.out / 'sweep.json'}")
     if figure is not None:
         print(f"wrote {figure}")

@@ -72,6 +72,49 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     cluster.add_arguments(parser)
 
 
+def add_backend_arguments(parser: argparse.ArgumentParser, runs: str) -> None:
+    """``--backend`` and ``--engine``: the plant of ``runs`` (a phrase, for the help)."""
+    parser.add_argument(
+        "--backend",
+        choices=("analytic", "mujoco"),
+        default="analytic",
+        help=f"the plant of {runs}: the analytic model (default) or MuJoCo with the official "
+        "iCub (needs the [mujoco] extra)",
+    )
+    parser.add_argument(
+        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
+    )
+
+
+def engine_of(args: argparse.Namespace) -> Any:
+    """The MuJoCo engine's settings with ``--backend mujoco`` (None: the analytic model);
+    ``--engine`` without it, the extra's absence or a bad engine file refused in one line."""
+    from bimanual.errors import InputError
+
+    if args.backend != "mujoco":
+        if args.engine is not None:
+            raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
+        return None
+    from bimanual.backends.mujoco import load_engine_config
+    from bimanual.backends.mujoco.library import mujoco
+
+    mujoco()  # the extra's one-line error before any work
+    return load_engine_config(args.engine)
+
+
+def on_plant(config: Any, engine: Any) -> Any:
+    """The tuning ``config`` on MuJoCo with ``engine``'s settings (unchanged if None); a
+    scenario the engine does not model is refused here, before any trial."""
+    if engine is None:
+        return config
+    import dataclasses
+
+    from bimanual.backends.mujoco.closed_loop import check_supported
+
+    check_supported(config.base)
+    return dataclasses.replace(config, engine=engine)
+
+
 def register(subparsers: argparse._SubParsersAction) -> None:
     """Add the ``tune`` command."""
     parser = subparsers.add_parser(
@@ -90,6 +133,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--study", help="the study's name (default tune-CONTROLLER)")
     parser.add_argument("--out", type=Path, default=Path("runs/tune"), help="output folder")
     add_study_arguments(parser)
+    add_backend_arguments(parser, "every trial and held-out run")
     parser.add_argument(
         "--overwrite",
         action="store_true",
@@ -182,8 +226,10 @@ def run(args: argparse.Namespace) -> int:
     from bimanual.experiments.space import expand_operators
 
     # Every argument is checked before --out is touched (--overwrite clears it).
-    config = study_config(
-        args, args.controller, args.space, args.study or f"tune-{args.controller}"
+    engine = engine_of(args)
+    config = on_plant(
+        study_config(args, args.controller, args.space, args.study or f"tune-{args.controller}"),
+        engine,
     )
     test = expand_operators(args.test_operators, "--test-operators")
     run_dir = open_out(args, "tune", TUNE_JSON, "study")
@@ -210,7 +256,8 @@ def _tune(args: argparse.Namespace, config: Any, test: list[str], run_dir: Any) 
             study = tuning.tune(config, client, lambda t: bar.update(t.state == tuning.COMPLETE))
         best = tuning.best_trials(study)
         held_out = {
-            t.number: tuning.evaluate(client, tuning.tuned_scenario(config, t), test) for t in best
+            t.number: tuning.evaluate(client, tuning.tuned_scenario(config, t), test, config.engine)
+            for t in best
         }
     write(run_dir, args, config, study, best, held_out)
 
@@ -245,6 +292,8 @@ def write(
         "study": config.study_name,
         "storage": config.storage,
         "controller": config.controller,
+        "backend": config.backend,
+        **({} if config.engine is None else {"engine": config.engine.model_dump(mode="json")}),
         "trials": len(rows),
         "train_operators": list(config.train),
         "objective": vars(config.objective),

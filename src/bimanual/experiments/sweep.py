@@ -26,6 +26,9 @@ index only: not on the number of workers, the batches or the order they finish i
 operators are the same for every point (a seeded ``human-N`` is the same motion anywhere),
 so points are paired on them. A run that fails (an invalid point, a diverged or otherwise
 failed simulation) is a row with its outcome, never the sweep's end.
+
+On MuJoCo (:attr:`Sweep.engine`, ``sweep --backend mujoco``) every run is the engine's
+(:class:`EngineRuns`), its row of the same columns.
 """
 
 from __future__ import annotations
@@ -125,6 +128,12 @@ class Sweep:
     base: Scenario
     operators: tuple[str, ...]
     points: tuple[dict[str, Any], ...]
+    engine: MujocoTable | None = None  # the runs' plant: MuJoCo with these settings, or None
+
+    @property
+    def backend(self) -> str:
+        """The runs' plant: ``"analytic"`` or ``"mujoco"``."""
+        return "analytic" if self.engine is None else "mujoco"
 
     @property
     def n_runs(self) -> int:
@@ -172,10 +181,14 @@ def run_seed(seed: int, point: int) -> int:
     return int(np.random.SeedSequence([seed, point]).generate_state(1)[0])
 
 
-def load_sweep(path: str | Path, scenario: str | Path | None = None) -> Sweep:
+def load_sweep(
+    path: str | Path, scenario: str | Path | None = None, engine: MujocoTable | None = None
+) -> Sweep:
     """Read and check a sweep file; one-line InputError naming the file and key at fault.
 
-    ``scenario`` replaces the file's base scenario (a path from the working directory).
+    ``scenario`` replaces the file's base scenario (a path from the working directory);
+    ``engine``: the runs are on MuJoCo with these settings (a base scenario the engine does
+    not model is refused here).
     """
     p = Path(path)
     spec: SweepSpec = validate(SweepSpec, read_toml(p, "sweep"), p.name)
@@ -196,7 +209,11 @@ def load_sweep(path: str | Path, scenario: str | Path | None = None) -> Sweep:
         f"{p.name}: {n_runs:.3g} runs ({n_points(spec):.3g} points x {len(operators)} operators)",
         "fewer points (num, values, draws) or operators",
     )
-    return Sweep(spec, p.name, base, operators, tuple(points(spec)))
+    if engine is not None:
+        from bimanual.backends.mujoco.closed_loop import check_supported
+
+        check_supported(base)
+    return Sweep(spec, p.name, base, operators, tuple(points(spec)), engine)
 
 
 def _check_plot(spec: SweepSpec, where: str) -> None:
@@ -480,9 +497,12 @@ def summary(sweep: Sweep, results: pa.Table, timing: Mapping[str, Any]) -> dict[
         else [None] * results.num_rows  # a dataset written before the column
     )
     causes = dict(zip(keys, cause, strict=True))
+    engine = {} if sweep.engine is None else {"engine": sweep.engine.model_dump(mode="json")}
     return {
         "sweep": sweep.spec.model_dump(mode="json"),
         "source": sweep.source,
+        "backend": sweep.backend,
+        **engine,
         "operators": list(sweep.operators),
         "points": len(sweep.points),
         "runs": results.num_rows,
@@ -536,7 +556,7 @@ def warm_scenarios(sweep: Sweep) -> list[Scenario]:
 def warm_workers(sweep: Sweep, client: Any) -> float:
     """Load the sweep's kernels in every worker (:func:`warm`); the wall time [s]."""
     scenarios = warm_scenarios(sweep)
-    return cluster.warm_up(client, lambda: warm(scenarios))
+    return cluster.warm_up(client, lambda: warm(scenarios, sweep.engine))
 
 
 def run_sweep(
@@ -558,7 +578,8 @@ def run_sweep(
         if on_runs is not None:
             on_runs(len(result.rows))
 
-    results = cluster.map_batches(client, run_batch, sweep.base, work, done)
+    run = functools.partial(run_batch, engine=sweep.engine)
+    results = cluster.map_batches(client, run, sweep.base, work, done)
     wall = time.perf_counter() - start
     timing = {
         "wall_s": wall,

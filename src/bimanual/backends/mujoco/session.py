@@ -154,7 +154,10 @@ class EngineSession:
         if ran < 0:
             raise RuntimeError(f"MuJoCo reported more than {MAX_CONTACTS} contacts")
         # the time column as a whole run's kernel writes it: (k + j + 1) dt
-        rows[1 : ran + 1, _T] = np.arange(self.ticks + 1, self.ticks + ran + 1) * self.dt
+        if ran == 1:  # a live period: no array made for one value
+            rows[1, _T] = (self.ticks + 1) * self.dt
+        else:
+            rows[1 : ran + 1, _T] = np.arange(self.ticks + 1, self.ticks + ran + 1) * self.dt
         self.ticks += ran
         if ran:
             self._targets[0] = chunk_t[ran]
