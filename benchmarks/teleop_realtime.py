@@ -18,7 +18,9 @@ mujoco`` the compiled MuJoCo loop (``bimanual.backends.mujoco.live.LiveEngine``,
 --backend mujoco`` runs; written to ``teleop_realtime_mujoco.json``), or with ``--fake`` the
 test double (``tests/teleop/fakes.py``, a few microseconds per tick); the table says which.
 ``--process-only`` measures the loop process alone (its default schedule, with the page, then
-the floor without it), not the thread design.
+the floor without it), not the thread design; ``--floor-only`` the floor alone, ``--sessions``
+times. A session's ``simulated_s`` says how long its plant ran (the loop idles after a lost
+ball).
 """
 
 from __future__ import annotations
@@ -149,6 +151,7 @@ def session(
         "spin_us": spin_us,
         "page_draws": page or "no page",
         "outcome": end.get("outcome"),  # a session whose ball fell measures a paused loop
+        "simulated_s": end.get("t"),  # how long the plant ran: the rest of a lost ball's is paused
         "input_lost_episodes": end.get("input_lost_episodes"),
         "page_updates_hz": _rates(draws[:-1]),  # the last second is cut by the stream's end
         "page_state_hz_samples": _rates(states[:-1]),
@@ -204,10 +207,13 @@ def main() -> int:
     parser.add_argument("--fake", action="store_true", help="use the test double as backend")
     parser.add_argument("--backend", choices=("analytic", "mujoco"), default="analytic")
     parser.add_argument("--process-only", action="store_true", help="no thread design")
+    parser.add_argument("--floor-only", action="store_true", help="the loop process, no page")
     args = parser.parse_args()
     rows: list[tuple[str, dict]] = []
     designs = DESIGNS[1:] if args.process_only else DESIGNS
     once = ONCE[1:2] if args.process_only else ONCE
+    if args.floor_only:
+        designs, once = ONCE[1:2], []
     plan = [design for _ in range(args.sessions) for design in designs] + once
     with tempfile.TemporaryDirectory() as tmp:
         for label, loop, priority, page in plan:

@@ -24,6 +24,9 @@ Modules:
 - :mod:`~bimanual.backends.mujoco.closed_loop`: the closed loop, tick by tick, and its run;
 - :mod:`~bimanual.backends.mujoco.compiled_loop`: that loop compiled around libmujoco's step
   (what :func:`simulate_engine` runs);
+- :mod:`~bimanual.backends.mujoco.session`: that loop stepped a few ticks at a time, the
+  leader's targets given per call (the Gymnasium environment's plant);
+- :mod:`~bimanual.backends.mujoco.live`: the live teleoperation's backend on it;
 - :mod:`~bimanual.backends.mujoco.native`: libmujoco's functions and mjData's header and
   contacts as compiled code reads them;
 - :mod:`~bimanual.backends.mujoco.python_loop`: the loop stepped in Python, the compiled
