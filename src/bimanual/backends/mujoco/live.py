@@ -54,6 +54,10 @@ class LiveEngine(LiveSimulation):
         self._world: World | None = None  # the world as built: every reset copies it
         self._session: EngineSession | None = None
         super().__init__(scenario, controller)
+        # Load the compiled loop (numba's cache) now, with one tick that the reset discards:
+        # its first call would otherwise stall the paced loop's first period.
+        self.session.step(self.session.target[None])
+        self.reset()
 
     @property
     def recording(self) -> bool:
