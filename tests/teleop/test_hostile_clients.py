@@ -244,7 +244,11 @@ def test_the_state_does_not_grow_with_the_saved_runs(tmp_path: Path) -> None:
         session.control("record_stop")
         session.tick(1)
         state = session.state()
-        sizes.append(len(json.dumps(state)))
+        # The link's flags are left out of the size: on a loaded machine the 100 ms between
+        # the command and a tick can pass, and "input_lost": true is one character shorter.
+        link = ("input_lost", "waiting_for_device")
+        steady = {key: v for key, v in state.items() if key not in link}
+        sizes.append(len(json.dumps(steady)))
         assert state["saved_count"] == k and state["last_saved"] == session.saved[-1]
     assert "saved" not in state  # before: the whole list, in every state message
     assert sizes[0] == sizes[1] == sizes[2]
