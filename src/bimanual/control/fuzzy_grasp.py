@@ -51,14 +51,12 @@ from pydantic import Field, field_validator, model_validator
 
 from bimanual._jit import NO_NRT
 from bimanual.control import grasp
-from bimanual.control.packing import check_record, float1, pack_arrays, record_unpacker
+from bimanual.control.fuzzy_pd_ff import scheduler_arrays, unpack_scheduler
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.errors import InputError
-from bimanual.fuzzy.inference import FIELD_KINDS, CompiledFIS
 from bimanual.fuzzy.scheduler import (
     Defuzz,
     RuleBase,
-    Scheduler,
     SchedulerConfig,
     build_scheduler,
     fuzzy_gains,
@@ -66,7 +64,6 @@ from bimanual.fuzzy.scheduler import (
 )
 from bimanual.validation import KeyedError, Positive, StrictModel
 
-_N_FIS = len(CompiledFIS._fields)
 _NG = grasp.N_PARAMS
 #: The scheduled blocks: position (0) and orientation (1).
 N_BLOCKS = 2
@@ -78,8 +75,6 @@ _OUT = _IN + 2 * N_BLOCKS
 _MEMORY = _OUT + 2 * N_BLOCKS
 #: Points per scale of the stability rule's grid over the scale box.
 RULE_GRID = 9
-
-_unpack_fis = record_unpacker(CompiledFIS, FIELD_KINDS, __name__)
 
 
 @njit(**NO_NRT)
@@ -97,16 +92,7 @@ def fuzzy_grasp_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
         tau_out[j] = 0.0
     if not grasp.task_errors(view, memory):
         return
-    b, n = _BASE, 2 * _N_FIS
-    scheduler = Scheduler(
-        dkp=_unpack_fis(params, b, 0),
-        dkd=_unpack_fis(params, b, _N_FIS),
-        e_scale=float1(params, b, n),
-        de_scale=float1(params, b, n + 1),
-        dkp_max=float1(params, b, n + 2),
-        dkd_max=float1(params, b, n + 3),
-        shared_inputs=float1(params, b, n + 4)[0] != 0.0,
-    )
+    scheduler = unpack_scheduler(params, _BASE)
     x = memory[_IN : _IN + 2 * N_BLOCKS]
     x[0] = _norm3(memory, grasp.EX)
     x[1] = _norm3(memory, grasp.EO)
@@ -188,12 +174,8 @@ def build_params(config: ControllerConfig) -> np.ndarray:
     compiled scheduler."""
     t: FuzzyGraspTable = config.table("fuzzy_grasp")
     s = build_scheduler(t.scheduler_config())
-    check_record(s.dkp, FIELD_KINDS)
-    check_record(s.dkd, FIELD_KINDS)
-    shared = np.array([1.0 if s.shared_inputs else 0.0])
-    arrays = [*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max, shared]
     floors = [t.stiffness_scale_min] * N_BLOCKS + [t.damping_scale_min] * N_BLOCKS
-    parts = [grasp.build_params(config), np.array(floors), pack_arrays(arrays)]
+    parts = [grasp.build_params(config), np.array(floors), scheduler_arrays(s)]
     return np.ascontiguousarray(np.concatenate(parts))
 
 

@@ -15,7 +15,7 @@ from typing import ClassVar
 import numpy as np
 from numba import njit
 
-from bimanual._jit import NO_NRT
+from bimanual._jit import NO_NRT, ir_inline_kernel
 from bimanual.control.packing import check_record, float1, pack_arrays, record_unpacker
 from bimanual.control.registry import ControllerConfig, ControllerSpec, register
 from bimanual.errors import InputError
@@ -31,19 +31,26 @@ _BASE = 2 * _N
 _unpack_fis = record_unpacker(CompiledFIS, FIELD_KINDS, __name__)
 
 
+@ir_inline_kernel
+def unpack_scheduler(params, base):
+    """The :class:`~bimanual.fuzzy.scheduler.Scheduler` packed at ``params[base:]`` by
+    :func:`scheduler_arrays` (views, no copy); inlined at numba's IR level, never called."""
+    n = 2 * _N_FIS
+    return Scheduler(
+        dkp=_unpack_fis(params, base, 0),
+        dkd=_unpack_fis(params, base, _N_FIS),
+        e_scale=float1(params, base, n),
+        de_scale=float1(params, base, n + 1),
+        dkp_max=float1(params, base, n + 2),
+        dkd_max=float1(params, base, n + 3),
+        shared_inputs=float1(params, base, n + 4)[0] != 0.0,
+    )
+
+
 @njit(**NO_NRT)  # compiled for LAW_SIGNATURE on first use (ControllerSpec.compiled_law)
 def fuzzy_law(params, memory, e, de, view, dt, kp_out, kd_out, tau_out):
     """Law: ``K_p, K_d`` from the fuzzy scheduler (Eqs. 22-23); no extra torque."""
-    b, n = _BASE, 2 * _N_FIS
-    scheduler = Scheduler(
-        dkp=_unpack_fis(params, b, 0),
-        dkd=_unpack_fis(params, b, _N_FIS),
-        e_scale=float1(params, b, n),
-        de_scale=float1(params, b, n + 1),
-        dkp_max=float1(params, b, n + 2),
-        dkd_max=float1(params, b, n + 3),
-        shared_inputs=float1(params, b, n + 4)[0] != 0.0,
-    )
+    scheduler = unpack_scheduler(params, _BASE)
     fuzzy_gains(scheduler, e, de, params[:_N], params[_N:_BASE], kp_out, kd_out)
     for i in range(tau_out.shape[0]):
         tau_out[i] = 0.0
@@ -64,15 +71,19 @@ def scheduler_config(config: ControllerConfig) -> SchedulerConfig:
     return fuzzy
 
 
+def scheduler_arrays(s: Scheduler) -> np.ndarray:
+    """The scheduler ``s`` packed as :func:`unpack_scheduler` reads it back."""
+    check_record(s.dkp, FIELD_KINDS)
+    check_record(s.dkd, FIELD_KINDS)
+    shared = np.array([1.0 if s.shared_inputs else 0.0])
+    return pack_arrays([*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max, shared])
+
+
 def build_params(config: ControllerConfig) -> np.ndarray:
     """Pack ``[kp0, kd0]`` and the compiled scheduler into the law's parameter array."""
     s = build_scheduler(scheduler_config(config))
-    shared = np.array([1.0 if s.shared_inputs else 0.0])
-    arrays = [*s.dkp, *s.dkd, s.e_scale, s.de_scale, s.dkp_max, s.dkd_max, shared]
-    check_record(s.dkp, FIELD_KINDS)
-    check_record(s.dkd, FIELD_KINDS)
     gains = np.concatenate([config.kp0_nm_per_rad, config.kd0_nm_s_per_rad])
-    return np.ascontiguousarray(np.concatenate([gains, pack_arrays(arrays)]))
+    return np.ascontiguousarray(np.concatenate([gains, scheduler_arrays(s)]))
 
 
 CONTROLLER = register(
