@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import tomllib
 from pathlib import Path
 
@@ -10,6 +11,7 @@ import pytest
 import tomlkit
 
 from bimanual.cli import main
+from bimanual.commands import fuzzy as fuzzy_command
 from bimanual.errors import InputError
 from bimanual.experiments.calibration import (
     Calibration,
@@ -200,3 +202,62 @@ def test_cli_bad_input_exits_2(
 def test_committed_calibrated_scenario_loads() -> None:
     scenario = load_scenario(ROOT / "configs" / "paper-calibrated.toml")
     assert max(scenario.config.controller.table("fuzzy").e_scale_rad) < 1e-3
+
+
+#: fuzzy-grasp's scale keys in the order of its recorded ``estimate`` (the law's docstring).
+GRASP_KEYS = (
+    "position_e_scale_m",
+    "orientation_e_scale_rad",
+    "position_de_scale_m_per_s",
+    "orientation_de_scale_rad_per_s",
+)
+
+
+def test_cli_task_space_writes_the_percentiles_of_the_recorded_estimate(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "grasp.toml"
+    argv = ["fuzzy", "calibrate", "--scenario", str(PAPER), "--controller", "fuzzy-grasp",
+            "--training-seeds", "1000-1001", "--duration", "0.3", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 0
+    assert "orientation_de_scale_rad_per_s" in capsys.readouterr().out
+    # The same runs by hand: fuzzy-grasp with its scale box at 1 (the fixed-gain law), the
+    # inputs each tick's law saw being the estimate's rows after the first.
+    box = {f"controller.fuzzy_grasp.{k}_scale_{m}": 1.0
+           for k in ("stiffness", "damping") for m in ("min", "max")}  # fmt: skip
+    fixed = load_scenario(PAPER).with_overrides(
+        {"time.duration_s": 0.3, "controller.name": "fuzzy-grasp", **box}
+    )
+    table = fixed.config.operator
+    runs = [
+        simulate(fixed, HumanOperator(seed=s, duration=0.3, start=table.start, ramp_s=table.ramp_s))
+        for s in SEEDS
+    ]
+    x = np.concatenate([r["estimate"][1:] for r in runs])
+    assert x.shape == (2 * 300, 4) and np.all(x[-1] > 0.0)
+    want = [float(f"{v:.3g}") for v in np.percentile(x, 90.0, axis=0)]
+    own = tomllib.loads(out.read_text())
+    assert {k: sorted(v) for k, v in own["controller"].items()} == {
+        "fuzzy_grasp": sorted(GRASP_KEYS)
+    }
+    assert [own["controller"]["fuzzy_grasp"][k] for k in GRASP_KEYS] == want
+    loaded = load_scenario(out).config.controller.table("fuzzy_grasp")
+    assert [getattr(loaded, k) for k in GRASP_KEYS] == want
+    assert "--controller fuzzy-grasp" in out.read_text().splitlines()[1]
+
+
+@pytest.mark.parametrize(
+    ("option", "scenario_controller", "chosen"),
+    [
+        (None, "fuzzy-pd-ff", "fuzzy-pd-ff"),
+        (None, "pd-ff", "fuzzy-pd-ff"),
+        (None, "fuzzy-grasp", "fuzzy-grasp"),
+        ("fuzzy-grasp", "pd-ff", "fuzzy-grasp"),
+        ("fuzzy-pd-ff", "fuzzy-grasp", "fuzzy-pd-ff"),
+    ],
+)
+def test_the_scheduler_calibrated_follows_the_option_then_the_scenario(
+    option: str | None, scenario_controller: str, chosen: str
+) -> None:
+    args = argparse.Namespace(controller=option)
+    assert fuzzy_command._calibrated(args, scenario_controller) == chosen

@@ -20,7 +20,7 @@ from bimanual.scenario.overrides import PAPER, add_scenario
 if TYPE_CHECKING:
     from collections.abc import Sequence
 
-    from bimanual.experiments.calibration import Calibration
+    from bimanual.experiments.calibration import Calibration, TaskCalibration
 
 
 def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -50,14 +50,23 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
 def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     cal = sub.add_parser(
         "calibrate",
-        help="set e_scale_rad/de_scale_rad_per_s per joint from a baseline run's errors; write "
-        "a scenario",
-        description="Run pd-ff at Kp0/Kd0 on seeded human-like training operators and set "
-        "e_scale_rad and de_scale_rad_per_s per joint at a percentile of |e| and |de|, in "
-        "controller.fuzzy and controller.gain_schedule; write a scenario file that extends the "
-        "given one and holds only these differences.",
+        help="set a fuzzy scheduler's input scales from a fixed-gain run's errors; write a "
+        "scenario",
+        description="Joint space (fuzzy-pd-ff): run pd-ff at Kp0/Kd0 on seeded human-like "
+        "training operators and set e_scale_rad and de_scale_rad_per_s per joint at a "
+        "percentile of |e| and |de|, in controller.fuzzy and controller.gain_schedule. Task "
+        "space (fuzzy-grasp): run fuzzy-grasp at kappa = delta = 1 (grasp-impedance) and set "
+        "controller.fuzzy_grasp's four *_scale_* at a percentile of the palm's position and "
+        "orientation errors and their rates. Write a scenario file that extends the given one "
+        "and holds only these differences.",
     )
     add_scenario(cal, PAPER)  # the paper's scales are what it calibrates
+    cal.add_argument(
+        "--controller",
+        choices=CALIBRATED,
+        help="the scheduler to calibrate (default: the scenario's controller.name if it is "
+        "fuzzy-grasp, else fuzzy-pd-ff)",
+    )
     cal.add_argument(
         "--training-seeds",
         default="1000-1009",
@@ -68,7 +77,12 @@ def _register_calibrate(sub: argparse._SubParsersAction[argparse.ArgumentParser]
     cal.add_argument(
         "--duration", type=arguments.positive, help="seconds per training run (default: scenario)"
     )
-    cal.add_argument("--out", type=Path, help="scenario to write (default: <scenario>-calibrated)")
+    cal.add_argument(
+        "--out",
+        type=Path,
+        help="scenario to write (default: <scenario>-calibrated, or <scenario>-grasp-calibrated "
+        "for fuzzy-grasp)",
+    )
     cal.set_defaults(func=run_calibrate)
 
 
@@ -102,7 +116,7 @@ def run_eval(args: argparse.Namespace) -> int:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
-    """Calibrate, print the per-joint scales and ZO shares, write the calibrated scenario."""
+    """Calibrate, print the scales and ZO shares, write the calibrated scenario."""
     from bimanual.experiments import calibration as cal
     from bimanual.scenario.loading import load_scenario
 
@@ -114,11 +128,19 @@ def run_calibrate(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.duration is not None:
         scenario = scenario.with_overrides({"time.duration_s": args.duration})
-    out = args.out or args.scenario.with_name(f"{args.scenario.stem}-calibrated.toml")
+    task = _calibrated(args, scenario.config.controller.name) == cal.TASK_CONTROLLER
+    suffix = "-grasp-calibrated" if task else "-calibrated"
+    out = args.out or args.scenario.with_name(f"{args.scenario.stem}{suffix}.toml")
     check_file_out(out)  # before the training runs
-    result = cal.calibrate(scenario, seeds, args.percentile)
-    _print_calibration(result, scenario.follower.joint_names)
-    header = _header(args, seeds, out, result)
+    result: Calibration | TaskCalibration
+    if task:
+        result = cal.calibrate_task(scenario, seeds, args.percentile)
+        _print_task_calibration(result)
+        header = _task_header(args, seeds, out, result)
+    else:
+        result = cal.calibrate(scenario, seeds, args.percentile)
+        _print_calibration(result, scenario.follower.joint_names)
+        header = _header(args, seeds, out, result)
     text = cal.calibrated_toml(args.scenario, out, result, scenario, header)
 
     def write(path: Path) -> None:
@@ -130,15 +152,58 @@ def run_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+#: The schedulers ``fuzzy calibrate`` calibrates: joint space, task space.
+CALIBRATED = ("fuzzy-pd-ff", "fuzzy-grasp")
+
+
+def _calibrated(args: argparse.Namespace, scenario_controller: str) -> str:
+    """The scheduler to calibrate: ``--controller``, else the scenario's own if it is
+    fuzzy-grasp, else fuzzy-pd-ff."""
+    if args.controller is not None:
+        return str(args.controller)
+    return scenario_controller if scenario_controller == CALIBRATED[1] else CALIBRATED[0]
+
+
 def _command(args: argparse.Namespace, seeds: tuple[int, ...], out: Path) -> str:
     """The command line that writes ``out`` again."""
     from bimanual.experiments.calibration import format_seeds
 
     duration = f" --duration {args.duration:g}" if args.duration is not None else ""
+    controller = f" --controller {args.controller}" if args.controller is not None else ""
     return (
-        f"bimanual fuzzy calibrate --scenario {args.scenario} --training-seeds "
+        f"bimanual fuzzy calibrate --scenario {args.scenario}{controller} --training-seeds "
         f"{format_seeds(seeds)} --percentile {args.percentile:g}{duration} --out {out}"
     )
+
+
+def _task_header(
+    args: argparse.Namespace, seeds: tuple[int, ...], out: Path, result: TaskCalibration
+) -> list[str]:
+    e, de = result.leaves_zero[:2], result.leaves_zero[2:]
+    return [
+        f"{args.scenario.name} with fuzzy-grasp's input scales calibrated, written by",
+        f"  {_command(args, seeds, out)}",
+        "It extends that file and holds only its differences: name, description and",
+        "controller.fuzzy_grasp's four *_scale_* inputs. `bimanual scenario show` resolves it.",
+        f"Training ticks outside ZO: errors {float(np.mean(e)):.0%}, rates "
+        f"{float(np.mean(de)):.0%} (mean of position and orientation).",
+        "",
+    ]
+
+
+def _print_task_calibration(result: TaskCalibration) -> None:
+    """One line per input: its key, scale, and the share of training ticks outside ZO."""
+    from bimanual.experiments.calibration import TASK_SCALE_KEYS
+
+    print(
+        f"{result.how()}; {result.n_ticks} ticks; outcomes: "
+        + ", ".join(sorted(set(result.outcomes)))
+    )
+    print(f"{'controller.fuzzy_grasp.':<40}{'scale':>10}{'out of ZO':>11}")
+    rounded = result.rounded()
+    for k, key in enumerate(TASK_SCALE_KEYS):
+        floor = " (floor)" if result.floored[k] else ""
+        print(f"{key:<40}{rounded[k]:>10.3g}{result.leaves_zero[k]:>11.1%}{floor}")
 
 
 def _header(

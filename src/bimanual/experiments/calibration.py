@@ -47,17 +47,29 @@ operators must use other seeds: :data:`EVALUATION_SEEDS` reserves 1..999, and
 
 Runs are serial: one 20 s run takes ~0.1 s once the loop is compiled (20 runs in 2.7 s,
 measured), less than a process pool costs to start.
+
+**The task space** (``fuzzy-grasp``, :func:`calibrate_task`): the same rule on the four
+inputs the task-space scheduler judges, the sizes of the palm's position error, orientation
+error, and their rates,
+
+.. math:: s_c = \max\big(P_p(\epsilon_c), s_{c,min}\big), \qquad
+          \epsilon = (\lVert e_v \rVert, \lVert e_o \rVert, \lVert \dot e_v \rVert,
+          \lVert \omega \rVert)
+
+pooled over the training runs of ``fuzzy-grasp`` with its scale box fixed at
+:math:`\kappa = \delta = 1` (the fixed-gain law: ``grasp-impedance`` bit for bit). The inputs
+each tick's law saw are its recorded ``estimate`` (rows 1.., the memory after each tick's law).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 import tomlkit
@@ -67,12 +79,15 @@ from tomlkit.items import Table
 from bimanual.errors import InputError
 from bimanual.experiments.comparison import human_operator
 from bimanual.fuzzy.activity import leaves_zero, universe_inputs
+from bimanual.fuzzy.scheduler import load_rule_base
 from bimanual.fuzzy.system import Variable
 from bimanual.interrupts import die_with_parent
 from bimanual.scenario.loading import Scenario
 from bimanual.scenario.tables import EXTENDS
 from bimanual.sim.fuzzy_activity import scheduler_inputs, scheduler_systems
 from bimanual.sim.run import simulate
+
+_T = TypeVar("_T")
 
 #: The percentile of |e| and |de| that becomes the scale (module docstring: why 90).
 DEFAULT_PERCENTILE = 90.0
@@ -95,6 +110,23 @@ DIGITS = 3
 #: errors the calibration measures: the fuzzy scheduler's and the gain schedule's (which shares
 #: the fuzzy table's scales and ranges, so that comparing the two takes away only the rules).
 SCALE_TABLES = ("fuzzy", "gain_schedule")
+#: The task-space scheduler (:mod:`bimanual.control.fuzzy_grasp`) and its table.
+TASK_CONTROLLER = "fuzzy-grasp"
+TASK_TABLE = "fuzzy_grasp"
+#: Its four input scales' keys, in the order of its recorded ``estimate``: |e_v|, |e_o|,
+#: |de_v|, |omega|.
+TASK_SCALE_KEYS = (
+    "position_e_scale_m",
+    "orientation_e_scale_rad",
+    "position_de_scale_m_per_s",
+    "orientation_de_scale_rad_per_s",
+)
+#: Their floors [m, rad, m/s, rad/s]: ~1/100 of the scales the training operators give on the
+#: paper scenario (3e-4 m, 1.2e-2 rad, 3.5e-3 m/s, 0.12 rad/s), as the joint floors are.
+TASK_FLOORS = (3e-6, 1e-4, 3e-5, 1e-3)
+#: The scale box that makes fuzzy-grasp its fixed-gain law (kappa = delta = 1).
+_FIXED_BOX = {f"controller.{TASK_TABLE}.{k}_scale_{m}": 1.0
+              for k in ("stiffness", "damping") for m in ("min", "max")}  # fmt: skip
 #: The comment on each of :data:`SCALE_TABLES` in a calibrated file.
 _TABLE_NOTES = {
     "fuzzy": "the scheduler's inputs: |e| / e_scale, |de| / de_scale onto the rules' [0, 1]",
@@ -163,6 +195,83 @@ class Calibration:
             f"{format_seeds(self.training_seeds)}, {self.duration_s:g} s each"
         )
 
+    #: What a calibrated file's ``name`` and ``description`` add to the base's.
+    suffix: ClassVar[str] = "-calibrated"
+    what: ClassVar[str] = "calibrated input scales"
+    note: ClassVar[str] = "input scales calibrated"
+
+    def tables(self, scenario: Scenario) -> dict[str, Table]:
+        """The ``[controller.<key>]`` tables a calibrated file holds (:data:`SCALE_TABLES`)."""
+        return {key: _scales_table(key, self, scenario) for key in SCALE_TABLES}
+
+
+@dataclass(frozen=True)
+class TaskCalibration:
+    """Calibrated input scales of the task-space scheduler (``fuzzy-grasp``).
+
+    Attributes
+    ----------
+    percentile : float
+        The percentile ``p`` in (0, 100].
+    training_seeds : tuple of int
+        The training operators' seeds (``human-<seed>``).
+    duration_s : float
+        Length of each training run [s].
+    scales : ndarray (4,)
+        ``position_e_scale_m``, ``orientation_e_scale_rad``, ``position_de_scale_m_per_s``,
+        ``orientation_de_scale_rad_per_s`` (:data:`TASK_SCALE_KEYS`), floors applied.
+    floored : ndarray of bool (4,)
+        Inputs whose percentile fell below the floor.
+    n_ticks : int
+        Pooled training ticks.
+    leaves_zero : ndarray (4,)
+        Share of the training ticks in which each input leaves ZO under these scales.
+    outcomes : tuple of str
+        Each training run's outcome.
+    """
+
+    percentile: float
+    training_seeds: tuple[int, ...]
+    duration_s: float
+    scales: NDArray[np.float64]
+    floored: NDArray[np.bool_]
+    n_ticks: int
+    leaves_zero: NDArray[np.float64]
+    outcomes: tuple[str, ...]
+
+    def rounded(self) -> list[float]:
+        """The scales rounded to :data:`DIGITS` significant digits (what a file holds)."""
+        return _round(self.scales)
+
+    def overrides(self) -> dict[str, Any]:
+        """The rounded scales as ``Scenario.with_overrides`` keys."""
+        keys = (f"controller.{TASK_TABLE}.{key}" for key in TASK_SCALE_KEYS)
+        return dict(zip(keys, self.rounded(), strict=True))
+
+    def how(self, signal: str = "the four inputs") -> str:
+        """How the scale of ``signal`` was calibrated, in one line (the file's comments)."""
+        return (
+            f"calibrated: {self.percentile:g}th percentile of {signal}, {TASK_CONTROLLER} at "
+            f"kappa = delta = 1, human operators seeds {format_seeds(self.training_seeds)}, "
+            f"{self.duration_s:g} s each"
+        )
+
+    suffix: ClassVar[str] = "-grasp-calibrated"
+    what: ClassVar[str] = "fuzzy-grasp's calibrated input scales"
+    note: ClassVar[str] = "fuzzy-grasp's input scales calibrated"
+
+    def tables(self, scenario: Scenario) -> dict[str, Table]:
+        """The ``[controller.fuzzy_grasp]`` table of a calibrated file: the four scales."""
+        table = tomlkit.table()
+        table.comment("the task-space scheduler's inputs: |e| / scale onto the rules' [0, 1]")
+        for key, value, signal in zip(TASK_SCALE_KEYS, self.rounded(), _TASK_SIGNALS, strict=True):
+            table[key] = tomlkit.item(value).comment(self.how(signal))
+        return {TASK_TABLE: table}
+
+
+#: What each of :data:`TASK_SCALE_KEYS` scales, for the file's comments.
+_TASK_SIGNALS = ("|x_d - x|", "|e_o|", "|v_d - v|", "|omega|")
+
 
 def _round(values: NDArray[np.float64]) -> list[float]:
     return [float(f"{v:.{DIGITS}g}") for v in values]
@@ -223,15 +332,20 @@ def training_inputs(
     seeds' order.
     """
     base = scenario.with_controller(baseline)
-    run = partial(_training_run, base)
+    done = _run_all(partial(_training_run, base), base, seeds, processes)
+    e_all, de_all, outcomes = zip(*done, strict=True)
+    return np.concatenate(e_all), np.concatenate(de_all), tuple(outcomes)
+
+
+def _run_all(
+    run: Callable[[int], _T], base: Scenario, seeds: Sequence[int], processes: int
+) -> list[_T]:
+    """``run(seed)`` for each seed, in order; forked over ``processes`` workers if > 1."""
     if processes > 1 and len(seeds) > 1:
         simulate(base.with_overrides({"time.duration_s": 0.002}))  # load the loop, then fork
         with mp.get_context("fork").Pool(processes, initializer=die_with_parent) as pool:
-            done = pool.map(run, seeds)
-    else:
-        done = [run(seed) for seed in seeds]
-    e_all, de_all, outcomes = zip(*done, strict=True)
-    return np.concatenate(e_all), np.concatenate(de_all), tuple(outcomes)
+            return pool.map(run, seeds)
+    return [run(seed) for seed in seeds]
 
 
 def _training_run(
@@ -308,6 +422,87 @@ def calibrate(
     )
 
 
+def task_training_inputs(
+    scenario: Scenario, seeds: Sequence[int], processes: int = 1
+) -> tuple[NDArray[np.float64], tuple[str, ...]]:
+    r"""Pooled inputs the task-space law saw, (n_ticks, 4) in :data:`TASK_SCALE_KEYS`' order,
+    on ``fuzzy-grasp`` at :math:`\kappa = \delta = 1`, and the runs' outcomes."""
+    base = scenario.with_overrides({"controller.name": TASK_CONTROLLER, **_FIXED_BOX})
+    done = _run_all(partial(_task_training_run, base), base, seeds, processes)
+    inputs, outcomes = zip(*done, strict=True)
+    return np.concatenate(inputs), tuple(outcomes)
+
+
+def _task_training_run(base: Scenario, seed: int) -> tuple[NDArray[np.float64], str]:
+    """The four inputs the law saw on ``human-<seed>`` (``estimate``'s rows 1..), the outcome."""
+    results = simulate(base, human_operator(base, seed))
+    return np.ascontiguousarray(results["estimate"][1:]), results.outcome
+
+
+def calibrate_task(
+    scenario: Scenario,
+    training_seeds: Iterable[int] = DEFAULT_TRAINING_SEEDS,
+    percentile: float = DEFAULT_PERCENTILE,
+    *,
+    evaluation_seeds: Iterable[int] = EVALUATION_SEEDS,
+    floors: Sequence[float] = TASK_FLOORS,
+    processes: int = 1,
+) -> TaskCalibration:
+    r"""The four input scales of ``fuzzy-grasp`` at ``percentile`` of the training inputs.
+
+    .. math:: s_c = \max\big(P_p(\epsilon_c), s_{c,min}\big)
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario to calibrate (its duration is each training run's; its
+        ``[controller.fuzzy_grasp]`` table gives the rule bases whose ZO the shares test).
+    training_seeds : iterable of int
+        Seeds of the training operators, disjoint from ``evaluation_seeds``.
+    percentile : float
+        ``p`` in (0, 100].
+    evaluation_seeds : iterable of int
+        Seeds reserved for evaluation.
+    floors : sequence of 4 float
+        Smallest scales (> 0), in :data:`TASK_SCALE_KEYS`' order.
+    processes : int
+        Worker processes for the training runs (1: in this process).
+
+    Raises
+    ------
+    InputError
+        For overlapping or no seeds, a percentile outside (0, 100], or a scenario without a
+        ``[controller.fuzzy_grasp]`` table.
+    """
+    seeds = tuple(sorted(set(training_seeds)))
+    check_seeds(seeds, evaluation_seeds)
+    check_percentile(percentile)
+    table = scenario.config.controller.table(TASK_TABLE)
+    if table is None:
+        raise InputError(f"{scenario.source}: the task-space calibration needs a "
+                         f"[controller.{TASK_TABLE}] table")  # fmt: skip
+    x, outcomes = task_training_inputs(scenario, seeds, processes)
+    p = np.percentile(x, percentile, axis=0)
+    scales = np.maximum(p, np.asarray(floors, dtype=np.float64))
+    inputs = load_rule_base(table.dkp_fis, table.defuzz).inputs
+    half = len(TASK_SCALE_KEYS) // 2  # the errors, then their rates
+    return TaskCalibration(
+        percentile=float(percentile),
+        training_seeds=seeds,
+        duration_s=scenario.config.time.duration_s,
+        scales=scales,
+        floored=p < np.asarray(floors),
+        n_ticks=int(x.shape[0]),
+        leaves_zero=np.concatenate(
+            [
+                _share_out(inputs[0], x[:, :half], scales[:half]),
+                _share_out(inputs[1], x[:, half:], scales[half:]),
+            ]
+        ),
+        outcomes=outcomes,
+    )
+
+
 def _share_out(
     variable: Variable, values: NDArray[np.float64], scale: NDArray[np.float64]
 ) -> NDArray[np.float64]:
@@ -320,25 +515,27 @@ def _share_out(
 def calibrated_toml(
     base: Path,
     out: Path,
-    calibration: Calibration,
+    calibration: Calibration | TaskCalibration,
     scenario: Scenario,
     header: Sequence[str] = (),
 ) -> str:
     """A scenario file that ``extends`` ``base`` and holds only the calibrated scales.
 
     Written to ``out``: ``extends`` is ``base``'s path relative to ``out``'s folder; ``name``
-    gets a ``-calibrated`` suffix and ``description`` a note; every table that judges the same
+    gets a ``-calibrated`` suffix (``-grasp-calibrated`` for a :class:`TaskCalibration`) and
+    ``description`` a note; every table that judges the same
     errors gets the scales (:data:`SCALE_TABLES`: the fuzzy table's and the gain schedule's),
     rounded to :data:`DIGITS` significant digits, each with a comment saying how they were
     calibrated. A gain schedule that ``base`` lacks is written whole, with the fuzzy table's
-    ranges ``dkp_max_nm_per_rad``, ``dkd_max_nm_s_per_rad`` (it shares them). ``header`` lines
-    go on top as comments.
+    ranges ``dkp_max_nm_per_rad``, ``dkd_max_nm_s_per_rad`` (it shares them). A
+    :class:`TaskCalibration` writes ``[controller.fuzzy_grasp]``'s four scales instead.
+    ``header`` lines go on top as comments.
 
     Parameters
     ----------
     base, out : Path
         The calibrated scenario file and the file to write.
-    calibration : Calibration
+    calibration : Calibration or TaskCalibration
         The scales.
     scenario : Scenario
         ``base`` loaded (its resolved name, description and controller tables).
@@ -351,11 +548,13 @@ def calibrated_toml(
     relative = Path(os.path.relpath(base.resolve(), out.resolve().parent)).as_posix()
     doc[EXTENDS] = tomlkit.item(relative).comment("relative to this file")
     name, description = scenario.config.name, scenario.config.description
-    doc["name"] = tomlkit.item(f"{name}-calibrated").comment(f"{name} with calibrated input scales")
-    doc["description"] = f"{description}; input scales calibrated"
+    doc["name"] = tomlkit.item(f"{name}{calibration.suffix}").comment(
+        f"{name} with {calibration.what}"
+    )
+    doc["description"] = f"{description}; {calibration.note}"
     controller = tomlkit.table(is_super_table=True)
-    for key in SCALE_TABLES:
-        controller[key] = _scales_table(key, calibration, scenario)
+    for key, table in calibration.tables(scenario).items():
+        controller[key] = table
     doc["controller"] = controller
     return tomlkit.dumps(doc)
 
