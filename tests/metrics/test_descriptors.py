@@ -47,9 +47,9 @@ def test_the_registry_lists_exactly_the_keys_run_metrics_writes(
     got = run_metrics(_recording(1500, finite), DT, period_s=period_s)
     assert tuple(got) == descriptors.flat_names(period_s is not None)
     # per window: 16 pooled built-ins, 5 per-joint ones (pooled + 7 joints), the ramp's 2,
-    # then the added palm tilt (bimanual.metrics.grasp), last
-    assert len(got) == 2 + 3 * (16 + 5 * 8 + (2 if period_s else 0) + 1)
-    assert list(got)[-1] == "steady.rms_follower_palm_tilt_rad"
+    # then the added palm tilt and ball slip (bimanual.metrics.grasp), last
+    assert len(got) == 2 + 3 * (16 + 5 * 8 + (2 if period_s else 0) + 2)
+    assert list(got)[-2:] == ["steady.rms_follower_palm_tilt_rad", "steady.max_ball_slip_m"]
 
 
 def test_every_registered_descriptor_is_complete() -> None:
@@ -66,7 +66,10 @@ def test_every_registered_descriptor_is_complete() -> None:
         else:
             assert callable(m.kernel) and m.running is not None, m.name
         assert set(m.headline) <= set(m.windows) and m.formula and m.caption
-    assert [m.name for m in descriptors.added()] == ["rms_follower_palm_tilt_rad"]
+    assert [m.name for m in descriptors.added()] == [
+        "rms_follower_palm_tilt_rad",
+        "max_ball_slip_m",
+    ]
 
 
 def test_the_consumers_constants_are_the_descriptors() -> None:
@@ -75,12 +78,14 @@ def test_the_consumers_constants_are_the_descriptors() -> None:
 
     assert "steady.mean_abs_distance_error_m" in cmp.HEADLINE_METRICS
     assert cmp.HEADLINE_METRICS[-1] == "startup.max_abs_distance_error_m"
-    assert cmp.HEADLINE_METRICS[-2] == "steady.rms_follower_palm_tilt_rad"  # the added, last
-    assert len(cmp.HEADLINE_METRICS) == 12
+    added = ["steady.rms_follower_palm_tilt_rad", "steady.max_ball_slip_m"]
+    assert list(cmp.HEADLINE_METRICS[-3:-1]) == added  # the added, last
+    assert len(cmp.HEADLINE_METRICS) == 13
     assert list(reproduction.STATISTICS)[-1] == "mean_abs_m"
     assert set(cmp.HEADLINE_FIELDS) - set(reproduction.STATISTICS) == {
         "steady_distance_error_drift_m",
         "steady_torque_rms_nm",
+        "steady_max_ball_slip_m",  # MuJoCo's only: not the reproduction's (analytic)
     }
     assert reproduction.STATISTICS["steady_rms_force_error_n"] == (
         "squeeze-force error F - F0, RMS, steady window [N]"

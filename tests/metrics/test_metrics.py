@@ -335,7 +335,9 @@ def test_real_run_metrics_are_finite_and_keep_the_papers_names(paper_run: object
     assert isinstance(paper_run, Results)
     m = run_metrics(paper_run.data, paper_run.scenario.dt)
     assert paper_run.outcome == "completed"
-    assert all(math.isfinite(v) for v in m.values())
+    # every metric finite but the ball's slip, which a recording alone does not have (MuJoCo's)
+    assert all(math.isfinite(v) for k, v in m.items() if not k.endswith(".max_ball_slip_m"))
+    assert all(math.isnan(m[f"{w}.max_ball_slip_m"]) for w in ("all", "startup", "steady"))
     today = paper_run.metrics()["distance_error"]
     assert m["fig7.mean_error_m"] == pytest.approx(today["mean_abs_m"], abs=1e-15, rel=0)
     assert m["fig7.variance_m2"] == pytest.approx(today["var_m2"], abs=1e-15, rel=0)

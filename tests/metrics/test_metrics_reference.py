@@ -130,6 +130,7 @@ def ref_window(
         out["distance_error_ramp_ratio"] = ref_ratio(ramp, ref_mean(np.abs(d)))
     # the added metric registered by default (bimanual.metrics.grasp), after the built-ins
     out["rms_follower_palm_tilt_rad"] = ref_rms(_col(data, "palm_tilt_f")[rows])
+    out["max_ball_slip_m"] = math.nan  # MuJoCo's: a recording alone has no ball of its own
     return out
 
 

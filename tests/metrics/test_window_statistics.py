@@ -25,12 +25,14 @@ def _tilt_rms(data: np.ndarray, rows: np.ndarray) -> float:
 
 
 def _checked(data: np.ndarray, dt: float, startup_s: float, period: float | None) -> dict:
-    """The definitions: the built-ins' checked evaluation, then the palm tilt registered by
-    default (:mod:`bimanual.metrics.grasp`), each window's rows by ``t < startup_s``."""
+    """The definitions: the built-ins' checked evaluation, then the palm tilt and the ball's
+    slip registered by default (:mod:`bimanual.metrics.grasp`), each window's rows by
+    ``t < startup_s``."""
     out = m._checked_run_metrics(data, dt, startup_s, m.Initial.from_recording(data), period)
     early = data[:, 0] < startup_s - 0.5 * dt
     for window, rows in (("all", np.ones_like(early)), ("startup", early), ("steady", ~early)):
         out[f"{window}.{TILT}"] = _tilt_rms(data, rows)
+        out[f"{window}.max_ball_slip_m"] = np.nan  # the recording alone has no ball of its own
     return {name: out[name] for name in descriptors.flat_names(period is not None)}
 
 

@@ -16,6 +16,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from bimanual.backends.mujoco.settings import MujocoTable
+from bimanual.metrics import grasp
+from bimanual.metrics.offline import STARTUP_S
 from bimanual.rundir import RunDir
 from bimanual.sim.results import Results
 from bimanual.tick.step import signal_slices
@@ -70,10 +72,19 @@ class EngineResults(Results):
     def ball_slip(self) -> np.ndarray:
         """The ball's displacement relative to the hands' midpoint since the start [m] (n,).
 
-        The hands carry the ball; this is how far it has slipped or rolled between them.
+        The hands carry the ball; this is how far it has slipped or rolled between them
+        (:func:`bimanual.metrics.grasp.ball_slip`).
         """
-        rel = self.engine_signal("ball") - 0.5 * (self["hand_l"] + self["hand_f"])
-        return np.asarray(np.linalg.norm(rel - rel[0], axis=1))
+        return grasp.ball_slip(self.engine_signal("ball"), self["hand_l"], self["hand_f"])
+
+    def flat_metrics(self) -> dict[str, float | None]:
+        """The analytic metrics, with the ball's slip (``<window>.max_ball_slip_m``, NaN on
+        a recording alone) measured on the engine's ball (:func:`bimanual.metrics.grasp.
+        slip_windows`), null where not finite."""
+        flat = super().flat_metrics()
+        slip = grasp.slip_windows(self.ball_slip(), self["t"], self.scenario.dt, STARTUP_S)
+        flat.update({k: float(v) if np.isfinite(v) else None for k, v in slip.items()})
+        return flat
 
     def summary(self) -> dict[str, Any]:
         """The analytic summary, with the backend, its settings and the ball's own metrics."""
