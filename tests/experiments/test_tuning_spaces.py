@@ -62,6 +62,17 @@ def test_every_space_file_is_for_a_registered_controller(base: Scenario) -> None
         load_space(path, base.with_controller(path.stem), path.stem)
 
 
+def test_a_scenario_s_own_spaces_validate_on_that_scenario() -> None:
+    """``configs/tuning/<scenario>/<controller>.toml``: spaces narrowed for one scenario file."""
+    folders = [p for p in sorted(SPACES.iterdir()) if p.is_dir()]
+    assert folders, "the realistic follower's spaces are expected here"
+    for folder in folders:
+        scenario = load_scenario(ROOT / "configs" / f"{folder.name}.toml")
+        for path in sorted(folder.glob("*.toml")):
+            assert path.stem in controller_names(), f"{path}: no controller {path.stem!r}"
+            assert load_space(path, scenario.with_controller(path.stem), path.stem)
+
+
 def test_the_not_tuned_are_registered() -> None:
     """An entry of NOT_TUNED for a controller that is gone would hide nothing: refuse it."""
     assert set(NOT_TUNED) <= set(controller_names())

@@ -126,12 +126,25 @@ def pareto(
             ax.plot(*held_out[name][::-1], "*", color=colour, ms=13,
                     label=f"{name}: best, held-out mean")  # fmt: skip
         data[f"{name}:error"], data[f"{name}:effort"] = e, f
-    ax.set(xlabel=labels[1], ylabel=labels[0], xscale="log", yscale="log")
+    # A log axis needs a positive value: when no trial completed (every error NaN, e.g. a
+    # plant where every run drops the ball) the figure is drawn empty and says so.
+    errors = [v for k, v in data.items() if k.endswith(":error")]
+    efforts = [v for k, v in data.items() if k.endswith(":effort")]
+    if _any_positive(errors) and _any_positive(efforts):
+        ax.set(xscale="log", yscale="log")
+    else:
+        ax.text(0.5, 0.5, "no completed trial to draw", ha="center", transform=ax.transAxes)
+    ax.set(xlabel=labels[1], ylabel=labels[0])
     ax.legend(fontsize=7)
-    longest = max(len(v) for v in data.values())
+    longest = max((len(v) for v in data.values()), default=0)
     padded = {k: np.pad(v, (0, longest - len(v)), constant_values=np.nan) for k, v in data.items()}
     save_data(path.with_suffix(".csv"), padded)
     return _written(fig, path)
+
+
+def _any_positive(arrays: Sequence[np.ndarray]) -> bool:
+    """Whether some array holds a finite value > 0 (what a log axis can draw)."""
+    return any(bool(np.any(np.isfinite(v) & (v > 0))) for v in arrays)
 
 
 def front_indices(error: np.ndarray, effort: np.ndarray) -> np.ndarray:
