@@ -58,17 +58,23 @@ def stage(
         min_speed2=kw.get("min_speed2", 0.0),
         max_damping=kw.get("max_damping", 200.0),
         dt=DT,
+        reference=np.zeros(3),
+        correction=kw.get("correction", False),
+        seen_ticks=kw.get("seen_ticks", 0),
+        correction_gain=kw.get("correction_gain", 0.0),
     )
 
 
-def run(st: Stage, plan: np.ndarray, environment: Any) -> np.ndarray:
-    """The operator's ticks over ``plan`` with ``force = environment(target)`` each tick."""
+def run(st: Stage, plan: np.ndarray, environment: Any, seen: Any = None) -> np.ndarray:
+    """The operator's ticks over ``plan`` with ``force = environment(target)`` each tick and
+    the leader's hand ``seen(target)`` (default: at its target)."""
     trace = start_trace(np.ascontiguousarray(plan))
     target = plan[0].copy()
     for j in range(plan.shape[0] - 1):
         force = np.ascontiguousarray(environment(target), dtype=np.float64)
+        hand = np.ascontiguousarray(target if seen is None else seen(target), dtype=np.float64)
         out = np.zeros(3)
-        reactive_tick(st, trace, j, force, out)
+        reactive_tick(st, trace, j, force, hand, out)
         target = out
     return trace
 
@@ -317,3 +323,27 @@ def test_reactive_operators_are_named_as_the_seeded_humans_are() -> None:
     assert np.array_equal(source.positions(t), operator_source(base, "human-2").positions(t))
     with pytest.raises(InputError, match="reactive-human"):
         expand_operators(["reactive-robot-1"])
+
+
+def test_the_corrective_loop_corrects_a_seen_offset_with_its_delay_and_gain() -> None:
+    """No force; the plan at rest. A leader's hand seen stuck 4 mm off the plan: the plan's
+    shift is 0 up to the delay D, then the ramp c_j = K dt (j - D) (4 mm), the hand on the
+    shifted plan to 1e-15 m (its arm feels no force). A leader that follows its target 4 mm
+    off: the same ramp until the first correction is seen (j <= 2D + 1), then c -> -4 mm
+    (the loop's K tau = 0.4 < pi / 2: stable)."""
+    n, delay, gain = 3000, 200, 2.0
+    offset = np.array([0.0, 0.004, 0.0])
+    st = stage(n, correction=True, seen_ticks=delay, correction_gain=gain, gain=0.0)
+    plan = np.zeros((n + 1, 3))
+    stuck = run(st, plan, lambda x: np.zeros(3), seen=lambda x: offset)
+    j = np.arange(n + 1)
+    ramp = gain * DT * np.maximum(j - delay, 0)[:, None] * -offset
+    assert np.max(np.abs(stuck[:, T["correction"]] - ramp)) < 1e-15
+    assert np.max(np.abs(stuck[:, T["handle"]] - ramp)) < 1e-15
+    follows = run(st, plan, lambda x: np.zeros(3), seen=lambda x: x + offset)
+    c = follows[:, T["correction"]]
+    first = j <= 2 * delay + 1
+    assert np.max(np.abs(c[first] - ramp[first])) < 1e-15
+    assert np.max(np.abs(c[-1] + offset)) < 1e-4 * 0.004
+    off = run(stage(n, gain=0.0), plan, lambda x: np.zeros(3), seen=lambda x: offset)
+    assert not np.any(off[:, T["correction"]]) and not np.any(off[:, T["handle"]])

@@ -153,13 +153,15 @@ def channel_schedule(
 TRACE: tuple[tuple[str, int], ...] = (
     ("plan", 3),  # [m] the intended handle position p, device frame
     ("handle", 3),  # [m] the handle position x, device frame
-    ("deviation", 3),  # [m] e = x - p
-    ("deviation_v", 3),  # [m/s] de/dt
+    ("deviation", 3),  # [m] x - p, the hand off its intended plan (e + c)
+    ("deviation_v", 3),  # [m/s] de/dt of the arm's deviation e = x - (p + c)
     ("handle_v", 3),  # [m/s] the handle velocity as the device estimates it: (x_j - x_j-1) / dt
     ("force_sent", 3),  # [N] the force the simulation renders (gain, limit), device frame
     ("force_handle", 3),  # [N] the force on the hand over the tick: received, damped
     ("energy", 1),  # [J] the passivity observer's energy, into the network from the hand
     ("pc_damping", 1),  # [N s/m] the passivity controller's damping over the tick
+    ("correction", 3),  # [m] c, the corrective loop's shift of the plan (0 when off)
+    ("seen_error", 3),  # [m] p - y: the plan against the leader's hand y, device frame
 )
 TRACE_COLUMNS = sum(w for _, w in TRACE)
 
@@ -182,6 +184,7 @@ _PLAN, _X, _E3, _DE = (
 )
 _V, _FS, _FH = _T["handle_v"].start, _T["force_sent"].start, _T["force_handle"].start
 _E, _ALPHA = _T["energy"].start, _T["pc_damping"].start
+_C, _SEEN = _T["correction"].start, _T["seen_error"].start
 
 
 class Stage(NamedTuple):
@@ -201,6 +204,10 @@ class Stage(NamedTuple):
     min_speed2: float  # [m^2/s^2] below this squared speed the controller adds no damping
     max_damping: float  # [N s/m] the controller's largest damping
     dt: float  # [s] the tick
+    reference: np.ndarray  # (3,) [N] force subtracted before rendering (0: the force itself)
+    correction: bool  # the corrective loop on what the operator sees
+    seen_ticks: int  # the corrective loop's delay [ticks]: reaction plus the channel's delay
+    correction_gain: float  # [1/s] K_c, the corrective loop's gain
 
 
 def start_trace(plan: np.ndarray) -> np.ndarray:
@@ -213,19 +220,21 @@ def start_trace(plan: np.ndarray) -> np.ndarray:
 
 
 @compiled
-def render(force, rotation, gain, limit, out):
+def render(force, reference, rotation, gain, limit, out):
     r"""The force the device renders for the ball's force ``f`` on the follower's hand.
 
-    .. math:: F = -g R^T f \min(1, F_{max} / \lVert g R^T f \rVert)
+    .. math:: F = -g R^T (f - f_{ref}) \min(1, F_{max} / \lVert g R^T (f - f_{ref}) \rVert)
 
-    (the live loop's rendering: the ball pushes the leader's hand with :math:`-f`); a
-    force that is not finite renders as none.
+    (the live loop's rendering, :math:`f_{ref} = 0`: the ball pushes the leader's hand with
+    :math:`-f`; ``device.force_feedback_rendered = "force-error"``: :math:`f_{ref}` is the
+    force at the run's start, the grasp's squeeze); a force that is not finite renders as
+    none.
     """
     norm2 = 0.0
     for i in range(3):
         v = 0.0
         for r in range(3):
-            v -= gain * rotation[r, i] * force[r]
+            v -= gain * rotation[r, i] * (force[r] - reference[r])
         out[i] = v
         norm2 += v * v
     if not math.isfinite(norm2):
@@ -239,13 +248,14 @@ def render(force, rotation, gain, limit, out):
 
 
 @compiled
-def reactive_tick(st, trace, j, force_sim, target):
+def reactive_tick(st, trace, j, force_sim, seen, target):
     r"""The operator's tick ``j``: from the state at :math:`t_j` to the handle at
     :math:`t_{j+1}` and the leader's target the simulation receives for it.
 
     ``trace[j]`` holds the state at :math:`t_j` (``plan`` filled for every row beforehand,
     :func:`start_trace`); ``force_sim`` (3,) the ball's force on the follower's hand at
-    :math:`t_j` [N]; ``target`` (3,) receives the root-frame target. In order:
+    :math:`t_j` [N]; ``seen`` (3,) the leader's hand at :math:`t_j` [m, root frame];
+    ``target`` (3,) receives the root-frame target. In order:
 
     1. the simulation renders :math:`F^s_j` (:func:`render`) and sends it; the device
        holds the newest force received, :math:`F_j = F^s_{down_j}` (0 before any);
@@ -259,16 +269,25 @@ def reactive_tick(st, trace, j, force_sim, target):
        :math:`F_j \leftarrow F_j - \alpha v_j` (the variable damper of Hannaford and Ryu
        2002, one step ahead), scaled back to the device's limit if it exceeds it (then,
        as at the damping's cap, the energy may stay below zero);
-    3. the hand under :math:`F_j`: per axis :math:`(e, \dot e)_{j+1} = \Phi (e, \dot
-       e)_j + \Gamma F_j`, :math:`x = p + e`, held inside the workspace (an axis at its
-       stop stays there, at rest: :math:`\dot e = -\Delta p / \Delta t`);
-    4. passivity observer: :math:`E_{j+1} = E_j - F_j \cdot (x_{j+1} - x_j)`, the work
+    3. the corrective loop (when on): the operator sees the leader's hand in the device
+       frame, :math:`y_j = R^T (X_j - o) / s`, and its error from the plan
+       :math:`s_j = p_j - y_j`; it shifts its plan by the error it saw :math:`D` ticks
+       ago (the reaction delay plus the channel's), an integrator (the crossover model's
+       form): :math:`c_{j+1} = c_j + K_c \Delta t\, s_{j-D}` (:math:`c = 0` while
+       :math:`j < D`);
+    4. the hand under :math:`F_j`, pulled towards the corrected plan :math:`u = p + c`:
+       per axis the arm's deviation :math:`e = x - u` steps exactly,
+       :math:`(e, \dot e)_{j+1} = \Phi (e, \dot e)_j + \Gamma F_j`, :math:`x = u + e`
+       (the correction is the operator's own intention: its motion is planned, as the
+       plan's), held inside the workspace (an axis at its stop stays there, at rest:
+       :math:`\dot e = -\Delta u / \Delta t`);
+    5. passivity observer: :math:`E_{j+1} = E_j - F_j \cdot (x_{j+1} - x_j)`, the work
        the hand did on the device (the running integral of the port's power
        :math:`-F \cdot v`, exact for a force held over the tick);
-    5. the device sends :math:`x_{j+1}`; the simulation's target is the newest position
+    6. the device sends :math:`x_{j+1}`; the simulation's target is the newest position
        received, mapped to the root frame: :math:`X_d = o + s R x_{up_{j+1}}`.
     """
-    render(force_sim, st.rotation, st.gain, st.limit, trace[j, _FS : _FS + 3])
+    render(force_sim, st.reference, st.rotation, st.gain, st.limit, trace[j, _FS : _FS + 3])
     i = st.down[j]
     power = 0.0
     speed2 = 0.0
@@ -289,19 +308,30 @@ def reactive_tick(st, trace, j, force_sim, target):
                 for a in range(3):
                     trace[j, _FH + a] *= st.limit / math.sqrt(norm2)
     trace[j, _ALPHA] = alpha
+    for a in range(3):  # what the operator sees: the plan against the leader's hand
+        y = 0.0
+        for r in range(3):
+            y += st.rotation[r, a] * (seen[r] - st.origin[r])
+        trace[j, _SEEN + a] = trace[j, _PLAN + a] - y / st.scale
+    late = j - st.seen_ticks
     work = 0.0
     for a in range(3):
+        c1 = trace[j, _C + a]
+        if st.correction and late >= 0:
+            c1 += st.correction_gain * st.dt * trace[late, _SEEN + a]
         f = trace[j, _FH + a]
-        e, de = trace[j, _E3 + a], trace[j, _DE + a]
+        e, de = trace[j, _E3 + a] - trace[j, _C + a], trace[j, _DE + a]
         e1 = st.phi[0, 0] * e + st.phi[0, 1] * de + st.gamma[0] * f
         de1 = st.phi[1, 0] * e + st.phi[1, 1] * de + st.gamma[1] * f
-        p1 = trace[j + 1, _PLAN + a]
-        x1 = p1 + e1
+        u0 = trace[j, _PLAN + a] + trace[j, _C + a]
+        u1 = trace[j + 1, _PLAN + a] + c1
+        x1 = u1 + e1
         if x1 > st.half[a] or x1 < -st.half[a]:
             x1 = min(max(x1, -st.half[a]), st.half[a])
-            e1 = x1 - p1
-            de1 = -(p1 - trace[j, _PLAN + a]) / st.dt
-        trace[j + 1, _E3 + a] = e1
+            e1 = x1 - u1
+            de1 = -(u1 - u0) / st.dt
+        trace[j + 1, _C + a] = c1
+        trace[j + 1, _E3 + a] = e1 + c1
         trace[j + 1, _DE + a] = de1
         trace[j + 1, _X + a] = x1
         trace[j + 1, _V + a] = (x1 - trace[j, _X + a]) / st.dt

@@ -269,6 +269,18 @@ class HumanArmTable(StrictModel):
     damping_max_n_s_per_m: NonNegative = Field(description="[N s/m] highest endpoint damping")
     mass_min_kg: Positive = Field(description="[kg] lowest endpoint mass")
     mass_max_kg: Positive = Field(description="[kg] highest endpoint mass")
+    correction: Flag = Field(
+        description="[-] the slower corrective loop on what the operator sees (the plan "
+        "shifted by the seen error between where the leader should carry the ball and where "
+        "it is)"
+    )
+    reaction_delay_s: NonNegative = Field(
+        description="[s] the corrective loop's visual reaction delay (the channel's delay "
+        "is added to it)"
+    )
+    correction_gain_per_s: NonNegative = Field(
+        description="[1/s] K_c: the plan's shift per second per metre of seen error"
+    )
 
     @model_validator(mode="after")
     def _ranges(self) -> HumanArmTable:
@@ -310,6 +322,12 @@ class DeviceTable(DeviceMapConfig):
         le=MAX_DEVICE_FORCE_N,
         description="[N] largest force the device is asked to render (its rated maximum), "
         "at most 100",
+    )
+    force_feedback_rendered: Literal["force", "force-error"] = Field(
+        "force",
+        description='what a reactive operator\'s device renders: "force", the ball\'s force '
+        'on the hand (as the live loop does), or "force-error", its change from the run\'s '
+        "start (the grasp's squeeze taken out)",
     )
     sampling: SamplingTable = Field(description="the device's noise and quantisation")
     passivity: PassivityTable | None = Field(

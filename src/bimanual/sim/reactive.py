@@ -59,6 +59,9 @@ def reactive_stepper(
         raise InputError(
             f"{scenario.config.name}: a reactive operator needs a [device.passivity] table"
         )
+    table = config.human_arm
+    if table is None:
+        raise InputError(f"{scenario.config.name}: a reactive operator needs a [human_arm] table")
     n, dt = scenario.n_ticks, scenario.dt
     arm = arm_of(scenario, source.seed) if arm is None else arm
     phi, gamma = handle_matrices(arm, dt)
@@ -89,8 +92,19 @@ def reactive_stepper(
         min_speed2=float(passivity.min_speed_m_per_s) ** 2,
         max_damping=float(passivity.max_damping_n_s_per_m),
         dt=dt,
+        reference=np.zeros(3),
+        correction=bool(table.correction),
+        seen_ticks=seen_ticks(table.reaction_delay_s + channel.delay_s, dt),
+        correction_gain=float(table.correction_gain_per_s),
     )
-    return ReactiveStepper(stage, start_trace(np.ascontiguousarray(plan)), arm)
+    error = config.device.force_feedback_rendered == "force-error"
+    return ReactiveStepper(stage, start_trace(np.ascontiguousarray(plan)), arm, error)
+
+
+def seen_ticks(delay_s: float, dt: float) -> int:
+    r"""The corrective loop's delay in ticks, :math:`D = \lceil \tau / \Delta t \rceil`
+    (as a packet's lag, :func:`~bimanual.operator.reactive.channel_schedule`)."""
+    return int(np.ceil(delay_s / dt - 1e-9))
 
 
 def human_effort(trace: np.ndarray, dt: float) -> dict[str, float]:

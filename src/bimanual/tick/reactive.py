@@ -22,6 +22,7 @@ from bimanual.operator.reactive import Arm, Stage, reactive_tick, trace_slices
 from bimanual.tick.step import run_ticks, signal_slices
 
 _F0, _F1 = signal_slices()["force"].start, signal_slices()["force"].stop
+_H0, _H1 = signal_slices()["hand_l"].start, signal_slices()["hand_l"].stop
 _HANDLE = trace_slices()["handle"]
 
 
@@ -33,10 +34,14 @@ class ReactiveStepper:
     the last one reached, so a run in chunks is the run in one call.
     """
 
-    def __init__(self, stage: Stage, trace: np.ndarray, arm: Arm) -> None:
+    def __init__(
+        self, stage: Stage, trace: np.ndarray, arm: Arm, reference_at_start: bool = False
+    ) -> None:
         self.stage = stage
         self.trace = trace
         self.arm = arm  #: the human's arm the stage was made for (for its record)
+        #: render the force's change from the run's first row (``stage.reference`` set then)
+        self.reference_at_start = reference_at_start
         self.done = 0
         self._pair = np.zeros((2, 3))
         self._pair[1] = self.first_target()
@@ -50,6 +55,8 @@ class ReactiveStepper:
         """Run up to ``m`` ticks; ``rec[0]`` holds the current row, ``rec[1..m]`` receive the
         next. Returns the ticks run (fewer when the run ended)."""
         m = min(m, self.trace.shape[0] - 1 - self.done)
+        if self.done == 0 and self.reference_at_start:
+            self.stage.reference[:] = rec[0, _F0:_F1]
         ran = int(reactive_ticks(loop, self.stage, self.trace, self.done, self._pair, rec, m))
         self.done += ran
         return ran
@@ -67,7 +74,7 @@ def reactive_ticks(loop, stage, trace, j0, pair, rec, m):
     for i in range(m):
         for r in range(3):
             pair[0, r] = pair[1, r]
-        reactive_tick(stage, trace, j0 + i, rec[i, _F0:_F1], pair[1])
+        reactive_tick(stage, trace, j0 + i, rec[i, _F0:_F1], rec[i, _H0:_H1], pair[1])
         if run_ticks(loop, pair, rec[i : i + 2], 1) == 0:
             return i
     return m
