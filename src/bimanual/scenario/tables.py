@@ -325,7 +325,7 @@ class DeviceTable(DeviceMapConfig):
     )
     force_feedback_rendered: Literal["force", "force-error"] = Field(
         "force",
-        description='what a reactive operator\'s device renders: "force", the ball\'s force '
+        description="what a reactive operator's device renders: \"force\", the ball's force "
         'on the hand (as the live loop does), or "force-error", its change from the run\'s '
         "start (the grasp's squeeze taken out)",
     )
