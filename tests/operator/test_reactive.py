@@ -347,3 +347,62 @@ def test_the_corrective_loop_corrects_a_seen_offset_with_its_delay_and_gain() ->
     assert np.max(np.abs(c[-1] + offset)) < 1e-4 * 0.004
     off = run(stage(n, gain=0.0), plan, lambda x: np.zeros(3), seen=lambda x: offset)
     assert not np.any(off[:, T["correction"]]) and not np.any(off[:, T["handle"]])
+
+
+def test_compare_takes_reactive_operators_with_the_same_columns_plus_the_effort(
+    tmp_path: Path, cli: Any
+) -> None:
+    """``compare --reactive``: the seeded humans are reactive-human-N, runs.csv has every
+    column of the scripted comparison and then the human's effort (empty on the paper's
+    scripted operator), equal to what the run recorded, and the effort is compared."""
+    import csv
+    import json
+
+    from bimanual.experiments.comparison import EFFORT_FIELDS
+
+    args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", "--humans", "2",
+            "--processes", "1", "--set", "time.duration_s=0.3",
+            "--set", "operator.duration_s=0.3"]  # fmt: skip
+    assert cli(*args, "--out", str(tmp_path / "scripted")).returncode == 0
+    assert cli(*args, "--reactive", "--out", str(tmp_path / "reactive")).returncode == 0
+    with open(tmp_path / "scripted" / "runs.csv") as f:
+        scripted = list(csv.DictReader(f))
+    with open(tmp_path / "reactive" / "runs.csv") as f:
+        reactive = list(csv.DictReader(f))
+    assert list(reactive[0]) == [*scripted[0], *EFFORT_FIELDS]
+    humans = [r for r in reactive if r["operator"].startswith("reactive-human-")]
+    assert sorted({r["operator"] for r in humans}) == ["reactive-human-1", "reactive-human-2"]
+    assert all(r[EFFORT_FIELDS[0]] == "" for r in reactive if r not in humans)
+    assert all(float(r["handle_force_rms_n"]) > 2.0 for r in humans)  # the ~3 N squeeze felt
+    summary = json.loads((tmp_path / "reactive" / "summary.json").read_text())
+    assert set(EFFORT_FIELDS) <= set(summary["statistics"])
+    assert "handle_force_rms_n" in (tmp_path / "reactive" / "report.md").read_text()
+    mujoco = cli(*args, "--reactive", "--backend", "mujoco", "--out", str(tmp_path / "m"))
+    assert mujoco.returncode == 2 and "--reactive" in mujoco.stderr
+
+
+def test_the_reproduction_s_comparison_takes_reactive_operators() -> None:
+    """``reproduce --reactive`` (ReproduceConfig.reactive): every controller on the paper's
+    operator and reactive-human-1, -2; the paired statistics add the human's effort."""
+    import argparse
+
+    from bimanual.commands.reproduce import register
+    from bimanual.experiments import comparison as cmp
+    from bimanual.experiments.reproduction import ReproduceConfig, _statistics
+    from bimanual.scenario import load_scenario
+
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.3, "operator.duration_s": 0.3})
+    gains = base.config.controller  # the fixed-at-mean control at the fuzzy floor's Kp0, Kd0
+    controls = cmp.FuzzyControls(
+        cmp.fuzzy_range(base), tuple(gains.kp0_nm_per_rad), tuple(gains.kd0_nm_s_per_rad)
+    )
+    paired = cmp.run_comparison(base, 2, controls, processes=1, reactive=True)
+    operators = {r.operator for r in paired.summaries}
+    assert operators == {cmp.PAPER_OPERATOR, "reactive-human-1", "reactive-human-2"}
+    stats = _statistics(paired.summaries)
+    assert set(cmp.EFFORT_FIELDS) <= set(stats)
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    assert parser.parse_args(["reproduce", "--reactive"]).reactive
+    assert not parser.parse_args(["reproduce"]).reactive
+    assert not ReproduceConfig(PAPER, Path("x")).reactive

@@ -63,6 +63,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         help="leave out the scenario's own operator (the paper's back-and-forth)",
     )
     parser.add_argument(
+        "--reactive",
+        action="store_true",
+        help="the seeded humans as reactive-human-N: the same plans held by seeded arms that "
+        "feel the rendered force (the scenario's [human_arm], [channel], [device.passivity]); "
+        "runs.csv adds the human's effort (analytic backend only)",
+    )
+    parser.add_argument(
         "--processes", type=arguments.count, help="worker processes (default: CPU count)"
     )
     parser.add_argument(
@@ -163,6 +170,8 @@ def _configs(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError(f"--processes must be >= 1, got {args.processes}")
     plants = BACKENDS if args.backend == "both" else (args.backend,)
     _check_rank_metric(args)
+    if args.reactive and "mujoco" in plants:
+        raise InputError("--reactive: the analytic backend's (MuJoCo makes its targets first)")
     if "mujoco" not in plants and args.engine is not None:
         raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco or both)")
     engine = None
@@ -185,6 +194,7 @@ def _configs(args: argparse.Namespace) -> dict[str, Any]:
             args.processes,
             tuple(args.save_runs),
             engine if plant == "mujoco" else None,
+            args.reactive,
         )
         for plant in plants
     }

@@ -29,6 +29,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "--humans", type=arguments.integer(2), help="seeded human-like operators (default 10)"
     )
     parser.add_argument(
+        "--reactive",
+        action="store_true",
+        help="the seeded humans as reactive-human-N: arms that feel the rendered force "
+        "(the scenario's [human_arm], [channel], [device.passivity]); the rows and the paired "
+        "statistics add the human's effort",
+    )
+    parser.add_argument(
         "--processes", type=arguments.count, help="worker processes (default: CPU count)"
     )
     parser.add_argument(
@@ -76,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
         config = replace(config, n_humans=args.humans)
     if args.processes is not None:
         config = replace(config, processes=args.processes)
+    if args.reactive:
+        config = replace(config, reactive=True)
     total = (config.n_humans + 1) * len(cmp.CONTROLLERS) + 3  # + calibration, the IK pair
     if realistic is not None:  # the same comparison on the realistic follower
         total += (config.n_humans + 1) * len(cmp.CONTROLLERS)

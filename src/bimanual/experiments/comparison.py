@@ -301,9 +301,30 @@ def operator_source(base: Scenario, label: str) -> Source:
     return human_operator(base, int(label.removeprefix("human-")))
 
 
-def operator_labels(n_humans: int) -> list[str]:
-    """The paper's operator first, then ``human-1`` .. ``human-n``."""
-    return [PAPER_OPERATOR, *(f"human-{s}" for s in range(1, n_humans + 1))]
+def human_labels(n_humans: int, reactive: bool = False) -> list[str]:
+    """``human-1`` .. ``human-n``, or with ``reactive`` ``reactive-human-1`` .. ``-n`` (the
+    same plans, each held by its seeded arm that feels the rendered force)."""
+    prefix = REACTIVE_PREFIX if reactive else "human-"
+    return [f"{prefix}{s}" for s in range(1, n_humans + 1)]
+
+
+def operator_labels(n_humans: int, reactive: bool = False) -> list[str]:
+    """The paper's operator first, then the seeded humans (:func:`human_labels`)."""
+    return [PAPER_OPERATOR, *human_labels(n_humans, reactive)]
+
+
+#: The human's side of a reactive operator's run (:data:`bimanual.metrics.descriptors
+#: .HUMAN_EFFORT`), fields of its :class:`RunSummary` and columns after the others; a
+#: scripted operator's run has none.
+EFFORT_FIELDS: tuple[str, ...] = tuple(m.name for m in descriptors.HUMAN_EFFORT)
+#: Their captions with the unit (the report's tables).
+EFFORT_CAPTIONS: dict[str, str] = {m.name: m.caption_in("all") for m in descriptors.HUMAN_EFFORT}
+
+
+def _effort(results: Results) -> dict[str, float]:
+    """The human-effort metrics a reactive operator's run recorded (none for a scripted one)."""
+    event = next((e for e in results.events if e["event"] == "reactive_operator"), None)
+    return {} if event is None else {k: event[k] for k in EFFORT_FIELDS}
 
 
 #: The headline metrics of a run (keys of :func:`bimanual.metrics.offline.run_metrics`) that
@@ -384,6 +405,8 @@ class RunSummary:
     def __getattr__(self, name: str) -> float | None:
         """A metric field by name (``values[name]``)."""
         values = self.__dict__.get("values")
+        if values is not None and name in EFFORT_FIELDS:  # None: a scripted operator's run
+            return values.get(name)
         if values is None or name not in values:
             raise AttributeError(f"RunSummary has no field {name!r}")
         return values[name]
@@ -403,9 +426,10 @@ class RunSummary:
     @classmethod
     def from_row(cls, row: Mapping[str, Any], label: str = "variant") -> RunSummary:
         """The summary of a flat :meth:`row` (a missing metric or tail field is None)."""
+        values = {k: row.get(k) for k in cls.metric_fields()}
+        values.update({k: row[k] for k in EFFORT_FIELDS if k in row})  # a reactive run's
         return cls(
-            row["operator"], row[label], row["outcome"],
-            {k: row.get(k) for k in cls.metric_fields()}, row["wall_time_s"],
+            row["operator"], row[label], row["outcome"], values, row["wall_time_s"],
             **{k: row.get(k) for k in _TAIL},
         )  # fmt: skip
 
@@ -415,6 +439,7 @@ class RunSummary:
         metrics = results.metrics()
         values = {p.field: _paper_measure(metrics, p) for p in descriptors.PAPER_MEASURES}
         values.update({h.field: metrics["metrics"][h.key] for h in descriptors.headline()})
+        values.update(_effort(results))
         return cls(
             operator,
             variant,
@@ -441,6 +466,7 @@ class RunSummary:
         fields["wall_time_s"] = self.wall_time_s
         fields.update({k: self.values.get(k) for k in HEADLINE_FIELDS})
         fields.update({k: getattr(self, k) for k in _TAIL})
+        fields.update({k: self.values[k] for k in EFFORT_FIELDS if k in self.values})
         return fields
 
 
@@ -455,7 +481,7 @@ def _paper_measure(metrics: Mapping[str, Any], measure: descriptors.PaperMeasure
 
 def caption(field: str) -> str:
     """What a report's table calls the :class:`RunSummary` metric ``field``, with its unit."""
-    return descriptors.caption(field)
+    return EFFORT_CAPTIONS.get(field) or descriptors.caption(field)
 
 
 def end_cause(results: Results) -> str | None:
@@ -584,12 +610,15 @@ def run_comparison(
     processes: int | None = None,
     progress: Callable[[RunSummary], None] | None = None,
     engine: MujocoTable | None = None,
+    reactive: bool = False,
 ) -> PairedRuns:
-    """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators,
-    the controls made from ``controls`` (:func:`time_mean_gains`); on MuJoCo with ``engine``'s
-    settings if given (:func:`run_paired`)."""
+    """Every compared controller (:data:`CONTROLLERS`) on the paper's and ``n_humans`` operators
+    (with ``reactive``, ``reactive-human-N``), the controls made from ``controls``
+    (:func:`time_mean_gains`); on MuJoCo with ``engine``'s settings if given
+    (:func:`run_paired`)."""
     variants = {label: controller_scenario(base, label, controls) for label in CONTROLLERS}
-    return run_paired(variants, operator_labels(n_humans), keep, processes, progress, engine)
+    labels = operator_labels(n_humans, reactive)
+    return run_paired(variants, labels, keep, processes, progress, engine)
 
 
 def metric_values(

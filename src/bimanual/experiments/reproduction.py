@@ -89,6 +89,9 @@ class ReproduceConfig:
     realistic: Path | None = None
     #: A cut-down smoke test (``--quick``): the report says so, and what was cut.
     smoke_test: bool = False
+    #: The seeded humans as ``reactive-human-N`` (``--reactive``): the same plans, held by
+    #: arms that feel the rendered force; the rows add the human's effort.
+    reactive: bool = False
 
     @classmethod
     def quick(cls, scenario: Path, out: Path, realistic: Path | None = None) -> ReproduceConfig:
@@ -332,7 +335,7 @@ def reproduce(config: ReproduceConfig, progress: Any = None) -> dict[str, Any]:
         tick(1)
         paired = cmp.run_comparison(
             base, config.n_humans, controls, keep=(cmp.PAPER_OPERATOR,),
-            processes=config.processes, progress=lambda _r: tick(1),
+            processes=config.processes, progress=lambda _r: tick(1), reactive=config.reactive,
         )  # fmt: skip
         clock.done("comparison")
         realistic = _realistic(config, tick)
@@ -454,7 +457,7 @@ def _realistic(config: ReproduceConfig, tick: Any) -> RealisticComparison | None
     controls = _controls(base, config)
     paired = cmp.run_comparison(
         base, config.n_humans, controls, keep=(), processes=config.processes,
-        progress=lambda _r: tick(1),
+        progress=lambda _r: tick(1), reactive=config.reactive,
     )  # fmt: skip
     analysis = _analysis(paired.summaries, controls, base)
     return RealisticComparison(config.realistic.name, calibration, paired.summaries, analysis)
@@ -488,9 +491,10 @@ def _statistics(runs: Sequence[RunSummary]) -> dict[str, Any]:
     run that ended early enters no statistic."""
     humans = [r for r in runs if r.operator != cmp.PAPER_OPERATOR]
     outcomes, _ = cmp.outcome_values(humans, cmp.CONTROLLERS)
+    effort = [m for m in cmp.EFFORT_FIELDS if any(m in r.values for r in humans)]
     return {
         m: paired_over_completed(cmp.metric_values(humans, cmp.CONTROLLERS, m), outcomes, m)
-        for m in STATISTICS
+        for m in (*STATISTICS, *effort)  # a reactive human's effort, with --reactive
     }
 
 
@@ -1012,7 +1016,7 @@ def _report(
                     "counts the pairs in which the fuzzy controller had the lower value. The "
                     "steady window is t >= 1 s, the start-up window the first second."
                 ],
-                tables=[_stat_table(stats[m], STATISTICS[m]) for m in stats],
+                tables=[_stat_table(stats[m], STATISTICS.get(m) or cmp.caption(m)) for m in stats],
             ),
             Section("Figures", figures=[Figure(figs[k], c) for k, c in captions.items()]),
             Section(

@@ -191,6 +191,7 @@ class CompareConfig:
     processes: int | None = None
     keep: tuple[str, ...] = ()  # operators whose runs are kept whole (``--save-runs``)
     engine: MujocoTable | None = None
+    reactive: bool = False  # the seeded humans as reactive-human-N (``--reactive``)
 
     @property
     def backend(self) -> str:
@@ -220,8 +221,9 @@ class CompareConfig:
             )
 
     def operators(self) -> list[str]:
-        """The operator labels: the scenario's own (if asked), then ``human-1..n``."""
-        humans = [f"human-{s}" for s in range(1, self.n_humans + 1)]
+        """The operator labels: the scenario's own (if asked), then ``human-1..n`` (with
+        :attr:`reactive`, ``reactive-human-1..n``)."""
+        humans = cmp.human_labels(self.n_humans, self.reactive)
         return [SCENARIO_OPERATOR, *humans] if self.scenario_operator else humans
 
 
@@ -267,10 +269,16 @@ def compare(
         "rows": [r.row() for r in runs],
         "outcomes": _outcomes(runs, labels),
         "outcome_statistics": outcome_statistics(runs, labels),
-        "statistics": {m: _statistics(runs, labels, m) for m in METRICS},
+        "statistics": {m: _statistics(runs, labels, m) for m in compared(config)},
         "software": software_versions(),
         **provenance(),
     }
+
+
+def compared(config: CompareConfig) -> list[str]:
+    """The metrics the statistics compare: :data:`METRICS`, and with reactive operators the
+    human's effort (:data:`~bimanual.experiments.comparison.EFFORT_FIELDS`)."""
+    return [*METRICS, *(cmp.EFFORT_FIELDS if config.reactive else ())]
 
 
 def controller_summary(scenario: Scenario) -> dict[str, Any]:
@@ -365,7 +373,8 @@ def write(result: Mapping[str, Any], out: Path | RunDir) -> None:
 
     def runs_csv(path: Path) -> None:
         with open(path, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            fields = list(dict.fromkeys(k for r in rows for k in r))  # + a reactive run's
+            writer = csv.DictWriter(f, fieldnames=fields)
             writer.writeheader()
             writer.writerows(rows)
 
@@ -400,7 +409,8 @@ def markdown(result: Mapping[str, Any], metrics: Sequence[str] = METRICS) -> str
         shown = "; ".join(f"{k}={json.dumps(v)}" for k, v in overrides.items()) or "(base)"
         lines.append(f"- **{label}**: {shown}")
     lines += ["", *outcomes_markdown(result, labels)]
-    for metric in metrics:
+    effort = [m for m in cmp.EFFORT_FIELDS if m in result["statistics"]]  # reactive humans
+    for metric in [*metrics, *effort]:
         lines += ["", *_metric_table(metric, result["statistics"][metric], labels)]
     if "controllers" in result:
         lines += ["", *controllers_markdown(result["controllers"])]
