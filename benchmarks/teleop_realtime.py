@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bimanual.teleop.app import AppConfig, TeleopApp  # noqa: E402
+from bimanual.teleop.channel import ChannelSettings  # noqa: E402
 from bimanual.teleop.loop_process import LoopProcess, RealtimeOptions  # noqa: E402
 from bimanual.teleop.safety import SafetyConfig  # noqa: E402
 from bimanual.teleop.simulation import open_backend  # noqa: E402
@@ -69,9 +70,11 @@ def session(
     priority: int | None = None,
     page: str | None = "meshes",
     spin_us: float = 0.0,
+    channel: ChannelSettings | None = None,
 ) -> dict:
     """One live session: the loop (``loop``, ``priority``), the network client streaming, and a
-    headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page)."""
+    headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page); with
+    ``channel``, the device's positions and the rendered force over that channel model."""
     be, name = backend(fake)
     # Load the compiled loop (numba's cache, or a compile on a fresh machine) before the
     # session: its first tick would otherwise stall the paced loop for seconds.
@@ -79,7 +82,7 @@ def session(
     be.reset()
     config = AppConfig(
         device="network", port=0, spin_s=spin_us * 1e-6, meshes=page == "meshes", loop=loop,
-        realtime=RealtimeOptions(priority=priority),
+        realtime=RealtimeOptions(priority=priority), channel=channel,
     )  # fmt: skip
     app = TeleopApp(be, config, SafetyConfig())
     t = np.arange(round(seconds * 1000)) * 1e-3
@@ -142,6 +145,7 @@ def session(
         "seconds": seconds,
         "spin_us": spin_us,
         "page_draws": page or "no page",
+        "channel": None if channel is None else vars(channel),
         "outcome": end.get("outcome"),  # a session whose ball fell measures a paused loop
         "input_lost_episodes": end.get("input_lost_episodes"),
         "page_updates_hz": _rates(draws[:-1]),  # the last second is cut by the stream's end
@@ -156,16 +160,19 @@ def session(
     }
 
 
-#: The sessions of one repetition: (label, loop, priority, page). The first two are measured
+#: The channel case (issue 33): 50 ms each way, 10 ms of jitter, 1 % of the packets lost.
+CHANNEL = ChannelSettings(delay_s=0.05, jitter_s=0.01, loss_probability=0.01, seed=0)
+#: The sessions of one repetition: (label, loop, priority, page, channel). These are measured
 #: ``--sessions`` times, interleaved, for the medians the issue asks; the others once.
 DESIGNS = [
-    ("today: loop thread beside the server", "thread", None, "meshes"),
-    ("loop process (default schedule)", "process", None, "meshes"),
+    ("today: loop thread beside the server", "thread", None, "meshes", None),
+    ("loop process (default schedule)", "process", None, "meshes", None),
+    ("loop process, channel 50 ms + 10 ms jitter, 1% loss", "process", None, "meshes", CHANNEL),
 ]
 ONCE = [
-    ("loop process, normal scheduler", "process", 0, "meshes"),
-    ("floor: loop process, no page", "process", None, None),
-    ("floor: loop process, normal scheduler, no page", "process", 0, None),
+    ("loop process, normal scheduler", "process", 0, "meshes", None),
+    ("floor: loop process, no page", "process", None, None, None),
+    ("floor: loop process, normal scheduler, no page", "process", 0, None, None),
 ]
 
 
@@ -196,12 +203,17 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--sessions", type=int, default=3, help="of each compared design")
     parser.add_argument("--fake", action="store_true", help="use the test double as backend")
+    parser.add_argument(
+        "--only", default=None, help="run only the designs whose label contains this text"
+    )
     args = parser.parse_args()
     rows: list[tuple[str, dict]] = []
-    plan = [design for _ in range(args.sessions) for design in DESIGNS] + ONCE
+    designs = [d for d in DESIGNS if args.only is None or args.only in d[0]]
+    plan = [design for _ in range(args.sessions) for design in designs]
+    plan += [d for d in ONCE if args.only is None]
     with tempfile.TemporaryDirectory() as tmp:
-        for label, loop, priority, page in plan:
-            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page)
+        for label, loop, priority, page, channel in plan:
+            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page, channel=channel)
             rows.append((label, r))
     print(f"backend: {rows[0][1]['backend']}, {args.seconds:.0f} s sessions")
     print(
@@ -212,14 +224,15 @@ def main() -> int:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for label, r in rows:
         print(_row(label, r))
-    medians = {label: _medians([r for lab, r in rows if lab == label]) for label, *_ in DESIGNS}
+    medians = {label: _medians([r for lab, r in rows if lab == label]) for label, *_ in designs}
     print("\nmedian of the sessions (targets: lateness p99 <= 1 ms, command latency p99 <= 2 ms)")
     for label, m in medians.items():
         print(
             f"- {label}: lateness p99 {m['lateness_p99_ms']:.3f} ms, "
             f"command latency p99 {m['command_latency_p99_ms']:.3f} ms ({m['sessions']} sessions)"
         )
-    out = ROOT / "benchmarks" / "results" / "teleop_realtime.json"
+    name = "teleop_realtime.json" if args.only is None else "teleop_realtime_only.json"
+    out = ROOT / "benchmarks" / "results" / name
     result = {"medians": medians, "sessions": [{"design": lab, **r} for lab, r in rows]}
     out.write_text(json.dumps(result, indent=2))
     print(f"wrote {out}")

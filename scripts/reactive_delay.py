@@ -64,6 +64,9 @@ def one_run(base: Any, seed: int, delay_s: float, mode: str, floor: float) -> di
         force = force - force[0]
     at_hand = -gain * force @ rotation  # -g R^T (f - f_ref) per row
     transparency = float(np.sqrt(np.mean(np.sum((felt - at_hand) ** 2, axis=1))))
+    # what the passivity controller takes from the force the channel delivered: alpha v
+    damper = trace[:, T["pc_damping"]] * trace[:, T["handle_v"]]
+    damper_rms = float(np.sqrt(np.mean(np.sum(damper**2, axis=1))))
     half = scenario.device.workspace_half_m
     at_stop = bool(np.any(np.abs(trace[:, T["handle"]]) >= np.asarray(half) - 1e-12))
     # the energy beyond the squeeze's potential: -sum (F_j - F_0) . dx_j
@@ -82,6 +85,7 @@ def one_run(base: Any, seed: int, delay_s: float, mode: str, floor: float) -> di
         "generated": float(np.min(dynamic)) < floor,
         "at_stop": at_stop,
         "transparency_rms_n": transparency,
+        "damper_rms_n": damper_rms,
         "dynamic_energy_min_j": float(np.min(dynamic)),
         **effort,
         "t": (np.arange(len(trace))[::step] * scenario.dt).tolist(),
@@ -109,8 +113,9 @@ def table(rows: list[dict[str, Any]]) -> str:
     """The Markdown table of the runs, one line per run."""
     head = (
         "| controller | human | k, b, m | delay ms | feedback | outcome | unstable | E_min J "
-        "| E_dyn min J | force rms N | force max N | work+ J | dev rms mm | transparency rms N |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| E_dyn min J | force rms N | force max N | work+ J | dev rms mm | transparency rms N "
+        "| damper rms N |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = [
         f"| {r['controller']} | {r['seed']} | {r['arm']['k_n_per_m']:.0f}, "
@@ -119,7 +124,7 @@ def table(rows: list[dict[str, Any]]) -> str:
         f"{r['port_energy_min_j']:.3g} | {r['dynamic_energy_min_j']:.3g} | "
         f"{r['handle_force_rms_n']:.3g} | {r['handle_force_max_n']:.3g} | "
         f"{r['handle_work_positive_j']:.3g} | {1e3 * r['plan_deviation_rms_m']:.3g} | "
-        f"{r['transparency_rms_n']:.3g} |"
+        f"{r['transparency_rms_n']:.3g} | {r['damper_rms_n']:.3g} |"
         for r in rows
     ]
     return head + "\n".join(lines) + "\n"

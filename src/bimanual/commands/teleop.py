@@ -122,6 +122,30 @@ def register(subparsers: Any) -> None:
     p.add_argument(
         "--cpu", type=arguments.integer(0), default=None, help="pin the loop process to this CPU"
     )
+    p.add_argument(
+        "--channel",
+        action="store_true",
+        help="a delayed, jittered, lossy channel between device and simulation, both ways: "
+        "the scenario's [channel] (the options below change its values)",
+    )
+    p.add_argument(
+        "--channel-delay-ms",
+        type=arguments.real(0.0, 10_000.0),
+        default=None,
+        help="the channel's one-way delay [ms] (implies --channel)",
+    )
+    p.add_argument(
+        "--channel-jitter-ms",
+        type=arguments.real(0.0, 10_000.0),
+        default=None,
+        help="the channel's extra delay, uniform in [0, this] [ms] (implies --channel)",
+    )
+    p.add_argument(
+        "--channel-loss",
+        type=arguments.real(0.0, 1.0),
+        default=None,
+        help="the probability that a packet is lost, in [0, 1] (implies --channel)",
+    )
     p.add_argument("--stats-json", type=Path, default=None, help="write timing figures here")
     p.add_argument("--no-meshes", action="store_true", help="stick figures, not the iCub's meshes")
     p.set_defaults(func=run)
@@ -157,6 +181,7 @@ def run(args: argparse.Namespace) -> int:
         from bimanual.rundir import check_dir_out
 
         check_dir_out(args.out)
+    channel = _channel(args)  # before the backend's compile: bad values refused at once
     backend = open_backend(args.scenario, args.controller)
     config = AppConfig(
         device=args.device,
@@ -171,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
         meshes=not args.no_meshes,
         loop=args.loop or DEFAULT_LOOP,
         realtime=realtime,
+        channel=channel,
     )
     app = TeleopApp(backend, config, safety)
     if args.device == "gamepad":
@@ -206,6 +232,29 @@ def run(args: argparse.Namespace) -> int:
     if app.failure is not None:
         raise InputError(f"the simulation loop failed: {app.failure}")
     return 0
+
+
+def _channel(args: argparse.Namespace) -> Any:
+    """The live channel's settings: the scenario's ``[channel]`` with the options' values
+    (None when neither ``--channel`` nor a ``--channel-*`` value is given)."""
+    from bimanual.scenario import load_scenario
+    from bimanual.teleop.channel import ChannelSettings
+
+    given = (args.channel_delay_ms, args.channel_jitter_ms, args.channel_loss)
+    if not args.channel and all(v is None for v in given):
+        return None
+    table = load_scenario(args.scenario).config.channel
+    delay, jitter, loss, seed = (
+        (0.0, 0.0, 0.0, 0)
+        if table is None
+        else (table.delay_s, table.jitter_s, table.loss_probability, table.seed)
+    )
+    return ChannelSettings(
+        delay_s=delay if args.channel_delay_ms is None else args.channel_delay_ms / 1e3,
+        jitter_s=jitter if args.channel_jitter_ms is None else args.channel_jitter_ms / 1e3,
+        loss_probability=loss if args.channel_loss is None else args.channel_loss,
+        seed=seed,
+    )
 
 
 def _save(session: Any) -> str:

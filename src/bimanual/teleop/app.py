@@ -22,6 +22,7 @@ from aiohttp import web
 from bimanual.errors import InputError
 from bimanual.teleop.auth import check_key
 from bimanual.teleop.backend import LiveBackend
+from bimanual.teleop.channel import ChannelSettings, LiveChannel
 from bimanual.teleop.loop_process import LoopProcess, RealtimeOptions
 from bimanual.teleop.network import DeviceDatagramProtocol
 from bimanual.teleop.pacing import PacedLoop
@@ -117,6 +118,9 @@ class AppConfig:
         ``process`` (the loop in its own process) or ``thread`` (see :data:`LOOPS`).
     realtime : RealtimeOptions
         CPU pinning and real-time priority of the loop process (``loop="process"`` only).
+    channel : ChannelSettings or None
+        A delayed, jittered, lossy channel between device and simulation, both ways
+        (``--channel``, :mod:`bimanual.teleop.channel`); None: none.
     """
 
     device: str = "browser"
@@ -132,6 +136,7 @@ class AppConfig:
     meshes: bool = True
     loop: str = DEFAULT_LOOP
     realtime: RealtimeOptions = field(default_factory=RealtimeOptions)
+    channel: ChannelSettings | None = None
 
 
 class TeleopApp:
@@ -152,9 +157,11 @@ class TeleopApp:
         self.allowed_origins = tuple(check_origin(o) for o in config.allowed_origins)
         # The network device gets a fresh force every period; a page needs one per frame.
         publish_every = 1 if config.device == "network" else round(1 / (backend.dt * 240))
+        channel = None if config.channel is None else LiveChannel(config.channel, backend.dt)
         session = TeleopSession(
-            backend, safety or SafetyConfig(), publish_every=publish_every, out_dir=config.out_dir
-        )
+            backend, safety or SafetyConfig(), publish_every=publish_every,
+            out_dir=config.out_dir, channel=channel,
+        )  # fmt: skip
         self.session: SessionPort
         self.loop: PacedLoop | LoopProcess
         if config.loop == "process":

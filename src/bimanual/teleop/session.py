@@ -32,6 +32,7 @@ import numpy as np
 from bimanual.errors import InputError
 from bimanual.rundir import RunDir
 from bimanual.teleop.backend import LiveBackend
+from bimanual.teleop.channel import LiveChannel
 from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.pacing import SampleBuffer
 from bimanual.teleop.safety import DropCounter, RateLimiter, SafetyConfig, Vec3, Watchdog
@@ -142,6 +143,10 @@ class TeleopSession:
         Where recordings go (one run directory per recording).
     home : tuple of float
         Device position [m] the rate limiter starts from after a reset.
+    channel : LiveChannel or None
+        The channel model between device and simulation (``teleop --channel``): the
+        device's positions reach the leader through its ``up`` link, the published
+        rendered force the device through its ``down`` link. None: no channel.
     """
 
     def __init__(
@@ -152,8 +157,10 @@ class TeleopSession:
         publish_every: int = 16,
         out_dir: Path | None = None,
         home: Vec3 = (0.0, 0.0, 0.0),
+        channel: LiveChannel | None = None,
     ) -> None:
         self.backend = backend
+        self.channel = channel
         self.safety = safety
         self.publish_every = max(1, publish_every)
         self.out_dir = out_dir
@@ -266,6 +273,11 @@ class TeleopSession:
         """Take a snapshot for the viewer; pause when the task has ended badly."""
         self._since_publish = 0
         snap = self.backend.snapshot()
+        if self.channel is not None:  # the force reaches the device over the channel
+            down = self.channel.down
+            down.send(self.channel.tick, snap.get("rendered_force_device_n"))
+            held = down.receive(self.channel.tick)
+            snap["rendered_force_device_n"] = [0.0, 0.0, 0.0] if held is None else held
         self._snapshot = snap
         if self.running and snap.get("outcome") in TERMINAL:
             self.running = False
@@ -281,7 +293,11 @@ class TeleopSession:
         fresh = self.watchdog.check((now - command.recv_ns) * 1e-9)
         if fresh:
             position = self.limiter.update(command.position, n_ticks)
-            self.backend.step(np.asarray(position), n_ticks)
+            received = self._over_channel(position, n_ticks)
+            if received is None:  # nothing arrived over the channel yet
+                self.backend.hold(n_ticks)
+            else:
+                self.backend.step(np.asarray(received), n_ticks)
             if command.seq != self._applied_seq:
                 self._note_latency(command, time.monotonic_ns())
         else:
@@ -290,8 +306,23 @@ class TeleopSession:
                 self._flagged_episodes = self.watchdog.episodes
             self.backend.hold(n_ticks)
             position = self.limiter.output or self.home
+            if self.channel is not None:
+                self.channel.tick += n_ticks
         if self.recording:  # unrecorded ticks leave no trace: memory stays flat
             self.trace.extend(position, n_ticks)
+
+    def _over_channel(self, position: Any, n_ticks: int) -> Any:
+        """The device's position as the simulation receives it for the ticks from now: sent
+        over the channel's ``up`` link now, the newest arrived by now (None before any; a
+        packet ``D`` ticks late moves the leader ``D`` ticks after it was sent); without a
+        channel, the position itself."""
+        channel = self.channel
+        if channel is None:
+            return position
+        channel.up.send(channel.tick, position)
+        received = channel.up.receive(channel.tick)
+        channel.tick += n_ticks
+        return received
 
     def _note_latency(self, command: DeviceCommand, applied_ns: int) -> None:
         self._applied_seq = command.seq
@@ -389,6 +420,8 @@ class TeleopSession:
         self.trace.clear()
         self.limiter.reset(self.home)
         self.watchdog.reset()
+        if self.channel is not None:
+            self.channel.reset()
         with self._slot_lock:
             self._latest = None
         self._applied_seq = -1
