@@ -147,6 +147,7 @@ def session(
         "page_draws": page or "no page",
         "channel": None if channel is None else vars(channel),
         "outcome": end.get("outcome"),  # a session whose ball fell measures a paused loop
+        "outcome_t_s": (end.get("end") or {}).get("t"),  # when it fell [s of simulated time]
         "input_lost_episodes": end.get("input_lost_episodes"),
         "page_updates_hz": _rates(draws[:-1]),  # the last second is cut by the stream's end
         "page_state_hz_samples": _rates(states[:-1]),

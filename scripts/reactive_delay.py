@@ -190,6 +190,89 @@ def figure(rows: list[dict[str, Any]], path: Path, controller: str, delay_ms: in
     plt.close(fig)
 
 
+#: The periods [s] of the environment's frequency response (:func:`environment_response`).
+PERIODS = (4.0, 2.0, 1.0, 0.6, 0.4, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05)
+
+
+def environment_response(base: Any, controller: str, amplitude: float = 1e-3) -> np.ndarray:
+    r"""The rendered force's response to the handle, per unit gain: :math:`K_e(j\omega) =
+    \hat F_y / \hat x_y` [N/m] at each of :data:`PERIODS` (rows ``(omega, Re, Im)``).
+
+    The scripted back-and-forth along Y (the hands' line), ``amplitude`` [m], drives the
+    leader; :math:`F = -R^T (f - f_0)` is fitted by least squares with the target, each as
+    :math:`a \sin \omega t + b \cos \omega t + c + d t`, over the run's last four periods
+    (after 1 s). The delay-free loop the hand closes through the device is
+    :math:`g K_e(j\omega) / Z(j\omega)`, :math:`Z = k - m \omega^2 + j b \omega` the arm's
+    impedance; a pure delay changes its phase only, so the loop is stable at every delay
+    when :math:`g |K_e| < |Z|` at every frequency (the small-gain theorem), and the
+    critical gain is :math:`g^* = \min_\omega |Z| / |K_e|` (:func:`critical_gain`).
+    """
+    from bimanual.sim.run import simulate
+
+    out = []
+    for period in PERIODS:
+        duration = max(3.0, 1.5 + 6.0 * period)
+        scenario = base.with_overrides(
+            {"time.duration_s": duration, "operator.duration_s": duration,
+             "operator.amplitude_m": amplitude, "operator.period_s": period,
+             "controller.name": controller}
+        )  # fmt: skip
+        results = simulate(scenario)
+        t = np.arange(len(results.data)) * scenario.dt
+        rotation = np.asarray(scenario.device.rotation)
+        force = -(results["force"] - results["force"][0]) @ rotation
+        x = (results["x_cmd"] - results["x_cmd"][0]) @ rotation / scenario.device.scale
+        w = 2.0 * np.pi / period
+        keep = t >= max(1.0, duration - 4.0 * period)
+        basis = np.column_stack([np.sin(w * t), np.cos(w * t), np.ones_like(t), t])[keep]
+        cf = np.linalg.lstsq(basis, force[keep, 1], rcond=None)[0]
+        cx = np.linalg.lstsq(basis, x[keep, 1], rcond=None)[0]
+        k = complex(cf[0], cf[1]) / complex(cx[0], cx[1])
+        out.append((w, k.real, k.imag))
+    return np.asarray(out)
+
+
+def critical_gain(response: np.ndarray, k: float, b: float, m: float) -> tuple[float, float]:
+    r""":math:`g^*` and the frequency [rad/s] of its minimum, :math:`|K_e|` interpolated
+    (linearly in :math:`\omega`) between the measured frequencies."""
+    w = np.linspace(response[0, 0], response[-1, 0], 4000)
+    ke = np.interp(w, response[:, 0], np.hypot(response[:, 1], response[:, 2]))
+    ratio = np.abs(k - m * w**2 + 1j * b * w) / ke
+    i = int(np.argmin(ratio))
+    return float(ratio[i]), float(w[i])
+
+
+def response_report(base: Any, controllers: list[str], humans: int) -> str:
+    """The environment's response per controller and each human's critical gain (Markdown)."""
+    lines = ["## The force's response to the handle, and each human's critical gain", ""]
+    responses = {c: environment_response(base, c) for c in controllers}
+    lines.append(
+        "| omega rad/s | " + " | ".join(f"{c} abs(K_e) N/m, phase deg" for c in controllers) + " |"
+    )
+    lines.append("|---" * (len(controllers) + 1) + "|")
+    for i, period in enumerate(PERIODS):
+        cells = [
+            f"{np.hypot(r[i, 1], r[i, 2]):.3g}, {np.degrees(np.arctan2(r[i, 2], r[i, 1])):.0f}"
+            for r in responses.values()
+        ]
+        lines.append(f"| {2 * np.pi / period:.3g} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "| human | k N/m | b N s/m | m kg | " + " | ".join(f"g* {c}" for c in controllers) + " |",
+    ]
+    lines.append("|---" * (len(controllers) + 4) + "|")
+    for seed in range(1, humans + 1):
+        arm = arm_of(base, seed)
+        gains = [critical_gain(r, arm.stiffness, arm.damping, arm.mass) for r in responses.values()]
+        cells = [f"{g:.3g} (at {w:.3g} rad/s)" for g, w in gains]
+        lines.append(
+            f"| {seed} | {arm.stiffness:.0f} | {arm.damping:.1f} | {arm.mass:.2f} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 _BASE: Any = None
 _FLOOR = 0.0
 
@@ -216,6 +299,12 @@ def main() -> None:
     parser.add_argument("--energy-floor-j", type=float, default=-0.05)
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     parser.add_argument("--processes", type=int, default=1)
+    parser.add_argument(
+        "--response",
+        action="store_true",
+        help="only the force's frequency response to the handle and each human's critical "
+        "gain (response.md)",
+    )
     args = parser.parse_args()
     overrides: dict[str, Any] = {"time.duration_s": args.seconds}
     for item in args.set:
@@ -225,6 +314,12 @@ def main() -> None:
     _FLOOR = args.energy_floor_j
     delays = [float(d) * 1e-3 for d in args.delays_ms.split(",")]
     controllers = args.controllers.split(",")
+    if args.response:
+        args.out.mkdir(parents=True, exist_ok=True)
+        text = response_report(load_scenario(args.scenario), controllers, args.humans)
+        (args.out / "response.md").write_text(text)
+        print(text)
+        return
     jobs = [
         (c, seed, delay, mode)
         for c in controllers

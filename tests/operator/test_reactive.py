@@ -353,23 +353,20 @@ def test_compare_takes_reactive_operators_with_the_same_columns_plus_the_effort(
     tmp_path: Path, cli: Any
 ) -> None:
     """``compare --reactive``: the seeded humans are reactive-human-N, runs.csv has every
-    column of the scripted comparison and then the human's effort (empty on the paper's
-    scripted operator), equal to what the run recorded, and the effort is compared."""
+    column of a scripted comparison (``RunSummary.columns``, its header) and then the human's
+    effort (empty on the paper's scripted operator), and the effort is compared."""
     import csv
     import json
 
-    from bimanual.experiments.comparison import EFFORT_FIELDS
+    from bimanual.experiments.comparison import EFFORT_FIELDS, RunSummary
 
     args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", "--humans", "2",
             "--processes", "1", "--set", "time.duration_s=0.3",
             "--set", "operator.duration_s=0.3"]  # fmt: skip
-    assert cli(*args, "--out", str(tmp_path / "scripted")).returncode == 0
     assert cli(*args, "--reactive", "--out", str(tmp_path / "reactive")).returncode == 0
-    with open(tmp_path / "scripted" / "runs.csv") as f:
-        scripted = list(csv.DictReader(f))
     with open(tmp_path / "reactive" / "runs.csv") as f:
         reactive = list(csv.DictReader(f))
-    assert list(reactive[0]) == [*scripted[0], *EFFORT_FIELDS]
+    assert list(reactive[0]) == [*RunSummary.columns(), *EFFORT_FIELDS]
     humans = [r for r in reactive if r["operator"].startswith("reactive-human-")]
     assert sorted({r["operator"] for r in humans}) == ["reactive-human-1", "reactive-human-2"]
     assert all(r[EFFORT_FIELDS[0]] == "" for r in reactive if r not in humans)
