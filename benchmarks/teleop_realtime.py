@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bimanual.teleop.app import AppConfig, TeleopApp  # noqa: E402
+from bimanual.teleop.channel import ChannelSettings  # noqa: E402
 from bimanual.teleop.loop_process import LoopProcess, RealtimeOptions  # noqa: E402
 from bimanual.teleop.safety import SafetyConfig  # noqa: E402
 from bimanual.teleop.simulation import open_backend  # noqa: E402
@@ -77,9 +78,12 @@ def session(
     page: str | None = "meshes",
     spin_us: float = 0.0,
     plant: str = "analytic",
+    channel: ChannelSettings | None = None,
 ) -> dict:
     """One live session: the loop (``loop``, ``priority``), the network client streaming, and a
-    headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page)."""
+    headless page drawing ``page`` (``meshes``, ``stick figures``, or None: no page), on the
+    ``plant`` (``analytic`` or ``mujoco``); with ``channel``, the device's positions and the
+    rendered force over that channel model."""
     be, name = backend(fake, plant)
     # Load the compiled loop (numba's cache, or a compile on a fresh machine) before the
     # session: its first tick would otherwise stall the paced loop for seconds.
@@ -87,7 +91,7 @@ def session(
     be.reset()
     config = AppConfig(
         device="network", port=0, spin_s=spin_us * 1e-6, meshes=page == "meshes", loop=loop,
-        realtime=RealtimeOptions(priority=priority),
+        realtime=RealtimeOptions(priority=priority), channel=channel,
     )  # fmt: skip
     app = TeleopApp(be, config, SafetyConfig())
     t = np.arange(round(seconds * 1000)) * 1e-3
@@ -150,8 +154,10 @@ def session(
         "seconds": seconds,
         "spin_us": spin_us,
         "page_draws": page or "no page",
+        "channel": None if channel is None else vars(channel),
         "outcome": end.get("outcome"),  # a session whose ball fell measures a paused loop
         "simulated_s": end.get("t"),  # how long the plant ran: the rest of a lost ball's is paused
+        "outcome_t_s": (end.get("end") or {}).get("t"),  # when it fell [s of simulated time]
         "input_lost_episodes": end.get("input_lost_episodes"),
         "page_updates_hz": _rates(draws[:-1]),  # the last second is cut by the stream's end
         "page_state_hz_samples": _rates(states[:-1]),
@@ -165,16 +171,19 @@ def session(
     }
 
 
-#: The sessions of one repetition: (label, loop, priority, page). The first two are measured
+#: The channel case (issue 33): 50 ms each way, 10 ms of jitter, 1 % of the packets lost.
+CHANNEL = ChannelSettings(delay_s=0.05, jitter_s=0.01, loss_probability=0.01, seed=0)
+#: The sessions of one repetition: (label, loop, priority, page, channel). These are measured
 #: ``--sessions`` times, interleaved, for the medians the issue asks; the others once.
 DESIGNS = [
-    ("today: loop thread beside the server", "thread", None, "meshes"),
-    ("loop process (default schedule)", "process", None, "meshes"),
+    ("today: loop thread beside the server", "thread", None, "meshes", None),
+    ("loop process (default schedule)", "process", None, "meshes", None),
+    ("loop process, channel 50 ms + 10 ms jitter, 1% loss", "process", None, "meshes", CHANNEL),
 ]
 ONCE = [
-    ("loop process, normal scheduler", "process", 0, "meshes"),
-    ("floor: loop process, no page", "process", None, None),
-    ("floor: loop process, normal scheduler, no page", "process", 0, None),
+    ("loop process, normal scheduler", "process", 0, "meshes", None),
+    ("floor: loop process, no page", "process", None, None, None),
+    ("floor: loop process, normal scheduler, no page", "process", 0, None, None),
 ]
 
 
@@ -208,16 +217,23 @@ def main() -> int:
     parser.add_argument("--backend", choices=("analytic", "mujoco"), default="analytic")
     parser.add_argument("--process-only", action="store_true", help="no thread design")
     parser.add_argument("--floor-only", action="store_true", help="the loop process, no page")
+    parser.add_argument(
+        "--only", default=None, help="run only the designs whose label contains this text"
+    )
     args = parser.parse_args()
     rows: list[tuple[str, dict]] = []
     designs = DESIGNS[1:] if args.process_only else DESIGNS
     once = ONCE[1:2] if args.process_only else ONCE
     if args.floor_only:
         designs, once = ONCE[1:2], []
+    if args.only is not None:
+        designs, once = [d for d in designs if args.only in d[0]], []
     plan = [design for _ in range(args.sessions) for design in designs] + once
     with tempfile.TemporaryDirectory() as tmp:
-        for label, loop, priority, page in plan:
-            r = session(args.seconds, Path(tmp), args.fake, loop, priority, page, 0.0, args.backend)
+        for label, loop, priority, page, channel in plan:
+            r = session(
+                args.seconds, Path(tmp), args.fake, loop, priority, page, 0.0, args.backend, channel
+            )
             rows.append((label, r))
     print(f"backend: {rows[0][1]['backend']}, {args.seconds:.0f} s sessions")
     print(
@@ -236,6 +252,7 @@ def main() -> int:
             f"command latency p99 {m['command_latency_p99_ms']:.3f} ms ({m['sessions']} sessions)"
         )
     suffix = "" if args.backend == "analytic" else f"_{args.backend}"
+    suffix += "" if args.only is None else "_only"
     out = ROOT / "benchmarks" / "results" / f"teleop_realtime{suffix}.json"
     result = {"medians": medians, "sessions": [{"design": lab, **r} for lab, r in rows]}
     out.write_text(json.dumps(result, indent=2))

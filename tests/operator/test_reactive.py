@@ -58,17 +58,23 @@ def stage(
         min_speed2=kw.get("min_speed2", 0.0),
         max_damping=kw.get("max_damping", 200.0),
         dt=DT,
+        reference=np.zeros(3),
+        correction=kw.get("correction", False),
+        seen_ticks=kw.get("seen_ticks", 0),
+        correction_gain=kw.get("correction_gain", 0.0),
     )
 
 
-def run(st: Stage, plan: np.ndarray, environment: Any) -> np.ndarray:
-    """The operator's ticks over ``plan`` with ``force = environment(target)`` each tick."""
+def run(st: Stage, plan: np.ndarray, environment: Any, seen: Any = None) -> np.ndarray:
+    """The operator's ticks over ``plan`` with ``force = environment(target)`` each tick and
+    the leader's hand ``seen(target)`` (default: at its target)."""
     trace = start_trace(np.ascontiguousarray(plan))
     target = plan[0].copy()
     for j in range(plan.shape[0] - 1):
         force = np.ascontiguousarray(environment(target), dtype=np.float64)
+        hand = np.ascontiguousarray(target if seen is None else seen(target), dtype=np.float64)
         out = np.zeros(3)
-        reactive_tick(st, trace, j, force, out)
+        reactive_tick(st, trace, j, force, hand, out)
         target = out
     return trace
 
@@ -317,3 +323,85 @@ def test_reactive_operators_are_named_as_the_seeded_humans_are() -> None:
     assert np.array_equal(source.positions(t), operator_source(base, "human-2").positions(t))
     with pytest.raises(InputError, match="reactive-human"):
         expand_operators(["reactive-robot-1"])
+
+
+def test_the_corrective_loop_corrects_a_seen_offset_with_its_delay_and_gain() -> None:
+    """No force; the plan at rest. A leader's hand seen stuck 4 mm off the plan: the plan's
+    shift is 0 up to the delay D, then the ramp c_j = K dt (j - D) (4 mm), the hand on the
+    shifted plan to 1e-15 m (its arm feels no force). A leader that follows its target 4 mm
+    off: the same ramp until the first correction is seen (j <= 2D + 1), then c -> -4 mm
+    (the loop's K tau = 0.4 < pi / 2: stable)."""
+    n, delay, gain = 3000, 200, 2.0
+    offset = np.array([0.0, 0.004, 0.0])
+    st = stage(n, correction=True, seen_ticks=delay, correction_gain=gain, gain=0.0)
+    plan = np.zeros((n + 1, 3))
+    stuck = run(st, plan, lambda x: np.zeros(3), seen=lambda x: offset)
+    j = np.arange(n + 1)
+    ramp = gain * DT * np.maximum(j - delay, 0)[:, None] * -offset
+    assert np.max(np.abs(stuck[:, T["correction"]] - ramp)) < 1e-15
+    assert np.max(np.abs(stuck[:, T["handle"]] - ramp)) < 1e-15
+    follows = run(st, plan, lambda x: np.zeros(3), seen=lambda x: x + offset)
+    c = follows[:, T["correction"]]
+    first = j <= 2 * delay + 1
+    assert np.max(np.abs(c[first] - ramp[first])) < 1e-15
+    assert np.max(np.abs(c[-1] + offset)) < 1e-4 * 0.004
+    off = run(stage(n, gain=0.0), plan, lambda x: np.zeros(3), seen=lambda x: offset)
+    assert not np.any(off[:, T["correction"]]) and not np.any(off[:, T["handle"]])
+
+
+def test_compare_takes_reactive_operators_with_the_same_columns_plus_the_effort(
+    tmp_path: Path, cli: Any
+) -> None:
+    """``compare --reactive``: the seeded humans are reactive-human-N, runs.csv has every
+    column of a scripted comparison (``RunSummary.columns``, its header) and then the human's
+    effort (empty on the paper's scripted operator), and the effort is compared."""
+    import csv
+    import json
+
+    from bimanual.experiments.comparison import EFFORT_FIELDS, RunSummary
+
+    args = ["compare", "--variant", "fuzzy-pd-ff", "--variant", "pd-ff", "--humans", "2",
+            "--processes", "1", "--set", "time.duration_s=0.3",
+            "--set", "operator.duration_s=0.3"]  # fmt: skip
+    assert cli(*args, "--reactive", "--out", str(tmp_path / "reactive")).returncode == 0
+    with open(tmp_path / "reactive" / "runs.csv") as f:
+        reactive = list(csv.DictReader(f))
+    assert list(reactive[0]) == [*RunSummary.columns(), *EFFORT_FIELDS]
+    humans = [r for r in reactive if r["operator"].startswith("reactive-human-")]
+    assert sorted({r["operator"] for r in humans}) == ["reactive-human-1", "reactive-human-2"]
+    assert all(r[EFFORT_FIELDS[0]] == "" for r in reactive if r not in humans)
+    assert all(float(r["handle_force_rms_n"]) > 2.0 for r in humans)  # the ~3 N squeeze felt
+    summary = json.loads((tmp_path / "reactive" / "summary.json").read_text())
+    assert set(EFFORT_FIELDS) <= set(summary["statistics"])
+    assert "handle_force_rms_n" in (tmp_path / "reactive" / "report.md").read_text()
+    mujoco = cli(*args, "--reactive", "--backend", "mujoco", "--out", str(tmp_path / "m"))
+    assert mujoco.returncode == 2 and "--reactive" in mujoco.stderr
+
+
+def test_the_reproduction_s_comparison_takes_reactive_operators() -> None:
+    """``reproduce --reactive`` (ReproduceConfig.reactive): every controller on the paper's
+    operator and reactive-human-1, -2; the paired statistics add the human's effort."""
+    import argparse
+
+    from bimanual.commands.reproduce import register
+    from bimanual.experiments import comparison as cmp
+    from bimanual.experiments.reproduction import ReproduceConfig, _stat_table, _statistics
+    from bimanual.scenario import load_scenario
+
+    base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.3, "operator.duration_s": 0.3})
+    gains = base.config.controller  # the fixed-at-mean control at the fuzzy floor's Kp0, Kd0
+    controls = cmp.FuzzyControls(
+        cmp.fuzzy_range(base), tuple(gains.kp0_nm_per_rad), tuple(gains.kd0_nm_s_per_rad)
+    )
+    paired = cmp.run_comparison(base, 2, controls, processes=1, reactive=True)
+    operators = {r.operator for r in paired.summaries}
+    assert operators == {cmp.PAPER_OPERATOR, "reactive-human-1", "reactive-human-2"}
+    stats = _statistics(paired.summaries)
+    assert set(cmp.EFFORT_FIELDS) <= set(stats)
+    table = _stat_table(stats["handle_force_rms_n"], cmp.caption("handle_force_rms_n"))
+    assert "force on the hand" in table.caption and len(table.rows) == len(cmp.CONTROLLERS)
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    assert parser.parse_args(["reproduce", "--reactive"]).reactive
+    assert not parser.parse_args(["reproduce"]).reactive
+    assert not ReproduceConfig(PAPER, Path("x")).reactive
