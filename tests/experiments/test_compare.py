@@ -13,6 +13,7 @@ from scipy import stats as sps
 from bimanual.cli import main
 from bimanual.errors import InputError
 from bimanual.experiments.variants import CompareConfig, Variant, compare, parse_variant
+from bimanual.metrics.grasp import SLIP
 from bimanual.scenario.loading import load_scenario
 from bimanual.scenario.overrides import DEFAULT_SCENARIO
 
@@ -142,6 +143,9 @@ def test_run_summary_carries_the_headline_metrics_of_the_run() -> None:
     summary = cmp.RunSummary.of("paper", "fuzzy", results)
     flat = results.metrics()["metrics"]
     for metric, name in zip(cmp.HEADLINE_METRICS, cmp.HEADLINE_FIELDS, strict=True):
+        if metric.endswith(SLIP):  # the ball's slip: a MuJoCo ball's, none on this plant
+            assert getattr(summary, name) is None and flat[metric] is None
+            continue
         assert getattr(summary, name) == flat[metric] and flat[metric] is not None
     # the original fields keep their values
     d = results.metrics()["distance_error"]
@@ -166,6 +170,10 @@ def test_compare_pairs_every_headline_metric(tmp_path: Path) -> None:
     assert set(cmp.HEADLINE_FIELDS) <= set(rows[0])
     report = (tmp_path / "report.md").read_text()
     for metric in cmp.HEADLINE_FIELDS:
+        if metric.endswith(SLIP):  # a MuJoCo ball's: empty on this plant, and not paired
+            assert {r[metric] for r in rows} == {""}
+            assert result["statistics"][metric]["versus"]["pd-ff"]["difference"] is None
+            continue
         value = {(r["operator"], r["variant"]): float(r[metric]) for r in rows}
         if metric == "steady_distance_error_drift_m":  # signed: compared by magnitude
             value = {k: abs(v) for k, v in value.items()}
