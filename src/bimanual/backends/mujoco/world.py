@@ -13,8 +13,11 @@
   the contacts' solref is computed from the compiled model's inverse inertia
   (:func:`bimanual.backends.mujoco.contact.direct_solref`) so that each palm's contact has twice the
   scenario's stiffness and damping (:data:`bimanual.backends.mujoco.contact.SERIES`);
-- the follower's plant changes of the scenario (``follower.plant``): every right-arm link's
-  mass and inertia scaled, and a payload at the follower's hand origin;
+- the follower's plant changes of the scenario (``follower.plant``), as the analytic plant
+  has them (:func:`bimanual.robot.model.plant_model`, :func:`apply_plant`): link i's mass
+  and its inertia about its centre of mass times ``mass_scale * link_mass_scale[i]``, its
+  centre of mass moved by ``com_offset_m[i]`` (DH frame i), then a payload at the
+  follower's hand origin;
 - the follower's rotors (``follower.motors``), as fixed tendons with armature
   (:mod:`bimanual.backends.mujoco.drives`).
 
@@ -33,7 +36,9 @@ from bimanual.backends.mujoco.contact import SERIES, direct_solref, impratio_for
 from bimanual.backends.mujoco.drives import add_rotors
 from bimanual.backends.mujoco.library import mujoco
 from bimanual.backends.mujoco.settings import MujocoTable
+from bimanual.robot.model import dh_transform
 from bimanual.scenario.loading import PALM_NORMAL_SIGN, Scenario
+from bimanual.scenario.tables import PlantTable
 
 SIDES = ("left", "right")
 
@@ -180,12 +185,6 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
         _palm(hand, mj, side, config.palm.half_size_m)
         hand.add_site(name=f"{side}_hand")
     spec.body(ROOT_LINK).add_site(name=ROOT_LINK)
-    plant = scenario.config.follower.plant
-    if plant.payload_kg > 0.0:
-        payload = spec.body("r_hand_dh_frame").add_body(name="payload")
-        payload.explicitinertial = True
-        payload.mass = plant.payload_kg
-        payload.inertia = [config.massless_link_inertia_kg_m2] * 3
     hand_l = scenario.leader.fk(scenario.q0_leader)[:3, 3]
     hand_f = scenario.follower.fk(scenario.q0_follower)[:3, 3]
     radius = scenario.ball.radius
@@ -223,6 +222,7 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
         add_rotors(spec, scenario)  # the follower's drives' inertia (follower.motors)
     # Bodies without a joint (the fixed robot, the DH frames) are fused into their parents:
     # 60 bodies become 16, and an engine step costs about half.
+    apply_plant(spec, scenario, config)
     spec.fuse_static()
     model = spec.compile()
     data = mj.MjData(model)
@@ -233,17 +233,7 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
     actuator = {
         s: np.array([model.actuator(f"{n}_motor").id for n in ARM_JOINTS[s]]) for s in SIDES
     }
-    right_bodies = {model.jnt_bodyid[model.joint(n).id] for n in ARM_JOINTS["right"]}
-    if plant.mass_scale != 1.0:
-        # every body the follower's joints move, the links the analytic plant scales
-        moving = [b for b in range(model.nbody) if _ancestor_in(model, b, right_bodies)]
-        model.body_mass[moving] *= plant.mass_scale
-        model.body_inertia[moving] *= plant.mass_scale
     ball_body = model.body("ball").id
-    # The constants MuJoCo derives at qpos0 (the contacts' inverse inertia among them) follow
-    # a change of mass. (qpos0 itself stays the URDF's zero: MuJoCo measures a hinge's angle
-    # from it.)
-    mj.mj_setConst(model, data)
     mj.mj_resetData(model, data)
     _skip_empty_passive(mj, model)
     world = World(
@@ -276,6 +266,105 @@ def build_world(scenario: Scenario, config: MujocoTable, *, rigid_arms: bool = F
     return world
 
 
+#: The ``follower.plant`` keys that :func:`apply_plant` gives a meaning in the engine; a key
+#: of the table not listed here is refused on MuJoCo when it differs from its default.
+PLANT_KEYS = frozenset({"mass_scale", "payload_kg", "link_mass_scale", "com_offset_m"})
+
+
+def check_plant_keys(plant: PlantTable, handled: frozenset[str] = PLANT_KEYS) -> None:
+    """InputError naming the first ``follower.plant`` key set away from its default that
+    the engine has no meaning for (it would otherwise be silently ignored on MuJoCo)."""
+    from bimanual.errors import InputError
+
+    for key, field in type(plant).model_fields.items():
+        if key not in handled and getattr(plant, key) != field.default:
+            raise InputError(
+                f"follower.plant.{key}: not modelled by the MuJoCo backend "
+                "(use --backend analytic, or leave it at its default)"
+            )
+
+
+def _probe(spec: Any, scenario: Scenario) -> tuple[Any, Any]:
+    """A probe compile of ``spec`` with its follower at its initial pose, kinematics done."""
+    mj = mujoco()
+    probe = spec.compile()
+    data = mj.MjData(probe)
+    for i, name in enumerate(ARM_JOINTS["right"]):
+        data.qpos[probe.jnt_qposadr[probe.joint(name).id]] = scenario.q0_follower[i]
+    mj.mj_kinematics(probe, data)
+    return probe, data
+
+
+def follower_links(probe: Any) -> dict[int, int]:
+    """Body id -> follower link i for every body of ``probe`` that joint i moves and no later
+    joint does (the link's own body and its static children: DH frames, sensors)."""
+    index = {probe.joint(name).id: i for i, name in enumerate(ARM_JOINTS["right"])}
+    links: dict[int, int] = {}
+    for body in range(1, probe.nbody):
+        b = body
+        while b > 0 and probe.body_jntnum[b] == 0:
+            b = int(probe.body_parentid[b])
+        joint = int(probe.body_jntadr[b]) if b > 0 else -1
+        if joint in index:
+            links[body] = index[joint]
+    return links
+
+
+def dh_rotations(scenario: Scenario) -> np.ndarray:
+    r"""Rotations (7, 3, 3) of the follower's DH frames 1..7 in the root frame at its initial
+    pose: :math:`R_i = R_0 \prod_{k \le i} R_z(\theta_k) R_x(\alpha_k)`
+    (:func:`bimanual.robot.model.dh_transform`)."""
+    model = scenario.follower.model
+    T = model.base.copy()
+    out = np.empty((7, 3, 3))
+    for i in range(7):
+        a, d, alpha, offset = model.dh[i]
+        T = T @ dh_transform(a, d, alpha, offset + scenario.q0_follower[i])
+        out[i] = T[:3, :3]
+    return out
+
+
+def apply_plant(spec: Any, scenario: Scenario, config: MujocoTable) -> None:
+    r"""The follower's ``[follower.plant]`` in ``spec`` (module doc), before its fusion.
+
+    As :func:`bimanual.robot.model.plant_model`, with :math:`s_i` = ``mass_scale *
+    link_mass_scale[i]`` and :math:`\delta_i` = ``com_offset_m[i]`` (DH frame i): every body
+    :math:`b` of link i (:func:`follower_links`: the URDF splits a link into bodies that the
+    fusion joins) gets mass :math:`s_i m_b`, inertia about its centre of mass
+    :math:`s_i I_b`, and its centre of mass moved by :math:`R_b^T R_i \delta_i` (the same
+    vector in the root frame for all of them; :math:`R_b` from a probe compile,
+    :math:`R_i` from :func:`dh_rotations`, both fixed on the link, so the pose does not
+    matter). Scaling and moving all of a link's parts alike scales the joined link's mass
+    and inertia about its centre by :math:`s_i` and moves that centre by :math:`\delta_i`.
+    Then the payload: a body of ``payload_kg`` at the hand's DH origin, which the fusion
+    joins to the hand with the parallel-axis terms of the analytic plant.
+    """
+    plant = scenario.config.follower.plant
+    check_plant_keys(plant)
+    scale = plant.mass_scale * np.asarray(plant.link_mass_scale, dtype=float)
+    offset = np.asarray(plant.com_offset_m, dtype=float)
+    if np.any(scale != 1.0) or np.any(offset):
+        probe, data = _probe(spec, scenario)
+        root = data.site_xmat[probe.site(ROOT_LINK).id].reshape(3, 3)
+        dh = dh_rotations(scenario)
+        for body_id, i in follower_links(probe).items():
+            body = spec.body(probe.body(body_id).name)
+            if not body.explicitinertial:
+                continue  # a frame without an inertial (a sensor's): nothing to scale
+            body.mass = body.mass * scale[i]
+            if np.isnan(body.fullinertia[0]):  # given as principal moments and axes
+                body.inertia = np.asarray(body.inertia) * scale[i]
+            else:
+                body.fullinertia = np.asarray(body.fullinertia) * scale[i]
+            body_in_root = root.T @ data.xmat[body_id].reshape(3, 3)
+            body.ipos = np.asarray(body.ipos) + body_in_root.T @ dh[i] @ offset[i]
+    if plant.payload_kg > 0.0:
+        payload = spec.body("r_hand_dh_frame").add_body(name="payload")
+        payload.explicitinertial = True
+        payload.mass = plant.payload_kg
+        payload.inertia = [config.massless_link_inertia_kg_m2] * 3
+
+
 def _skip_empty_passive(mj: Any, model: Any) -> None:
     """Disable the passive-force stage (``mjDSBL_SPRING | mjDSBL_DAMPER``) if it computes
     nothing: no joint stiffness or damping, no tendon or flex, no gravity compensation, no
@@ -294,15 +383,6 @@ def _skip_empty_passive(mj: Any, model: Any) -> None:
     if not used:
         bits = mj.mjtDisableBit
         model.opt.disableflags |= int(bits.mjDSBL_SPRING) | int(bits.mjDSBL_DAMPER)
-
-
-def _ancestor_in(model: Any, body: int, roots: set[int]) -> bool:
-    """Whether ``body`` is one of ``roots`` or below one."""
-    while body > 0:
-        if body in roots:
-            return True
-        body = int(model.body_parentid[body])
-    return False
 
 
 def _calibrate(world: World, impedance: float) -> None:
