@@ -32,7 +32,12 @@ The recording has the analytic backend's columns (:data:`bimanual.tick.step.SIGN
 from the engine: ``hand_l``, ``hand_f`` are the engine's DH hand frames, ``compression`` the
 1-D model's :math:`2r - \lVert X^f - X^l \rVert` of those hands (so ``distance_error`` and
 Fig. 7 mean the same in both), ``contact_force`` the normal force on the follower's palm and
-``force`` the ball's whole force on it. What only the engine has (the ball's position, each
+``force`` the ball's whole force on it. The sensed columns are the controller's: row
+:math:`k`'s ``q_meas``, ``force_meas`` and ``tau_est`` are what its sensors read of row
+:math:`k`'s state (read at tick :math:`k`'s start, as the analytic tick reads them at tick
+:math:`k - 1`'s end), ``q_seen`` the joints its controller saw during the tick that ends at
+row :math:`k`; the last row, which no tick reads, repeats the sensed columns of the one
+before (:data:`SENSED`). What only the engine has (the ball's position, each
 palm's penetration, normal and friction force) is in :data:`ENGINE_SIGNALS`.
 """
 
@@ -56,6 +61,8 @@ from bimanual.tick.step import BALL_DAMAGED, BALL_DROPPED, RUNNING, signal_slice
 
 _COLS = signal_slices()
 _EXTRA = engine_columns()
+#: The columns that a tick's sensors fill in the row of the state they read.
+SENSED = ("q_meas", "force_meas", "tau_est")
 
 
 def check_supported(scenario: Scenario) -> None:
@@ -133,9 +140,13 @@ def run_engine(
         events = [_event(run.status, t_end, run.rows[done], run.extra[done], ball0)]
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
+    rows = run.rows[: done + 1].copy()
+    if done > 0:
+        for name in SENSED:  # the last state is read by no tick's sensors
+            rows[done, _COLS[name]] = rows[done - 1, _COLS[name]]
     return EngineResults(
         scenario,
-        run.rows[: done + 1].copy(),
+        rows,
         outcome,
         events,
         wall,

@@ -68,6 +68,8 @@ CONTACT_FORCE, FORCE = _C["contact_force"].start, _C["force"].start
 DISTANCE_ERROR, BALL_STATE = _C["distance_error"].start, _C["ball_state"].start
 TILT_L, TILT_F = _C["palm_tilt_l"].start, _C["palm_tilt_f"].start
 TAU_CMD, TAU_FB = _C["tau_cmd"].start, _C["tau_fb"].start
+TAU_EST, Q_MEAS, Q_SEEN = _C["tau_est"].start, _C["q_meas"].start, _C["q_seen"].start
+FORCE_MEAS = _C["force_meas"].start
 BALL, PEN_L, PEN_F, SQUEEZE = (
     _E["ball"].start,
     _E["penetration_l"].start,
@@ -369,6 +371,17 @@ def _drives(eng):
 
 
 @compiled
+def _sensed(st, now):
+    """Row ``now``'s sensed columns: what the tick's sensors just read of its state (the
+    analytic tick's row ``k`` has its sensors' reading of its state ``k`` too)."""
+    for i in range(7):
+        now[TAU_EST + i] = st.tau_est[i]
+        now[Q_MEAS + i] = st.q_meas[i]
+    for i in range(3):
+        now[FORCE_MEAS + i] = st.force_meas[i]
+
+
+@compiled
 def _tick(loop, eng, targets, rec, extra, j):
     """Tick ``j``: the leader from ``targets[j]`` to ``targets[j + 1]``, then the plant;
     writes row ``j + 1``."""
@@ -380,6 +393,7 @@ def _tick(loop, eng, targets, rec, extra, j):
     for i in range(3):
         buf.force[i] = now[FORCE + i]
     controller_step(loop, targets[j], targets[j + 1], eng.hand_l)
+    _sensed(st, now)
     tau_l = _servo(eng, st.q_l, s.dq_l, now)
     for i in range(7):
         eng.ctrl[eng.act_l[i]] = tau_l[i]
@@ -401,6 +415,7 @@ def _tick(loop, eng, targets, rec, extra, j):
         row[TAU + i] = s.tau[i]
         row[TAU_CMD + i] = st.tau_cmd[i]
         row[TAU_FB + i] = st.tau_fb[i]
+        row[Q_SEEN + i] = s.view_q[i]
         ex[TAU_L + i] = tau_l[i]
         ex[Q_C + i] = st.q_l[i]
     eng.state[0] = _status(eng, row, ex)

@@ -172,6 +172,10 @@ class PythonRun:
             self.targets[j], self.targets[j + 1], m["q_f"], m["dq_f"], m["force"], m["hand_l"]
         )
         st, s = control.state, control.scratch
+        sensed = self.rec.rows[j]  # what the sensors just read of row j's state
+        sensed[_COLS["tau_est"]] = st.tau_est
+        sensed[_COLS["q_meas"]] = st.q_meas
+        sensed[_COLS["force_meas"]] = st.force_meas
         tau_l = self.servo.torque(st.q_l, s.dq_l, m["q_l"], m["dq_l"], m["force_l"])
         world.data.ctrl[world.actuator["left"]] = tau_l
         world.data.ctrl[world.actuator["right"]] = tau_f
@@ -193,6 +197,7 @@ class PythonRun:
             "tau": tau_f,
             "tau_cmd": st.tau_cmd,
             "tau_fb": st.tau_fb,
+            "q_seen": s.view_q,
             "tau_l": tau_l,
             "q_c": st.q_l,
         }
