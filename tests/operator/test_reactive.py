@@ -385,7 +385,7 @@ def test_the_reproduction_s_comparison_takes_reactive_operators() -> None:
 
     from bimanual.commands.reproduce import register
     from bimanual.experiments import comparison as cmp
-    from bimanual.experiments.reproduction import ReproduceConfig, _stat_table, _statistics
+    from bimanual.experiments.reproduction import ReproduceConfig, _statistics, stat_table
     from bimanual.scenario import load_scenario
 
     base = load_scenario(PAPER).with_overrides({"time.duration_s": 0.3, "operator.duration_s": 0.3})
@@ -398,7 +398,7 @@ def test_the_reproduction_s_comparison_takes_reactive_operators() -> None:
     assert operators == {cmp.PAPER_OPERATOR, "reactive-human-1", "reactive-human-2"}
     stats = _statistics(paired.summaries)
     assert set(cmp.EFFORT_FIELDS) <= set(stats)
-    table = _stat_table(stats["handle_force_rms_n"], cmp.caption("handle_force_rms_n"))
+    table = stat_table(stats["handle_force_rms_n"], cmp.caption("handle_force_rms_n"))
     assert "force on the hand" in table.caption and len(table.rows) == len(cmp.CONTROLLERS)
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())

@@ -91,12 +91,12 @@ class ContactComparison:
         if self.quick:
             text.insert(0, f"Quick run: {len(self.runs)} runs of {QUICK_DURATION_S} s only.")
         paired = [
-            rep._outcome_counts_table(self.analysis["outcomes"]),
-            *(rep._stat_table(stats[m], rep.STATISTICS[m]) for m in METRICS if m in stats),
+            rep.outcome_counts_table(self.analysis["outcomes"]),
+            *(rep.stat_table(stats[m], rep.STATISTICS[m]) for m in METRICS if m in stats),
         ]
         humans = any(r.operator != cmp.PAPER_OPERATOR for r in self.runs)
         grid = _outcome_grid(self.runs, self.controllers)
-        tables = [*(paired if humans else []), grid, rep._run_table(self.runs)]
+        tables = [*(paired if humans else []), grid, rep.run_table(self.runs)]
         return Section(TITLE, text=text, tables=tables)
 
 
@@ -216,7 +216,7 @@ def _verdict(analysis: dict[str, Any]) -> str:
             parts.append(f"against {label}: {rep.FEWER_THAN_TWO} both completed")
         else:
             parts.append(
-                f"fuzzy minus {label} {rep._interval(d)} over {vs['pairs']} operators "
+                f"fuzzy minus {label} {rep.interval_text(d)} over {vs['pairs']} operators "
                 f"(fuzzy lower on {vs['wins']})"
             )
     return (

@@ -451,14 +451,14 @@ class RealisticComparison:
                 _range_text(self.analysis["fuzzy_range"]),
             ],
             tables=[
-                _outcome_counts_table(self.analysis["outcomes"]),
+                outcome_counts_table(self.analysis["outcomes"]),
                 _outcome_grid(self.runs),
                 _level_table(self.analysis["level_vs_rules"]),
                 *(
-                    _stat_table(self.stats[m], STATISTICS[m])
+                    stat_table(self.stats[m], STATISTICS[m])
                     for m in ("steady_mean_abs_distance_error_m", "steady_torque_rate_rms_nm_per_s")
                 ),
-                _run_table([r for r in self.runs if r.operator == cmp.PAPER_OPERATOR]),
+                run_table([r for r in self.runs if r.operator == cmp.PAPER_OPERATOR]),
             ],
         )
 
@@ -926,7 +926,7 @@ def _robustness_table(runs: Sequence[RobustnessRun]) -> Table:
     )  # fmt: skip
 
 
-def _run_table(runs: Sequence[RunSummary]) -> Table:
+def run_table(runs: Sequence[RunSummary]) -> Table:
     """Every run's outcome and errors."""
     keys = ("operator", "controller", "outcome", "mean_abs_m", "var_m2", "max_abs_m")
     return Table(
@@ -1021,7 +1021,7 @@ def _report(
                     "fuzzy controller's, paired by operator; then every operator's outcome. "
                     "A run that did not complete enters no statistic below."
                 ],
-                tables=[_outcome_counts_table(analysis["outcomes"]), _outcome_grid(runs)],
+                tables=[outcome_counts_table(analysis["outcomes"]), _outcome_grid(runs)],
             ),
             Section(
                 "The fuzzy controller's range, and the controls that separate rules from level",
@@ -1042,7 +1042,7 @@ def _report(
                     "counts the pairs in which the fuzzy controller had the lower value. The "
                     "steady window is t >= 1 s, the start-up window the first second."
                 ],
-                tables=[_stat_table(stats[m], STATISTICS.get(m) or cmp.caption(m)) for m in stats],
+                tables=[stat_table(stats[m], STATISTICS.get(m) or cmp.caption(m)) for m in stats],
             ),
             Section("Figures", figures=[Figure(figs[k], c) for k, c in captions.items()]),
             Section(
@@ -1057,7 +1057,7 @@ def _report(
                 ],
                 tables=[_robustness_table(robustness), *([friction] if friction else [])],
             ),
-            Section("Every run", tables=[_run_table(runs)]),
+            Section("Every run", tables=[run_table(runs)]),
         ],
         parameters=parameters,
         footer=f"Wall time of the whole reproduction: {wall:.1f} s ({phase_times(timing)}).",
@@ -1073,7 +1073,7 @@ _REALISTIC_AT = 6
 FEWER_THAN_TWO = "fewer than 2 pairs"
 
 
-def _interval(d: dict[str, Any] | None, unit: str = "m") -> str:
+def interval_text(d: dict[str, Any] | None, unit: str = "m") -> str:
     """A paired difference as ``mean [low, high]`` in ``unit``'s prefix that fits the mean
     (``n/a (fewer than 2 pairs)`` without one)."""
     if d is None:
@@ -1091,7 +1091,7 @@ def _caption_unit(caption: str) -> str:
     return caption.rsplit("[", 1)[1].rstrip("] ") if caption.endswith("]") else "-"
 
 
-def _stat_table(table: dict[str, Any], caption: str) -> Table:
+def stat_table(table: dict[str, Any], caption: str) -> Table:
     """Per controller: its completed runs' mean and sd; against the fuzzy one, paired."""
     unit = _caption_unit(caption)
     seen = [v for ms in table["per_controller"].values() for v in (ms.get("mean"), ms.get("sd"))]
@@ -1130,7 +1130,7 @@ def _stat_table(table: dict[str, Any], caption: str) -> Table:
     )  # fmt: skip
 
 
-def _outcome_counts_table(outcomes: dict[str, Any]) -> Table:
+def outcome_counts_table(outcomes: dict[str, Any]) -> Table:
     """Per controller: completed with its Wilson interval, losses by cause, the McNemar test."""
     rows = []
     for c, o in outcomes["per_controller"].items():
@@ -1204,14 +1204,13 @@ def _level_table(level: dict[str, Any]) -> Table:
         ):
             share = part["level_share"]
             rows.append([
-                m, name, part["pairs"], _interval(part["total_fixed_minus_fuzzy"]),
-                _interval(part[a]), _interval(part[b]),
+                m, name, part["pairs"], interval_text(part["total_fixed_minus_fuzzy"]),
+                interval_text(part[a]), interval_text(part[b]),
                 missing("no total difference") if share is None else f"{100 * share:.0f}%",
             ])  # fmt: skip
         sched = split["schedule_minus_fuzzy"]
-        rows.append(
-            [m, "schedule - fuzzy", sched["pairs"], "-", "-", _interval(sched["difference"]), "-"]
-        )
+        difference = interval_text(sched["difference"])
+        rows.append([m, "schedule - fuzzy", sched["pairs"], "-", "-", difference, "-"])
     return Table(
         ["metric", "through", "pairs", "total: fixed Kp0 - fuzzy", "level: fixed Kp0 - control",
          "rules: control - fuzzy", "level's share"],
@@ -1262,7 +1261,7 @@ def _verdict(analysis: dict[str, Any]) -> str:
             if effort[cmp.FUZZY].get("mean") and effort[label].get("mean")
             else missing("no effort to compare")
         )
-        mean, _, ci = _interval(d).partition(" [")
+        mean, _, ci = interval_text(d).partition(" [")
         parts.append(
             f"the fuzzy controller {word} {label} on the steady mean distance error (over the "
             f"{pairs} operators both completed: fuzzy lower on {wins}; mean difference {mean}"

@@ -99,7 +99,7 @@ class EngineRun(Protocol):
         """Run ``n`` ticks from tick ``done`` (fewer if the run ends); return how many ran."""
 
 
-def _event(
+def run_end_event(
     status: int, t: float, row: np.ndarray, extra: np.ndarray, ball0: np.ndarray
 ) -> dict[str, Any]:
     """The timed event of the run's end, from its last recorded row."""
@@ -137,7 +137,7 @@ def run_engine(
         events = [{"t": t_end, "event": "completed"}]
     else:
         ball0 = run.extra[0, _EXTRA["ball"]]
-        events = [_event(run.status, t_end, run.rows[done], run.extra[done], ball0)]
+        events = [run_end_event(run.status, t_end, run.rows[done], run.extra[done], ball0)]
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
     rows = run.rows[: done + 1].copy()

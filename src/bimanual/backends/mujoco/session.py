@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from bimanual.backends.mujoco.closed_loop import _event, check_supported
+from bimanual.backends.mujoco.closed_loop import check_supported, run_end_event
 from bimanual.backends.mujoco.compiled_loop import (
     engine_args,
     engine_start,
@@ -193,7 +193,7 @@ class EngineSession:
         t = self.ticks * self.dt
         if self.running():
             return {"t": t, "event": "completed"}
-        return _event(self.status, t, self.last_row, self.last_extra, self._ball0)
+        return run_end_event(self.status, t, self.last_row, self.last_extra, self._ball0)
 
     def results(
         self, events: list[dict[str, Any]] | None = None, outcome: str | None = None
