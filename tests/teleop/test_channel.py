@@ -90,3 +90,28 @@ def test_teleop_refuses_a_bad_channel_value_in_one_line(cli: Any) -> None:
     for option, value in (("--channel-delay-ms", "-5"), ("--channel-loss", "1.5")):
         proc = cli("teleop", option, value)
         assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and option in proc.stderr
+
+
+def test_periods_caught_up_go_over_the_channel_one_packet_each() -> None:
+    """A stall of 10 periods (3 ticks each way): the device's move over them is sent as ten
+    packets, the leader gets it a period's share at a time, 3 ticks late. One packet for the
+    ten arrived as the whole move in one tick: the ball fell within a second of a loaded
+    live session."""
+    backend = FakeBackend()
+    channel = LiveChannel(ChannelSettings(delay_s=0.003), backend.dt)
+    session = TeleopSession(backend, SafetyConfig(), channel=channel)
+    session.control("start")
+    session.submit(DeviceCommand(1, (0.0, 0.0, 0.0), time.monotonic_ns()))
+    session.tick(1)  # channel tick 0: nothing arrived
+    session.submit(DeviceCommand(11, (0.0, 0.002, 0.0), time.monotonic_ns()))
+    session.tick(10)  # ticks 1..10: packets of 0.2 mm more each, tick 7's arrived by 10
+    targets = [backend.target.copy()]
+    for _ in range(4):
+        session.tick(1)  # ticks 11..14: those of ticks 8, 9, 10, 11
+        targets.append(backend.target.copy())
+    assert [c for c in backend.calls if c[0] in ("step", "hold")] == [
+        ("hold", 1), ("step", 10), ("step", 1), ("step", 1), ("step", 1), ("step", 1)
+    ]  # fmt: skip
+    expected = [0.0014, 0.0016, 0.0018, 0.002, 0.002]  # by hand: 0.2 mm x (sent tick)
+    for target, y in zip(targets, expected, strict=True):
+        assert np.allclose(target, backend.home_left + backend.scale * np.array([0, y, 0]))

@@ -292,8 +292,9 @@ class TeleopSession:
         now = time.monotonic_ns()
         fresh = self.watchdog.check((now - command.recv_ns) * 1e-9)
         if fresh:
+            before = self.limiter.output or self.home
             position = self.limiter.update(command.position, n_ticks)
-            received = self._over_channel(position, n_ticks)
+            received = self._over_channel(before, position, n_ticks)
             if received is None:  # nothing arrived over the channel yet
                 self.backend.hold(n_ticks)
             else:
@@ -311,17 +312,31 @@ class TeleopSession:
         if self.recording:  # unrecorded ticks leave no trace: memory stays flat
             self.trace.extend(position, n_ticks)
 
-    def _over_channel(self, position: Any, n_ticks: int) -> Any:
-        """The device's position as the simulation receives it for the ticks from now: sent
-        over the channel's ``up`` link now, the newest arrived by now (None before any; a
-        packet ``D`` ticks late moves the leader ``D`` ticks after it was sent); without a
-        channel, the position itself."""
+    def _over_channel(self, before: Vec3, position: Vec3, n_ticks: int) -> Any:
+        """The device's position as the simulation receives it for the ticks from now: one
+        packet a period over the channel's ``up`` link, the newest arrived by the last of
+        the ``n_ticks`` (None before any; a packet ``D`` ticks late moves the leader ``D``
+        ticks after it was sent); without a channel, the position itself.
+
+        Periods caught up after a stall send the move from ``before`` to ``position``
+        spread evenly over them, one packet each, as the device made it,
+
+        .. math:: p_{T+j} = p_b + \\frac{j + 1}{n} (p - p_b), \\quad j = 0, \\dots, n - 1,
+
+        and the backend spreads what arrived the same way: one packet for the ``n`` periods
+        arrived, ``D`` ticks on, as a jump of ``n`` periods' move in one tick (about 1 mm
+        for the leader's target), and the ball fell within a second of a loaded session.
+        """
         channel = self.channel
         if channel is None:
             return position
-        channel.up.send(channel.tick, position)
+        start, end = np.asarray(before, dtype=float), np.asarray(position, dtype=float)
+        for j in range(1, n_ticks):
+            channel.up.send(channel.tick, tuple(start + (j / n_ticks) * (end - start)))
+            channel.tick += 1
+        channel.up.send(channel.tick, position)  # the last exactly, whatever the rounding
         received = channel.up.receive(channel.tick)
-        channel.tick += n_ticks
+        channel.tick += 1
         return received
 
     def _note_latency(self, command: DeviceCommand, applied_ns: int) -> None:
