@@ -202,10 +202,17 @@ def _row(label: str, r: dict) -> str:
 
 
 def _medians(runs: list[dict]) -> dict:
+    """The sessions' medians, and the lateness p99's over the sessions that kept the ball
+    (whose plant ran to the end: after a lost ball the loop idles, which is no measure of
+    it; None if none kept it)."""
+    kept = [r["pacing"]["lateness_p99_ms"] for r in runs if r["outcome"] is None]
     return {
         "sessions": len(runs),
         "lateness_p99_ms": statistics.median(r["pacing"]["lateness_p99_ms"] for r in runs),
         "command_latency_p99_ms": statistics.median(r["send_to_command_ms"]["p99"] for r in runs),
+        "ball_kept": len(kept),
+        "lateness_p99_ms_kept": statistics.median(kept) if kept else None,
+        "simulated_s": [r["simulated_s"] for r in runs],
     }
 
 
@@ -250,6 +257,12 @@ def main() -> int:
         print(
             f"- {label}: lateness p99 {m['lateness_p99_ms']:.3f} ms, "
             f"command latency p99 {m['command_latency_p99_ms']:.3f} ms ({m['sessions']} sessions)"
+        )
+        kept = m["lateness_p99_ms_kept"]
+        print(
+            f"  ball kept in {m['ball_kept']} of {m['sessions']} (simulated s: "
+            f"{', '.join(f'{t:.1f}' for t in m['simulated_s'])}); lateness p99 of those kept: "
+            + ("-" if kept is None else f"{kept:.3f} ms")
         )
     suffix = "" if args.backend == "analytic" else f"_{args.backend}"
     suffix += "" if args.only is None else "_only"
