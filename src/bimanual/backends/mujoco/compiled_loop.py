@@ -28,7 +28,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from bimanual._jit import compiled
+from bimanual._jit import compiled, inline_kernel, internal_kernel
 from bimanual.backends.mujoco.controllers import EngineController, LeaderServo, servo_feedback
 from bimanual.backends.mujoco.drives import apply_friction, plant_friction
 from bimanual.backends.mujoco.native import (
@@ -152,7 +152,7 @@ class EngineArgs(NamedTuple):
     fric_tau: np.ndarray  # (7,) scratch: its friction torque
 
 
-@compiled
+@inline_kernel
 def _to_root(eng, p, out, off):
     """``R^T (p - p_root)`` into ``out[off:off+3]`` (numpy's ``R.T @ v`` order)."""
     R, p0 = eng.root_r, eng.root_p
@@ -161,7 +161,7 @@ def _to_root(eng, p, out, off):
         out[off + i] = R[0, i] * v0 + R[1, i] * v1 + R[2, i] * v2
 
 
-@compiled
+@inline_kernel
 def _palm(eng, palm, row, ex, normal_col, friction_col, pen_col, force_to, force_col):
     """The ball's contacts on geom ``palm`` (:func:`~bimanual.backends.mujoco.contact.
     palm_contacts`): force (root frame) into ``force_to[force_col:]``, the normal sum,
@@ -208,7 +208,7 @@ def _palm(eng, palm, row, ex, normal_col, friction_col, pen_col, force_to, force
     return count
 
 
-@compiled
+@inline_kernel
 def _rotate_to_root(eng, on, out, off):
     """``R^T on[0]`` into ``out[off:off+3]``."""
     R = eng.root_r
@@ -216,7 +216,7 @@ def _rotate_to_root(eng, on, out, off):
         out[off + i] = R[0, i] * on[0, 0] + R[1, i] * on[0, 1] + R[2, i] * on[0, 2]
 
 
-@compiled
+@inline_kernel
 def _tilt(eng, site, sign, toward):
     """Angle [rad] of the palm normal ``sign`` z (root frame) of ``site`` off ``toward``."""
     R, m = eng.root_r, eng.site_xmat[site]
@@ -227,7 +227,7 @@ def _tilt(eng, site, sign, toward):
     return np.arccos(min(max(dot, -1.0), 1.0))
 
 
-@compiled
+@inline_kernel
 def _measure(eng, row, ex):
     """Forward pass at the current state, then row ``row``/``ex``'s measured columns;
     returns True if the ball touches both palms."""
@@ -268,10 +268,10 @@ def _measure(eng, row, ex):
     return touching
 
 
-@compiled
+@inline_kernel
 def _servo(eng, q_c, dq_cmd, row):
     """The leader servo's torque (:meth:`LeaderServo.torque`) toward ``q_c``, ``dq_cmd``,
-    at the joints measured in ``row``, into ``eng.tau_l`` (returned)."""
+    at the joints measured in ``row``, into ``eng.tau_l``."""
     alpha, dt = eng.reals[R_ALPHA], eng.reals[R_DT]
     dq_c, ddq_c, out = eng.dq_c, eng.ddq_c, eng.tau_l
     for i in range(7):
@@ -290,10 +290,9 @@ def _servo(eng, q_c, dq_cmd, row):
         out[i] += fb[i]
         lim = eng.limit[i]
         out[i] = min(max(out[i], -lim), lim) if out[i] == out[i] else out[i]
-    return out
 
 
-@compiled
+@inline_kernel
 def _status(eng, row, ex):
     """The run's status after a tick (closed_loop's step 5), with MuJoCo's bad-state
     warnings (it resets the data on them) as a divergence."""
@@ -318,7 +317,7 @@ def _status(eng, row, ex):
     return RUNNING
 
 
-@compiled
+@inline_kernel
 def _warned(eng):
     """True if MuJoCo raised a bad-state warning since the run's start."""
     for w in range(eng.bad_warnings.shape[0]):
@@ -327,7 +326,7 @@ def _warned(eng):
     return False
 
 
-@compiled
+@inline_kernel
 def _plant(eng):
     r"""``substeps`` engine steps with the torques in ``ctrl``.
 
@@ -358,7 +357,7 @@ def _plant(eng):
         call_model_data(c[F_STEP], m, d)
 
 
-@compiled
+@inline_kernel
 def _drives(eng):
     """The follower's motor friction at the current velocity into ``qfrc_applied``
     (:func:`~bimanual.backends.mujoco.drives.apply_friction`), if the scenario has it."""
@@ -368,11 +367,10 @@ def _drives(eng):
         )
 
 
-@compiled
-def _tick(loop, eng, targets, rec, extra, j):
+@inline_kernel
+def _tick(loop, st, s, buf, eng, targets, rec, extra, j):
     """Tick ``j``: the leader from ``targets[j]`` to ``targets[j + 1]``, then the plant;
-    writes row ``j + 1``."""
-    st, s, buf = loop.state, loop.scratch, loop.buffers
+    writes row ``j + 1`` (``st``, ``s``, ``buf``: the handle ``loop``'s records)."""
     now = rec[j]
     for i in range(7):
         st.q_f[i] = now[Q_F + i]
@@ -380,7 +378,8 @@ def _tick(loop, eng, targets, rec, extra, j):
     for i in range(3):
         buf.force[i] = now[FORCE + i]
     controller_step(loop, targets[j], targets[j + 1], eng.hand_l)
-    tau_l = _servo(eng, st.q_l, s.dq_l, now)
+    _servo(eng, st.q_l, s.dq_l, now)
+    tau_l = eng.tau_l
     for i in range(7):
         eng.ctrl[eng.act_l[i]] = tau_l[i]
         eng.ctrl[eng.act_f[i]] = s.tau[i]
@@ -411,10 +410,20 @@ def engine_ticks(loop, eng, targets, rec, extra, j0, n):
     """Run ticks ``j0 .. j0 + n - 1`` (fewer if the run ends); return how many ran.
 
     Returns -1 if MuJoCo reported more contacts than :data:`~bimanual.backends.mujoco.
-    native.MAX_CONTACTS` (the run cannot be read).
+    native.MAX_CONTACTS` (the run cannot be read). The ticks run in :func:`_engine_loop`,
+    compiled without numba's reference counting: with it, each tick's reads of ``eng``'s
+    and the handle's arrays paid an atomic increment and decrement each.
     """
+    return _engine_loop(
+        loop, loop.state, loop.scratch, loop.buffers, eng, targets, rec, extra, j0, n
+    )
+
+
+@internal_kernel
+def _engine_loop(loop, st, s, buf, eng, targets, rec, extra, j0, n):
+    """:func:`engine_ticks`' loop (``st``, ``s``, ``buf``: the handle ``loop``'s records)."""
     for j in range(j0, j0 + n):
-        _tick(loop, eng, targets, rec, extra, j)
+        _tick(loop, st, s, buf, eng, targets, rec, extra, j)
         if eng.ncon[0] > eng.contact_f.shape[0]:
             return -1
         if eng.state[0] != RUNNING:
