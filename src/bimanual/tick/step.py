@@ -1094,13 +1094,22 @@ def controller_step(loop, x_prev, x_next, hand_l):
     analytic run at a tick, its measured force and its leader hand, this writes that tick's
     ``tau``, ``q_d``, ``kp``, ``kd`` to the bit (``tests/mujoco/test_mujoco_control.py``).
     """
-    p, st, s, buf = loop.params, loop.state, loop.scratch, loop.buffers
+    controller_fields(
+        loop.params, loop.law, loop.state, loop.scratch, loop.buffers, x_prev, x_next, hand_l
+    )
+
+
+@internal_kernel
+def controller_fields(p, law, st, s, buf, x_prev, x_next, hand_l):
+    """:func:`controller_step` on the handle's fields, without reference counting: the
+    MuJoCo loop's compiled tick calls it so (with the runtime, each tick's reads of the
+    records' arrays paid an atomic increment and decrement each)."""
     k = st.status[1]
     _leader_frames(p, st, s)
     _leader_step(p, st, x_prev, x_next, s)
     _push_measured_leader(st, s, hand_l, k)
     _sense(p, st, s, buf, k)
-    _controller_update(p, loop.law, st, s, buf, k)
+    _controller_update(p, law, st, s, buf, k)
     board_torque(
         p.torque_loop, p.compensation, p.torque_limit, st.tau_cmd, st.torque_integral,
         st.dq_meas, s.fric, s.tau,
@@ -1154,6 +1163,7 @@ __all__ = [
     "TickParams",
     "TickScratch",
     "TickState",
+    "controller_fields",
     "controller_step",
     "record_start",
     "run_ticks",

@@ -4,7 +4,7 @@ One tick (:mod:`bimanual.backends.mujoco.closed_loop` lists its steps) runs here
 around MuJoCo's own C functions (:mod:`bimanual.backends.mujoco.native`), with no Python call
 per tick:
 
-1. the controller: :func:`bimanual.tick.step.controller_step`, the analytic tick's compiled
+1. the controller: :func:`bimanual.tick.step.controller_fields`, the analytic tick's compiled
    kernels, on the measured follower state, force and leader hand written into its handle;
 2. the leader servo (:class:`~bimanual.backends.mujoco.controllers.LeaderServo`'s law):
    the leader model's Newton-Euler torque on the command, less :math:`J^T f^l`, plus PD;
@@ -53,7 +53,7 @@ from bimanual.tick.step import (
     DIVERGED,
     N_COLUMNS,
     RUNNING,
-    controller_step,
+    controller_fields,
     signal_slices,
 )
 
@@ -368,16 +368,16 @@ def _drives(eng):
 
 
 @inline_kernel
-def _tick(loop, st, s, buf, eng, targets, rec, extra, j):
+def _tick(p, law, st, s, buf, eng, targets, rec, extra, j):
     """Tick ``j``: the leader from ``targets[j]`` to ``targets[j + 1]``, then the plant;
-    writes row ``j + 1`` (``st``, ``s``, ``buf``: the handle ``loop``'s records)."""
+    writes row ``j + 1`` (``p`` ... ``buf``: the controller handle's fields)."""
     now = rec[j]
     for i in range(7):
         st.q_f[i] = now[Q_F + i]
         st.dq_f[i] = now[DQ_F + i]
     for i in range(3):
         buf.force[i] = now[FORCE + i]
-    controller_step(loop, targets[j], targets[j + 1], eng.hand_l)
+    controller_fields(p, law, st, s, buf, targets[j], targets[j + 1], eng.hand_l)
     _servo(eng, st.q_l, s.dq_l, now)
     tau_l = eng.tau_l
     for i in range(7):
@@ -414,16 +414,15 @@ def engine_ticks(loop, eng, targets, rec, extra, j0, n):
     compiled without numba's reference counting: with it, each tick's reads of ``eng``'s
     and the handle's arrays paid an atomic increment and decrement each.
     """
-    return _engine_loop(
-        loop, loop.state, loop.scratch, loop.buffers, eng, targets, rec, extra, j0, n
-    )
+    p, law, st, s, buf = loop.params, loop.law, loop.state, loop.scratch, loop.buffers
+    return _engine_loop(p, law, st, s, buf, eng, targets, rec, extra, j0, n)
 
 
 @internal_kernel
-def _engine_loop(loop, st, s, buf, eng, targets, rec, extra, j0, n):
-    """:func:`engine_ticks`' loop (``st``, ``s``, ``buf``: the handle ``loop``'s records)."""
+def _engine_loop(p, law, st, s, buf, eng, targets, rec, extra, j0, n):
+    """:func:`engine_ticks`' loop (``p`` ... ``buf``: the controller handle's fields)."""
     for j in range(j0, j0 + n):
-        _tick(loop, st, s, buf, eng, targets, rec, extra, j)
+        _tick(p, law, st, s, buf, eng, targets, rec, extra, j)
         if eng.ncon[0] > eng.contact_f.shape[0]:
             return -1
         if eng.state[0] != RUNNING:
