@@ -3,8 +3,8 @@
 Run ``.venv/bin/python benchmarks/mujoco_loop.py`` (needs the ``[mujoco]`` extra; ``--quick``
 for 2 s runs and 3 rounds). Prints a table and writes ``benchmarks/results/mujoco_loop.json``.
 
-Cases, each over the paper scenario (``configs/paper.toml``, 20 s, 20,000 ticks of 1 ms, 4
-engine steps of 0.25 ms a tick, ``configs/engine/mujoco.toml``), each from a fresh world:
+Cases, each over the paper scenario (``configs/paper.toml``, 20 s, 20,000 ticks of 1 ms, 2
+engine steps of 0.5 ms a tick, ``configs/engine/mujoco.toml``), each from a fresh world:
 
 - **closed loop, compiled**: :func:`bimanual.backends.mujoco.simulate_engine`'s loop
   (:class:`~bimanual.backends.mujoco.compiled_loop.CompiledRun`): measurement, controller,
@@ -13,7 +13,7 @@ engine steps of 0.25 ms a tick, ``configs/engine/mujoco.toml``), each from a fre
   (:class:`~bimanual.backends.mujoco.python_loop.PythonRun`);
 - **mj_step alone, compiled** and **mj_step alone, Python**: the same scene stepped with the
   torques the compiled closed loop applied, replayed tick by tick into ``ctrl`` (so the arms
-  hold the ball and the contacts are the closed loop's), 4 ``mj_step`` a tick and nothing
+  hold the ball and the contacts are the closed loop's), 2 ``mj_step`` a tick and nothing
   else: from numba (:func:`~bimanual.backends.mujoco.compiled_loop.replay_steps`) and from
   a Python ``for`` loop over the bindings' ``mujoco.mj_step``. The replay reproduces the
   closed loop's final state to the bit (checked, "replay exact"): the loop's measuring pass
@@ -23,13 +23,15 @@ The machine is shared and noisy (2 cores, other jobs), so the runs are interleav
 ``REPEATS`` rounds, each timing every case once; a case's time is the median over the rounds,
 its ratio to the compiled ``mj_step`` loop the median of the rounds' ratios. Wall time and
 this process's CPU time are both kept (CPU time is the steadier on a loaded machine).
-Compilation and cache loading are outside the timing (a warm-up run first).
+Compilation and cache loading are outside the timing (a warm-up run first). The machine's
+load (1-minute load average, at the start and the end) is kept with the results.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import time
@@ -127,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--quick", action="store_true", help="2 s runs, 3 rounds")
     args = parser.parse_args(argv)
     duration, repeats = (2.0, 3) if args.quick else (DURATION_S, REPEATS)
+    load_start = os.getloadavg()[0]
     scenario = load_scenario(SCENARIO).with_overrides(
         {"time.duration_s": duration, "operator.duration_s": duration}
     )
@@ -180,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
         "machine": {
             "platform": platform.platform(),
             "note": "2 cores, shared and noisy: medians of interleaved rounds, CPU beside wall",
+            "cores": os.cpu_count(),
+            "load_average_1min": [load_start, os.getloadavg()[0]],
         },
         "versions": {
             "python": platform.python_version(),
@@ -209,6 +214,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['run_cpu_s']:7.3f} {r['real_time_factor_cpu']:7.1f} {r['vs_mj_step_cpu']:8.2f}"
         )
     print(f"replay exact: {exact}; targets {TARGETS}: {result['meets_targets']}")
+    print(
+        f"load average (1 min) at the start and the end: {result['machine']['load_average_1min']}"
+    )
     if not args.quick:
         RESULTS.parent.mkdir(parents=True, exist_ok=True)
         RESULTS.write_text(json.dumps(result, indent=2) + "\n")
