@@ -65,6 +65,15 @@ _EXTRA = engine_columns()
 SENSED = ("q_meas", "force_meas", "tau_est")
 
 
+def repeat_last_sensed(rows: np.ndarray) -> np.ndarray:
+    """``rows`` with the last row's :data:`SENSED` columns those of the row before (the last
+    state is read by no tick's sensors), in place; returned."""
+    if len(rows) > 1:
+        for name in SENSED:
+            rows[-1, _COLS[name]] = rows[-2, _COLS[name]]
+    return rows
+
+
 def check_supported(scenario: Scenario) -> None:
     """InputError if ``scenario`` asks for what this backend does not model."""
     if scenario.config.follower.servo != "digital":
@@ -140,10 +149,7 @@ def run_engine(
         events = [run_end_event(run.status, t_end, run.rows[done], run.extra[done], ball0)]
     if n_clipped:
         events.append({"t": 0.0, "event": "operator_clipped", "samples": n_clipped})
-    rows = run.rows[: done + 1].copy()
-    if done > 0:
-        for name in SENSED:  # the last state is read by no tick's sensors
-            rows[done, _COLS[name]] = rows[done - 1, _COLS[name]]
+    rows = repeat_last_sensed(run.rows[: done + 1].copy())
     return EngineResults(
         scenario,
         rows,

@@ -27,7 +27,12 @@ from typing import Any
 
 import numpy as np
 
-from bimanual.backends.mujoco.closed_loop import check_supported, run_end_event
+from bimanual.backends.mujoco.closed_loop import (
+    SENSED,
+    check_supported,
+    repeat_last_sensed,
+    run_end_event,
+)
 from bimanual.backends.mujoco.compiled_loop import (
     engine_args,
     engine_start,
@@ -42,7 +47,8 @@ from bimanual.scenario.loading import Scenario
 from bimanual.sim.results import OUTCOME_OF_STATUS
 from bimanual.tick.step import N_COLUMNS, RUNNING, TickState, signal_slices
 
-_T = signal_slices()["t"].start
+_COLS = signal_slices()
+_T = _COLS["t"].start
 _BALL = engine_columns()["ball"]
 #: Width of a row of the engine's own signals.
 N_EXTRA = sum(w for _, w in ENGINE_SIGNALS)
@@ -160,6 +166,14 @@ class EngineSession:
             rows[1 : ran + 1, _T] = np.arange(self.ticks + 1, self.ticks + ran + 1) * self.dt
         self.ticks += ran
         if ran:
+            # the chunk's row 0 is the last row kept: its sensors were read by this call's
+            # first tick (the kernel wrote them there), so they go into the row kept
+            kept = self._kept[-1][0]
+            for name in SENSED:
+                kept[-1, _COLS[name]] = rows[0, _COLS[name]]
+            # the new last row, which no tick has read yet, repeats the row before, as a
+            # whole run's last row does (not what a longer chunk left in the buffer)
+            repeat_last_sensed(rows[: ran + 1])
             self._targets[0] = chunk_t[ran]
             self.last_row, self.last_extra = rows[ran].copy(), extra[ran].copy()
             self._keep(rows[1 : ran + 1], extra[1 : ran + 1])
