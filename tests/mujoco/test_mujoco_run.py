@@ -11,6 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 from bimanual.backends.mujoco import MujocoTable, simulate_engine
+from bimanual.backends.mujoco.closed_loop import repeat_last_sensed
 from bimanual.backends.mujoco.library import mujoco
 from bimanual.cli import main
 from bimanual.errors import InputError
@@ -148,7 +149,10 @@ def test_a_run_in_chunks_is_the_run_in_one_call_and_a_stop_keeps_its_ticks(
     assert stopped.outcome == "interrupted" and stopped.data.shape[0] == 141
     assert stopped.events[0] == {"t": pytest.approx(0.14), "event": "interrupted",
                                  "planned_ticks": 300}  # fmt: skip
-    assert np.array_equal(stopped.data, whole.data[:141])
+    # the stopped run's last row is read by no tick's sensors: it repeats the row before's
+    # sensed columns (closed_loop.SENSED), where the whole run has the next tick's reading
+    expected = repeat_last_sensed(whole.data[:141].copy())
+    assert np.array_equal(stopped.data, expected)
     assert stopped.summary()["ticks"] == 140
 
 
