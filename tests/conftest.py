@@ -50,6 +50,23 @@ FILE_MARKERS = {
     "tests/envs/test_learn.py": "learn",
 }
 
+#: Files whose tests compile no kernel (parsers, schemas, the docs site, the sources): run
+#: by the other xdist worker while the audit, the first test, compiles into an empty cache.
+#: (With them interleaved, CI's cold run took ... s, against ... s.)
+BESIDE_AUDIT = (
+    "tests/test_fuzz_parsers.py",
+    "tests/test_docs_site.py",
+    "tests/test_import_rules.py",
+    "tests/test_sources.py",
+    "tests/test_citation.py",
+    "tests/test_pins.py",
+    "tests/fuzzy/test_fuzzy_fis.py",
+    "tests/operator/test_spec.py",
+    "tests/scenario/test_key_units.py",
+    "tests/scenario/test_scenario_schema.py",
+    "tests/scenario/test_scenario_extends.py",
+)
+
 #: Tests (``file::function``, every parametrisation) of 2 s or more: the ``slow`` tier.
 SLOW = frozenset(
     {
@@ -162,8 +179,9 @@ def _function_id(item: pytest.Item) -> str:
     return item.nodeid.split("[", 1)[0]
 
 
-def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """Mark the tiers, then move the audit to the front of the run (if it was collected)."""
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Mark the tiers, then move the audit to the front of the run (if it was collected) and
+    the tests that compile nothing to the head of the other worker's first chunk."""
     for item in items:
         for prefix, marker in FILE_MARKERS.items():
             if item.nodeid.startswith(prefix):
@@ -171,7 +189,19 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
         if _function_id(item) in SLOW:
             item.add_marker("slow")
     first = [item for item in items if item.nodeid.endswith(AUDIT)]
-    items[:] = first + [item for item in items if item not in first]
+    rest = [item for item in items if item not in first]
+    if not first:
+        items[:] = rest
+        return
+    beside = [item for item in rest if item.nodeid.startswith(BESIDE_AUDIT)]
+    rest = [item for item in rest if not item.nodeid.startswith(BESIDE_AUDIT)]
+    # xdist's load scheduling first sends each worker a chunk of consecutive items, an eighth
+    # of the suite with two workers: the audit heads the first chunk, the tests that compile
+    # nothing head the second, so the other worker runs them while the audit compiles.
+    workers = getattr(config, "workerinput", {}).get("workercount", 1)
+    chunk = max(len(items) // workers // 4, 2)
+    head = rest[: chunk - 1]
+    items[:] = first + head + beside + rest[len(head) :]
 
 
 @pytest.fixture(scope="session")
