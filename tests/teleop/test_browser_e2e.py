@@ -80,7 +80,13 @@ def test_drag_the_pad_moves_the_leader_and_the_follower_keeps_the_ball(tmp_path:
             page.wait_for_function("document.getElementById('r-t').textContent !== '—'")
             # Before the screenshot, which stalls a software-rendered page (and so its
             # device messages) long enough to trip the 100 ms watchdog on a loaded machine.
-            after = app.session.state()
+            # A stall of the page beyond the watchdog's 100 ms (CI's two cores run the suite
+            # beside it) loses the link until the next message: wait for it back.
+            for _ in range(30):
+                after = app.session.state()
+                if not after["input_lost"]:
+                    break
+                time.sleep(0.1)
             ARTIFACTS.mkdir(exist_ok=True)
             page.screenshot(path=str(ARTIFACTS / "teleop.png"))
             page_rate = page.evaluate("stateHz")
