@@ -40,7 +40,7 @@ def test_a_signal_saves_the_recording(tmp_path: Path, sig: signal.Signals) -> No
     assert match, (line, proc.communicate())
     asyncio.run(_drive(match.group(1), 0.5))
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=180)  # the save may compile on an empty cache
     assert proc.returncode == 0, err
     assert "bimanual teleop: saved" in out and "Traceback" not in err
     (run,) = tmp_path.glob("teleop-*")
