@@ -230,9 +230,11 @@ def test_the_layout_at_a_monitor_a_laptop_and_a_small_window(live: Any) -> None:
         page.evaluate(FRAMES_JS)  # the resize observers' frame
         found[width] = {**page.evaluate(LAYOUT_JS), "off": page.evaluate(OFF_SCREEN_JS)}
         if width == 1024:  # scroll the side panel to its end: the readout's last row shows
-            page.evaluate("document.querySelector('aside').scrollTop = 1e6")
+            # scrolled and measured in one call: a state message between the two can grow
+            # the panel (11 px once) and leave the measure a frame behind the scroll
             page.evaluate(FRAMES_JS)
-            found["scrolled"] = page.evaluate(LAYOUT_JS)
+            to_end = "document.querySelector('aside').scrollTop = 1e6"
+            found["scrolled"] = page.evaluate(f"() => {{ {to_end}; return ({LAYOUT_JS})(); }}")
     print(json.dumps(found, indent=1))
     wide, laptop, small, scrolled = found[1920], found[1280], found[1024], found["scrolled"]
     assert wide["off"] == [] and laptop["off"] == []  # every control on screen, no scroll
