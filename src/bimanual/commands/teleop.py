@@ -256,16 +256,18 @@ def _channel(args: argparse.Namespace) -> Any:
     if not args.channel and all(v is None for v in given):
         return None
     table = load_scenario(args.scenario).config.channel
-    delay, jitter, loss, seed = (
-        (0.0, 0.0, 0.0, 0)
+    delay, jitter, loss, seed, buffered = (
+        (0.0, 0.0, 0.0, 0, True)
         if table is None
-        else (table.delay_s, table.jitter_s, table.loss_probability, table.seed)
-    )
+        else (table.delay_s, table.jitter_s, table.loss_probability, table.seed,
+              table.jitter_buffer)
+    )  # fmt: skip
     return ChannelSettings(
         delay_s=delay if args.channel_delay_ms is None else args.channel_delay_ms / 1e3,
         jitter_s=jitter if args.channel_jitter_ms is None else args.channel_jitter_ms / 1e3,
         loss_probability=loss if args.channel_loss is None else args.channel_loss,
         seed=seed,
+        jitter_buffer=buffered,
     )
 
 

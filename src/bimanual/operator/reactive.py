@@ -117,7 +117,13 @@ def handle_matrices(arm: Arm, dt: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def channel_schedule(
-    n: int, dt: float, delay_s: float, jitter_s: float, loss: float, rng: np.random.Generator
+    n: int,
+    dt: float,
+    delay_s: float,
+    jitter_s: float,
+    loss: float,
+    rng: np.random.Generator,
+    jitter_buffer: bool = False,
 ) -> np.ndarray:
     r"""Which packet a receiver holds at each tick: ``latest[j]``, -1 before the first.
 
@@ -127,6 +133,13 @@ def channel_schedule(
     receiver keeps the newest packet it has (by send tick) and holds it:
 
     .. math:: \text{latest}_j = \max\{i : a_i \le j,\ i \text{ not lost}\}
+
+    With ``jitter_buffer`` it plays the packets out at the fixed delay
+    :math:`D_p = \lceil (d + \sigma) / \Delta t \rceil` (every packet has arrived by then:
+    :func:`bimanual.teleop.channel.playout_ticks`, the live channel's same rule), so that
+    jitter does not make the held packet jump several periods at once:
+
+    .. math:: \text{latest}_j = \max\{i : i \le j - D_p,\ i \text{ not lost}\}
 
     The draws do not depend on what is sent, so the schedule is made before the run and a
     run over the channel repeats exactly for a seed.
@@ -143,6 +156,8 @@ def channel_schedule(
     lag = np.ceil((delay_s + rng.uniform(0.0, 1.0, size=n + 1) * jitter_s) / dt - 1e-9)
     arrival = sent + lag.astype(np.int64)
     kept = rng.uniform(0.0, 1.0, size=n + 1) >= loss
+    if jitter_buffer:  # the same draws: the losses are those of the newest-arrived rule
+        arrival = sent + math.ceil((delay_s + jitter_s) / dt - 1e-9)
     latest = np.full(n + 1, -1, dtype=np.int64)
     ok = kept & (arrival <= n)
     np.maximum.at(latest, arrival[ok], sent[ok])

@@ -303,6 +303,11 @@ class ChannelTable(StrictModel):
         le=1.0, description="[-] probability that a packet is lost, each independently"
     )
     seed: Integer = Field(ge=0, description="[-] seed of the jitter and the losses")
+    jitter_buffer: Flag = Field(
+        description="[-] the receiver plays the packets out at the fixed delay "
+        "ceil((delay + jitter) / dt) ticks, one period a tick (false: the newest arrived, "
+        "whose jitter jumps several periods at once)"
+    )
 
 
 class DeviceTable(DeviceMapConfig):

@@ -74,7 +74,8 @@ def reactive_stepper(
     if scenario.device_anchored:
         origin = origin - device.scale * rotation @ plan[0]
     rng = np.random.default_rng([channel.seed, 0xC4A])
-    args = (n, dt, channel.delay_s, channel.jitter_s, channel.loss_probability, rng)
+    args = (n, dt, channel.delay_s, channel.jitter_s, channel.loss_probability, rng,
+            channel.jitter_buffer)  # fmt: skip
     down = channel_schedule(*args)
     up = channel_schedule(*args)
     stage = Stage(

@@ -3,8 +3,11 @@ r"""The channel between device and simulation in the live loop, on request (``--
 The offline model of a reactive operator's runs
 (:func:`bimanual.operator.reactive.channel_schedule`) played live, one packet at a time: a
 packet sent at tick :math:`i` arrives at tick :math:`i + \lceil (d + u_i) / \Delta t \rceil`,
-:math:`u_i \sim U(0, \sigma)`, unless lost (probability :math:`p`); the receiver holds the
-newest packet it has (by send tick). One :class:`Link` a direction: the device's positions to
+:math:`u_i \sim U(0, \sigma)`, unless lost (probability :math:`p`). The receiver plays the
+packets out by one of two rules (``jitter_buffer``, :func:`playout_ticks`): the newest packet
+it has (by send tick), or, a jitter buffer, at tick :math:`j` the newest sent by
+:math:`j - D_p`, :math:`D_p = \lceil (d + \sigma) / \Delta t \rceil`, each held until a newer
+one is due. One :class:`Link` a direction: the device's positions to
 the simulation, the rendered force (the published state) back to the device. Its draws are
 seeded; live, when the packets are sent depends on the machine, so a live run repeats only
 as far as its device's timing does.
@@ -25,12 +28,15 @@ from bimanual.errors import InputError
 
 @dataclass(frozen=True)
 class ChannelSettings:
-    """One direction's delay, jitter and loss (each way the same), and the seed."""
+    """One direction's delay, jitter and loss (each way the same), the seed, and the
+    receiver's rule (``jitter_buffer``: the fixed playout delay of :func:`playout_ticks`;
+    False, the newest packet arrived; the scenario's ``channel.jitter_buffer``)."""
 
     delay_s: float = 0.0
     jitter_s: float = 0.0
     loss_probability: float = 0.0
     seed: int = 0
+    jitter_buffer: bool = True
 
     def __post_init__(self) -> None:
         for key, value in (("delay_s", self.delay_s), ("jitter_s", self.jitter_s)):
@@ -42,9 +48,28 @@ class ChannelSettings:
             )
 
 
+def playout_ticks(settings: ChannelSettings, dt: float) -> int | None:
+    r"""The jitter buffer's playout delay in ticks, or None for the newest-arrived rule.
+
+    .. math:: D_p = \lceil (d + \sigma) / \Delta t \rceil
+
+    the longest lag a packet can have, so that by tick :math:`j` every packet sent by
+    :math:`j - D_p` has arrived or is lost: the receiver plays the device's stream one period
+    a tick, in the order it was sent, and jitter does not turn into steps. Its cost is added
+    latency: every packet is :math:`D_p` ticks late, against
+    :math:`\lceil (d + u_i) / \Delta t \rceil` for the newest-arrived rule, up to
+    :math:`\sigma` (on average :math:`\sigma / 2`) more. A lost packet holds the one before
+    for a tick; the step after :math:`m` lost in a row is :math:`m + 1` periods' move.
+    """
+    if not settings.jitter_buffer:
+        return None
+    return math.ceil((settings.delay_s + settings.jitter_s) / dt - 1e-9)
+
+
 class Link:
     """One direction of the channel: :meth:`send` a packet at a tick, :meth:`receive` the
-    newest one arrived by a tick (the last one received is held; ``None`` before any)."""
+    one due by a tick (the newest arrived, or with the jitter buffer the newest sent
+    :func:`playout_ticks` before; the last one received is held; ``None`` before any)."""
 
     def __init__(self, settings: ChannelSettings, dt: float, stream: int) -> None:
         self.settings = settings
@@ -54,6 +79,9 @@ class Link:
         self._flight: list[tuple[int, int, int, Any]] = []
         self._count = itertools.count()
         self._held: tuple[int, Any] | None = None
+        self._playout = playout_ticks(settings, dt)
+        #: with the jitter buffer, packets arrived and not yet due: a heap by send tick
+        self._arrived: list[tuple[int, int, Any]] = []
         self.lost = 0
 
     def send(self, tick: int, packet: Any) -> None:
@@ -67,10 +95,16 @@ class Link:
         heapq.heappush(self._flight, (tick + lag, tick, next(self._count), packet))
 
     def receive(self, tick: int) -> Any:
-        """The newest packet (by send tick) arrived by ``tick``, held until a newer arrives."""
+        """The newest packet (by send tick) arrived by ``tick`` (with the jitter buffer: of
+        those sent by ``tick - D_p``), held until a newer one is due."""
         flight = self._flight
+        due = tick if self._playout is None else tick - self._playout
         while flight and flight[0][0] <= tick:
-            _, sent, _, packet = heapq.heappop(flight)
+            _, sent, n, packet = heapq.heappop(flight)
+            heapq.heappush(self._arrived, (sent, n, packet))
+        arrived = self._arrived
+        while arrived and arrived[0][0] <= due:
+            sent, _, packet = heapq.heappop(arrived)
             if self._held is None or sent > self._held[0]:
                 self._held = (sent, packet)
         return None if self._held is None else self._held[1]
@@ -78,6 +112,7 @@ class Link:
     def reset(self) -> None:
         """Drop every packet in flight and the held one (a session's reset)."""
         self._flight.clear()
+        self._arrived.clear()
         self._held = None
 
 

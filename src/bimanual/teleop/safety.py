@@ -21,7 +21,7 @@ Vec3 = tuple[float, float, float]
 
 @dataclass(frozen=True)
 class SafetyConfig:
-    """Limits applied to every live command.
+    r"""Limits applied to every live command.
 
     Attributes
     ----------
@@ -37,11 +37,19 @@ class SafetyConfig:
         Half-width [m] of the device's workspace box per axis, centred on the origin.
         Default 0.06 m: the Falcon's workspace is about +-5 cm per axis (docs/sources.md,
         'Haptic device'), plus 1 cm so a device pressed against its end stop is not refused.
+    catch_up : float
+        :math:`\kappa` of :class:`StreamPlayout`: a backlog of the device's samples (a
+        stalled sender's burst) is played at :math:`1 + \kappa` device periods a tick.
+        Default 1 (twice the device's own speed): the leader's target never steps more
+        than twice the device's own move in a period, and a backlog of :math:`b` periods
+        is caught up in :math:`b / \kappa` ticks (49 ms for the 49-period bursts of the
+        reference client on a loaded machine, docs/operators.md).
     """
 
     timeout_s: float = 0.1
     max_speed_m_s: float = 0.5
     workspace_half_m: float = 0.06
+    catch_up: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("timeout_s", "max_speed_m_s", "workspace_half_m"):
@@ -50,6 +58,10 @@ class SafetyConfig:
                 from bimanual.errors import InputError
 
                 raise InputError(f"safety limit {name} must be a positive number, got {value}")
+        if not (math.isfinite(self.catch_up) and self.catch_up >= 0):
+            from bimanual.errors import InputError
+
+            raise InputError(f"safety catch_up must be >= 0, got {self.catch_up}")
 
 
 def check_workspace(position: Vec3, half_m: float) -> bool:
@@ -103,6 +115,68 @@ class RateLimiter:
             self._output = (o[0] + s * d[0], o[1] + s * d[1], o[2] + s * d[2])
             self.limited_ticks += n_ticks
         return self._output
+
+
+class StreamPlayout:
+    r"""Play the device's stream one device period a tick: a burst is spread, not jumped.
+
+        ``seq`` counts the device's periods (a network device's samples, one per control
+        period). A sender that stalls and then sends its backlog at once makes the newest
+        command jump :math:`b` periods' move in one tick; taken as it comes, the rate limiter
+        let 0.5 mm of it through a tick (0.042 mm at the trace's fastest) and the ball fell.
+        Instead the played point :math:`(s_k, u_k)` advances towards the newest command
+        :math:`(s, r)` by at most :math:`(1 + \kappa) n` periods in a tick of :math:`n`:
+
+        .. math:: a = \min(s - s_k, (1 + \kappa) n), \quad
+                  u_{k+1} = u_k + rac{a}{s - s_k} (r - u_k), \quad s_{k+1} = s_k + a
+
+        so a burst of :math:`b` periods reaches the leader in equal steps of
+        :math:`(1 + \kappa) / b` of its move (the last one the rest), each at most
+        :math:`1 + \kappa` times the device's own mean move a period over the burst. The added
+        latency: a backlog of :math:`b` periods is caught up in :math:`\lceil b / \kappa
+    ceil`
+        ticks, while it lags by what is left of it; a device on time (``s - s_k <= n``) is
+        followed at once, as before. A ``seq`` below the played point (a restarted device) or
+        the first command is taken as is. A device whose ``seq`` runs faster than
+        :math:`(1 + \kappa)` a control period would fall ever further behind: its samples must
+        be at most the control rate (docs/teleop.md).
+    """
+
+    def __init__(self, catch_up: float) -> None:
+        self.rate = 1.0 + catch_up
+        self._seq = 0.0
+        self._output: Vec3 | None = None
+        self._caught_up = True
+
+    @property
+    def caught_up(self) -> bool:
+        """The played point is the newest command (no backlog left)."""
+        return self._caught_up
+
+    def reset(self) -> None:
+        """Forget the stream; the next command is taken as is."""
+        self._output = None
+        self._caught_up = True
+
+    def update(self, seq: int, target: Vec3, n_ticks: int = 1) -> Vec3:
+        """The device position to command after ``n_ticks`` periods of the stream whose
+        newest sample is ``target`` (``seq``)."""
+        backlog = seq - self._seq
+        if self._output is None or backlog < 0:
+            self._seq, self._output, self._caught_up = float(seq), target, True
+            return target
+        step = min(backlog, self.rate * n_ticks)
+        if step >= backlog:  # land exactly on the newest command
+            self._seq, self._output, self._caught_up = float(seq), target, True
+            return target
+        f, o = step / backlog, self._output
+        out = (
+            o[0] + f * (target[0] - o[0]),
+            o[1] + f * (target[1] - o[1]),
+            o[2] + f * (target[2] - o[2]),
+        )
+        self._seq, self._output, self._caught_up = self._seq + step, out, False
+        return out
 
 
 class Watchdog:

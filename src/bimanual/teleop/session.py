@@ -9,7 +9,9 @@ One tick, with ``n`` the number of periods due (see :mod:`bimanual.teleop.pacing
 
 1. carry out the queued control actions;
 2. if the session runs and a command has arrived since the reset, check its age: fresh, the
-   rate-limited position drives the leader (``step``); stale, the leader holds (``hold``) and
+   device's stream played one period a tick (:class:`~bimanual.teleop.safety.StreamPlayout`:
+   a burst spread over the periods it covers), rate-limited, drives the leader (``step``,
+   over the channel if any); stale, the leader holds (``hold``) and
    the first stale tick of an episode flags ``input_lost``;
 3. append the commanded device position to the trace (the replay file);
 4. every ``publish_every`` ticks, publish a snapshot for the viewer and the devices.
@@ -35,7 +37,14 @@ from bimanual.teleop.backend import LiveBackend
 from bimanual.teleop.channel import LiveChannel
 from bimanual.teleop.messages import DeviceCommand
 from bimanual.teleop.pacing import SampleBuffer
-from bimanual.teleop.safety import DropCounter, RateLimiter, SafetyConfig, Vec3, Watchdog
+from bimanual.teleop.safety import (
+    DropCounter,
+    RateLimiter,
+    SafetyConfig,
+    StreamPlayout,
+    Vec3,
+    Watchdog,
+)
 from bimanual.teleop.trace import DeviceTrace
 
 
@@ -172,6 +181,8 @@ class TeleopSession:
         self.watchdog = Watchdog(safety.timeout_s)
         self.limiter = RateLimiter(safety.max_speed_m_s, backend.dt)
         self.limiter.reset(home)
+        #: The device's stream one period a tick (a sender's burst spread, not jumped).
+        self.playout = StreamPlayout(safety.catch_up)
         self.running = False
         self.recording = False
         self.saved: list[str] = []
@@ -293,13 +304,14 @@ class TeleopSession:
         fresh = self.watchdog.check((now - command.recv_ns) * 1e-9)
         if fresh:
             before = self.limiter.output or self.home
-            position = self.limiter.update(command.position, n_ticks)
+            played = self.playout.update(command.seq, command.position, n_ticks)
+            position = self.limiter.update(played, n_ticks)
             received = self._over_channel(before, position, n_ticks)
             if received is None:  # nothing arrived over the channel yet
                 self.backend.hold(n_ticks)
             else:
                 self.backend.step(np.asarray(received), n_ticks)
-            if command.seq != self._applied_seq:
+            if command.seq != self._applied_seq and self.playout.caught_up:
                 self._note_latency(command, time.monotonic_ns())
         else:
             if self.watchdog.episodes != self._flagged_episodes:
@@ -434,6 +446,7 @@ class TeleopSession:
         self.backend.reset()
         self.trace.clear()
         self.limiter.reset(self.home)
+        self.playout.reset()
         self.watchdog.reset()
         if self.channel is not None:
             self.channel.reset()
