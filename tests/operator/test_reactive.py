@@ -167,6 +167,22 @@ def test_jitter_and_loss_repeat_for_a_seed_and_keep_the_newest_packet() -> None:
     assert 0.63 < keep.mean() < 0.77
 
 
+def test_the_jitter_buffer_plays_the_newest_kept_packet_d_p_ticks_old() -> None:
+    """With the jitter buffer, on the same draws: at tick j the newest packet not lost sent
+    by j - D_p, D_p = ceil((10 + 20) ms / 1 ms) = 30 (brute force), so it never moves more
+    than one packet a tick unless packets were lost; without jitter, the newest rule."""
+    n = 600
+    rng = np.random.default_rng(9)
+    _, keep = rng.uniform(size=n + 1), rng.uniform(size=n + 1) >= 0.3
+    expected = [
+        max([i for i in range(n + 1) if keep[i] and i <= j - 30], default=-1) for j in range(n + 1)
+    ]
+    got = channel_schedule(n, DT, 0.01, 0.02, 0.3, np.random.default_rng(9), jitter_buffer=True)
+    assert np.array_equal(got, expected)
+    plain = [channel_schedule(n, DT, 0.0125, 0.0, 0.1, np.random.default_rng(3), b) for b in (0, 1)]
+    assert np.array_equal(plain[0], plain[1])
+
+
 def test_bad_channel_values_are_refused_naming_the_key() -> None:
     rng = np.random.default_rng(0)
     with pytest.raises(InputError, match=r"channel\.delay_s"):
