@@ -8,9 +8,15 @@ on ``configs/paper.toml`` with no channel and with the live benchmark's channel 
 ("offl."). Prints the outcome, the simulated time, the largest step of what the leader received
 in a tick and the follower's largest ``|d|``.
 
-    PYTHONPATH=src python benchmarks/teleop_channel_burst.py
+    PYTHONPATH=src python benchmarks/teleop_channel_burst.py [--no-playout]
+
+``--no-playout`` takes each command as it comes (the session before the stream's playout,
+:class:`~bimanual.teleop.safety.StreamPlayout` with no backlog played out): with the
+"bench, newest" case (the receiver's rule before the jitter buffer) it is the session as it
+was before both fixes.
 """
 
+import argparse
 import sys
 import time
 from pathlib import Path
@@ -24,6 +30,9 @@ from bimanual.teleop.safety import SafetyConfig
 from bimanual.teleop.session import TeleopSession
 from bimanual.teleop.simulation import open_backend
 
+_parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+_parser.add_argument("--no-playout", action="store_true", help="take each command as it comes")
+NO_PLAYOUT = _parser.parse_args().no_playout
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 be = open_backend(ROOT / "configs" / "paper.toml", None, "analytic")
@@ -48,6 +57,8 @@ def live(settings, idx):
     be.reset()
     ch = None if settings is None else LiveChannel(settings, be.dt)
     s = TeleopSession(be, SafetyConfig(), channel=ch)
+    if NO_PLAYOUT:
+        s.playout.max_backlog = 0.0  # every command taken as it comes
     s.control("start")
     rx = []
     dmax = 0.0

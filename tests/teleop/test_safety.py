@@ -12,6 +12,7 @@ from bimanual.teleop.safety import (
     DropCounter,
     RateLimiter,
     SafetyConfig,
+    StreamPlayout,
     Watchdog,
     check_workspace,
 )
@@ -82,3 +83,18 @@ def test_drop_counter() -> None:
         drops.add(reason)
     assert drops.as_dict() == {"late": 2, "malformed": 1}
     assert drops.total == 3
+
+
+def test_a_device_faster_than_the_playout_is_never_more_than_the_timeout_behind() -> None:
+    # 3 samples a control period against a playout of 2 (catch_up 1): the backlog grows by
+    # one a tick until it passes the bound (the watchdog's 100 periods), then the newest
+    # sample is taken as is and the lag starts again from zero.
+    playout = StreamPlayout(catch_up=1.0, max_backlog=100.0)
+    lags = []
+    for k in range(400):
+        seq = 3 * k
+        out = playout.update(seq, (float(seq), 0.0, 0.0))
+        lags.append(seq - out[0])
+    assert max(lags) <= 100.0 + 1e-9
+    assert lags[:3] == [0.0, 1.0, 2.0]  # played 2 periods a tick behind a sender of 3
+    assert 0.0 in lags[150:]  # the bound was reached and the newest taken

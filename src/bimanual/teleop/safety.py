@@ -120,30 +120,32 @@ class RateLimiter:
 class StreamPlayout:
     r"""Play the device's stream one device period a tick: a burst is spread, not jumped.
 
-        ``seq`` counts the device's periods (a network device's samples, one per control
-        period). A sender that stalls and then sends its backlog at once makes the newest
-        command jump :math:`b` periods' move in one tick; taken as it comes, the rate limiter
-        let 0.5 mm of it through a tick (0.042 mm at the trace's fastest) and the ball fell.
-        Instead the played point :math:`(s_k, u_k)` advances towards the newest command
-        :math:`(s, r)` by at most :math:`(1 + \kappa) n` periods in a tick of :math:`n`:
+    ``seq`` counts the device's periods (a network device's samples, one per control
+    period). A sender that stalls and then sends its backlog at once makes the newest
+    command jump :math:`b` periods' move in one tick; taken as it comes, the rate limiter
+    let 0.5 mm of it through a tick (0.042 mm at the trace's fastest) and the ball fell.
+    Instead the played point :math:`(s_k, u_k)` advances towards the newest command
+    :math:`(s, r)` by at most :math:`(1 + \kappa) n` periods in a tick of :math:`n`:
 
-        .. math:: a = \min(s - s_k, (1 + \kappa) n), \quad
-                  u_{k+1} = u_k + rac{a}{s - s_k} (r - u_k), \quad s_{k+1} = s_k + a
+    .. math:: a = \min(s - s_k, (1 + \kappa) n), \quad
+              u_{k+1} = u_k + \frac{a}{s - s_k} (r - u_k), \quad s_{k+1} = s_k + a
 
-        so a burst of :math:`b` periods reaches the leader in equal steps of
-        :math:`(1 + \kappa) / b` of its move (the last one the rest), each at most
-        :math:`1 + \kappa` times the device's own mean move a period over the burst. The added
-        latency: a backlog of :math:`b` periods is caught up in :math:`\lceil b / \kappa
-    ceil`
-        ticks, while it lags by what is left of it; a device on time (``s - s_k <= n``) is
-        followed at once, as before. A ``seq`` below the played point (a restarted device) or
-        the first command is taken as is. A device whose ``seq`` runs faster than
-        :math:`(1 + \kappa)` a control period would fall ever further behind: its samples must
-        be at most the control rate (docs/teleop.md).
+    so a burst of :math:`b` periods reaches the leader in equal steps of
+    :math:`(1 + \kappa) / b` of its move (the last one the rest), each at most
+    :math:`1 + \kappa` times the device's own mean move a period over the burst. The added
+    latency: a backlog of :math:`b` periods is caught up in :math:`\lceil b / \kappa \rceil`
+    ticks, while it lags by what is left of it; a device on time (:math:`s - s_k \le n`) is
+    followed at once, as before. A ``seq`` below the played point (a restarted device) or
+    the first command is taken as is. The lag is bounded: a backlog of more than
+    ``max_backlog`` periods (the watchdog's timeout: older input would count as lost) is not
+    played out but taken as is, the rate limiter after it bounding the step; so a device
+    whose ``seq`` runs faster than :math:`1 + \kappa` a control period cannot fall ever
+    further behind.
     """
 
-    def __init__(self, catch_up: float) -> None:
+    def __init__(self, catch_up: float, max_backlog: float) -> None:
         self.rate = 1.0 + catch_up
+        self.max_backlog = max_backlog
         self._seq = 0.0
         self._output: Vec3 | None = None
         self._caught_up = True
@@ -162,7 +164,7 @@ class StreamPlayout:
         """The device position to command after ``n_ticks`` periods of the stream whose
         newest sample is ``target`` (``seq``)."""
         backlog = seq - self._seq
-        if self._output is None or backlog < 0:
+        if self._output is None or backlog < 0 or backlog > self.max_backlog:
             self._seq, self._output, self._caught_up = float(seq), target, True
             return target
         step = min(backlog, self.rate * n_ticks)

@@ -182,7 +182,7 @@ class TeleopSession:
         self.limiter = RateLimiter(safety.max_speed_m_s, backend.dt)
         self.limiter.reset(home)
         #: The device's stream one period a tick (a sender's burst spread, not jumped).
-        self.playout = StreamPlayout(safety.catch_up)
+        self.playout = StreamPlayout(safety.catch_up, safety.timeout_s / backend.dt)
         self.running = False
         self.recording = False
         self.saved: list[str] = []
