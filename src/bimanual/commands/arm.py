@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bimanual.errors import InputError
-from bimanual.robot import NAMED_POSES, VERSIONS, Arm, icub_arm
+from bimanual.robot import NAMED_POSES, VERSIONS
+
+if TYPE_CHECKING:
+    from bimanual.robot import Arm
 
 
 def register(subparsers: Any) -> None:
@@ -42,6 +45,8 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report for both arms; exit status 0."""
+    from bimanual.robot import icub_arm
+
     if args.pose not in NAMED_POSES:
         raise InputError(f"unknown pose {args.pose!r}; expected one of {sorted(NAMED_POSES)}")
     if not (np.isfinite(args.dq) and np.isfinite(args.ddq)):

@@ -18,7 +18,7 @@ TUNE_JSON = "tune.json"
 
 def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     """The options ``tune`` and ``duel`` share: scenario, operators, objective, storage."""
-    from bimanual.experiments import tuning
+    from bimanual.experiments import defaults
 
     add_scenario(parser, PAPER)  # the published duels' base
     add_overrides(parser)
@@ -26,26 +26,26 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--train-operators",
         nargs="+",
-        default=[tuning.TRAIN_OPERATORS],
+        default=[defaults.TRAIN_OPERATORS],
         metavar="OP",
-        help=f"default {tuning.TRAIN_OPERATORS}",
+        help=f"default {defaults.TRAIN_OPERATORS}",
     )
     parser.add_argument(
         "--test-operators",
         nargs="+",
-        default=[tuning.TEST_OPERATORS],
+        default=[defaults.TEST_OPERATORS],
         metavar="OP",
-        help=f"held out (default {tuning.TEST_OPERATORS})",
+        help=f"held out (default {defaults.TEST_OPERATORS})",
     )
     parser.add_argument(
         "--objective",
-        default=tuning.Objective.metric,
+        default=defaults.OBJECTIVE_METRIC,
         metavar="METRIC",
         help="mean over the training operators (default %(default)s)",
     )
     parser.add_argument(
         "--effort-metric",
-        default=tuning.Objective.effort_metric,
+        default=defaults.EFFORT_METRIC,
         metavar="METRIC",
         help="the effort (default %(default)s)",
     )

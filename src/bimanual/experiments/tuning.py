@@ -65,6 +65,7 @@ from pydantic import Field
 
 from bimanual.errors import InputError
 from bimanual.experiments import cluster
+from bimanual.experiments.defaults import EFFORT_METRIC, OBJECTIVE_METRIC
 from bimanual.experiments.space import Param, check_params, overrides_of
 from bimanual.experiments.sweep import (
     RUN_BYTES,
@@ -114,8 +115,8 @@ def load_space(path: str | Path, base: Scenario, controller: str) -> list[Param]
 class Objective:
     """What a trial minimises (see the module docstring)."""
 
-    metric: str = "steady.mean_abs_distance_error_m"
-    effort_metric: str = "steady.torque_rate_rms_nm_per_s"
+    metric: str = OBJECTIVE_METRIC
+    effort_metric: str = EFFORT_METRIC
     effort_weight: float = 0.0
     pareto: bool = False
     failure_value: float = 1.0
@@ -536,12 +537,6 @@ def rebase_extends(text: str, source: Path, dest: Path) -> str:
     relative = Path(os.path.relpath(base, dest.resolve().parent)).as_posix()
     doc[EXTENDS] = tomlkit.item(relative).comment(f"{source.name}'s base, relative to this file")
     return tomlkit.dumps(doc)
-
-
-#: The training operators by default: the seeds `bimanual fuzzy calibrate` trains on.
-TRAIN_OPERATORS = "human-1000..1009"
-#: The held-out operators by default: the seeds the comparisons evaluate (disjoint).
-TEST_OPERATORS = "human-1..20"
 
 
 #: What one finished trial takes in memory [bytes]: Optuna's FrozenTrial (its parameters,
