@@ -53,6 +53,17 @@ def seen(stall_every, stall_ms):
     return idx
 
 
+def summary(rx, dmax):
+    """The run's outcome, simulated time, largest step of what the leader received in a tick
+    and the follower's largest ``|d|``."""
+    jumps = np.abs(np.diff(np.asarray(rx)))
+    jumps = jumps[np.isfinite(jumps)]
+    return (
+        f"outcome={be.outcome} t={be.t:.2f} max_rx_jump={jumps.max() * 1e3:.3f}mm "
+        f"max|d|={dmax * 1e3:.3f}mm"
+    )
+
+
 def live(settings, idx):
     be.reset()
     ch = None if settings is None else LiveChannel(settings, be.dt)
@@ -78,12 +89,7 @@ def live(settings, idx):
         dmax = max(dmax, abs(be.snapshot()["distance_error_m"]))
         if be.outcome is not None:
             break
-    j = np.abs(np.diff(np.asarray(rx)))
-    j = j[np.isfinite(j)]
-    return (
-        f"outcome={be.outcome} t={be.t:.2f} max_rx_jump={j.max() * 1e3:.3f}mm "
-        f"max|d|={dmax * 1e3:.3f}mm"
-    )
+    return summary(rx, dmax)
 
 
 def offline(settings, idx):
@@ -116,12 +122,7 @@ def offline(settings, idx):
         dmax = max(dmax, abs(be.snapshot()["distance_error_m"]))
         if be.outcome is not None:
             break
-    jj = np.abs(np.diff(np.asarray(rx)))
-    jj = jj[np.isfinite(jj)]
-    return (
-        f"outcome={be.outcome} t={be.t:.2f} max_rx_jump={jj.max() * 1e3:.3f}mm "
-        f"max|d|={dmax * 1e3:.3f}mm"
-    )
+    return summary(rx, dmax)
 
 
 B = ChannelSettings(delay_s=0.05, jitter_s=0.01, loss_probability=0.01)
