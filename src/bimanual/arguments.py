@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import math
 from collections.abc import Callable
+from pathlib import Path
 
 #: Most grid points per input of a plotted surface (a 1000 x 1000 grid is 1e6 inferences).
 MAX_GRID_POINTS = 1000
@@ -79,3 +80,25 @@ def add_overrides(parser: argparse.ArgumentParser, what: str = "") -> None:
         metavar="KEY=VALUE",
         help="override a scenario value (TOML syntax)" + (f" {what}" if what else ""),
     )
+
+
+def add_backend_arguments(parser: argparse.ArgumentParser, runs: str) -> None:
+    """``--backend`` and ``--engine``: the plant of ``runs`` (a phrase, for the help)."""
+    parser.add_argument(
+        "--backend",
+        choices=("analytic", "mujoco"),
+        default="analytic",
+        help=f"the plant of {runs}: the analytic model (default) or MuJoCo with the official "
+        "iCub (needs the [mujoco] extra)",
+    )
+    parser.add_argument(
+        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
+    )
+
+
+def check_engine_option(args: argparse.Namespace) -> None:
+    """Refuse ``--engine`` without ``--backend mujoco``, in one line."""
+    if args.backend != "mujoco" and args.engine is not None:
+        from bimanual.errors import InputError
+
+        raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")

@@ -7,8 +7,8 @@ import json
 from pathlib import Path
 from typing import Any
 
+from bimanual.arguments import add_backend_arguments
 from bimanual.commands.tune import (
-    add_backend_arguments,
     add_study_arguments,
     engine_of,
     on_plant,

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from bimanual.arguments import add_overrides, count
+from bimanual.arguments import add_backend_arguments, add_overrides, check_engine_option, count
 from bimanual.errors import InputError
 from bimanual.interrupts import Interrupts
 from bimanual.rundir import RunDir
@@ -34,16 +34,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "'back-and-forth:amplitude_m=0.03,period_s=3'",
     )
     add_overrides(parser, "e.g. --set follower.plant.payload_kg=0.3")
-    parser.add_argument(
-        "--backend",
-        choices=("analytic", "mujoco"),
-        default="analytic",
-        help="the plant: the analytic model (default) or MuJoCo with the official iCub "
-        "(needs the [mujoco] extra)",
-    )
-    parser.add_argument(
-        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
-    )
+    add_backend_arguments(parser, "the run")
     parser.add_argument("--out", type=Path, default=Path("runs/simulate"), help="run directory")
     parser.add_argument(
         "--overwrite", action="store_true", help="replace the run already in --out, if any"
@@ -89,8 +80,7 @@ def _run(args: argparse.Namespace, interrupts: Interrupts) -> int:
         raise InputError(
             "--record-every: the analytic backend's option (mujoco records every tick)"
         )
-    if not mujoco and args.engine is not None:
-        raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
+    check_engine_option(args)
     check_run_size(scenario, streamed=not mujoco, record_every=args.record_every)
     # --out is checked (a writable directory, room for the recording, no other run's files)
     # before anything is computed.

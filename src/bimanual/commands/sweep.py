@@ -8,7 +8,8 @@ import os
 from pathlib import Path
 from typing import Any
 
-from bimanual.commands.tune import add_backend_arguments, engine_of
+from bimanual.arguments import add_backend_arguments
+from bimanual.commands.tune import engine_of
 from bimanual.experiments import cluster
 from bimanual.rundir import RunDir
 from bimanual.scenario.overrides import packaged_or_path, scenario_file

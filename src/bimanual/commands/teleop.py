@@ -30,16 +30,7 @@ def register(subparsers: Any) -> None:
         "(the [gamepad] extra), or a haptic bridge streaming signed UDP datagrams to --port",
     )
     p.add_argument("--controller", default=None, help="follower controller (default: scenario's)")
-    p.add_argument(
-        "--backend",
-        choices=("analytic", "mujoco"),
-        default="analytic",
-        help="the plant: the analytic model (default) or MuJoCo with the official iCub and a "
-        "rigid ball (needs the [mujoco] extra)",
-    )
-    p.add_argument(
-        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
-    )
+    arguments.add_backend_arguments(p, "the live session")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default loopback)")
     p.add_argument(
         "--port", type=arguments.port, default=8765, help="TCP page/WebSocket and UDP device port"
@@ -170,8 +161,7 @@ def run(args: argparse.Namespace) -> int:
 
     if not args.scenario.is_file():
         raise InputError(f"scenario file not found: {args.scenario}")
-    if args.backend != "mujoco" and args.engine is not None:
-        raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
+    arguments.check_engine_option(args)
     safety = SafetyConfig(
         timeout_s=args.timeout_ms / 1e3,
         max_speed_m_s=args.max_speed,

@@ -8,7 +8,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from bimanual.arguments import add_overrides
+from bimanual.arguments import add_backend_arguments, add_overrides, check_engine_option
 from bimanual.experiments import cluster
 from bimanual.scenario.overrides import PAPER, add_scenario, packaged_or_path
 
@@ -72,28 +72,11 @@ def add_study_arguments(parser: argparse.ArgumentParser) -> None:
     cluster.add_arguments(parser)
 
 
-def add_backend_arguments(parser: argparse.ArgumentParser, runs: str) -> None:
-    """``--backend`` and ``--engine``: the plant of ``runs`` (a phrase, for the help)."""
-    parser.add_argument(
-        "--backend",
-        choices=("analytic", "mujoco"),
-        default="analytic",
-        help=f"the plant of {runs}: the analytic model (default) or MuJoCo with the official "
-        "iCub (needs the [mujoco] extra)",
-    )
-    parser.add_argument(
-        "--engine", type=Path, help="MuJoCo engine file (default: configs/engine/mujoco.toml)"
-    )
-
-
 def engine_of(args: argparse.Namespace) -> Any:
     """The MuJoCo engine's settings with ``--backend mujoco`` (None: the analytic model);
     ``--engine`` without it, the extra's absence or a bad engine file refused in one line."""
-    from bimanual.errors import InputError
-
+    check_engine_option(args)
     if args.backend != "mujoco":
-        if args.engine is not None:
-            raise InputError("--engine: the MuJoCo backend's option (with --backend mujoco)")
         return None
     from bimanual.backends.mujoco import load_engine_config
     from bimanual.backends.mujoco.library import mujoco
