@@ -55,6 +55,17 @@ def limit_force(force: np.ndarray, limit_n: float) -> np.ndarray:
     return force * (limit_n / norm) if norm > limit_n else force
 
 
+def switched_loop(scenario: Scenario, params: Any, state: Any) -> Any:
+    """The tick loop of ``scenario``'s controller, switched to while the arms move: the
+    law's fields of ``params`` and the controller's memory in ``state`` are the new
+    controller's (its memory starts anew), the rest of both (the arms, the ball, the time)
+    carries over."""
+    state = state._replace(memory=initial_state(scenario).memory)
+    params = params._replace(**law_fields(scenario))
+    law = get_controller(scenario.config.controller.name).compiled_law()
+    return make_loop(params, law, state)
+
+
 class LiveSimulation:
     """A bimanual simulation driven live by a device.
 
@@ -83,8 +94,8 @@ class LiveSimulation:
     def reset(self) -> None:
         """Back to the initial state; the recording starts anew."""
         prep = tick_inputs(self.scenario)
-        self._params, self._state, self._law = prep.params, prep.state, prep.law
-        self._loop = make_loop(self._params, self._law, self._state)
+        self._params, self._state = prep.params, prep.state
+        self._loop = make_loop(self._params, prep.law, self._state)
         self._target = np.ascontiguousarray(self._state.hand_l.copy())
         self._anchor: np.ndarray | None = None
         self._chunk = np.zeros((1, 3))
@@ -107,13 +118,13 @@ class LiveSimulation:
         if name == self.controller:
             return
         self.scenario = self.scenario.with_controller(name)  # checks [controller] only
-        spec = get_controller(name)
-        fresh = initial_state(self.scenario)
-        self._state = self._state._replace(memory=fresh.memory)
-        self._params = self._params._replace(**law_fields(self.scenario))
-        self._law = spec.compiled_law()
-        self._loop = make_loop(self._params, self._law, self._state)
+        self._switch_loop()
         self._events.append({"t": self.t, "event": "controller", "name": name})
+
+    def _switch_loop(self) -> None:
+        """Run the scenario's (new) controller from the running state (:func:`switched_loop`)."""
+        self._loop = switched_loop(self.scenario, self._params, self._state)
+        self._params, self._state = self._loop.held.params, self._loop.held.state
 
     @property
     def t(self) -> float:

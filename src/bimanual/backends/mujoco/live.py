@@ -19,13 +19,9 @@ from bimanual.backends.mujoco.results import EngineResults, engine_columns
 from bimanual.backends.mujoco.session import EngineSession
 from bimanual.backends.mujoco.settings import MujocoTable
 from bimanual.backends.mujoco.world import World, build_world
-from bimanual.control import get_controller
-from bimanual.errors import InputError
 from bimanual.scenario.loading import Scenario
-from bimanual.sim.live import LiveSimulation
+from bimanual.sim.live import LiveSimulation, switched_loop
 from bimanual.sim.results import OUTCOME_OF_STATUS, Results
-from bimanual.sim.run import initial_state, law_fields
-from bimanual.tick.loop import make_loop
 from bimanual.tick.step import RUNNING
 
 _BALL = engine_columns()["ball"]
@@ -92,20 +88,12 @@ class LiveEngine(LiveSimulation):
         self._input_lost = False
         self._wall = 0.0
 
-    def set_controller(self, name: str) -> None:
-        """Switch the follower's controller; the arms' state carries over, its memory is new."""
-        if name not in self.controllers:
-            raise InputError(f"unknown controller {name!r} (known: {', '.join(self.controllers)})")
-        if name == self.controller:
-            return
-        self.scenario = self.scenario.with_controller(name)
+    def _switch_loop(self) -> None:
+        """The engine controller's loop switched (:func:`~bimanual.sim.live.switched_loop`)."""
         control = self.session.control
-        state = control.state._replace(memory=initial_state(self.scenario).memory)
-        params = control.loop.held.params._replace(**law_fields(self.scenario))
-        control.loop = make_loop(params, get_controller(name).compiled_law(), state)
+        control.loop = switched_loop(self.scenario, control.loop.held.params, control.state)
         control.state, control.scratch = control.loop.held.state, control.loop.held.scratch
         self._state = control.state
-        self._events.append({"t": self.t, "event": "controller", "name": name})
 
     @property
     def t(self) -> float:
