@@ -21,6 +21,10 @@ from bimanual.backends.mujoco.native import data_layout
 from bimanual.backends.mujoco.python_loop import PythonRun, simulate_engine_python
 from bimanual.backends.mujoco.settings import engine_from_mapping
 from bimanual.scenario.loading import Scenario
+from bimanual.sim.run import operator_targets
+from bimanual.tick.step import signal_slices
+
+_FORCE = signal_slices()["force"]
 
 
 @pytest.fixture(scope="module")
@@ -131,3 +135,34 @@ def test_a_nan_in_the_engine_ends_the_run_diverged_with_its_data(
     )
     _same(hurt, run_engine(brief, engine, _PoisonedPython))  # and the reference agrees
     assert "QVEL" in (tmp_path / "MUJOCO_LOG.TXT").read_text()  # the warning that ended it
+
+
+def test_the_palms_forces_are_those_that_moved_the_ball_over_the_last_engine_step(
+    brief: Scenario,
+) -> None:
+    """A tick's recorded palm forces are the contact forces of its last engine step.
+
+    One engine step a tick (1 ms), Euler: the ball's velocity changes over a tick by
+    :math:`h (g - (F^l + F^f) / m)`, with :math:`F` the ball's force on each palm as
+    recorded (root frame, rotated here to the world's). A force solved afresh at the new
+    state (under the tick's old torques) would miss this balance by the force's change
+    over a step: 0.2 to 4.7 N on these ticks, against ~1e-5 N, the constraint solver's
+    tolerance, for the step's own forces.
+    """
+    engine = engine_from_mapping({"mujoco": {"timestep_s": 0.001}})
+    targets, _ = operator_targets(brief, brief.operator, brief.n_ticks)
+    run = CompiledRun(brief, engine, targets)
+    world = run.world
+    model, data = world.model, world.data
+    h, mass = model.opt.timestep, model.body_mass[world.ball_body]
+    v = slice(world.ball_dof, world.ball_dof + 3)
+    misses, scale = [], []
+    for j in range(200):
+        before = data.qvel[v].copy()
+        assert run.step(j, 1) == 1
+        on_palms = world.root_rotation @ (run.eng.force_l + run.rows[j + 1, _FORCE])
+        pushed = mass * ((data.qvel[v] - before) / h - model.opt.gravity)
+        misses.append(np.max(np.abs(pushed + on_palms)))
+        scale.append(float(np.linalg.norm(run.rows[j + 1, _FORCE])))
+    assert min(scale) > 0.5  # the ball is squeezed throughout [N]
+    assert max(misses) < 1e-4  # [N]

@@ -8,8 +8,10 @@ reference (the two record the same numbers to the bit). One control tick (period
 :math:`\Delta t`, the scenario's) does, as the analytic tick (:mod:`bimanual.tick.step`)
 does, in order:
 
-1. **Measure** (a forward pass at the current state): both arms' joints and velocities, the
-   hands' DH frames, the ball's contacts on each palm (force, penetration).
+1. **Measure**: the ball's contacts on each palm (force, penetration) as the last engine
+   step solved them (the constraint forces that acted over that step), then the position
+   and velocity stages of a forward pass at the current state: both arms' joints and
+   velocities, the hands' DH frames.
 2. **Controller**: the analytic tick's own compiled code on what was measured
    (:class:`~bimanual.backends.mujoco.controllers.EngineController`,
    :func:`bimanual.tick.step.controller_step`): the operator's next target drives the

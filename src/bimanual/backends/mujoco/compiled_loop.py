@@ -11,9 +11,10 @@ per tick:
 3. the torques into ``ctrl``, ``substeps`` calls of ``mj_step``, each after the follower's
    motor friction at the step's velocity into ``qfrc_applied`` when the scenario has it
    (:mod:`bimanual.backends.mujoco.drives`; the rotors are tendons of the world);
-4. the measurement: ``mj_forward`` at the new state, the joints, the hands' sites, and the
-   palms' contacts (``mj_contactForce`` for each contact of the ball on a palm, rotated by
-   its frame into the world);
+4. the measurement: the palms' contacts of the last engine step (``mj_contactForce`` for
+   each contact of the ball on a palm, rotated by its frame into the world), then the
+   position and velocity stages of the forward pass at the new state (``mj_fwdPosition``,
+   ``mj_fwdVelocity``), the joints and the hands' sites;
 5. the run's status and the recording of its row.
 
 The arithmetic is :mod:`bimanual.backends.mujoco.python_loop`'s (numpy's) operation for
@@ -90,9 +91,11 @@ R_SIGN_L, R_SIGN_F, R_ALPHA = 6, 7, 8
 #: Slots of :attr:`EngineArgs.calls` (function and struct addresses).
 F_STEP, F_FORWARD, F_CONTACT_FORCE, P_MODEL, P_DATA = range(5)
 F_CHECK_POS, F_CHECK_VEL, F_FORWARD_SKIP, F_CHECK_ACC, F_EULER = range(5, 10)
+F_FWD_POSITION, F_FWD_VELOCITY = 10, 11
 #: The C functions of the ``calls`` slots, in order (then the model's and data's addresses).
 FUNCTIONS = ("mj_step", "mj_forward", "mj_contactForce")
 STEP_PARTS = ("mj_checkPos", "mj_checkVel", "mj_forwardSkip", "mj_checkAcc", "mj_Euler")
+MEASURE_PARTS = ("mj_fwdPosition", "mj_fwdVelocity")
 #: ``mjSTAGE_VEL``: mj_forwardSkip from the acceleration stage on.
 STAGE_VEL = 2
 
@@ -106,7 +109,7 @@ class EngineArgs(NamedTuple):
     state, the leader model, and the run's status ``[status, lost ticks as time]``.
     """
 
-    calls: np.ndarray  # int64 (10,): F_* and P_* slots
+    calls: np.ndarray  # int64 (12,): F_* and P_* slots
     ints: np.ndarray  # int64: I_* slots
     reals: np.ndarray  # float64: R_* slots
     qpos: np.ndarray
@@ -231,10 +234,22 @@ def _tilt(eng, site, sign, toward):
 
 @inline_kernel
 def _measure(eng, row, ex):
-    """Forward pass at the current state, then row ``row``/``ex``'s measured columns;
-    returns True if the ball touches both palms."""
+    r"""Row ``row``/``ex``'s measured columns; returns True if the ball touches both palms.
+
+    The palms' contacts and forces are those of the last forward pass MuJoCo ran, the
+    engine step's (for Euler's integrator, at the state one engine step before this one,
+    under the tick's torques): the constraint forces that acted on the ball over that step.
+    Then the position and velocity stages of the forward pass (``mj_fwdPosition``,
+    ``mj_fwdVelocity``) at the current state give the joints and the hands' frames, and are
+    what the next tick's first engine step reuses (:func:`_plant`). The acceleration
+    stage, the constraint solve, is left to that step: solved here as well, under the
+    tick's old torques, it cost ~3.6 us a tick for a force that no step applies.
+    """
     calls, ints, reals = eng.calls, eng.ints, eng.reals
-    call_model_data(calls[F_FORWARD], calls[P_MODEL], calls[P_DATA])
+    n_l = _palm(eng, ints[I_PALM_L], row, ex, NORMAL_L, FRICTION_L, PEN_L, eng.force_l, 0)
+    n_f = _palm(eng, ints[I_PALM_F], row, ex, NORMAL_F, FRICTION_F, PEN_F, row, FORCE)
+    call_model_data(calls[F_FWD_POSITION], calls[P_MODEL], calls[P_DATA])
+    call_model_data(calls[F_FWD_VELOCITY], calls[P_MODEL], calls[P_DATA])
     for i in range(7):
         row[Q_L + i] = eng.qpos[eng.qpos_l[i]]
         row[DQ_L + i] = eng.qvel[eng.dof_l[i]]
@@ -243,8 +258,6 @@ def _measure(eng, row, ex):
     _to_root(eng, eng.site_xpos[ints[I_SITE_L]], row, HAND_L)
     _to_root(eng, eng.site_xpos[ints[I_SITE_F]], row, HAND_F)
     _to_root(eng, eng.xpos[ints[I_BALL]], ex, BALL)
-    n_l = _palm(eng, ints[I_PALM_L], row, ex, NORMAL_L, FRICTION_L, PEN_L, eng.force_l, 0)
-    n_f = _palm(eng, ints[I_PALM_F], row, ex, NORMAL_F, FRICTION_F, PEN_F, row, FORCE)
     between = eng.toward
     for i in range(3):
         eng.hand_l[i] = row[HAND_L + i]
@@ -335,8 +348,8 @@ def _plant(eng):
     With Euler's integrator the first is ``mj_step``'s own sequence (``mj_checkPos``,
     ``mj_checkVel``, the forward pass, ``mj_checkAcc``, ``mj_Euler``) with the forward pass
     from the acceleration stage on (``mj_forwardSkip``): its position and velocity stages,
-    functions of ``qpos`` and ``qvel`` alone, are what the tick's measuring ``mj_forward``
-    computed at this same state. The step's result is the same to the bit (the loop's
+    functions of ``qpos`` and ``qvel`` alone, are what the tick's measuring pass
+    (:func:`_measure`) computed at this same state. The step's result is the same to the bit (the loop's
     equivalence test), for one forward pass fewer a tick. If the checks found a bad state
     (MuJoCo then resets the data), the whole forward pass runs, as in ``mj_step``.
     """
@@ -447,8 +460,13 @@ def _engine_loop(p, law, st, s, buf, eng, targets, rec, extra, j0, n):
 
 @compiled
 def engine_start(eng, targets, rec, extra, q_d, dq_d):
-    """Row 0: the measured initial state, the first target and the initial reference."""
+    """Row 0: the measured initial state, the first target and the initial reference.
+
+    No engine step has run yet, so a whole forward pass gives the initial contacts.
+    """
     row, ex = rec[0], extra[0]
+    c = eng.calls
+    call_model_data(c[F_FORWARD], c[P_MODEL], c[P_DATA])
     _measure(eng, row, ex)
     for i in range(3):
         row[X_CMD + i] = targets[0, i]
@@ -482,7 +500,7 @@ def engine_args(world: World, scenario: Scenario, config: MujocoTable) -> Engine
     limits = np.asarray(scenario.config.follower.torque_limit_nm, dtype=np.float64)
     servo = LeaderServo(scenario, config.leader.servo_hz, limits)
     calls = [function_address(f) for f in FUNCTIONS]
-    parts = [function_address(f) for f in STEP_PARTS]
+    parts = [function_address(f) for f in (*STEP_PARTS, *MEASURE_PARTS)]
     ints = [
         world.hand_site["left"],
         world.hand_site["right"],

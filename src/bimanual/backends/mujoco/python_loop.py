@@ -70,12 +70,15 @@ class _Recorder:
 
 
 def _measure(world: World, scenario: Scenario) -> dict[str, Any]:
-    """Everything a tick reads, from a forward pass at the engine's current state."""
+    """Everything a tick reads: the palms' contacts of MuJoCo's last forward pass (the
+    engine step's), then the position and velocity stages at the engine's current state
+    (the compiled loop's ``_measure``)."""
     mj, model, data = world.mj, world.model, world.data
-    mj.mj_forward(model, data)
+    leader, follower = palm_contacts(model, data, world.palm_geom, world.root_rotation.T)
+    mj.mj_fwdPosition(model, data)
+    mj.mj_fwdVelocity(model, data)
     hand_l, rot_l = world.hand("left")
     hand_f, rot_f = world.hand("right")
-    leader, follower = palm_contacts(model, data, world.palm_geom, world.root_rotation.T)
     between = hand_f - hand_l
     distance = float(np.linalg.norm(between))
     toward = between / distance if distance > 0.0 else np.zeros(3)
@@ -133,6 +136,7 @@ class PythonRun:
         self.servo = LeaderServo(scenario, config.leader.servo_hz, limits)
         self.control = EngineController(scenario)
         self.rec = _Recorder(scenario.n_ticks)
+        self.world.mj.mj_forward(self.world.model, self.world.data)  # no step has run yet
         self.m = _measure(self.world, scenario)
         st = self.control.state
         self.rec.write(0, 0.0, targets[0], {**self.m, "q_d": st.q_d, "dq_d": st.dq_d})
