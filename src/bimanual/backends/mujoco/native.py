@@ -1,7 +1,8 @@
 r"""MuJoCo's C library, as the compiled loop calls it: functions by address, mjData by offset.
 
 The compiled closed loop (:mod:`bimanual.backends.mujoco.compiled_loop`) calls
-``mj_step``, ``mj_forward`` and ``mj_contactForce`` of the ``libmujoco`` that the
+``mj_step`` (and its parts), ``mj_fwdPosition``, ``mj_fwdVelocity`` and ``mj_contactForce``
+of the ``libmujoco`` that the
 ``mujoco`` package ships and has already loaded (``ctypes.CDLL`` of the same file returns
 that same library), on the ``mjModel*`` and ``mjData*`` that the Python bindings hold
 (``MjModel._address``, ``MjData._address``). The calls are made by address
