@@ -349,9 +349,9 @@ def _plant(eng):
     ``mj_checkVel``, the forward pass, ``mj_checkAcc``, ``mj_Euler``) with the forward pass
     from the acceleration stage on (``mj_forwardSkip``): its position and velocity stages,
     functions of ``qpos`` and ``qvel`` alone, are what the tick's measuring pass
-    (:func:`_measure`) computed at this same state. The step's result is the same to the bit (the loop's
-    equivalence test), for one forward pass fewer a tick. If the checks found a bad state
-    (MuJoCo then resets the data), the whole forward pass runs, as in ``mj_step``.
+    (:func:`_measure`) computed at this same state. The step's result is the same to the bit
+    (the loop's equivalence test), for one forward pass fewer a tick. If the checks found a
+    bad state (MuJoCo then resets the data), the whole forward pass runs, as in ``mj_step``.
     """
     c = eng.calls
     m, d = c[P_MODEL], c[P_DATA]
