@@ -116,6 +116,7 @@ SLOW = frozenset(
         "tests/test_cli.py::test_a_recorded_operator_runs_for_its_recording",
         "tests/test_cli.py::test_the_default_fuzzy_run_tunes_its_gains",
         "tests/test_wheel.py::test_the_installed_wheel_runs_from_any_folder",
+        "tests/test_compile_command.py::test_the_reproductions_kernels_are_compiled_then_only_loaded",
         # 2 s or more (pytest --durations=0 of the whole suite, 2026-12-24)
         "tests/experiments/test_compare.py::test_compare_end_to_end",
         "tests/mujoco/test_mujoco_experiments.py::"
