@@ -29,13 +29,24 @@ from a function with the runtime, has that array freed under its caller (seen as
 
 ``_nrt`` and ``no_cpython_wrapper`` are numba compiler flags that its type stubs do not
 list, hence the untyped mappings.
+
+A kernel loaded from the disk cache is machine code plus, in numba's default, its LLVM IR
+parsed back from bitcode and held for the process's life, in case a later compilation calls
+it and must link it in. A warm run compiles nothing, and those modules were ~15 MB of a
+60 s ``bimanual simulate``'s ~250 MB peak (measured, ``benchmarks/memory.py``):
+:func:`_link_lazily` keeps the bitcode bytes instead and parses them on the first link, and
+:func:`release_freed_memory` hands the freed heap back to the system once the run's kernels
+are loaded.
 """
 
 from __future__ import annotations
 
+import ctypes
 from typing import Any
 
+import llvmlite.binding as llvm
 from numba import njit
+from numba.core import codegen
 
 #: ``njit(**WITH_NRT)``: cached, with numba's runtime (may allocate and return arrays).
 WITH_NRT: dict[str, Any] = {"cache": True, "_nrt": True}
@@ -64,3 +75,52 @@ ir_inline_kernel = njit(inline="always", **NO_NRT)
 #: nested tuples, and unboxing them from Python objects is a large function to compile that
 #: nothing would call.
 internal_kernel = njit(**INTERNAL)
+
+
+def _link_lazily() -> None:
+    """Hold a cache-loaded kernel's IR as bitcode bytes, parsed when first linked.
+
+    numba's ``CPUCodeLibrary._unserialize`` parses the bitcode stored beside the object code
+    into ``_shared_module`` (used only by ``_get_module_for_linking``, when a new compilation
+    calls the kernel); here the parsed module is dropped once its symbols are registered and
+    rebuilt from the bytes on demand, so linking behaves as before. If numba's internals are
+    not the expected ones, nothing is changed.
+    """
+    library: Any = getattr(codegen, "CPUCodeLibrary", None)
+    unserialize = getattr(library, "_unserialize", None)
+    for_linking = getattr(library, "_get_module_for_linking", None)
+    if unserialize is None or for_linking is None or getattr(library, "_lazy_link", False):
+        return
+    load = unserialize.__func__
+
+    def _unserialize(cls: Any, cg: Any, state: Any) -> Any:
+        self = load(cls, cg, state)
+        _name, kind, data = state
+        if kind == "object" and getattr(self, "_shared_module", None) is not None:
+            self._bimanual_bitcode = data[1]
+            self._shared_module = None
+        return self
+
+    def _get_module_for_linking(self: Any) -> Any:
+        bitcode = getattr(self, "_bimanual_bitcode", None)
+        if self._shared_module is None and bitcode is not None:
+            self._shared_module = llvm.parse_bitcode(bitcode)
+        return for_linking(self)
+
+    library._unserialize = classmethod(_unserialize)
+    library._get_module_for_linking = _get_module_for_linking
+    library._lazy_link = True
+
+
+def release_freed_memory() -> None:
+    """Give the C heap's free pages back to the system (glibc's ``malloc_trim``, else nothing).
+
+    Called once a run's kernels are loaded: the parsing they did is freed but glibc keeps it
+    mapped, counted in the resident set, unless asked.
+    """
+    trim = getattr(ctypes.CDLL(None), "malloc_trim", None)  # the process's own C library
+    if trim is not None:
+        trim(0)
+
+
+_link_lazily()

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 import pyarrow.parquet as pq
 
+from bimanual._jit import release_freed_memory
 from bimanual.errors import InputError
 from bimanual.metrics.running import RunningMetrics
 from bimanual.operator import Source
@@ -171,6 +172,7 @@ def _stream(
         run_ticks(loop, first, buf, 0)  # compile (or load from the cache) outside the timing
     else:
         stepper(loop, buf, 0)
+    release_freed_memory()  # what loading the kernels parsed, before the run's buffers
     metrics = RunningMetrics(scenario.dt, operator_period(source))
     pending = [first] if stepper is None else []
     with RecordingWriter(path, run.run_id) as writer:
