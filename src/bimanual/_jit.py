@@ -96,8 +96,9 @@ def _link_lazily() -> None:
     def _unserialize(cls: Any, cg: Any, state: Any) -> Any:
         self = load(cls, cg, state)
         _name, kind, data = state
-        if kind == "object" and getattr(self, "_shared_module", None) is not None:
-            self._bimanual_bitcode = data[1]
+        bitcode = data[1] if kind == "object" and isinstance(data, tuple) else None
+        if isinstance(bitcode, bytes) and getattr(self, "_shared_module", None) is not None:
+            self._bimanual_bitcode = bitcode
             self._shared_module = None
         return self
 
