@@ -25,6 +25,21 @@ tick), over the first ``PEER_TICKS`` ticks of the same scenario, per tick. Its d
 trace is checked against ours on those ticks ("max |diff|"). Ratio columns: peer time per
 tick over ours, per round as above.
 
+Compiled peer: MuJoCo's ``mj_step`` on the project's own scene
+(:func:`bimanual.backends.mujoco.world.build_world` of the paper scenario: the two arms, their
+palms and the ball), with the integrator set to RK4 at the tick's period (one 1 ms step a
+tick), contacts off (``mjDSBL_CONTACT``: the arms alone, the ball falling freely beside them)
+and the passive stage off as the builder leaves it (nothing in it). Each arm holds its initial
+pose under its gravity torque at that pose (``qfrc_bias`` into ``ctrl``), so no joint limit or
+other constraint becomes active (checked: ``nefc`` is 0 after the run). It is stepped
+``MJ_STEPS`` times a round from numba
+(:func:`~bimanual.backends.mujoco.compiled_loop.replay_steps`: no Python call per step), once a
+round beside the Pinocchio peer; the same steps from a Python loop over the bindings'
+``mujoco.mj_step`` are timed too, for the bindings' call overhead. The ratio "vs mj_step" of a
+case is the median over the rounds of the round's ``mj_step`` time per step over the round's
+time per tick of the case. MuJoCo is an optional extra: without it the peer is reported
+missing (its columns ``null``) and the rest runs.
+
 Memory: a child process runs a 60 s paper scenario with full recording (every signal every
 tick, :class:`~bimanual.sim.results.Results`, saved as a run directory) and reports its peak
 resident set (``VmHWM``, the whole process: Python, numba, LLVM, the data) and
@@ -101,6 +116,16 @@ BASELINE_TARGET = 2.0
 
 #: The issue's targets for the fuzzy controller over 20 s of the paper scenario.
 TARGETS = {"fuzzy_20s_wall_s": 0.2, "real_time_factor": 100.0, "vs_peer": 20.0, "memory_mb": 300.0}
+#: Issue 36's targets against MuJoCo's RK4 step (CPU time; ratio of the case's speed over the
+#: step's): target key -> (the case, the least ratio).
+MJ_TARGETS = {
+    "pd_ff_vs_mj_step": ("pd-ff, digital", 5.0),
+    "fuzzy_vs_mj_step": ("fuzzy-pd-ff (centroid), digital", 3.5),
+    "realistic_vs_mj_step": ("pd-ff, realistic follower", 2.5),
+}
+#: ``mj_step`` calls a round (as many as a case's ticks: 20 s at 1 ms).
+MJ_STEPS = 20_000
+ENGINE = ROOT / "configs" / "engine" / "mujoco.toml"
 
 
 class OurCase:
@@ -146,15 +171,36 @@ class OurCase:
             "vs_peer_cpu": _ratio(peer["cpus_s"], self.cpus, PEER_TICKS, done),
         }
 
+    def mj_ratios(self, mj: dict[str, Any] | None) -> dict[str, Any]:
+        """The per-round ratios of ``mj_step``'s time per step over this case's per tick, and
+        their medians (``None`` without MuJoCo)."""
+        out: dict[str, Any] = {}
+        for kind in ("wall", "cpu"):
+            rounds = (
+                None
+                if mj is None
+                else _rounds(mj[f"{kind}s_s"], self._times(kind), MJ_STEPS, self.done)
+            )
+            out[f"vs_mj_step_{kind}"] = None if rounds is None else float(np.median(rounds))
+            out[f"vs_mj_step_{kind}_rounds"] = rounds
+        return out
+
+    def _times(self, kind: str) -> list[float]:
+        return self.walls if kind == "wall" else self.cpus
+
     def distance_error(self) -> np.ndarray:
         """The last run's distance error over the peer's ticks."""
         return self.rec[: PEER_TICKS + 1, signal_slices()["distance_error"]].ravel().copy()
 
 
+def _rounds(peer: list[float], ours: list[float], peer_ticks: int, our_ticks: int) -> list[float]:
+    """The peer's time per tick over ours, round by round."""
+    return [(p / peer_ticks) / (o / our_ticks) for p, o in zip(peer, ours, strict=True)]
+
+
 def _ratio(peer: list[float], ours: list[float], peer_ticks: int, our_ticks: int) -> float:
     """Median over the rounds of the peer's time per tick over ours, round by round."""
-    per_round = [(p / peer_ticks) / (o / our_ticks) for p, o in zip(peer, ours, strict=True)]
-    return float(np.median(per_round))
+    return float(np.median(_rounds(peer, ours, peer_ticks, our_ticks)))
 
 
 class PinocchioTick:
@@ -276,6 +322,83 @@ class PeerRuns:
         }
 
 
+class MujocoSteps:
+    """MuJoCo's RK4 ``mj_step`` on the scene's two arms, contacts off (module doc), timed
+    ``MJ_STEPS`` steps per :meth:`time` call from numba and from Python."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        from bimanual.backends.mujoco import load_engine_config
+        from bimanual.backends.mujoco.compiled_loop import engine_args, replay_steps
+        from bimanual.backends.mujoco.world import build_world
+
+        engine = load_engine_config(ENGINE)
+        engine = engine.model_copy(update={"timestep_s": scenario.dt, "integrator": "RK4"})
+        world = build_world(scenario, engine)
+        self.mj, self.model, self.data = world.mj, world.model, world.data
+        self.model.opt.disableflags |= int(self.mj.mjtDisableBit.mjDSBL_CONTACT)
+        self.mj.mj_forward(self.model, self.data)
+        self.ctrl = np.zeros(self.model.nu)
+        for side in ("left", "right"):  # each arm's gravity torque at its initial pose
+            self.ctrl[world.actuator[side]] = self.data.qfrc_bias[world.dof[side]]
+        self.rows = np.tile(self.ctrl, (MJ_STEPS, 1))
+        self.eng, self._replay = engine_args(world, scenario, engine), replay_steps
+        self._world = world  # the engine's views are valid while it lives
+        self._replay(self.eng, self.rows[:10])  # compile or load outside the timing
+        self.walls: list[float] = []
+        self.cpus: list[float] = []
+        self.python_walls: list[float] = []
+        self.python_cpus: list[float] = []
+
+    def time(self) -> None:
+        """Time ``MJ_STEPS`` steps from numba, then the same from a Python loop."""
+        c0, w0 = time.process_time(), time.perf_counter()
+        self._replay(self.eng, self.rows)
+        self.walls.append(time.perf_counter() - w0)
+        self.cpus.append(time.process_time() - c0)
+        model, data, ctrl, step = self.model, self.data, self.ctrl, self.mj.mj_step
+        c0, w0 = time.process_time(), time.perf_counter()
+        for _ in range(MJ_STEPS):
+            data.ctrl[:] = ctrl
+            step(model, data)
+        self.python_walls.append(time.perf_counter() - w0)
+        self.python_cpus.append(time.process_time() - c0)
+
+    def summary(self) -> dict[str, Any]:
+        """Medians over the rounds, every round's times, and the scene's facts."""
+        us = 1e6 / MJ_STEPS
+        m = self.model
+        return {
+            "what": "mj_step, RK4 at the tick's period, contacts off, the paper scene's two arms",
+            "mujoco": self.mj.__version__,
+            "steps": MJ_STEPS,
+            "timestep_s": float(m.opt.timestep),
+            "nv": int(m.nv),
+            "constraints_after_run": int(self.data.nefc),
+            "us_per_step_wall": float(np.median(self.walls)) * us,
+            "us_per_step_cpu": float(np.median(self.cpus)) * us,
+            "python_us_per_step_wall": float(np.median(self.python_walls)) * us,
+            "python_us_per_step_cpu": float(np.median(self.python_cpus)) * us,
+            "python_call_overhead_us_cpu": float(
+                np.median(np.subtract(self.python_cpus, self.cpus))
+            )
+            * us,
+            "walls_s": self.walls,
+            "cpus_s": self.cpus,
+            "python_walls_s": self.python_walls,
+            "python_cpus_s": self.python_cpus,
+        }
+
+
+def _mujoco_steps(scenario: Scenario) -> MujocoSteps | str:
+    """The MuJoCo peer, or why it is missing (the optional extra not installed)."""
+    from bimanual.errors import InputError
+
+    try:
+        return MujocoSteps(scenario)
+    except (ImportError, InputError) as exc:
+        return f"missing: {exc}"
+
+
 _MEMORY_CHILD = """
 import json, resource, sys, tempfile
 def peak_mb():
@@ -328,12 +451,16 @@ def main() -> None:
     )
     ours = {label: OurCase(scenario) for label, scenario in cases.items()}
     peer_runs = PeerRuns(paper.with_controller("pd-ff"))
-    for _ in range(REPEATS):  # interleaved: the machine's drift hits the peer and ours alike
+    mj_runs = _mujoco_steps(paper.with_controller("pd-ff"))
+    for _ in range(REPEATS):  # interleaved: the machine's drift hits the peers and ours alike
         peer_runs.time()
+        if isinstance(mj_runs, MujocoSteps):
+            mj_runs.time()
         for case in ours.values():
             case.time()
     peer = peer_runs.summary()
-    rows = [case.row(label, peer) for label, case in ours.items()]
+    mj = mj_runs.summary() if isinstance(mj_runs, MujocoSteps) else None
+    rows = [case.row(label, peer) | case.mj_ratios(mj) for label, case in ours.items()]
     peer_row = next(r for r in rows if r["case"] == PEER_CASE)
     diff = np.abs(ours[PEER_CASE].distance_error()[1:] - peer_runs.trace)
     peer_row["peer_max_abs_diff_m"] = float(np.max(diff))  # the peer's tick: the traces agree
@@ -347,18 +474,24 @@ def main() -> None:
         f"paper scenario, {paper.n_ticks} ticks at {1 / paper.dt:.0f} Hz; medians of {REPEATS} "
         "interleaved rounds (ratios: per round)"
     )
-    head = ("case", "us/tick", "(cpu)", "20 s run", "x real", "vs peer")
-    print(f"{head[0]:40s} {head[1]:>8s} {head[2]:>7s} {head[3]:>9s} {head[4]:>7s} {head[5]:>8s}")
+    head = ("case", "us/tick", "(cpu)", "20 s run", "x real", "vs peer", "vs mj_step(cpu)")
+    print(
+        f"{head[0]:40s} {head[1]:>8s} {head[2]:>7s} {head[3]:>9s} {head[4]:>7s} {head[5]:>8s} "
+        f"{head[6]:>16s}"
+    )
     for r in rows:
+        vs_mj = "-" if r["vs_mj_step_cpu"] is None else f"{r['vs_mj_step_cpu']:.2f}x"
         print(
             f"{r['case']:40s} {r['us_per_tick_wall']:8.2f} {r['us_per_tick_cpu']:7.2f} "
-            f"{r['run_wall_s']:8.3f}s {r['real_time_factor']:7.0f} {r['vs_peer_wall']:7.1f}x"
+            f"{r['run_wall_s']:8.3f}s {r['real_time_factor']:7.0f} {r['vs_peer_wall']:7.1f}x "
+            f"{vs_mj:>16s}"
         )
     print(
         f"{'peer: Python over Pinocchio, pd-ff':40s} {peer['us_per_tick_wall']:8.1f} "
         f"{peer['us_per_tick_cpu']:7.1f} {peer['us_per_tick_wall'] * paper.n_ticks / 1e6:8.2f}s "
         f"{peer['real_time_factor']:7.1f}"
     )
+    _print_mujoco(mj, mj_runs, rows)
     print(
         f"peer vs ours (pd-ff), distance error over {PEER_TICKS} ticks: max |diff| "
         f"{next(r for r in rows if r['case'] == PEER_CASE)['peer_max_abs_diff_m']:.2e} m"
@@ -383,6 +516,14 @@ def main() -> None:
         "targets (fuzzy centroid, digital): "
         + ", ".join(f"{k} {'met' if v else 'MISSED'}" for k, v in met.items())
     )
+    mj_met = _mj_targets_met(rows)
+    print(
+        "targets vs mj_step (CPU): "
+        + ", ".join(
+            f"{k} >= {MJ_TARGETS[k][1]}: {'-' if v is None else 'met' if v else 'MISSED'}"
+            for k, v in mj_met.items()
+        )
+    )
     RESULTS.parent.mkdir(exist_ok=True)
     RESULTS.write_text(
         json.dumps(
@@ -400,17 +541,43 @@ def main() -> None:
                     "numba": numba.__version__,
                     "numpy": np.__version__,
                     "pinocchio": pin.__version__,
+                    "mujoco": None if mj is None else mj["mujoco"],
                 },
                 "rows": rows,
                 "peer": peer,
+                "mujoco_peer": mj if mj is not None else {"missing": mj_runs},
                 "memory": memory,
-                "targets": TARGETS,
+                "targets": TARGETS | {k: v[1] for k, v in MJ_TARGETS.items()},
+                "targets_vs_mj_step_cases": {k: v[0] for k, v in MJ_TARGETS.items()},
                 "baseline_target_vs_pd_ff_cpu": BASELINE_TARGET,
-                "targets_met": met,
+                "targets_met": met | mj_met,
             },
             indent=2,
         )
         + "\n"
+    )
+
+
+def _mj_targets_met(rows: list[dict[str, Any]]) -> dict[str, bool | None]:
+    """Each of :data:`MJ_TARGETS` met (CPU ratio), or ``None`` without MuJoCo."""
+    by_case = {r["case"]: r for r in rows}
+    met: dict[str, bool | None] = {}
+    for key, (case, least) in MJ_TARGETS.items():
+        ratio = by_case[case]["vs_mj_step_cpu"]
+        met[key] = None if ratio is None else bool(ratio >= least)
+    return met
+
+
+def _print_mujoco(mj: dict[str, Any] | None, runs: MujocoSteps | str, rows: list[Any]) -> None:
+    """The MuJoCo peer's line (or why it is missing)."""
+    if mj is None:
+        print(f"peer: MuJoCo mj_step {runs}")
+        return
+    print(
+        f"{'peer: MuJoCo mj_step (RK4, 1 ms, numba)':40s} {mj['us_per_step_wall']:8.2f} "
+        f"{mj['us_per_step_cpu']:7.2f} us a step; from Python {mj['python_us_per_step_cpu']:.2f} "
+        f"(cpu; call overhead {mj['python_call_overhead_us_cpu']:+.2f} us); "
+        f"constraints after the run: {mj['constraints_after_run']}"
     )
 
 
