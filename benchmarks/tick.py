@@ -50,6 +50,7 @@ table).
 from __future__ import annotations
 
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -442,6 +443,7 @@ def _memory() -> dict[str, Any]:
 
 def main() -> None:
     """Run every case and the peer, print the table, write the JSON."""
+    load_start = os.getloadavg()[0]
     paper = load_scenario(SCENARIO)
     realistic = load_scenario(REALISTIC)
     cases = {label: paper.with_controller(c).with_overrides(o) for label, c, o in CASES}
@@ -535,6 +537,7 @@ def main() -> None:
                     "platform": platform.platform(),
                     "processor": platform.processor(),
                     "note": "2 cores, shared and noisy: medians; CPU time beside wall time",
+                    "load_average_1min": [load_start, os.getloadavg()[0]],
                 },
                 "versions": {
                     "python": platform.python_version(),
