@@ -1,9 +1,12 @@
 """A Mamdani reference built from scikit-fuzzy's primitives, and seeded random systems.
 
 The reference samples the output universe every ``REF_STEP`` (2,001 points on the paper's
-[0, 1], 6,001 on the random systems' [-1, 2]) and uses skfuzzy's centroid (exact for the
+[0, 1], 6,001 on the random systems' [-1, 2]) and takes skfuzzy's centroid (exact for the
 piecewise-linear interpolant of the samples), so its own error is O(dy^2): measured below
 2e-7 on the paper systems and 1e-6 on the random ones, inside the 1e-5 asked of the engine.
+skfuzzy computes that centroid in a Python loop over the samples (~15 ms a row, most of the
+fuzzy tests' time), so the reference evaluates the same formula on whole arrays and checks it
+against skfuzzy's own on a sample of each call's rows.
 """
 
 from __future__ import annotations
@@ -53,17 +56,56 @@ def skf_levels(system: FuzzySystem, x: np.ndarray) -> list[np.ndarray]:
     return levels
 
 
+def trapezoid_centroid(y: np.ndarray, agg: np.ndarray) -> np.ndarray:
+    """Row-wise centroid of the piecewise-linear interpolant of ``agg`` (n, M) sampled at ``y``.
+
+    On each segment [y1, y2] with values a1, a2 the interpolant has area
+    (y2 - y1) (a1 + a2) / 2 and first moment (y2 - y1) (y1 (2 a1 + a2) + y2 (a1 + 2 a2)) / 6;
+    the centroid is the ratio of their sums: what ``skfuzzy.defuzz(y, a, "centroid")``
+    computes segment by segment in a Python loop (its rectangles and triangles are these
+    trapezoids' special cases). :func:`skf_centroid` checks the two agree on sampled rows.
+    """
+    dy = np.diff(y)
+    a1, a2 = agg[:, :-1], agg[:, 1:]
+    area = (dy * (a1 + a2)).sum(axis=1) / 2.0
+    moment = (dy * (y[:-1] * (2.0 * a1 + a2) + y[1:] * (a1 + 2.0 * a2))).sum(axis=1) / 6.0
+    return moment / area
+
+
+#: Rows of each :func:`skf_centroid` call also defuzzified by skfuzzy itself (its Python loop
+#: takes ~15 ms a row): every ``SKF_EVERY``-th row, the first and the last.
+SKF_EVERY = 25
+#: Largest difference allowed between :func:`trapezoid_centroid` and skfuzzy's centroid
+#: (the same sums in another order: rounding, below 1e-13 measured).
+SKF_AGREE = 1e-12
+
+
 def skf_centroid(system: FuzzySystem, x: np.ndarray) -> np.ndarray:
-    """Reference continuous centroid (n, n_outputs) via skfuzzy on a fine universe."""
-    out = np.empty((x.shape[0], len(system.outputs)))
+    """Reference continuous centroid (n, n_outputs) on a fine universe, skfuzzy's formula.
+
+    Each row's aggregate (skfuzzy's sets clipped at the levels, max over sets) is defuzzified
+    by :func:`trapezoid_centroid`; on the rows of :data:`SKF_EVERY` by ``skfuzzy.defuzz`` too,
+    and the two must agree to :data:`SKF_AGREE`.
+    """
+    n = x.shape[0]
+    checked = sorted({*range(0, n, SKF_EVERY), n - 1})
+    out = np.empty((n, len(system.outputs)))
     for o, (var, lev) in enumerate(zip(system.outputs, skf_levels(system, x), strict=True)):
         lo, hi = var.range
         y = np.linspace(lo, hi, round((hi - lo) / REF_STEP) + 1)
         sets = np.stack([skf_membership(mf, y) for mf in var.sets])
-        for r in range(x.shape[0]):
-            agg = np.max(np.fmin(lev[r][:, None], sets), axis=0)
+        for start in range(0, n, 100):
+            rows = slice(start, min(start + 100, n))
+            agg = np.max(np.fmin(lev[rows][:, :, None], sets[None]), axis=1)
+            empty = ~agg.any(axis=1)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                found = trapezoid_centroid(y, agg)
             # An empty output set has no centroid; like MATLAB, the engine gives mid-range.
-            out[r, o] = fuzz.defuzz(y, agg, "centroid") if agg.any() else 0.5 * sum(var.range)
+            out[rows, o] = np.where(empty, 0.5 * sum(var.range), found)
+            for r in (r for r in checked if rows.start <= r < rows.stop):
+                if not empty[r - start]:
+                    skf = fuzz.defuzz(y, agg[r - start], "centroid")
+                    assert abs(out[r, o] - skf) < SKF_AGREE, (r, out[r, o], skf)
     return out
 
 
