@@ -10,8 +10,9 @@ from bimanual.fuzzy import read_fis, shipped_fis
 from bimanual.fuzzy.defuzz import centroid, centroid_scratch
 
 N_INPUTS = 1000
-#: Inputs per random system: scikit-fuzzy evaluates each in Python (~15 ms); 300 uniform
-#: draws clipped to the universe still put ~25 on each edge.
+#: Inputs per random system: 300 uniform draws clipped to the universe put ~25 on each edge
+#: (chosen when skfuzzy's centroid, a Python loop, took ~15 ms each; the reference now
+#: calls it on one row in 25, ``fuzzy_reference.SKF_EVERY``).
 N_RANDOM_INPUTS = 300
 TOL_SKFUZZY = 1e-5
 
