@@ -67,12 +67,6 @@ BESIDE_AUDIT = (
     "tests/scenario/test_scenario_extends.py",
 )
 
-#: Long tests that load the audit's kernels (doc commands of tens of seconds each, the wheel):
-#: queued right behind the audit, in its worker's first chunk, so that they run as soon as the
-#: kernels are cached and the suite does not end on them. (Collected last, they were the last
-#: ~100 s of one worker while the other had finished: 1563 s against 1497 s, load ~6.)
-AFTER_AUDIT = ("tests/test_doc_commands.py", "tests/test_wheel.py")
-
 #: Tests (``file::function``, every parametrisation) of 2 s or more: the ``slow`` tier.
 SLOW = frozenset(
     {
@@ -186,9 +180,8 @@ def _function_id(item: pytest.Item) -> str:
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    """Mark the tiers, then move the audit to the front of the run (if it was collected), the
-    long tests that need its kernels right behind it, and the tests that compile nothing to
-    the head of the other worker's first chunk."""
+    """Mark the tiers, then move the audit to the front of the run (if it was collected) and
+    the tests that compile nothing to the head of the other worker's first chunk."""
     for item in items:
         for prefix, marker in FILE_MARKERS.items():
             if item.nodeid.startswith(prefix):
@@ -200,17 +193,15 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     if not first:
         items[:] = rest
         return
+    beside = [item for item in rest if item.nodeid.startswith(BESIDE_AUDIT)]
+    rest = [item for item in rest if not item.nodeid.startswith(BESIDE_AUDIT)]
     # xdist's load scheduling first sends each worker a chunk of consecutive items, an eighth
-    # of the suite with two workers: the audit heads the first chunk, then the long tests that
-    # need its kernels (as many as fit); the tests that compile nothing head the second, so
-    # the other worker runs them while the audit compiles.
+    # of the suite with two workers: the audit heads the first chunk, the tests that compile
+    # nothing head the second, so the other worker runs them while the audit compiles.
     workers = getattr(config, "workerinput", {}).get("workercount", 1)
     chunk = max(len(items) // workers // 4, 2)
-    beside = [item for item in rest if item.nodeid.startswith(BESIDE_AUDIT)]
-    after = [item for item in rest if item.nodeid.startswith(AFTER_AUDIT)][: chunk - 1]
-    rest = [item for item in rest if item not in after and item not in beside]
-    head = rest[: chunk - 1 - len(after)]
-    items[:] = first + after + head + beside + rest[len(head) :]
+    head = rest[: chunk - 1]
+    items[:] = first + head + beside + rest[len(head) :]
 
 
 @pytest.fixture(scope="session")
