@@ -45,6 +45,6 @@ def run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     print(
         f"compile --set {args.which}: {watch.compiled} kernels compiled in {wall:.0f} s "
-        f"({len(done)} runs); numba's cache: {cache_folder()}"
+        f"({', '.join(done)}); numba's cache: {cache_folder()}"
     )
     return 0
