@@ -17,6 +17,7 @@ from bimanual.errors import InputError
 #: An example for each command's ``--help`` (its epilog) that does not write its own.
 EXAMPLES = {
     "bimanual arm": "bimanual arm --pose zero --dq 0",
+    "bimanual compile": "bimanual compile --set all",
     "bimanual crosscheck": "bimanual crosscheck --duration 2 --out runs/crosscheck",
     "bimanual duel": "bimanual duel --controller pd-ff --controller fuzzy-pd-ff --trials 20 "
     "--out runs/duel",
