@@ -6,6 +6,7 @@ import argparse
 import time
 
 from bimanual import arguments
+from bimanual.experiments.ahead import SETS, compile_ahead
 from bimanual.scenario.overrides import CONFIGS, PAPER_SCENARIO
 
 
@@ -21,7 +22,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "--set",
         dest="which",
-        choices=("reproduce", "all"),
+        choices=SETS,
         default="reproduce",
         help="reproduce: what `bimanual reproduce` runs (default); all: also every "
         "controller, servo and IK mode, and the MuJoCo loop if its extra is installed",
@@ -34,14 +35,13 @@ def run(args: argparse.Namespace) -> int:
     """Compile the chosen set; say how many kernels it compiled and where they are kept."""
     from bimanual.compile_stage import CompileWatch, cache_folder
     from bimanual.errors import InputError
-    from bimanual.experiments.ahead import compile_ahead
 
     if args.processes < 1:
         raise InputError(f"--processes must be >= 1, got {args.processes}")
     start = time.perf_counter()
-    scenarios = [PAPER_SCENARIO, CONFIGS / "icub-realistic.toml"]  # reproduce's defaults
+    realistic = CONFIGS / "icub-realistic.toml"  # reproduce's defaults, with the paper's
     with CompileWatch() as watch:
-        done = compile_ahead(args.which, args.processes, scenarios)
+        done = compile_ahead(args.which, args.processes, PAPER_SCENARIO, realistic)
     wall = time.perf_counter() - start
     print(
         f"compile --set {args.which}: {watch.compiled} kernels compiled in {wall:.0f} s "

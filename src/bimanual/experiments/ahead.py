@@ -19,7 +19,6 @@ what a command's run calls, whatever the kernels' split; numba's disk cache
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -74,16 +73,15 @@ def _run_job(job: tuple[Path, Job]) -> str:
     return name
 
 
-def compile_ahead(which: str, processes: int, scenarios: Sequence[Path]) -> list[str]:
+def compile_ahead(which: str, processes: int, paper: Path, realistic: Path) -> list[str]:
     """Compile (or load from the cache) the set ``which`` (:data:`SETS`) on ``processes``
-    processes; ``scenarios``: the paper's scenario file, then the realistic one.
+    processes, for the paper's scenario file and the realistic one.
 
     Returns what was compiled, by name, in the order it finished.
     """
     from bimanual.experiments.contact_section import mujoco_missing
     from bimanual.experiments.reproduction import ReproduceConfig, compile_kernels
 
-    paper, realistic = scenarios
     compile_kernels(ReproduceConfig(paper, Path("."), realistic=realistic))
     done = ["the reproduction's kernels"]
     if which == "reproduce":

@@ -164,11 +164,10 @@ class StreamPlayout:
         """The device position to command after ``n_ticks`` periods of the stream whose
         newest sample is ``target`` (``seq``)."""
         backlog = seq - self._seq
-        if self._output is None or backlog < 0 or backlog > self.max_backlog:
-            self._seq, self._output, self._caught_up = float(seq), target, True
-            return target
-        step = min(backlog, self.rate * n_ticks)
-        if step >= backlog:  # land exactly on the newest command
+        step = self.rate * n_ticks
+        # the first command, a restarted device, a backlog past the bound, or one caught up
+        # in this tick: the newest command as is
+        if self._output is None or not 0 <= backlog <= self.max_backlog or step >= backlog:
             self._seq, self._output, self._caught_up = float(seq), target, True
             return target
         f, o = step / backlog, self._output
